@@ -1,0 +1,16 @@
+//! Intel Embree, the system's shared library, through hand-written FFI.
+//!
+//! This folder is the only place in the crate with `unsafe` code: [`sys`] declares the C API
+//! (both Embree 3 and 4; the version differences live in `sys::api`), [`device`] owns the
+//! device and turns Embree's errors into Rust errors, [`scene`] builds Embree scenes from a
+//! [`Scene`](crate::scene::Scene) and answers the queries of
+//! [`Accelerator`](super::Accelerator), and [`fpu`] sets flush-to-zero on tracing threads.
+
+pub mod device;
+pub mod fpu;
+pub mod scene;
+pub mod sys;
+
+pub use device::{Device, EmbreeError};
+pub use fpu::enable_flush_to_zero;
+pub use scene::EmbreeScene;

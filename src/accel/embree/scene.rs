@@ -1,0 +1,425 @@
+//! Embree scenes built from a [`Scene`], and the ray queries on them.
+//!
+//! Layout: a mesh placed once is baked into world space as top-level triangle geometries (one
+//! per primitive), which traces fastest; a mesh placed several times (node re-use,
+//! `EXT_mesh_gpu_instancing`) becomes one child scene, referenced by one Embree instance per
+//! placement, so its triangles are stored once. `geom_map` turns Embree's ids back into the
+//! scene's (instance, primitive, triangle).
+
+use std::sync::Arc;
+
+use glam::Mat4;
+
+use super::device::{Device, EmbreeError};
+use super::sys::{self, api};
+use crate::accel::{Accelerator, BuildOptions, BuildQuality, Hit, LaneMask, Ray};
+use crate::scene::{Primitive, Scene};
+
+/// What a top-level geometry id stands for.
+#[derive(Debug, Clone, Copy)]
+enum GeomRef {
+    /// A baked primitive of one instance.
+    Baked { instance: u32, primitive: u32 },
+    /// An Embree instance; the hit's geomID (in the child scene) is the primitive index.
+    Instance { instance: u32 },
+}
+
+/// An owned `RTCScene`.
+struct RawScene(sys::RTCScene);
+
+impl Drop for RawScene {
+    fn drop(&mut self) {
+        // SAFETY: the handle is live and released exactly once.
+        unsafe { sys::rtcReleaseScene(self.0) };
+    }
+}
+
+/// A committed Embree scene with the id map back to the [`Scene`].
+pub struct EmbreeScene {
+    top: RawScene,
+    /// Child scenes of instanced meshes; kept alive while instances reference them.
+    _children: Vec<RawScene>,
+    geom_map: Vec<GeomRef>,
+    device: Arc<Device>,
+}
+
+// SAFETY: a committed Embree scene may be queried from any number of threads at once (Embree's
+// documented contract); the Rust-side data is immutable after construction.
+unsafe impl Send for EmbreeScene {}
+// SAFETY: as above.
+unsafe impl Sync for EmbreeScene {}
+
+fn quality(q: BuildQuality) -> sys::RTCBuildQuality {
+    match q {
+        BuildQuality::Low => sys::RTC_BUILD_QUALITY_LOW,
+        BuildQuality::Medium => sys::RTC_BUILD_QUALITY_MEDIUM,
+        BuildQuality::High => sys::RTC_BUILD_QUALITY_HIGH,
+    }
+}
+
+fn to_u32(n: usize, what: &str) -> Result<u32, EmbreeError> {
+    u32::try_from(n).map_err(|_| EmbreeError::TooLarge(format!("{n} {what}")))
+}
+
+impl EmbreeScene {
+    /// Builds and commits the scene's BVH.
+    pub fn build(
+        device: Arc<Device>,
+        scene: &Scene,
+        options: BuildOptions,
+    ) -> Result<EmbreeScene, EmbreeError> {
+        let top = new_scene(&device, options)?;
+        let mut children: Vec<Option<usize>> = vec![None; scene.meshes.len()];
+        let mut child_scenes = Vec::new();
+        let mut geom_map = Vec::new();
+        let counts = scene.instance_counts();
+        for (ii, inst) in scene.instances.iter().enumerate() {
+            let instance = to_u32(ii, "instances")?;
+            let mesh = &scene.meshes[inst.mesh];
+            if counts[inst.mesh] <= 1 {
+                for (pi, prim) in mesh.primitives.iter().enumerate() {
+                    let geom = triangle_geometry(&device, prim, Some(&inst.transform), options)?;
+                    attach(&device, &top, geom, geom_map.len())?;
+                    geom_map.push(GeomRef::Baked {
+                        instance,
+                        primitive: to_u32(pi, "primitives")?,
+                    });
+                }
+                continue;
+            }
+            let child = match children[inst.mesh] {
+                Some(c) => c,
+                None => {
+                    let child = new_scene(&device, options)?;
+                    for (pi, prim) in mesh.primitives.iter().enumerate() {
+                        let geom = triangle_geometry(&device, prim, None, options)?;
+                        attach(&device, &child, geom, pi)?;
+                    }
+                    // SAFETY: the scene is live; committing builds its BVH.
+                    unsafe { sys::rtcCommitScene(child.0) };
+                    device.check(&format!("building the BVH of mesh '{}'", mesh.name))?;
+                    child_scenes.push(child);
+                    children[inst.mesh] = Some(child_scenes.len() - 1);
+                    child_scenes.len() - 1
+                }
+            };
+            let geom = instance_geometry(&device, &child_scenes[child], &inst.transform)?;
+            attach(&device, &top, geom, geom_map.len())?;
+            geom_map.push(GeomRef::Instance { instance });
+        }
+        // SAFETY: the scene is live and every geometry attached to it is committed.
+        unsafe { sys::rtcCommitScene(top.0) };
+        device.check("building the top-level BVH")?;
+        Ok(EmbreeScene {
+            top,
+            _children: child_scenes,
+            geom_map,
+            device,
+        })
+    }
+
+    /// The device the scene was built on.
+    pub fn device(&self) -> &Device {
+        &self.device
+    }
+
+    /// Number of top-level geometries (baked primitives plus instances).
+    pub fn top_level_geometries(&self) -> usize {
+        self.geom_map.len()
+    }
+
+    /// Maps Embree's ids of a hit back to the scene's.
+    #[inline]
+    fn resolve(&self, geom_id: u32, inst_id: u32, prim_id: u32) -> Option<(u32, u32, u32)> {
+        if inst_id != sys::RTC_INVALID_GEOMETRY_ID {
+            match self.geom_map.get(inst_id as usize)? {
+                GeomRef::Instance { instance } => Some((*instance, geom_id, prim_id)),
+                GeomRef::Baked { .. } => None,
+            }
+        } else {
+            match self.geom_map.get(geom_id as usize)? {
+                GeomRef::Baked {
+                    instance,
+                    primitive,
+                } => Some((*instance, *primitive, prim_id)),
+                GeomRef::Instance { .. } => None,
+            }
+        }
+    }
+}
+
+fn new_scene(device: &Device, options: BuildOptions) -> Result<RawScene, EmbreeError> {
+    // SAFETY: the device is live.
+    let raw = unsafe { sys::rtcNewScene(device.raw()) };
+    device.check("creating a scene")?;
+    if raw.is_null() {
+        return Err(EmbreeError::Operation {
+            during: "creating a scene".into(),
+            message: "rtcNewScene returned NULL".into(),
+        });
+    }
+    let scene = RawScene(raw);
+    let flags = if options.robust {
+        sys::RTC_SCENE_FLAG_ROBUST
+    } else {
+        sys::RTC_SCENE_FLAG_NONE
+    };
+    // SAFETY: the scene is live; flags and quality are valid enum values.
+    unsafe {
+        sys::rtcSetSceneFlags(scene.0, flags);
+        sys::rtcSetSceneBuildQuality(scene.0, quality(options.quality));
+    }
+    device.check("configuring a scene")?;
+    Ok(scene)
+}
+
+/// An owned, not yet attached `RTCGeometry`.
+struct RawGeometry(sys::RTCGeometry);
+
+impl Drop for RawGeometry {
+    fn drop(&mut self) {
+        // SAFETY: live handle released once; a scene it is attached to keeps its own reference.
+        unsafe { sys::rtcReleaseGeometry(self.0) };
+    }
+}
+
+fn new_geometry(device: &Device, kind: sys::RTCGeometryType) -> Result<RawGeometry, EmbreeError> {
+    // SAFETY: the device is live; kind is a valid geometry type.
+    let raw = unsafe { sys::rtcNewGeometry(device.raw(), kind) };
+    device.check("creating a geometry")?;
+    if raw.is_null() {
+        return Err(EmbreeError::Operation {
+            during: "creating a geometry".into(),
+            message: "rtcNewGeometry returned NULL".into(),
+        });
+    }
+    Ok(RawGeometry(raw))
+}
+
+/// A triangle geometry with Embree-owned (padded) buffers, positions optionally transformed.
+fn triangle_geometry(
+    device: &Device,
+    prim: &Primitive,
+    transform: Option<&Mat4>,
+    options: BuildOptions,
+) -> Result<RawGeometry, EmbreeError> {
+    let geom = new_geometry(device, sys::RTC_GEOMETRY_TYPE_TRIANGLE)?;
+    let nv = prim.positions.len();
+    let nt = prim.triangles.len();
+    // SAFETY: live geometry; Embree allocates nv float3 items (with the padding it needs for
+    // vector loads) and returns a pointer to them, or NULL with an error set.
+    let vptr = unsafe {
+        sys::rtcSetNewGeometryBuffer(
+            geom.0,
+            sys::RTC_BUFFER_TYPE_VERTEX,
+            0,
+            sys::RTC_FORMAT_FLOAT3,
+            12,
+            nv,
+        )
+    } as *mut [f32; 3];
+    device.check("allocating a vertex buffer")?;
+    // SAFETY: as above for nt uint3 items.
+    let iptr = unsafe {
+        sys::rtcSetNewGeometryBuffer(
+            geom.0,
+            sys::RTC_BUFFER_TYPE_INDEX,
+            0,
+            sys::RTC_FORMAT_UINT3,
+            12,
+            nt,
+        )
+    } as *mut [u32; 3];
+    device.check("allocating an index buffer")?;
+    if vptr.is_null() || iptr.is_null() {
+        return Err(EmbreeError::Operation {
+            during: "allocating geometry buffers".into(),
+            message: "rtcSetNewGeometryBuffer returned NULL".into(),
+        });
+    }
+    // SAFETY: Embree returned buffers of exactly nv and nt 12-byte items, 4-byte aligned,
+    // owned by the geometry and not yet read by Embree.
+    let (verts, tris) = unsafe {
+        (
+            std::slice::from_raw_parts_mut(vptr, nv),
+            std::slice::from_raw_parts_mut(iptr, nt),
+        )
+    };
+    for (dst, p) in verts.iter_mut().zip(&prim.positions) {
+        let w = transform.map_or(*p, |m| m.transform_point3(*p));
+        *dst = w.to_array();
+    }
+    tris.copy_from_slice(&prim.triangles);
+    // SAFETY: live geometry with both buffers set.
+    unsafe {
+        sys::rtcSetGeometryBuildQuality(geom.0, quality(options.quality));
+        sys::rtcCommitGeometry(geom.0);
+    }
+    device.check("committing a triangle geometry")?;
+    Ok(geom)
+}
+
+fn instance_geometry(
+    device: &Device,
+    child: &RawScene,
+    transform: &Mat4,
+) -> Result<RawGeometry, EmbreeError> {
+    let geom = new_geometry(device, sys::RTC_GEOMETRY_TYPE_INSTANCE)?;
+    // Column-major 3×4: the first three rows of each of the four columns.
+    let c = transform.to_cols_array_2d();
+    let xfm: [f32; 12] = [
+        c[0][0], c[0][1], c[0][2], c[1][0], c[1][1], c[1][2], c[2][0], c[2][1], c[2][2], c[3][0],
+        c[3][1], c[3][2],
+    ];
+    // SAFETY: live geometry and committed child scene; Embree copies the 12 floats.
+    unsafe {
+        sys::rtcSetGeometryInstancedScene(geom.0, child.0);
+        sys::rtcSetGeometryTransform(
+            geom.0,
+            0,
+            sys::RTC_FORMAT_FLOAT3X4_COLUMN_MAJOR,
+            xfm.as_ptr().cast(),
+        );
+        sys::rtcCommitGeometry(geom.0);
+    }
+    device.check("committing an instance")?;
+    Ok(geom)
+}
+
+fn attach(
+    device: &Device,
+    scene: &RawScene,
+    geom: RawGeometry,
+    expected_id: usize,
+) -> Result<(), EmbreeError> {
+    // SAFETY: live scene and committed geometry; the scene takes its own reference, and ours is
+    // released when `geom` drops.
+    let id = unsafe { sys::rtcAttachGeometry(scene.0, geom.0) };
+    device.check("attaching a geometry")?;
+    // Ids are assigned in order on a fresh scene; the id map relies on it.
+    if id as usize != expected_id {
+        return Err(EmbreeError::Operation {
+            during: "attaching a geometry".into(),
+            message: format!("expected geometry id {expected_id}, Embree gave {id}"),
+        });
+    }
+    Ok(())
+}
+
+#[inline]
+fn rtc_ray(ray: &Ray) -> sys::RTCRay {
+    sys::RTCRay {
+        org_x: ray.origin.x,
+        org_y: ray.origin.y,
+        org_z: ray.origin.z,
+        tnear: ray.tmin,
+        dir_x: ray.dir.x,
+        dir_y: ray.dir.y,
+        dir_z: ray.dir.z,
+        time: 0.0,
+        tfar: ray.tmax,
+        // Masks are compiled into Debian's build: all bits on, or rays miss everything.
+        mask: u32::MAX,
+        id: 0,
+        flags: 0,
+    }
+}
+
+fn packet(rays: &[Ray; 8], active: LaneMask) -> (api::ValidMask8, sys::RTCRay8) {
+    let mut valid = api::ValidMask8([0; 8]);
+    let mut p = sys::RTCRay8::default();
+    for (i, r) in rays.iter().enumerate() {
+        valid.0[i] = if active & (1 << i) != 0 { -1 } else { 0 };
+        p.org_x[i] = r.origin.x;
+        p.org_y[i] = r.origin.y;
+        p.org_z[i] = r.origin.z;
+        p.tnear[i] = r.tmin;
+        p.dir_x[i] = r.dir.x;
+        p.dir_y[i] = r.dir.y;
+        p.dir_z[i] = r.dir.z;
+        p.tfar[i] = r.tmax;
+        p.mask[i] = u32::MAX;
+    }
+    (valid, p)
+}
+
+impl Accelerator for EmbreeScene {
+    #[inline]
+    fn intersect(&self, ray: &Ray) -> Option<Hit> {
+        let mut rh = sys::RTCRayHit {
+            ray: rtc_ray(ray),
+            hit: sys::RTCHit {
+                geomID: sys::RTC_INVALID_GEOMETRY_ID,
+                instID: [sys::RTC_INVALID_GEOMETRY_ID],
+                ..Default::default()
+            },
+        };
+        // SAFETY: the top scene is committed and alive as long as self.
+        unsafe { api::intersect1(self.top.0, &mut rh) };
+        if rh.hit.geomID == sys::RTC_INVALID_GEOMETRY_ID {
+            return None;
+        }
+        let (instance, primitive, triangle) =
+            self.resolve(rh.hit.geomID, rh.hit.instID[0], rh.hit.primID)?;
+        Some(Hit {
+            t: rh.ray.tfar,
+            u: rh.hit.u,
+            v: rh.hit.v,
+            instance,
+            primitive,
+            triangle,
+        })
+    }
+
+    #[inline]
+    fn occluded(&self, ray: &Ray) -> bool {
+        let mut r = rtc_ray(ray);
+        // SAFETY: as for intersect.
+        unsafe { api::occluded1(self.top.0, &mut r) };
+        r.tfar == f32::NEG_INFINITY
+    }
+
+    fn intersect8(&self, rays: &[Ray; 8], active: LaneMask, hits: &mut [Option<Hit>; 8]) {
+        let (valid, ray) = packet(rays, active);
+        let mut rh = sys::RTCRayHit8 {
+            ray,
+            hit: sys::RTCHit8 {
+                geomID: [sys::RTC_INVALID_GEOMETRY_ID; 8],
+                instID: [[sys::RTC_INVALID_GEOMETRY_ID; 8]],
+                ..Default::default()
+            },
+        };
+        // SAFETY: committed scene; the packet and mask are 32-byte aligned by their types.
+        unsafe { api::intersect8(&valid, self.top.0, &mut rh, true) };
+        for (i, out) in hits.iter_mut().enumerate() {
+            let g = rh.hit.geomID[i];
+            *out = if active & (1 << i) == 0 || g == sys::RTC_INVALID_GEOMETRY_ID {
+                None
+            } else {
+                self.resolve(g, rh.hit.instID[0][i], rh.hit.primID[i]).map(
+                    |(instance, primitive, triangle)| Hit {
+                        t: rh.ray.tfar[i],
+                        u: rh.hit.u[i],
+                        v: rh.hit.v[i],
+                        instance,
+                        primitive,
+                        triangle,
+                    },
+                )
+            };
+        }
+    }
+
+    fn occluded8(&self, rays: &[Ray; 8], active: LaneMask) -> LaneMask {
+        let (valid, mut ray) = packet(rays, active);
+        // SAFETY: as for intersect8.
+        unsafe { api::occluded8(&valid, self.top.0, &mut ray, true) };
+        let mut out = 0;
+        for i in 0..8 {
+            if active & (1 << i) != 0 && ray.tfar[i] == f32::NEG_INFINITY {
+                out |= 1 << i;
+            }
+        }
+        out
+    }
+}

@@ -1,0 +1,96 @@
+//! Acceleration structures: the stage between the [`Scene`](crate::scene::Scene) and the
+//! renderer. They answer two questions about rays, closest hit and occlusion, for single rays
+//! and 8-wide packets, and map hits back to the scene's instances, primitives and triangles.
+//!
+//! The renderer is generic over [`Accelerator`], so a query is a static call (no dynamic
+//! dispatch per ray).
+
+pub mod embree;
+
+use glam::Vec3;
+
+/// A ray segment: points `origin + t·dir` for `t` in `[tmin, tmax]`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Ray {
+    /// Start point.
+    pub origin: Vec3,
+    /// Direction (need not be unit length; `t` is measured in its units).
+    pub dir: Vec3,
+    /// Nearest accepted distance.
+    pub tmin: f32,
+    /// Farthest accepted distance.
+    pub tmax: f32,
+}
+
+/// Where a ray first met the scene.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Hit {
+    /// Distance along the ray, in units of `ray.dir`.
+    pub t: f32,
+    /// Barycentric coordinate of the triangle's second vertex.
+    pub u: f32,
+    /// Barycentric coordinate of the triangle's third vertex.
+    pub v: f32,
+    /// Index into [`Scene::instances`](crate::scene::Scene::instances).
+    pub instance: u32,
+    /// Index into the instance's mesh's primitives.
+    pub primitive: u32,
+    /// Triangle index within the primitive.
+    pub triangle: u32,
+}
+
+/// Lanes of an 8-wide packet, bit `i` for lane `i`.
+pub type LaneMask = u8;
+
+/// Closest-hit and occlusion queries over a built scene. Implementations are safe to query
+/// from many threads at once.
+pub trait Accelerator: Send + Sync {
+    /// The nearest hit on the ray in `[tmin, tmax]`, if any.
+    fn intersect(&self, ray: &Ray) -> Option<Hit>;
+
+    /// Whether anything lies on the ray in `[tmin, tmax]` (any hit, early out).
+    fn occluded(&self, ray: &Ray) -> bool;
+
+    /// Closest hits of up to eight rays; lanes not in `active` are left `None`.
+    fn intersect8(&self, rays: &[Ray; 8], active: LaneMask, hits: &mut [Option<Hit>; 8]) {
+        for (i, (ray, hit)) in rays.iter().zip(hits.iter_mut()).enumerate() {
+            *hit = if active & (1 << i) != 0 {
+                self.intersect(ray)
+            } else {
+                None
+            };
+        }
+    }
+
+    /// Occlusion of up to eight rays: the returned mask has a bit set for each occluded lane.
+    fn occluded8(&self, rays: &[Ray; 8], active: LaneMask) -> LaneMask {
+        let mut out = 0;
+        for (i, ray) in rays.iter().enumerate() {
+            if active & (1 << i) != 0 && self.occluded(ray) {
+                out |= 1 << i;
+            }
+        }
+        out
+    }
+}
+
+/// BVH build quality (Embree's low / medium / high).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize)]
+pub enum BuildQuality {
+    /// Fastest build, slower queries.
+    Low,
+    /// Embree's default balance.
+    #[default]
+    Medium,
+    /// Spatial splits: slowest build, fastest queries.
+    High,
+}
+
+/// How to build an acceleration structure.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct BuildOptions {
+    /// BVH quality.
+    pub quality: BuildQuality,
+    /// Embree's robust mode (watertight traversal, slower).
+    pub robust: bool,
+}

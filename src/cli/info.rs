@@ -1,0 +1,217 @@
+//! `raytree info`.
+
+use std::io::Write;
+
+use serde::Serialize;
+
+use super::args::InfoArgs;
+use super::{load_and_build, CliError};
+use crate::accel::embree::Device;
+use crate::scene::{Bounds, LightKind, Projection, Scene, Warnings};
+
+/// Everything `info` reports; serialised as is for `--json`.
+#[derive(Debug, Serialize)]
+struct Report {
+    scene: String,
+    triangles: usize,
+    unique_triangles: usize,
+    meshes: usize,
+    primitives: usize,
+    instances: usize,
+    materials: Vec<MaterialInfo>,
+    textures: usize,
+    lights: Vec<LightInfo>,
+    cameras: Vec<CameraInfo>,
+    bounds: Option<Bounds>,
+    load_seconds: f64,
+    bvh_build_seconds: f64,
+    bvh_top_level_geometries: usize,
+    embree_version: String,
+    embree_api: u32,
+    embree_native_packets8: bool,
+    warnings: Warnings,
+}
+
+#[derive(Debug, Serialize)]
+struct MaterialInfo {
+    name: String,
+    kind: &'static str,
+    base_color: [f32; 3],
+}
+
+#[derive(Debug, Serialize)]
+struct LightInfo {
+    name: String,
+    kind: &'static str,
+    color: [f32; 3],
+    intensity: f32,
+}
+
+#[derive(Debug, Serialize)]
+struct CameraInfo {
+    index: usize,
+    name: String,
+    projection: Projection,
+    position: [f32; 3],
+    forward: [f32; 3],
+}
+
+fn report(
+    scene: &Scene,
+    name: String,
+    load: f64,
+    build: f64,
+    geoms: usize,
+    dev: &Device,
+) -> Report {
+    let bounds = scene.bounds();
+    Report {
+        scene: name,
+        triangles: scene.rendered_triangle_count(),
+        unique_triangles: scene.unique_triangle_count(),
+        meshes: scene.meshes.len(),
+        primitives: scene.meshes.iter().map(|m| m.primitives.len()).sum(),
+        instances: scene.instances.len(),
+        materials: scene
+            .materials
+            .iter()
+            .map(|m| MaterialInfo {
+                name: m.name.clone(),
+                kind: if m.pbr.is_some() {
+                    "gltf-pbr"
+                } else {
+                    "mtl-phong"
+                },
+                base_color: m.base_color().to_array(),
+            })
+            .collect(),
+        textures: scene.textures.len(),
+        lights: scene
+            .lights
+            .iter()
+            .map(|l| LightInfo {
+                name: l.name.clone(),
+                kind: match l.kind {
+                    LightKind::Point { .. } => "point",
+                    LightKind::Directional { .. } => "directional",
+                    LightKind::Spot { .. } => "spot",
+                },
+                color: l.color.to_array(),
+                intensity: l.intensity,
+            })
+            .collect(),
+        cameras: scene
+            .cameras
+            .iter()
+            .enumerate()
+            .map(|(index, c)| CameraInfo {
+                index,
+                name: c.name.clone(),
+                projection: c.projection,
+                position: c.position().to_array(),
+                forward: c.forward().to_array(),
+            })
+            .collect(),
+        bounds: (!bounds.is_empty()).then_some(bounds),
+        load_seconds: load,
+        bvh_build_seconds: build,
+        bvh_top_level_geometries: geoms,
+        embree_version: dev.version(),
+        embree_api: Device::api_major(),
+        embree_native_packets8: dev.native_packets8(),
+        warnings: scene.warnings.clone(),
+    }
+}
+
+pub(super) fn run(a: &InfoArgs) -> Result<(), CliError> {
+    let l = load_and_build(a.scene.scene.as_deref(), a.scene.build_options(), a.json)?;
+    let r = report(
+        &l.scene,
+        l.name.clone(),
+        l.load_seconds,
+        l.build_seconds,
+        l.accel.top_level_geometries(),
+        l.accel.device(),
+    );
+    let mut out = std::io::stdout().lock();
+    if a.json {
+        let text = serde_json::to_string_pretty(&r).map_err(std::io::Error::other)?;
+        writeln!(out, "{text}")?;
+    } else {
+        write_text(&mut out, &r)?;
+    }
+    Ok(())
+}
+
+fn write_text(out: &mut impl Write, r: &Report) -> std::io::Result<()> {
+    writeln!(out, "scene        {}", r.scene)?;
+    writeln!(
+        out,
+        "triangles    {} rendered, {} unique",
+        r.triangles, r.unique_triangles
+    )?;
+    writeln!(
+        out,
+        "meshes       {} ({} primitives), {} instances",
+        r.meshes, r.primitives, r.instances
+    )?;
+    writeln!(out, "materials    {}", r.materials.len())?;
+    for m in &r.materials {
+        let [cr, cg, cb] = m.base_color;
+        writeln!(
+            out,
+            "  {:<24} {:<9} base colour {cr:.3} {cg:.3} {cb:.3}",
+            m.name, m.kind
+        )?;
+    }
+    writeln!(out, "textures     {}", r.textures)?;
+    writeln!(out, "lights       {}", r.lights.len())?;
+    for l in &r.lights {
+        writeln!(
+            out,
+            "  {:<24} {:<11} intensity {}",
+            l.name, l.kind, l.intensity
+        )?;
+    }
+    writeln!(out, "cameras      {}", r.cameras.len())?;
+    for c in &r.cameras {
+        let proj = match c.projection {
+            Projection::Perspective { yfov, .. } => {
+                format!("perspective, yfov {:.2}°", yfov.to_degrees())
+            }
+            Projection::Orthographic { xmag, ymag } => {
+                format!("orthographic, xmag {xmag} ymag {ymag}")
+            }
+        };
+        writeln!(out, "  {}: '{}' {proj}", c.index, c.name)?;
+    }
+    match &r.bounds {
+        Some(b) => writeln!(
+            out,
+            "bounds       ({:.4}, {:.4}, {:.4}) – ({:.4}, {:.4}, {:.4})",
+            b.min.x, b.min.y, b.min.z, b.max.x, b.max.y, b.max.z
+        )?,
+        None => writeln!(out, "bounds       empty")?,
+    }
+    writeln!(out, "load         {:.3} s", r.load_seconds)?;
+    writeln!(
+        out,
+        "BVH build    {:.3} s ({} top-level geometries)",
+        r.bvh_build_seconds, r.bvh_top_level_geometries
+    )?;
+    writeln!(
+        out,
+        "Embree       {} (API {}, native 8-wide packets: {})",
+        r.embree_version,
+        r.embree_api,
+        if r.embree_native_packets8 {
+            "yes"
+        } else {
+            "no"
+        }
+    )?;
+    if !r.warnings.is_empty() {
+        writeln!(out, "warnings     {:?}", r.warnings)?;
+    }
+    Ok(())
+}

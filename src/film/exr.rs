@@ -1,0 +1,278 @@
+//! OpenEXR output of the film for compositing.
+//!
+//! One single-part scan-line file with the channels
+//!
+//! | channel             | contents                                    | type                  |
+//! |---------------------|---------------------------------------------|-----------------------|
+//! | `R`, `G`, `B`       | scene-linear colour (Rec.709 primaries)     | f32, or f16 with [`ExrOptions::half`] |
+//! | `A`                 | coverage: fraction of samples that hit      | f32, or f16 with `half` |
+//! | `Z`                 | camera-space depth, `+inf` for misses       | always f32            |
+//! | `N.X`, `N.Y`, `N.Z` | world-space shading normal, 0 for misses    | f32, or f16 with `half` |
+//!
+//! `Z` stays f32 even with `half`: f16 has only 11 significant bits, so depths of a few hundred
+//! units would be quantized to whole units or worse, which breaks depth-based compositing
+//! (defocus, fog, depth merges). The part has no `name` attribute, so readers see the channel
+//! names exactly as above (multi-part readers would otherwise prefix them with the part name).
+//!
+//! Header attributes: `software` ("raytree <version>"), `chromaticities` (Rec.709 / D65, which
+//! is what the colour is), and from [`ExrMetadata`] `cameraPosition` (v3f), `worldToCamera`
+//! (m44f), `fov` (f32, degrees), `renderTimeSeconds` (f32) and free-form text attributes.
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use ::exr::meta::attribute::{Chromaticities, Text};
+use ::exr::meta::header::standard_names;
+use ::exr::prelude::{
+    f16, AnyChannel, AnyChannels, AttributeValue, Blocks, Compression, Encoding, FlatSamples,
+    Image, ImageAttributes, Layer, LayerAttributes, LineOrder, Vec2, WritableImage,
+};
+use glam::{Mat4, Vec3};
+
+use super::{atomic::write_atomic, Film, FilmError};
+
+/// The `software` attribute written into every file.
+pub const SOFTWARE: &str = concat!("raytree ", env!("CARGO_PKG_VERSION"));
+
+/// Custom attribute names this module writes itself; [`ExrMetadata::extra`] must not reuse
+/// them.
+const OWN_ATTRIBUTES: [&str; 3] = ["cameraPosition", "fov", "renderTimeSeconds"];
+
+/// Lossless compression of the pixel data.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ExrCompression {
+    /// zlib over blocks of 16 scan lines (OpenEXR `ZIP_COMPRESSION`): small files, read
+    /// everywhere; the usual choice for renders.
+    #[default]
+    Zip,
+    /// Wavelet + Huffman (OpenEXR `PIZ_COMPRESSION`): often smaller for noisy images.
+    Piz,
+    /// Uncompressed.
+    None,
+}
+
+impl ExrCompression {
+    fn to_exr(self) -> Compression {
+        match self {
+            ExrCompression::Zip => Compression::ZIP16,
+            ExrCompression::Piz => Compression::PIZ,
+            ExrCompression::None => Compression::Uncompressed,
+        }
+    }
+}
+
+/// How to encode the file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct ExrOptions {
+    /// Store colour, alpha and normals as f16 (half the size). `Z` stays f32 regardless.
+    /// Values above 65504 become infinity in f16.
+    pub half: bool,
+    /// Compression of the pixel data; ZIP by default.
+    pub compression: ExrCompression,
+}
+
+/// Header attributes describing how the image was made. Everything is optional; `software`
+/// is always written.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ExrMetadata {
+    /// Eye position in world space, written as `cameraPosition` (v3f).
+    pub camera_position: Option<Vec3>,
+    /// World-to-camera transform in the renderer's convention (right-handed, camera looking
+    /// down −Z, as [`crate::scene::Camera`]; i.e. `camera.world_from_camera.inverse()` with
+    /// scale removed). Written as `worldToCamera` (m44f) after conversion to OpenEXR's
+    /// convention, whose camera space is left-handed with +Z the viewing direction — so the
+    /// camera-space z of a visible point equals its `Z` channel value. Imath's row-vector
+    /// layout (translation in elements 12..15) is glam's column-major order, so the 16
+    /// floats are `to_cols_array()` of the converted matrix.
+    pub world_to_camera: Option<Mat4>,
+    /// Vertical field of view in degrees, written as `fov` (f32); `None` for orthographic
+    /// cameras.
+    pub fov_degrees: Option<f32>,
+    /// Wall-clock render time in seconds, written as `renderTimeSeconds` (f32).
+    pub render_time_seconds: Option<f32>,
+    /// Further attributes written as text (`string` type), e.g. settings and ray counts. Names
+    /// must be 1–255 bytes without NUL, unique, and not a standard OpenEXR name or one of the
+    /// above. Values are stored as UTF-8 bytes.
+    pub extra: Vec<(String, String)>,
+}
+
+impl ExrMetadata {
+    /// Checks that [`ExrMetadata::extra`] can be written; [`write_exr`] does this too, but a
+    /// CLI can call it before rendering to fail early.
+    pub fn validate(&self) -> Result<(), FilmError> {
+        let mut seen = std::collections::HashSet::new();
+        for (name, _) in &self.extra {
+            let invalid = |problem: &str| FilmError::InvalidMetadata {
+                name: name.clone(),
+                problem: problem.to_string(),
+            };
+            if name.is_empty() {
+                return Err(invalid("attribute names must not be empty"));
+            }
+            if name.len() > 255 {
+                return Err(invalid("attribute names must be at most 255 bytes long"));
+            }
+            if name.contains('\0') {
+                return Err(invalid("attribute names must not contain NUL"));
+            }
+            if standard_names::ALL.contains(&name.as_bytes())
+                || OWN_ATTRIBUTES.contains(&name.as_str())
+            {
+                return Err(invalid("name is reserved for a standard attribute"));
+            }
+            if !seen.insert(name.as_str()) {
+                return Err(invalid("attribute given twice"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Converts a world-to-camera matrix from the renderer's camera convention (looking down −Z)
+/// to OpenEXR's (looking down +Z, left-handed) and lays it out as the 16 floats of an Imath
+/// `M44f`.
+fn exr_world_to_camera(world_to_camera: Mat4) -> [f32; 16] {
+    (Mat4::from_scale(Vec3::new(1.0, 1.0, -1.0)) * world_to_camera).to_cols_array()
+}
+
+/// Text attribute value from UTF-8. `exr::Text::from(&str)` would panic on characters above
+/// U+00FF and store the rest as Latin-1, while OpenEXR tools read strings as UTF-8 bytes.
+fn utf8_text(value: &str) -> Text {
+    Text::from_slice_unchecked(value.as_bytes())
+}
+
+fn layer_attributes(meta: &ExrMetadata) -> LayerAttributes {
+    let mut attributes = LayerAttributes {
+        software_name: Some(utf8_text(SOFTWARE)),
+        world_to_camera: meta.world_to_camera.map(exr_world_to_camera),
+        ..LayerAttributes::default()
+    };
+    let mut other: HashMap<Text, AttributeValue> = HashMap::new();
+    if let Some(p) = meta.camera_position {
+        other.insert(
+            utf8_text("cameraPosition"),
+            AttributeValue::FloatVec3((p.x, p.y, p.z)),
+        );
+    }
+    if let Some(fov) = meta.fov_degrees {
+        other.insert(utf8_text("fov"), AttributeValue::F32(fov));
+    }
+    if let Some(seconds) = meta.render_time_seconds {
+        other.insert(utf8_text("renderTimeSeconds"), AttributeValue::F32(seconds));
+    }
+    for (name, value) in &meta.extra {
+        other.insert(utf8_text(name), AttributeValue::Text(utf8_text(value)));
+    }
+    attributes.other = other;
+    attributes
+}
+
+/// One channel's samples in the requested precision.
+fn samples(values: impl Iterator<Item = f32>, half: bool) -> FlatSamples {
+    if half {
+        FlatSamples::F16(values.map(f16::from_f32).collect())
+    } else {
+        FlatSamples::F32(values.collect())
+    }
+}
+
+/// Writes `film` as an OpenEXR file at `path`, atomically (see
+/// [`write_atomic`](super::write_atomic)); channels and attributes are described in the
+/// [module documentation](self).
+pub fn write_exr(
+    film: &Film,
+    path: &Path,
+    options: &ExrOptions,
+    meta: &ExrMetadata,
+) -> Result<(), FilmError> {
+    meta.validate()?;
+    let half = options.half;
+    let component = |buffer: &[[f32; 3]], i: usize| -> FlatSamples {
+        samples(buffer.iter().map(|v| v[i]), half)
+    };
+    let channel = |name: &str, samples: FlatSamples| AnyChannel::new(utf8_text(name), samples);
+    let channels = vec![
+        channel("R", component(film.color(), 0)),
+        channel("G", component(film.color(), 1)),
+        channel("B", component(film.color(), 2)),
+        channel("A", samples(film.alpha().iter().copied(), half)),
+        channel("Z", FlatSamples::F32(film.depth().to_vec())),
+        channel("N.X", component(film.normal(), 0)),
+        channel("N.Y", component(film.normal(), 1)),
+        channel("N.Z", component(film.normal(), 2)),
+    ];
+
+    let size = Vec2(film.width() as usize, film.height() as usize);
+    let encoding = Encoding {
+        compression: options.compression.to_exr(),
+        blocks: Blocks::ScanLines,
+        // Top to bottom, matching the film and what every reader expects.
+        line_order: LineOrder::Increasing,
+    };
+    // OpenEXR requires channels sorted by name; `sort` does that (A B G N.X N.Y N.Z R Z).
+    let layer = Layer::new(
+        size,
+        layer_attributes(meta),
+        encoding,
+        AnyChannels::sort(channels.into()),
+    );
+    let mut image = Image::from_layer(layer);
+    image.attributes = ImageAttributes {
+        chromaticities: Some(Chromaticities {
+            red: Vec2(0.64, 0.33),
+            green: Vec2(0.30, 0.60),
+            blue: Vec2(0.15, 0.06),
+            white: Vec2(0.3127, 0.3290),
+        }),
+        ..image.attributes
+    };
+
+    write_atomic(path, |writer| {
+        image
+            .write()
+            .to_buffered(writer)
+            .map_err(|source| FilmError::Exr {
+                path: path.to_path_buf(),
+                source,
+            })
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn world_to_camera_becomes_plus_z_forward() {
+        // Camera at (1, 2, 3) looking down world −Z; a point 5 units in front of it.
+        let world_from_camera = Mat4::from_translation(Vec3::new(1.0, 2.0, 3.0));
+        let m = exr_world_to_camera(world_from_camera.inverse());
+        let p = [1.0f32, 2.0, -2.0, 1.0];
+        // Imath convention: row vector times matrix, m[4 * row + column].
+        let q: Vec<f32> = (0..4)
+            .map(|c| (0..4).map(|r| p[r] * m[4 * r + c]).sum())
+            .collect();
+        assert_eq!(q, [0.0, 0.0, 5.0, 1.0]);
+    }
+
+    #[test]
+    fn validate_rejects_bad_extra_names() {
+        let with = |name: &str| ExrMetadata {
+            extra: vec![(name.to_string(), "v".to_string())],
+            ..ExrMetadata::default()
+        };
+        for bad in ["", "channels", "software", "fov", "a\0b", &"x".repeat(256)] {
+            assert!(
+                matches!(with(bad).validate(), Err(FilmError::InvalidMetadata { .. })),
+                "{bad:?} accepted"
+            );
+        }
+        let twice = ExrMetadata {
+            extra: vec![("k".into(), "1".into()), ("k".into(), "2".into())],
+            ..ExrMetadata::default()
+        };
+        assert!(twice.validate().is_err());
+        with("raytree/samplesPerPixel").validate().unwrap();
+        ExrMetadata::default().validate().unwrap();
+    }
+}

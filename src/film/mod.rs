@@ -1,0 +1,639 @@
+//! The film: per-pixel buffers the renderer fills, and their output as OpenEXR and PNG.
+//!
+//! A [`Film`] holds four buffers for a `width × height` image, row-major with pixel (0, 0) at
+//! the top left (the same orientation as OpenEXR scan lines and PNG rows):
+//!
+//! | buffer   | contents                                                                    |
+//! |----------|-----------------------------------------------------------------------------|
+//! | `color`  | scene-linear RGB (Rec.709/sRGB primaries), the average over the pixel's samples |
+//! | `alpha`  | fraction of the pixel's samples that hit geometry, in `[0, 1]`              |
+//! | `depth`  | camera-space depth of the nearest hit: its distance along the camera's viewing axis (not along the ray). `+∞` where no sample hit anything |
+//! | `normal` | world-space shading normal of the nearest hit; `[0, 0, 0]` where nothing was hit |
+//!
+//! # Filling a film from many threads
+//!
+//! Split the film into [`Tile`]s with [`Film::tiles`], let each worker render a tile into its
+//! own [`FilmTile`] buffer (no sharing, so no locking per pixel), and merge the finished
+//! buffers with [`Film::write_tile`] on one thread — the merge is a few row copies per tile:
+//!
+//! ```
+//! use raytree::film::{Film, FilmTile, PixelSample};
+//!
+//! let mut film = Film::new(64, 48)?;
+//! let tiles = film.tiles(16);
+//! let (sender, receiver) = std::sync::mpsc::channel();
+//! std::thread::scope(|scope| {
+//!     for chunk in tiles.chunks(tiles.len().div_ceil(2)) {
+//!         let sender = sender.clone();
+//!         scope.spawn(move || {
+//!             for tile in chunk {
+//!                 let buffer = FilmTile::from_fn(*tile, |x, y| PixelSample {
+//!                     color: [x as f32, y as f32, 0.0],
+//!                     ..PixelSample::EMPTY
+//!                 });
+//!                 // The receiver outlives the scope, so sending cannot fail.
+//!                 let _ = sender.send(buffer);
+//!             }
+//!         });
+//!     }
+//! });
+//! drop(sender);
+//! for buffer in receiver {
+//!     film.write_tile(&buffer)?;
+//! }
+//! assert_eq!(film.pixel(63, 47).color, [63.0, 47.0, 0.0]);
+//! # Ok::<(), raytree::film::FilmError>(())
+//! ```
+//!
+//! # Output
+//!
+//! [`write_exr`] writes the buffers as channels `R G B A Z N.X N.Y N.Z` of a single-part
+//! OpenEXR; [`write_preview_png`] writes an 8-bit sRGB preview of the colour. Both write
+//! atomically (see [`write_atomic`]); call [`check_writable`] before a long render so a bad
+//! output path fails in milliseconds, not after the render.
+
+mod atomic;
+mod error;
+mod exr;
+mod preview;
+
+pub use self::atomic::{check_writable, write_atomic};
+pub use self::error::FilmError;
+pub use self::exr::{write_exr, ExrCompression, ExrMetadata, ExrOptions, SOFTWARE};
+pub use self::preview::{linear_to_srgb, linear_to_srgb8, write_preview_png};
+
+/// Largest accepted width or height, in pixels.
+pub const MAX_DIMENSION: u32 = 65_536;
+
+/// Largest accepted pixel count (2^28 ≈ 268 M pixels, 8 GiB of film buffers).
+pub const MAX_PIXELS: u64 = 1 << 28;
+
+/// What one pixel of the film holds; see the [module documentation](self) for the meaning of
+/// each field.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PixelSample {
+    /// Scene-linear RGB.
+    pub color: [f32; 3],
+    /// Fraction of the pixel's samples that hit geometry.
+    pub alpha: f32,
+    /// Camera-space depth of the nearest hit; `f32::INFINITY` for a miss.
+    pub depth: f32,
+    /// World-space shading normal of the nearest hit; zero for a miss.
+    pub normal: [f32; 3],
+}
+
+impl PixelSample {
+    /// A pixel where nothing was hit and nothing was seen: black, transparent, infinitely far,
+    /// no normal. Every film and tile buffer starts out filled with it.
+    pub const EMPTY: PixelSample = PixelSample {
+        color: [0.0; 3],
+        alpha: 0.0,
+        depth: f32::INFINITY,
+        normal: [0.0; 3],
+    };
+}
+
+impl Default for PixelSample {
+    fn default() -> Self {
+        PixelSample::EMPTY
+    }
+}
+
+/// Combines a pixel's individual samples into the [`PixelSample`] the film stores, following
+/// the film's conventions: colour is the mean over all samples (misses contribute whatever
+/// colour the renderer gives them, e.g. black or the background), alpha is the fraction of hits,
+/// depth and normal come from the nearest hit.
+#[derive(Debug, Clone, Copy)]
+pub struct PixelAccumulator {
+    // f64 so that summing thousands of samples does not lose the small ones.
+    color_sum: [f64; 3],
+    samples: u32,
+    hits: u32,
+    nearest_depth: f32,
+    nearest_normal: [f32; 3],
+}
+
+impl Default for PixelAccumulator {
+    fn default() -> Self {
+        PixelAccumulator {
+            color_sum: [0.0; 3],
+            samples: 0,
+            hits: 0,
+            nearest_depth: f32::INFINITY,
+            nearest_normal: [0.0; 3],
+        }
+    }
+}
+
+impl PixelAccumulator {
+    /// An accumulator that has seen no samples.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Adds a sample whose camera ray hit geometry at camera-space `depth` with world-space
+    /// shading `normal`.
+    pub fn add_hit(&mut self, color: [f32; 3], depth: f32, normal: [f32; 3]) {
+        self.add_color(color);
+        self.hits += 1;
+        // `<` keeps the first of equally near hits, and ignores NaN depths.
+        if depth < self.nearest_depth {
+            self.nearest_depth = depth;
+            self.nearest_normal = normal;
+        }
+    }
+
+    /// Adds a sample whose camera ray escaped the scene; `color` is what the renderer shows
+    /// there (black, or a background/environment colour).
+    pub fn add_miss(&mut self, color: [f32; 3]) {
+        self.add_color(color);
+    }
+
+    fn add_color(&mut self, color: [f32; 3]) {
+        for (sum, c) in self.color_sum.iter_mut().zip(color) {
+            *sum += f64::from(c);
+        }
+        self.samples += 1;
+    }
+
+    /// The pixel value; [`PixelSample::EMPTY`] if no samples were added.
+    pub fn finish(&self) -> PixelSample {
+        if self.samples == 0 {
+            return PixelSample::EMPTY;
+        }
+        let n = f64::from(self.samples);
+        PixelSample {
+            color: self.color_sum.map(|sum| (sum / n) as f32),
+            alpha: (f64::from(self.hits) / n) as f32,
+            depth: self.nearest_depth,
+            normal: self.nearest_normal,
+        }
+    }
+}
+
+/// A rectangle of film pixels: columns `x0 .. x0 + width`, rows `y0 .. y0 + height`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct Tile {
+    /// Leftmost column.
+    pub x0: u32,
+    /// Top row.
+    pub y0: u32,
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+}
+
+impl Tile {
+    /// Number of pixels in the tile.
+    pub fn pixel_count(&self) -> usize {
+        self.width as usize * self.height as usize
+    }
+
+    /// Whether film pixel (`x`, `y`) lies in the tile.
+    pub fn contains(&self, x: u32, y: u32) -> bool {
+        // Subtractions instead of `x0 + width` so that no sum can overflow.
+        x >= self.x0 && x - self.x0 < self.width && y >= self.y0 && y - self.y0 < self.height
+    }
+}
+
+/// A per-thread buffer for one [`Tile`]: the renderer fills it without touching the shared
+/// [`Film`], then merges it with [`Film::write_tile`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct FilmTile {
+    tile: Tile,
+    // Row-major within the tile.
+    pixels: Vec<PixelSample>,
+}
+
+impl FilmTile {
+    /// A buffer for `tile` with every pixel [`PixelSample::EMPTY`].
+    pub fn new(tile: Tile) -> FilmTile {
+        FilmTile {
+            tile,
+            pixels: vec![PixelSample::EMPTY; tile.pixel_count()],
+        }
+    }
+
+    /// A buffer for `tile` with pixel (`x`, `y`) set to `shade(x, y)`; coordinates are film
+    /// coordinates, visited row by row.
+    pub fn from_fn(tile: Tile, mut shade: impl FnMut(u32, u32) -> PixelSample) -> FilmTile {
+        let mut buffer = FilmTile::new(tile);
+        for (x, y, pixel) in buffer.pixels_mut() {
+            *pixel = shade(x, y);
+        }
+        buffer
+    }
+
+    /// The tile this buffer covers.
+    pub fn tile(&self) -> Tile {
+        self.tile
+    }
+
+    /// Every pixel with its film coordinates (`x`, `y`), row by row, for filling in place.
+    pub fn pixels_mut(&mut self) -> impl Iterator<Item = (u32, u32, &mut PixelSample)> + '_ {
+        let Tile {
+            x0,
+            y0,
+            width,
+            height: _,
+        } = self.tile;
+        // `width.max(1)` only guards the division; a zero-width tile has no pixels anyway.
+        let w = width.max(1) as usize;
+        self.pixels.iter_mut().enumerate().map(move |(i, pixel)| {
+            // In range: i < width * height and both fit u32.
+            let (dx, dy) = ((i % w) as u32, (i / w) as u32);
+            (x0 + dx, y0 + dy, pixel)
+        })
+    }
+
+    /// The pixel at film coordinates (`x`, `y`), or `None` outside the tile.
+    pub fn get(&self, x: u32, y: u32) -> Option<&PixelSample> {
+        self.index(x, y).map(|i| &self.pixels[i])
+    }
+
+    /// The pixel at film coordinates (`x`, `y`) for writing, or `None` outside the tile.
+    pub fn get_mut(&mut self, x: u32, y: u32) -> Option<&mut PixelSample> {
+        self.index(x, y).map(|i| &mut self.pixels[i])
+    }
+
+    fn index(&self, x: u32, y: u32) -> Option<usize> {
+        self.tile.contains(x, y).then(|| {
+            (y - self.tile.y0) as usize * self.tile.width as usize + (x - self.tile.x0) as usize
+        })
+    }
+}
+
+/// Per-pixel buffers of a rendered image; see the [module documentation](self).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Film {
+    width: u32,
+    height: u32,
+    color: Vec<[f32; 3]>,
+    alpha: Vec<f32>,
+    depth: Vec<f32>,
+    normal: Vec<[f32; 3]>,
+}
+
+impl Film {
+    /// A `width × height` film with every pixel [`PixelSample::EMPTY`].
+    ///
+    /// Fails with [`FilmError::InvalidSize`] for a zero dimension, a dimension above
+    /// [`MAX_DIMENSION`] or more than [`MAX_PIXELS`] pixels — checked before anything is
+    /// allocated — and with [`FilmError::OutOfMemory`] if the buffers cannot be allocated.
+    pub fn new(width: u32, height: u32) -> Result<Film, FilmError> {
+        let invalid = |reason: String| FilmError::InvalidSize {
+            width,
+            height,
+            reason,
+        };
+        if width == 0 || height == 0 {
+            return Err(invalid("width and height must be at least 1 pixel".into()));
+        }
+        if width > MAX_DIMENSION || height > MAX_DIMENSION {
+            return Err(invalid(format!(
+                "width and height must be at most {MAX_DIMENSION} pixels"
+            )));
+        }
+        let pixels = u64::from(width) * u64::from(height);
+        if pixels > MAX_PIXELS {
+            return Err(invalid(format!(
+                "{pixels} pixels exceed the limit of {MAX_PIXELS}"
+            )));
+        }
+        // Fits usize on 64-bit targets; on 32-bit ones the allocation below fails cleanly.
+        let n = usize::try_from(pixels).map_err(|_| FilmError::OutOfMemory { width, height })?;
+        // `try_reserve` instead of `vec![]` so that a large but allowed size the machine cannot
+        // hold becomes an error, not an abort.
+        fn filled<T: Copy>(n: usize, value: T) -> Option<Vec<T>> {
+            let mut v = Vec::new();
+            v.try_reserve_exact(n).ok()?;
+            v.resize(n, value);
+            Some(v)
+        }
+        let oom = || FilmError::OutOfMemory { width, height };
+        Ok(Film {
+            width,
+            height,
+            color: filled(n, PixelSample::EMPTY.color).ok_or_else(oom)?,
+            alpha: filled(n, PixelSample::EMPTY.alpha).ok_or_else(oom)?,
+            depth: filled(n, PixelSample::EMPTY.depth).ok_or_else(oom)?,
+            normal: filled(n, PixelSample::EMPTY.normal).ok_or_else(oom)?,
+        })
+    }
+
+    /// Width in pixels.
+    pub fn width(&self) -> u32 {
+        self.width
+    }
+
+    /// Height in pixels.
+    pub fn height(&self) -> u32 {
+        self.height
+    }
+
+    /// Number of pixels, `width × height`.
+    pub fn pixel_count(&self) -> usize {
+        self.color.len()
+    }
+
+    /// Scene-linear RGB, row-major from the top left.
+    pub fn color(&self) -> &[[f32; 3]] {
+        &self.color
+    }
+
+    /// Fraction of each pixel's samples that hit geometry, row-major from the top left.
+    pub fn alpha(&self) -> &[f32] {
+        &self.alpha
+    }
+
+    /// Camera-space depth of each pixel's nearest hit (distance along the viewing axis),
+    /// `+∞` for misses; row-major from the top left.
+    pub fn depth(&self) -> &[f32] {
+        &self.depth
+    }
+
+    /// World-space shading normal of each pixel's nearest hit, zero for misses; row-major from
+    /// the top left.
+    pub fn normal(&self) -> &[[f32; 3]] {
+        &self.normal
+    }
+
+    /// Index of pixel (`x`, `y`) in the buffers.
+    ///
+    /// # Panics
+    /// If the pixel is outside the film.
+    fn index(&self, x: u32, y: u32) -> usize {
+        assert!(
+            x < self.width && y < self.height,
+            "pixel ({x}, {y}) outside the {}x{} film",
+            self.width,
+            self.height
+        );
+        y as usize * self.width as usize + x as usize
+    }
+
+    /// All buffers' values at pixel (`x`, `y`).
+    ///
+    /// # Panics
+    /// If the pixel is outside the film (like slice indexing).
+    pub fn pixel(&self, x: u32, y: u32) -> PixelSample {
+        let i = self.index(x, y);
+        PixelSample {
+            color: self.color[i],
+            alpha: self.alpha[i],
+            depth: self.depth[i],
+            normal: self.normal[i],
+        }
+    }
+
+    /// Sets all buffers at pixel (`x`, `y`).
+    ///
+    /// # Panics
+    /// If the pixel is outside the film (like slice indexing).
+    pub fn set_pixel(&mut self, x: u32, y: u32, sample: &PixelSample) {
+        let i = self.index(x, y);
+        self.color[i] = sample.color;
+        self.alpha[i] = sample.alpha;
+        self.depth[i] = sample.depth;
+        self.normal[i] = sample.normal;
+    }
+
+    /// Splits the film into tiles of `tile_size × tile_size` pixels (smaller at the right and
+    /// bottom edges), row by row from the top left. Together they cover every pixel exactly
+    /// once. A `tile_size` of 0 is treated as 1.
+    pub fn tiles(&self, tile_size: u32) -> Vec<Tile> {
+        let size = tile_size.max(1);
+        let mut tiles = Vec::with_capacity(
+            self.width.div_ceil(size) as usize * self.height.div_ceil(size) as usize,
+        );
+        // Each step adds at most the remaining extent, so x0/y0 never exceed width/height and
+        // cannot overflow.
+        let mut y0 = 0;
+        while y0 < self.height {
+            let height = size.min(self.height - y0);
+            let mut x0 = 0;
+            while x0 < self.width {
+                let width = size.min(self.width - x0);
+                tiles.push(Tile {
+                    x0,
+                    y0,
+                    width,
+                    height,
+                });
+                x0 += width;
+            }
+            y0 += height;
+        }
+        tiles
+    }
+
+    /// Copies a finished tile buffer into the film.
+    ///
+    /// Fails with [`FilmError::TileOutOfBounds`] if the buffer's tile does not lie within this
+    /// film (e.g. it came from [`Film::tiles`] of a different film).
+    pub fn write_tile(&mut self, buffer: &FilmTile) -> Result<(), FilmError> {
+        let tile = buffer.tile;
+        let fits = u64::from(tile.x0) + u64::from(tile.width) <= u64::from(self.width)
+            && u64::from(tile.y0) + u64::from(tile.height) <= u64::from(self.height);
+        if !fits {
+            return Err(FilmError::TileOutOfBounds {
+                tile,
+                width: self.width,
+                height: self.height,
+            });
+        }
+        if tile.width == 0 {
+            return Ok(());
+        }
+        let (w, film_w) = (tile.width as usize, self.width as usize);
+        for (dy, row) in buffer.pixels.chunks_exact(w).enumerate() {
+            let start = (tile.y0 as usize + dy) * film_w + tile.x0 as usize;
+            let range = start..start + w;
+            for (((pixel, color), alpha), (depth, normal)) in row
+                .iter()
+                .zip(&mut self.color[range.clone()])
+                .zip(&mut self.alpha[range.clone()])
+                .zip(
+                    self.depth[range.clone()]
+                        .iter_mut()
+                        .zip(&mut self.normal[range]),
+                )
+            {
+                *color = pixel.color;
+                *alpha = pixel.alpha;
+                *depth = pixel.depth;
+                *normal = pixel.normal;
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn new_rejects_zero_and_absurd_sizes() {
+        for (w, h) in [
+            (0, 1),
+            (1, 0),
+            (0, 0),
+            (MAX_DIMENSION + 1, 1),
+            (1, MAX_DIMENSION + 1),
+            (u32::MAX, u32::MAX),
+            // Each dimension is allowed, the product (2^32) is not. Allocating this would need
+            // 128 GiB, so passing the test also shows the check comes before allocation.
+            (MAX_DIMENSION, MAX_DIMENSION),
+            (
+                MAX_DIMENSION,
+                (MAX_PIXELS / u64::from(MAX_DIMENSION)) as u32 + 1,
+            ),
+        ] {
+            match Film::new(w, h) {
+                Err(FilmError::InvalidSize { width, height, .. }) => {
+                    assert_eq!((width, height), (w, h));
+                }
+                other => panic!("{w}x{h}: expected InvalidSize, got {other:?}"),
+            }
+        }
+        let message = Film::new(0, 5).unwrap_err().to_string();
+        assert!(message.contains("0x5"), "{message}");
+    }
+
+    #[test]
+    fn new_accepts_limits_and_starts_empty() {
+        let film = Film::new(1, 1).unwrap();
+        assert_eq!(film.pixel(0, 0), PixelSample::EMPTY);
+        let film = Film::new(MAX_DIMENSION, 1).unwrap();
+        assert_eq!(film.pixel_count(), MAX_DIMENSION as usize);
+        let film = Film::new(7, 5).unwrap();
+        assert_eq!(
+            (film.width(), film.height(), film.pixel_count()),
+            (7, 5, 35)
+        );
+        assert!(film.depth().iter().all(|d| *d == f32::INFINITY));
+        assert!(film.alpha().iter().all(|a| *a == 0.0));
+    }
+
+    #[test]
+    fn tiles_cover_every_pixel_exactly_once() {
+        for (w, h) in [(1, 1), (7, 5), (64, 64), (65, 33), (100, 1), (1, 100)] {
+            let film = Film::new(w, h).unwrap();
+            for size in [0, 1, 3, 16, 64, 1000] {
+                let mut count = vec![0u32; film.pixel_count()];
+                for tile in film.tiles(size) {
+                    assert!(tile.width >= 1 && tile.height >= 1, "{tile:?}");
+                    assert!(tile.width <= size.max(1) && tile.height <= size.max(1));
+                    for y in tile.y0..tile.y0 + tile.height {
+                        for x in tile.x0..tile.x0 + tile.width {
+                            assert!(x < w && y < h, "{tile:?} leaves the {w}x{h} film");
+                            count[(y * w + x) as usize] += 1;
+                        }
+                    }
+                }
+                assert!(
+                    count.iter().all(|c| *c == 1),
+                    "{w}x{h} tile size {size}: coverage {count:?}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn tiles_from_threads_fill_the_film() {
+        let (w, h) = (37, 23);
+        let mut film = Film::new(w, h).unwrap();
+        let tiles = film.tiles(8);
+        let shade = |x: u32, y: u32| PixelSample {
+            color: [x as f32, y as f32, 0.5],
+            alpha: 1.0,
+            depth: (x + y) as f32,
+            normal: [0.0, 1.0, 0.0],
+        };
+        let buffers: Vec<FilmTile> = std::thread::scope(|scope| {
+            let workers: Vec<_> = tiles
+                .chunks(tiles.len().div_ceil(2))
+                .map(|chunk| {
+                    scope.spawn(move || {
+                        chunk
+                            .iter()
+                            .map(|t| FilmTile::from_fn(*t, shade))
+                            .collect::<Vec<_>>()
+                    })
+                })
+                .collect();
+            workers
+                .into_iter()
+                .flat_map(|worker| worker.join().unwrap())
+                .collect()
+        });
+        for buffer in &buffers {
+            film.write_tile(buffer).unwrap();
+        }
+        for y in 0..h {
+            for x in 0..w {
+                assert_eq!(film.pixel(x, y), shade(x, y), "pixel ({x}, {y})");
+            }
+        }
+    }
+
+    #[test]
+    fn film_tile_coordinates_are_film_coordinates() {
+        let tile = Tile {
+            x0: 4,
+            y0: 2,
+            width: 3,
+            height: 2,
+        };
+        let mut buffer = FilmTile::new(tile);
+        let coords: Vec<(u32, u32)> = buffer.pixels_mut().map(|(x, y, _)| (x, y)).collect();
+        assert_eq!(coords, [(4, 2), (5, 2), (6, 2), (4, 3), (5, 3), (6, 3)]);
+        buffer.get_mut(6, 3).unwrap().alpha = 0.25;
+        assert_eq!(buffer.get(6, 3).unwrap().alpha, 0.25);
+        assert!(buffer.get(7, 3).is_none() && buffer.get(3, 2).is_none());
+        assert!(buffer.get(4, 4).is_none() && buffer.get(4, 1).is_none());
+
+        let mut film = Film::new(7, 5).unwrap();
+        film.write_tile(&buffer).unwrap();
+        assert_eq!(film.pixel(6, 3).alpha, 0.25);
+        assert_eq!(film.pixel(5, 3), PixelSample::EMPTY);
+    }
+
+    #[test]
+    fn write_tile_rejects_foreign_tiles() {
+        let big = Film::new(10, 10).unwrap();
+        let mut small = Film::new(4, 4).unwrap();
+        let last = *big.tiles(4).last().unwrap();
+        let err = small.write_tile(&FilmTile::new(last)).unwrap_err();
+        assert!(matches!(err, FilmError::TileOutOfBounds { .. }), "{err}");
+        let huge = Tile {
+            x0: u32::MAX,
+            y0: 0,
+            width: u32::MAX,
+            height: 0,
+        };
+        assert!(small.write_tile(&FilmTile::new(huge)).is_err());
+    }
+
+    #[test]
+    fn accumulator_follows_film_conventions() {
+        assert_eq!(PixelAccumulator::new().finish(), PixelSample::EMPTY);
+        let mut acc = PixelAccumulator::new();
+        acc.add_hit([1.0, 0.0, 0.0], 5.0, [0.0, 0.0, 1.0]);
+        acc.add_hit([1.0, 0.0, 0.0], 3.0, [0.0, 1.0, 0.0]);
+        acc.add_miss([0.0, 0.0, 1.0]);
+        acc.add_miss([0.0, 0.0, 1.0]);
+        let p = acc.finish();
+        assert_eq!(p.color, [0.5, 0.0, 0.5]);
+        assert_eq!(p.alpha, 0.5);
+        assert_eq!(p.depth, 3.0);
+        assert_eq!(p.normal, [0.0, 1.0, 0.0]);
+
+        let mut misses = PixelAccumulator::new();
+        misses.add_miss([0.2; 3]);
+        let p = misses.finish();
+        assert_eq!((p.alpha, p.depth, p.normal), (0.0, f32::INFINITY, [0.0; 3]));
+    }
+}

@@ -1,0 +1,55 @@
+//! The built-in default scene, compiled into the binary so that `raytree render` works with no
+//! files at all: a scene in the manner of Whitted's 1980 image (a mirror sphere and a glass
+//! sphere over a red and yellow checkered floor), from `scenes/whitted/`.
+
+use std::path::Path;
+
+use glam::{Mat4, Vec3};
+
+use super::{obj, validate, Camera, LoadError, Projection, Scene};
+
+const OBJ: &[u8] = include_bytes!("../../scenes/whitted/whitted.obj");
+const MTL: &[u8] = include_bytes!("../../scenes/whitted/whitted.mtl");
+
+/// The name the built-in scene goes by in messages and `info`.
+pub const NAME: &str = "<built-in>/whitted.obj";
+
+/// Loads the built-in scene.
+pub fn default_scene() -> Result<Scene, LoadError> {
+    let path = Path::new(NAME);
+    let mut scene = obj::load_with(path, OBJ, |name| {
+        if name == Path::new("whitted.mtl") {
+            Ok(MTL.to_vec())
+        } else {
+            Err(std::io::Error::new(
+                std::io::ErrorKind::NotFound,
+                "not part of the built-in scene",
+            ))
+        }
+    })?;
+    validate::clean(&mut scene, path)?;
+    // OBJ has no cameras; this one frames the spheres the way Whitted's image does.
+    let eye = Vec3::new(0.6, 2.3, 7.8);
+    let target = Vec3::new(-0.1, 1.0, -0.3);
+    scene.cameras.push(Camera {
+        name: "whitted".into(),
+        projection: Projection::Perspective {
+            yfov: 34f32.to_radians(),
+            aspect_ratio: None,
+        },
+        world_from_camera: Mat4::look_at_rh(eye, target, Vec3::Y).inverse(),
+    });
+    Ok(scene)
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn loads_with_its_materials() {
+        let s = super::default_scene().unwrap();
+        assert!(s.warnings.is_empty(), "{:?}", s.warnings);
+        let names: Vec<_> = s.materials.iter().map(|m| m.name.as_str()).collect();
+        assert_eq!(names, ["red", "yellow", "mirror", "glass"]);
+        assert_eq!(s.meshes[0].primitives.len(), 4);
+    }
+}

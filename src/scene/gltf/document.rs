@@ -1,0 +1,244 @@
+//! Reading the file: `.gltf` JSON or `.glb` container, checks the `gltf` crate's validator
+//! needs before it can run safely, and the buffers with their URIs resolved by us.
+//!
+//! Buffers are loaded here instead of by `gltf::import` so that every failure becomes a typed
+//! [`LoadError`] naming the file (and because the importer's URI handling follows `..` and
+//! absolute paths, and panics on some malformed percent escapes).
+
+use std::borrow::Cow;
+use std::fs;
+use std::path::Path;
+
+use gltf::json;
+
+use super::uri::{self, UriError};
+use crate::scene::LoadError;
+
+/// Extensions this loader handles although the `gltf` crate's validator does not list them as
+/// enabled (it rejects files that *require* an extension outside its list).
+const HANDLED_HERE: &[&str] = &[
+    "EXT_mesh_gpu_instancing",
+    "KHR_materials_volume",
+    "KHR_materials_specular",
+    // Integer positions/normals/texture coordinates: the accessor reader decodes every
+    // component type, normalised or not.
+    "KHR_mesh_quantization",
+];
+
+/// Size of the GLB file header: magic, version, total length.
+const GLB_HEADER_LEN: usize = 12;
+
+/// A parsed and validated glTF document with the GLB binary chunk, if any.
+pub(super) struct Parsed {
+    pub document: gltf::Document,
+    pub blob: Option<Vec<u8>>,
+}
+
+/// Reads and parses `path`, choosing GLB or JSON by the file's magic bytes.
+pub(super) fn open(path: &Path) -> Result<Parsed, LoadError> {
+    let bytes = fs::read(path).map_err(|source| LoadError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let gltf_error = |message: String| LoadError::Gltf {
+        path: path.to_path_buf(),
+        message,
+    };
+    let (json_bytes, blob) = if bytes.starts_with(b"glTF") {
+        split_glb(&bytes).map_err(gltf_error)?
+    } else {
+        // JSON must not start with a byte-order mark, but some exporters write one; skip it.
+        let text = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(&bytes);
+        (Cow::Borrowed(text), None)
+    };
+    let mut root: json::Root =
+        json::deserialize::from_slice(&json_bytes).map_err(|e| gltf_error(format!("JSON: {e}")))?;
+    check_before_validation(&root).map_err(gltf_error)?;
+    root.extensions_required
+        .retain(|ext| !HANDLED_HERE.contains(&ext.as_str()));
+    let document = gltf::Document::from_json(root).map_err(|e| gltf_error(e.to_string()))?;
+    Ok(Parsed { document, blob })
+}
+
+/// The JSON chunk of a GLB (borrowed from the file's bytes) and its binary chunk, if any.
+type GlbChunks<'a> = (Cow<'a, [u8]>, Option<Vec<u8>>);
+
+/// Splits a GLB container into its JSON chunk and optional binary chunk.
+fn split_glb(bytes: &[u8]) -> Result<GlbChunks<'_>, String> {
+    // The gltf crate subtracts the header size from the declared length without checking it;
+    // a declared length under 12 would underflow, so it is refused here first.
+    let declared = bytes
+        .get(8..GLB_HEADER_LEN)
+        .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize);
+    match declared {
+        None => {
+            return Err(format!(
+                "GLB: truncated header ({} of {GLB_HEADER_LEN} bytes)",
+                bytes.len()
+            ))
+        }
+        Some(n) if n < GLB_HEADER_LEN => {
+            return Err(format!(
+                "GLB: declared length {n} is shorter than the header"
+            ))
+        }
+        Some(_) => {}
+    }
+    let glb = gltf::Glb::from_slice(bytes).map_err(|e| {
+        format!(
+            "GLB: {e} (header says {} bytes, the file has {})",
+            declared.unwrap_or(0),
+            bytes.len()
+        )
+    })?;
+    Ok((glb.json, glb.bin.map(Cow::into_owned)))
+}
+
+/// Checks that the `gltf` crate's validator assumes rather than checks: it indexes the accessor
+/// of every primitive's `POSITION` directly, so an out-of-range index would panic inside it.
+fn check_before_validation(root: &json::Root) -> Result<(), String> {
+    let accessor_count = root.accessors.len();
+    for (m, mesh) in root.meshes.iter().enumerate() {
+        for (p, prim) in mesh.primitives.iter().enumerate() {
+            for (semantic, index) in &prim.attributes {
+                if index.value() >= accessor_count {
+                    return Err(format!(
+                        "meshes[{m}].primitives[{p}].attributes.{}: accessor {} out of range \
+                         ({accessor_count} accessors)",
+                        semantic.to_string(),
+                        index.value()
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Loads every buffer of the document, each cut to its declared `byteLength` so that later
+/// bounds checks hold against what the file declares.
+pub(super) fn load_buffers(
+    path: &Path,
+    document: &gltf::Document,
+    mut blob: Option<Vec<u8>>,
+) -> Result<Vec<Vec<u8>>, LoadError> {
+    let base = base_folder(path);
+    let mut buffers = Vec::with_capacity(document.buffers().len());
+    for buffer in document.buffers() {
+        let mut data = match buffer.source() {
+            gltf::buffer::Source::Bin => blob.take().ok_or_else(|| LoadError::Gltf {
+                path: path.to_path_buf(),
+                message: format!(
+                    "buffer {} refers to the GLB binary chunk, but there is none",
+                    buffer.index()
+                ),
+            })?,
+            gltf::buffer::Source::Uri(u) => read_buffer_uri(path, base, buffer.index(), u)?,
+        };
+        let declared = buffer.length();
+        if data.len() < declared {
+            return Err(LoadError::invalid(
+                path,
+                format!(
+                    "buffer {} ({}): {} bytes, but its byteLength is {declared}",
+                    buffer.index(),
+                    describe_uri(buffer.source()),
+                    data.len()
+                ),
+            ));
+        }
+        data.truncate(declared);
+        buffers.push(data);
+    }
+    Ok(buffers)
+}
+
+/// The folder relative URIs are resolved against.
+pub(super) fn base_folder(path: &Path) -> &Path {
+    path.parent().unwrap_or(Path::new(""))
+}
+
+fn read_buffer_uri(
+    path: &Path,
+    base: &Path,
+    index: usize,
+    uri: &str,
+) -> Result<Vec<u8>, LoadError> {
+    uri::read(base, uri).map_err(|e| match e {
+        UriError::Unsafe(why) => {
+            LoadError::invalid(path, format!("buffer {index} uri '{}': {why}", short(uri)))
+        }
+        UriError::Malformed(why) => LoadError::Gltf {
+            path: path.to_path_buf(),
+            message: format!("buffer {index} uri '{}': {why}", short(uri)),
+        },
+        UriError::Unreadable(io) => LoadError::MissingReference {
+            path: path.to_path_buf(),
+            referenced: uri.to_string(),
+            message: io.to_string(),
+        },
+    })
+}
+
+fn describe_uri(source: gltf::buffer::Source<'_>) -> String {
+    match source {
+        gltf::buffer::Source::Bin => "GLB binary chunk".into(),
+        gltf::buffer::Source::Uri(u) => short(u),
+    }
+}
+
+/// A URI fit for a message: data URIs can be megabytes long.
+pub(super) fn short(uri: &str) -> String {
+    if uri::is_data_uri(uri) {
+        "data: URI".into()
+    } else if uri.chars().count() > 200 {
+        format!("{}...", uri.chars().take(200).collect::<String>())
+    } else {
+        uri.to_string()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn glb(declared_len: u32, rest: &[u8]) -> Vec<u8> {
+        let mut v = b"glTF".to_vec();
+        v.extend_from_slice(&2u32.to_le_bytes());
+        v.extend_from_slice(&declared_len.to_le_bytes());
+        v.extend_from_slice(rest);
+        v
+    }
+
+    #[test]
+    fn glb_with_a_header_length_under_12_is_an_error_not_an_underflow() {
+        let e = split_glb(&glb(4, &[])).unwrap_err();
+        assert!(e.contains("shorter than the header"), "{e}");
+        assert!(split_glb(b"glTF\x02\0")
+            .unwrap_err()
+            .contains("truncated header"));
+    }
+
+    #[test]
+    fn glb_json_chunk_is_found() {
+        let json = br#"{"asset":{"version":"2.0"}} "#; // 28 bytes, 4-aligned
+        let mut rest = (json.len() as u32).to_le_bytes().to_vec();
+        rest.extend_from_slice(b"JSON");
+        rest.extend_from_slice(json);
+        let bytes = glb((12 + rest.len()) as u32, &rest);
+        let (j, bin) = split_glb(&bytes).unwrap();
+        assert_eq!(&*j, json);
+        assert!(bin.is_none());
+        // Cut short: the declared length no longer fits.
+        let e = split_glb(&bytes[..bytes.len() - 5]).unwrap_err();
+        assert!(e.starts_with("GLB: "), "{e}");
+    }
+
+    #[test]
+    fn out_of_range_position_accessor_is_reported_before_the_validator_sees_it() {
+        let text = br#"{"asset":{"version":"2.0"},"meshes":[{"primitives":[{"attributes":{"POSITION":7}}]}]}"#;
+        let root: json::Root = json::deserialize::from_slice(text).unwrap();
+        let e = check_before_validation(&root).unwrap_err();
+        assert!(e.contains("accessor 7 out of range"), "{e}");
+    }
+}

@@ -1,0 +1,187 @@
+//! glTF meshes → [`Mesh`]es: one per glTF mesh, one [`Primitive`] per triangle primitive.
+
+use glam::{Vec2, Vec3};
+use gltf::mesh::Mode;
+
+use super::{accessor, Context};
+use crate::scene::{LoadError, Mesh, Primitive, Warnings};
+
+/// Converts every mesh of the document, in document order (so glTF mesh `i` is `Mesh` `i`).
+pub(super) fn meshes(cx: &Context<'_>, warnings: &mut Warnings) -> Result<Vec<Mesh>, LoadError> {
+    cx.document
+        .meshes()
+        .map(|mesh| convert_mesh(cx, &mesh, warnings))
+        .collect()
+}
+
+fn convert_mesh(
+    cx: &Context<'_>,
+    mesh: &gltf::Mesh<'_>,
+    warnings: &mut Warnings,
+) -> Result<Mesh, LoadError> {
+    let name = mesh
+        .name()
+        .map_or_else(|| format!("mesh {}", mesh.index()), str::to_string);
+    let mut primitives = Vec::new();
+    for prim in mesh.primitives() {
+        let Some(kind) = TriangleMode::of(prim.mode()) else {
+            warnings.skipped_non_triangle_primitives += 1;
+            continue;
+        };
+        if prim.morph_targets().len() > 0 {
+            warnings.messages.push(format!(
+                "mesh '{name}' primitive {}: morph targets ignored (base shape used)",
+                prim.index()
+            ));
+        }
+        let where_ = format!("mesh '{name}' primitive {}", prim.index());
+        primitives.push(convert_primitive(cx, &prim, kind, &where_, warnings)?);
+    }
+    Ok(Mesh { name, primitives })
+}
+
+fn convert_primitive(
+    cx: &Context<'_>,
+    prim: &gltf::Primitive<'_>,
+    kind: TriangleMode,
+    where_: &str,
+    warnings: &mut Warnings,
+) -> Result<Primitive, LoadError> {
+    let bad = |e: String| LoadError::invalid(cx.path, format!("{where_}: {e}"));
+    let positions_accessor = prim
+        .get(&gltf::Semantic::Positions)
+        .ok_or_else(|| bad("no POSITION attribute".into()))?;
+    let positions: Vec<Vec3> = accessor::read_floats::<3>(&positions_accessor, cx.buffers)
+        .map_err(bad)?
+        .into_iter()
+        .map(Vec3::from)
+        .collect();
+    let n = positions.len();
+    let normals: Vec<Vec3> = match prim.get(&gltf::Semantic::Normals) {
+        Some(a) => accessor::read_floats::<3>(&a, cx.buffers)
+            .map_err(bad)?
+            .into_iter()
+            .map(Vec3::from)
+            .collect(),
+        None => Vec::new(), // validate::clean generates them
+    };
+    let uvs: Vec<Vec2> = match prim.get(&gltf::Semantic::TexCoords(0)) {
+        Some(a) => accessor::read_floats::<2>(&a, cx.buffers)
+            .map_err(bad)?
+            .into_iter()
+            .map(Vec2::from)
+            .collect(),
+        None => Vec::new(),
+    };
+    for (what, len) in [("NORMAL", normals.len()), ("TEXCOORD_0", uvs.len())] {
+        if len != 0 && len != n {
+            return Err(bad(format!("{len} {what} values for {n} positions")));
+        }
+    }
+    let indices: Vec<u32> = match prim.indices() {
+        Some(a) => accessor::read_indices(&a, cx.buffers).map_err(bad)?,
+        None => {
+            let n =
+                u32::try_from(n).map_err(|_| bad(format!("{n} vertices exceed 32-bit indices")))?;
+            (0..n).collect()
+        }
+    };
+    if kind == TriangleMode::List && indices.len() % 3 != 0 {
+        warnings.messages.push(format!(
+            "{where_}: {} indices is not a multiple of 3; the last {} ignored",
+            indices.len(),
+            indices.len() % 3
+        ));
+    }
+    Ok(Primitive {
+        positions,
+        normals,
+        uvs,
+        triangles: triangulate(kind, &indices),
+        material: prim.material().index(),
+    })
+}
+
+/// The primitive modes that describe triangles.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum TriangleMode {
+    List,
+    Strip,
+    Fan,
+}
+
+impl TriangleMode {
+    /// `None` for points and lines, which a ray tracer cannot hit.
+    fn of(mode: Mode) -> Option<TriangleMode> {
+        match mode {
+            Mode::Triangles => Some(TriangleMode::List),
+            Mode::TriangleStrip => Some(TriangleMode::Strip),
+            Mode::TriangleFan => Some(TriangleMode::Fan),
+            Mode::Points | Mode::Lines | Mode::LineLoop | Mode::LineStrip => None,
+        }
+    }
+}
+
+/// Expands an index sequence to triangles, keeping the winding glTF specifies
+/// (§3.7.2.1 "Topology types"): strip triangle `i` is `(p_i, p_{i+1+i%2}, p_{i+2-i%2})`, fan
+/// triangle `i` is `(p_{i+1}, p_{i+2}, p_0)`. Degenerate ones (repeated indices, used to join
+/// strips) are left for `validate::clean` to drop and count.
+pub(super) fn triangulate(mode: TriangleMode, idx: &[u32]) -> Vec<[u32; 3]> {
+    match mode {
+        TriangleMode::List => idx.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect(),
+        TriangleMode::Strip => (0..idx.len().saturating_sub(2))
+            .map(|i| {
+                let odd = i % 2;
+                [idx[i], idx[i + 1 + odd], idx[i + 2 - odd]]
+            })
+            .collect(),
+        TriangleMode::Fan => (0..idx.len().saturating_sub(2))
+            .map(|i| [idx[i + 1], idx[i + 2], idx[0]])
+            .collect(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn list_ignores_a_trailing_partial_triangle() {
+        assert_eq!(
+            triangulate(TriangleMode::List, &[0, 1, 2, 3, 4]),
+            vec![[0, 1, 2]]
+        );
+    }
+
+    #[test]
+    fn strip_alternates_to_keep_the_winding() {
+        // A quad 0-1-2-3 as a strip: both triangles counter-clockwise like the first.
+        assert_eq!(
+            triangulate(TriangleMode::Strip, &[0, 1, 2, 3, 4]),
+            vec![[0, 1, 2], [1, 3, 2], [2, 3, 4]]
+        );
+        assert!(triangulate(TriangleMode::Strip, &[0, 1]).is_empty());
+    }
+
+    #[test]
+    fn fan_pivots_on_the_first_vertex() {
+        assert_eq!(
+            triangulate(TriangleMode::Fan, &[7, 1, 2, 3]),
+            vec![[1, 2, 7], [2, 3, 7]]
+        );
+        assert!(triangulate(TriangleMode::Fan, &[]).is_empty());
+    }
+
+    #[test]
+    fn strip_and_fan_windings_agree_with_the_list_for_a_planar_quad() {
+        // Quad in the XY plane, counter-clockwise seen from +Z.
+        let p = [Vec3::ZERO, Vec3::X, Vec3::new(1.0, 1.0, 0.0), Vec3::Y];
+        let normal = |t: [u32; 3]| {
+            let [a, b, c] = t.map(|i| p[i as usize]);
+            (b - a).cross(c - a).z
+        };
+        let strip = triangulate(TriangleMode::Strip, &[0, 1, 3, 2]);
+        let fan = triangulate(TriangleMode::Fan, &[0, 1, 2, 3]);
+        assert!(strip.iter().chain(&fan).all(|&t| normal(t) > 0.0));
+    }
+}

@@ -1,0 +1,272 @@
+//! glTF materials → [`Material`] (PBR parameters kept, Phong fields filled for display), and the
+//! base-colour and emissive textures they use, decoded to RGBA8.
+//!
+//! `KHR_texture_transform` offsets/rotations are not applied here: the loader keeps only the
+//! texture index, and the renderer's texture-lookup issue owns the UV transform.
+
+use std::collections::HashMap;
+
+use glam::{Vec3, Vec4};
+
+use super::uri::{self, UriError};
+use super::{accessor, document, Context};
+use crate::scene::{AlphaMode, LoadError, Material, PbrMaterial, Texture, Warnings};
+
+/// Converts every material in document order (glTF material `i` is `Material` `i`), decoding the
+/// images their base-colour and emissive slots use into `textures`.
+pub(super) fn materials(
+    cx: &Context<'_>,
+    textures: &mut Vec<Texture>,
+    warnings: &mut Warnings,
+) -> Result<Vec<Material>, LoadError> {
+    let mut loader = TextureLoader {
+        cx,
+        textures,
+        by_image: HashMap::new(),
+    };
+    cx.document
+        .materials()
+        .map(|m| convert(&mut loader, &m, warnings))
+        .collect()
+}
+
+fn convert(
+    loader: &mut TextureLoader<'_, '_>,
+    m: &gltf::Material<'_>,
+    warnings: &mut Warnings,
+) -> Result<Material, LoadError> {
+    let name = m.name().map_or_else(
+        || format!("material {}", m.index().unwrap_or(0)),
+        str::to_string,
+    );
+    let mr = m.pbr_metallic_roughness();
+    let base_color_texture = mr
+        .base_color_texture()
+        .map(|info| loader.texture(&name, "baseColorTexture", &info, warnings))
+        .transpose()?;
+    let emissive_texture = m
+        .emissive_texture()
+        .map(|info| loader.texture(&name, "emissiveTexture", &info, warnings))
+        .transpose()?;
+    let volume = m.volume();
+    let specular = m.specular();
+    let pbr = PbrMaterial {
+        base_color: Vec4::from(mr.base_color_factor()),
+        base_color_texture,
+        metallic: mr.metallic_factor(),
+        roughness: mr.roughness_factor(),
+        emissive: Vec3::from(m.emissive_factor()),
+        emissive_texture,
+        emissive_strength: m.emissive_strength().unwrap_or(1.0),
+        transmission: m.transmission().map_or(0.0, |t| t.transmission_factor()),
+        ior: m.ior().unwrap_or(1.5),
+        thickness: volume.as_ref().map_or(0.0, |v| v.thickness_factor()),
+        // The extension's default distance is +infinity, i.e. no attenuation.
+        attenuation_distance: volume
+            .as_ref()
+            .map(|v| v.attenuation_distance())
+            .filter(|d| d.is_finite()),
+        attenuation_color: volume
+            .as_ref()
+            .map_or(Vec3::ONE, |v| Vec3::from(v.attenuation_color())),
+        specular_factor: specular.as_ref().map_or(1.0, |s| s.specular_factor()),
+        specular_color: specular
+            .as_ref()
+            .map_or(Vec3::ONE, |s| Vec3::from(s.specular_color_factor())),
+        alpha_mode: match m.alpha_mode() {
+            gltf::material::AlphaMode::Opaque => AlphaMode::Opaque,
+            gltf::material::AlphaMode::Mask => AlphaMode::Mask,
+            gltf::material::AlphaMode::Blend => AlphaMode::Blend,
+        },
+        alpha_cutoff: m.alpha_cutoff().unwrap_or(0.5),
+        double_sided: m.double_sided(),
+    };
+    Ok(phong_from_pbr(name, pbr))
+}
+
+/// Fills the Phong/MTL fields from the PBR parameters with a display mapping; the renderer does
+/// the proper one. Metals have no diffuse part and a coloured specular one; dielectrics reflect
+/// about 4 % (F0 at η = 1.5), scaled by `KHR_materials_specular`; the exponent follows the
+/// Beckmann–Phong correspondence `n = 2/α² − 2` with `α = roughness²`.
+pub(super) fn phong_from_pbr(name: String, pbr: PbrMaterial) -> Material {
+    let base = pbr.base_color.truncate();
+    let metallic = pbr.metallic.clamp(0.0, 1.0);
+    let dielectric_f0 = 0.04 * pbr.specular_factor * pbr.specular_color;
+    let alpha = pbr.roughness.clamp(0.0, 1.0).powi(2);
+    let shininess = if alpha > 0.0 {
+        (2.0 / (alpha * alpha) - 2.0).clamp(1.0, 10_000.0)
+    } else {
+        10_000.0
+    };
+    Material {
+        name,
+        ambient: Vec3::ZERO,
+        diffuse: base * (1.0 - metallic),
+        specular: dielectric_f0.lerp(base, metallic),
+        shininess,
+        ior: pbr.ior,
+        // In OPAQUE mode glTF ignores alpha, so the surface is fully opaque whatever it says.
+        dissolve: match pbr.alpha_mode {
+            AlphaMode::Opaque => 1.0,
+            AlphaMode::Mask | AlphaMode::Blend => pbr.base_color.w,
+        },
+        transmission_filter: base * pbr.transmission,
+        emission: pbr.emissive * pbr.emissive_strength,
+        illum: None,
+        diffuse_texture: pbr.base_color_texture,
+        pbr: Some(pbr),
+    }
+}
+
+/// Decodes each image once, however many textures and materials use it.
+struct TextureLoader<'c, 't> {
+    cx: &'c Context<'c>,
+    textures: &'t mut Vec<Texture>,
+    /// glTF image index → index into `textures`.
+    by_image: HashMap<usize, usize>,
+}
+
+impl TextureLoader<'_, '_> {
+    fn texture(
+        &mut self,
+        material: &str,
+        slot: &str,
+        info: &gltf::texture::Info<'_>,
+        warnings: &mut Warnings,
+    ) -> Result<usize, LoadError> {
+        if info.tex_coord() != 0 {
+            warnings.messages.push(format!(
+                "material '{material}' {slot} uses TEXCOORD_{}; only TEXCOORD_0 is loaded",
+                info.tex_coord()
+            ));
+        }
+        let image = info.texture().source().index();
+        if let Some(&t) = self.by_image.get(&image) {
+            return Ok(t);
+        }
+        let texture = decode_image(self.cx, image)?;
+        self.textures.push(texture);
+        let t = self.textures.len() - 1;
+        self.by_image.insert(image, t);
+        Ok(t)
+    }
+}
+
+/// Reads and decodes image `index` (from a buffer view, a data URI or a file).
+fn decode_image(cx: &Context<'_>, index: usize) -> Result<Texture, LoadError> {
+    let json = cx
+        .document
+        .as_json()
+        .images
+        .get(index)
+        .ok_or_else(|| LoadError::invalid(cx.path, format!("image {index} does not exist")))?;
+    let name = image_name(index, json);
+    let texture_error = |message: String| LoadError::Texture {
+        path: cx.path.to_path_buf(),
+        texture: name.clone(),
+        message,
+    };
+    let bytes = match (&json.buffer_view, &json.uri) {
+        (Some(view), _) => {
+            let view = cx.document.views().nth(view.value()).ok_or_else(|| {
+                texture_error(format!("buffer view {} does not exist", view.value()))
+            })?;
+            accessor::view_slice(&view, cx.buffers)
+                .map_err(|e| LoadError::invalid(cx.path, format!("image {index}: {e}")))?
+                .to_vec()
+        }
+        (None, Some(u)) => uri::read(document::base_folder(cx.path), u).map_err(|e| match e {
+            UriError::Unsafe(why) => LoadError::invalid(
+                cx.path,
+                format!("image {index} uri '{}': {why}", document::short(u)),
+            ),
+            UriError::Malformed(why) => texture_error(why),
+            UriError::Unreadable(io) => LoadError::MissingReference {
+                path: cx.path.to_path_buf(),
+                referenced: u.clone(),
+                message: io.to_string(),
+            },
+        })?,
+        (None, None) => return Err(texture_error("neither a uri nor a bufferView".into())),
+    };
+    let rgba = image::load_from_memory(&bytes)
+        .map_err(|e| texture_error(format!("not a decodable PNG/JPEG image: {e}")))?
+        .to_rgba8();
+    Ok(Texture {
+        name,
+        width: rgba.width(),
+        height: rgba.height(),
+        rgba8: rgba.into_raw(),
+    })
+}
+
+/// A name for messages and for [`Texture::name`]: the file it came from, else its glTF name,
+/// else its index.
+fn image_name(index: usize, json: &gltf::json::Image) -> String {
+    match (&json.uri, &json.name) {
+        (Some(u), _) if !uri::is_data_uri(u) => document::short(u),
+        (_, Some(n)) => n.clone(),
+        _ => format!("image #{index}"),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn approx(a: Vec3, b: Vec3) -> bool {
+        (a - b).abs().max_element() < 1e-6
+    }
+
+    #[test]
+    fn dielectric_keeps_its_colour_as_diffuse_and_reflects_four_percent() {
+        let pbr = PbrMaterial {
+            base_color: Vec4::new(0.8, 0.2, 0.1, 0.5),
+            metallic: 0.0,
+            roughness: 1.0,
+            ..Default::default()
+        };
+        let m = phong_from_pbr("d".into(), pbr);
+        assert!(approx(m.diffuse, Vec3::new(0.8, 0.2, 0.1)));
+        assert!(approx(m.specular, Vec3::splat(0.04)));
+        assert_eq!(m.shininess, 1.0); // 2/1 - 2 = 0, clamped up
+        assert_eq!(m.dissolve, 1.0); // opaque ignores alpha
+        assert_eq!(m.ior, 1.5);
+    }
+
+    #[test]
+    fn metal_has_no_diffuse_and_a_coloured_specular() {
+        let pbr = PbrMaterial {
+            base_color: Vec4::new(1.0, 0.8, 0.3, 1.0),
+            metallic: 1.0,
+            roughness: 0.5,
+            alpha_mode: AlphaMode::Blend,
+            ..Default::default()
+        };
+        let m = phong_from_pbr("m".into(), pbr);
+        assert!(approx(m.diffuse, Vec3::ZERO));
+        assert!(approx(m.specular, Vec3::new(1.0, 0.8, 0.3)));
+        assert!((m.shininess - 30.0).abs() < 1e-3); // 2/0.5^4 - 2
+        assert_eq!(m.dissolve, 1.0);
+    }
+
+    #[test]
+    fn mirror_smooth_surface_and_emission_strength() {
+        let pbr = PbrMaterial {
+            roughness: 0.0,
+            emissive: Vec3::new(1.0, 0.5, 0.0),
+            emissive_strength: 4.0,
+            specular_factor: 0.5,
+            specular_color: Vec3::new(1.0, 0.0, 1.0),
+            metallic: 0.0,
+            base_color: Vec4::new(1.0, 1.0, 1.0, 0.25),
+            alpha_mode: AlphaMode::Mask,
+            ..Default::default()
+        };
+        let m = phong_from_pbr("e".into(), pbr);
+        assert_eq!(m.shininess, 10_000.0);
+        assert!(approx(m.emission, Vec3::new(4.0, 2.0, 0.0)));
+        assert!(approx(m.specular, Vec3::new(0.02, 0.0, 0.02)));
+        assert_eq!(m.dissolve, 0.25);
+    }
+}

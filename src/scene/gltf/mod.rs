@@ -1,0 +1,58 @@
+//! glTF 2.0 loader: `.gltf` (external or embedded buffers) and `.glb`.
+//!
+//! What it produces, in glTF terms:
+//! - one [`Mesh`](crate::scene::Mesh) per glTF mesh and one
+//!   [`Primitive`](crate::scene::Primitive) per triangle primitive (strips and fans expanded;
+//!   points and lines skipped and counted in
+//!   [`Warnings::skipped_non_triangle_primitives`](crate::scene::Warnings));
+//! - one [`Instance`](crate::scene::Instance) per node with a mesh (one per entry with
+//!   `EXT_mesh_gpu_instancing`), sharing the mesh rather than copying it;
+//! - materials in document order with their PBR parameters, and the base-colour/emissive images
+//!   decoded;
+//! - cameras and `KHR_lights_punctual` lights with world transforms, in depth-first traversal
+//!   order of the scene's nodes: pre-order, children in file order, starting from the default
+//!   scene (else the first scene, else every parentless node).
+//!
+//! Files are untrusted: every offset, length, stride and index is checked, URIs may not leave the
+//! scene's folder, and malformed data gives a [`LoadError`] naming the file, never a panic.
+//! Index ranges, NaNs and normals are checked afterwards by `validate::clean`.
+
+mod accessor;
+mod document;
+mod geometry;
+mod materials;
+mod nodes;
+mod uri;
+
+use std::path::Path;
+
+use super::{LoadError, Scene};
+
+/// What the conversion steps share: the file (for messages and URIs), the document, its buffers.
+struct Context<'a> {
+    path: &'a Path,
+    document: &'a gltf::Document,
+    buffers: &'a [Vec<u8>],
+}
+
+/// Loads a `.gltf` or `.glb` file (format chosen by its magic bytes, not its extension).
+///
+/// Errors: [`LoadError::Io`] when the file cannot be read; [`LoadError::Gltf`] for malformed JSON,
+/// GLB or glTF structure; [`LoadError::MissingReference`] when a buffer or texture file is missing
+/// or unreadable; [`LoadError::Invalid`] for a URI that is absolute or leaves the scene's folder,
+/// buffers shorter than declared, out-of-range accessors or node cycles;
+/// [`LoadError::Texture`] for an image that does not decode.
+pub fn load(path: &Path) -> Result<Scene, LoadError> {
+    let parsed = document::open(path)?;
+    let buffers = document::load_buffers(path, &parsed.document, parsed.blob)?;
+    let cx = Context {
+        path,
+        document: &parsed.document,
+        buffers: &buffers,
+    };
+    let mut scene = Scene::default();
+    scene.meshes = geometry::meshes(&cx, &mut scene.warnings)?;
+    scene.materials = materials::materials(&cx, &mut scene.textures, &mut scene.warnings)?;
+    nodes::place(&cx, &mut scene)?;
+    Ok(scene)
+}

@@ -1,0 +1,229 @@
+//! The scene: everything the loaders read from files, in one format-independent description.
+//!
+//! Data flows one way: files → [`Scene`] → acceleration structure → renderer → film → files.
+//! This module knows nothing of Embree or of rendering; the loaders ([`obj`], [`gltf`]) fill it,
+//! [`Scene::validate`] checks it, and later stages only read it.
+
+pub mod bounds;
+pub mod builtin;
+pub mod camera;
+pub mod error;
+pub mod gltf;
+pub mod material;
+pub mod obj;
+pub mod validate;
+
+use std::path::Path;
+
+use glam::{Mat4, Vec2, Vec3};
+
+pub use bounds::Bounds;
+pub use camera::{Camera, Projection};
+pub use error::LoadError;
+pub use material::{AlphaMode, Material, PbrMaterial, Texture};
+
+/// One triangle set with one material: a glTF mesh primitive or one OBJ model/material group.
+/// Geometry is in the mesh's object space; [`Instance`]s place it in the world.
+#[derive(Debug, Clone, Default)]
+pub struct Primitive {
+    /// Vertex positions, object space.
+    pub positions: Vec<Vec3>,
+    /// Per-vertex shading normals, unit length, same length as `positions` (generated when the
+    /// file has none).
+    pub normals: Vec<Vec3>,
+    /// Per-vertex texture coordinates (TEXCOORD_0 / `vt`); empty when the file has none.
+    pub uvs: Vec<Vec2>,
+    /// Triangles as indices into the vertex arrays, counter-clockwise seen from the front.
+    pub triangles: Vec<[u32; 3]>,
+    /// Index into [`Scene::materials`]; `None` uses the default material.
+    pub material: Option<usize>,
+}
+
+/// A named group of primitives that is placed in the world by one or more instances.
+#[derive(Debug, Clone, Default)]
+pub struct Mesh {
+    /// The mesh's name in the file (or a generated one).
+    pub name: String,
+    /// Its triangle sets, one per material.
+    pub primitives: Vec<Primitive>,
+}
+
+impl Mesh {
+    /// Number of triangles over all primitives.
+    pub fn triangle_count(&self) -> usize {
+        self.primitives.iter().map(|p| p.triangles.len()).sum()
+    }
+}
+
+/// A placement of a mesh in the world.
+#[derive(Debug, Clone)]
+pub struct Instance {
+    /// Index into [`Scene::meshes`].
+    pub mesh: usize,
+    /// Object-to-world transform (node transforms accumulated, instancing applied).
+    pub transform: Mat4,
+    /// The node's name, where it has one.
+    pub name: String,
+}
+
+/// How a punctual light emits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum LightKind {
+    /// Emits in all directions from `position`.
+    Point { position: Vec3 },
+    /// A light at infinity shining along `direction` (unit, world space, from the light).
+    Directional { direction: Vec3 },
+    /// A cone from `position` along `direction`; angles in radians from the axis.
+    Spot {
+        position: Vec3,
+        direction: Vec3,
+        inner_cone: f32,
+        outer_cone: f32,
+    },
+}
+
+/// A light source: glTF `KHR_lights_punctual`, or one given on the command line.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Light {
+    /// The light's name (may be empty).
+    pub name: String,
+    /// Geometry of the emission.
+    pub kind: LightKind,
+    /// Linear RGB colour, multiplied by `intensity` to give Il.
+    pub color: Vec3,
+    /// glTF intensity (candela for point/spot, lux for directional); 1 for lights from the CLI.
+    pub intensity: f32,
+    /// glTF `range`: beyond it the light contributes nothing. `None` means unlimited.
+    pub range: Option<f32>,
+}
+
+/// What a loader skipped or repaired, counted so that users can see it (never silent).
+#[derive(Debug, Clone, Default, PartialEq, Eq, serde::Serialize)]
+pub struct Warnings {
+    /// Primitives that are not triangles (points, lines), skipped.
+    pub skipped_non_triangle_primitives: usize,
+    /// Zero-area triangles (or ones with a NaN/Inf-free but collinear shape), dropped.
+    pub degenerate_triangles: usize,
+    /// Vertex normals that were zero-length or not finite and were regenerated.
+    pub repaired_normals: usize,
+    /// Free-form messages (missing .mtl, unknown extension, ...).
+    pub messages: Vec<String>,
+}
+
+impl Warnings {
+    /// True when nothing was skipped or repaired.
+    pub fn is_empty(&self) -> bool {
+        self.skipped_non_triangle_primitives == 0
+            && self.degenerate_triangles == 0
+            && self.repaired_normals == 0
+            && self.messages.is_empty()
+    }
+}
+
+/// A loaded scene.
+#[derive(Debug, Clone, Default)]
+pub struct Scene {
+    /// Unique geometry.
+    pub meshes: Vec<Mesh>,
+    /// Placements of meshes in the world; a mesh may be placed many times.
+    pub instances: Vec<Instance>,
+    /// Materials referenced by [`Primitive::material`].
+    pub materials: Vec<Material>,
+    /// Decoded textures referenced by materials.
+    pub textures: Vec<Texture>,
+    /// Punctual lights.
+    pub lights: Vec<Light>,
+    /// Cameras defined by the file, with world transforms.
+    pub cameras: Vec<Camera>,
+    /// What the loader skipped or repaired.
+    pub warnings: Warnings,
+}
+
+impl Scene {
+    /// Loads a scene, choosing the loader by file extension (`.obj`, `.gltf`, `.glb`).
+    pub fn load(path: &Path) -> Result<Scene, LoadError> {
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(|e| e.to_ascii_lowercase());
+        if path.is_dir() {
+            return Err(LoadError::NotAFile(path.to_path_buf()));
+        }
+        let mut scene = match ext.as_deref() {
+            Some("obj") => obj::load(path)?,
+            Some("gltf") | Some("glb") => gltf::load(path)?,
+            _ => return Err(LoadError::UnknownFormat(path.to_path_buf())),
+        };
+        validate::clean(&mut scene, path)?;
+        Ok(scene)
+    }
+
+    /// Triangles as rendered: every instance's mesh counted once per instance.
+    pub fn rendered_triangle_count(&self) -> usize {
+        self.instances
+            .iter()
+            .map(|i| self.meshes.get(i.mesh).map_or(0, Mesh::triangle_count))
+            .sum()
+    }
+
+    /// Triangles stored once per unique mesh.
+    pub fn unique_triangle_count(&self) -> usize {
+        self.meshes.iter().map(Mesh::triangle_count).sum()
+    }
+
+    /// World-space bounds over every instance.
+    pub fn bounds(&self) -> Bounds {
+        let mut b = Bounds::empty();
+        for inst in &self.instances {
+            let Some(mesh) = self.meshes.get(inst.mesh) else {
+                continue;
+            };
+            for prim in &mesh.primitives {
+                for p in &prim.positions {
+                    b.grow(inst.transform.transform_point3(*p));
+                }
+            }
+        }
+        b
+    }
+
+    /// How many instances place each mesh (index = mesh).
+    pub fn instance_counts(&self) -> Vec<usize> {
+        let mut counts = vec![0; self.meshes.len()];
+        for inst in &self.instances {
+            if let Some(c) = counts.get_mut(inst.mesh) {
+                *c += 1;
+            }
+        }
+        counts
+    }
+
+    /// The material of a primitive, or the default one.
+    pub fn material_of(&self, prim: &Primitive) -> &Material {
+        prim.material
+            .and_then(|m| self.materials.get(m))
+            .unwrap_or(&material::DEFAULT_MATERIAL)
+    }
+}
+
+/// Smooth per-vertex normals: area-weighted sum of the face normals around each vertex.
+/// Vertices no face touches (or whose faces cancel) get +Z rather than NaN.
+pub fn generate_normals(positions: &[Vec3], triangles: &[[u32; 3]]) -> Vec<Vec3> {
+    let mut normals = vec![Vec3::ZERO; positions.len()];
+    for t in triangles {
+        let [a, b, c] = t.map(|i| i as usize);
+        let (Some(pa), Some(pb), Some(pc)) = (positions.get(a), positions.get(b), positions.get(c))
+        else {
+            continue;
+        };
+        // Unnormalised cross product: its length is twice the area, so the sum is area-weighted.
+        let n = (*pb - *pa).cross(*pc - *pa);
+        normals[a] += n;
+        normals[b] += n;
+        normals[c] += n;
+    }
+    normals
+        .into_iter()
+        .map(|n| n.try_normalize().unwrap_or(Vec3::Z))
+        .collect()
+}

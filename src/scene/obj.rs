@@ -1,0 +1,336 @@
+//! OBJ + MTL loader (tobj).
+//!
+//! Faces are triangulated (fans), vertices are re-indexed so positions, normals and texture
+//! coordinates share one index, and each tobj model (an object or group, split at every
+//! `usemtl`) becomes one [`Primitive`]. All models together form one mesh placed once at the
+//! identity: OBJ has no hierarchy or instancing. MTL's Phong/Whitted fields are kept verbatim;
+//! a missing `.mtl` is a warning (the default material is used), a missing `map_Kd` texture is
+//! an error.
+
+use std::collections::HashMap;
+use std::io::{BufReader, Cursor};
+use std::path::{Path, PathBuf};
+
+use glam::{Mat4, Vec2, Vec3};
+
+use super::material::{Material, Texture};
+use super::{Instance, LoadError, Mesh, Primitive, Scene};
+
+/// Loads an `.obj` file with the material libraries and textures it names.
+pub fn load(path: &Path) -> Result<Scene, LoadError> {
+    let bytes = std::fs::read(path).map_err(|source| LoadError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    load_with(path, &bytes, |name| std::fs::read(dir.join(name)))
+}
+
+/// Loads OBJ text `bytes`; `read` fetches the files it references (material libraries,
+/// textures) by their name relative to the OBJ. `path` names the scene in messages. This is
+/// how the built-in scene loads from memory.
+pub fn load_with(
+    path: &Path,
+    bytes: &[u8],
+    read: impl Fn(&Path) -> std::io::Result<Vec<u8>>,
+) -> Result<Scene, LoadError> {
+    // tobj takes an `Fn` loader, so the missing libraries are collected through a RefCell.
+    let missing_mtl: std::cell::RefCell<Vec<String>> = Default::default();
+    let options = tobj::LoadOptions {
+        triangulate: true,
+        single_index: true,
+        ignore_points: true,
+        ignore_lines: true,
+        ..Default::default()
+    };
+    let (models, materials) =
+        tobj::load_obj_buf(&mut Cursor::new(bytes), &options, |mtl| match read(mtl) {
+            Ok(data) => tobj::load_mtl_buf(&mut BufReader::new(Cursor::new(data))),
+            Err(e) => {
+                missing_mtl
+                    .borrow_mut()
+                    .push(format!("material library {}: {e}", mtl.display()));
+                Err(tobj::LoadError::OpenFileFailed)
+            }
+        })
+        .map_err(|e| LoadError::Obj {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+
+    let mut scene = Scene::default();
+    for m in missing_mtl.into_inner() {
+        scene.warnings.messages.push(format!(
+            "{}: {m}; using the default material",
+            path.display()
+        ));
+    }
+    let tobj_materials = match materials {
+        Ok(m) => m,
+        Err(tobj::LoadError::OpenFileFailed) => Vec::new(),
+        Err(e) => {
+            return Err(LoadError::Obj {
+                path: path.to_path_buf(),
+                message: format!("material library: {e}"),
+            })
+        }
+    };
+    let mut textures = TextureCache::default();
+    for m in &tobj_materials {
+        let mut mat = convert_material(m, path)?;
+        if let Some(tex) = &m.diffuse_texture {
+            mat.diffuse_texture = Some(textures.load(&read, tex, path, &mut scene.textures)?);
+        }
+        scene.materials.push(mat);
+    }
+
+    warn_unknown_materials(bytes, &scene.materials, path, &mut scene.warnings.messages);
+    let mut mesh = Mesh {
+        name: path
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default(),
+        primitives: Vec::new(),
+    };
+    for model in &models {
+        if let Some(prim) = convert_model(model, scene.materials.len()) {
+            mesh.primitives.push(prim);
+        }
+    }
+    scene.meshes.push(mesh);
+    scene.instances.push(Instance {
+        mesh: 0,
+        transform: Mat4::IDENTITY,
+        name: String::new(),
+    });
+    Ok(scene)
+}
+
+/// tobj silently gives faces after `usemtl NAME` no material when NAME is not in any library;
+/// say so, since the default material then shows up in the render.
+fn warn_unknown_materials(
+    bytes: &[u8],
+    materials: &[Material],
+    path: &Path,
+    out: &mut Vec<String>,
+) {
+    let text = String::from_utf8_lossy(bytes);
+    let mut reported: Vec<&str> = Vec::new();
+    for line in text.lines() {
+        let Some(name) = line.trim_start().strip_prefix("usemtl") else {
+            continue;
+        };
+        let name = name.trim();
+        if name.is_empty() || reported.contains(&name) || materials.iter().any(|m| m.name == name) {
+            continue;
+        }
+        reported.push(name);
+        out.push(format!(
+            "{}: usemtl {name}: no material of that name in the material libraries; using the default material",
+            path.display()
+        ));
+    }
+}
+
+fn convert_model(model: &tobj::Model, material_count: usize) -> Option<Primitive> {
+    let m = &model.mesh;
+    if m.indices.is_empty() {
+        return None;
+    }
+    let positions: Vec<Vec3> = m
+        .positions
+        .chunks_exact(3)
+        .map(|c| Vec3::new(c[0], c[1], c[2]))
+        .collect();
+    let normals: Vec<Vec3> = if m.normals.len() == m.positions.len() {
+        m.normals
+            .chunks_exact(3)
+            .map(|c| Vec3::new(c[0], c[1], c[2]))
+            .collect()
+    } else {
+        Vec::new()
+    };
+    // OBJ's v axis points up from the image's bottom row; textures are stored top row first.
+    let uvs: Vec<Vec2> = if m.texcoords.len() / 2 == positions.len() {
+        m.texcoords
+            .chunks_exact(2)
+            .map(|c| Vec2::new(c[0], 1.0 - c[1]))
+            .collect()
+    } else {
+        Vec::new()
+    };
+    let triangles = m
+        .indices
+        .chunks_exact(3)
+        .map(|c| [c[0], c[1], c[2]])
+        .collect();
+    Some(Primitive {
+        positions,
+        normals,
+        uvs,
+        triangles,
+        // An id past the material list would be a tobj bug; fall back to the default material.
+        material: m.material_id.filter(|&id| id < material_count),
+    })
+}
+
+fn parse_floats<const N: usize>(text: &str) -> Option<[f32; N]> {
+    let mut out = [0.0; N];
+    let mut it = text.split_whitespace();
+    for slot in out.iter_mut() {
+        *slot = it.next()?.parse().ok()?;
+    }
+    Some(out)
+}
+
+fn convert_material(m: &tobj::Material, path: &Path) -> Result<Material, LoadError> {
+    let v3 = |a: Option<[f32; 3]>, default: Vec3| a.map(Vec3::from_array).unwrap_or(default);
+    let extra = |key: &str| m.unknown_param.get(key).map(String::as_str);
+    // `d` is opacity; `Tr` its complement (some exporters write one, some the other).
+    let dissolve = match (m.dissolve, extra("Tr")) {
+        (Some(d), _) => d,
+        (None, Some(tr)) => 1.0 - parse_floats::<1>(tr).map_or(0.0, |[t]| t),
+        (None, None) => 1.0,
+    };
+    // `Tf r g b`, or a single value for all three channels.
+    let transmission_filter = match extra("Tf") {
+        Some(text) => parse_floats::<3>(text)
+            .map(Vec3::from_array)
+            .or_else(|| parse_floats::<1>(text).map(|[t]| Vec3::splat(t)))
+            .ok_or_else(|| {
+                LoadError::invalid(path, format!("material '{}': bad Tf '{text}'", m.name))
+            })?,
+        None => Vec3::ZERO,
+    };
+    let illum = m.illumination_model;
+    if let Some(i) = illum {
+        if i > 10 {
+            return Err(LoadError::invalid(
+                path,
+                format!("material '{}': illum {i} is not a model of 0–10", m.name),
+            ));
+        }
+    }
+    Ok(Material {
+        name: m.name.clone(),
+        ambient: v3(m.ambient, Vec3::ZERO),
+        diffuse: v3(m.diffuse, Vec3::splat(0.8)),
+        specular: v3(m.specular, Vec3::ZERO),
+        shininess: m.shininess.unwrap_or(1.0),
+        ior: m.optical_density.unwrap_or(1.0),
+        dissolve,
+        transmission_filter,
+        emission: v3(m.emissive, Vec3::ZERO),
+        illum,
+        diffuse_texture: None,
+        pbr: None,
+    })
+}
+
+/// Decodes each texture file once, however many materials name it.
+#[derive(Default)]
+struct TextureCache {
+    by_path: HashMap<PathBuf, usize>,
+}
+
+impl TextureCache {
+    fn load(
+        &mut self,
+        read: &impl Fn(&Path) -> std::io::Result<Vec<u8>>,
+        name: &str,
+        scene_path: &Path,
+        textures: &mut Vec<Texture>,
+    ) -> Result<usize, LoadError> {
+        // MTL texture statements may carry options (`-bm 1 file.png`); the file is the last word.
+        let file = name.split_whitespace().last().unwrap_or(name);
+        let full = PathBuf::from(file);
+        if let Some(&i) = self.by_path.get(&full) {
+            return Ok(i);
+        }
+        let bytes = read(&full).map_err(|e| LoadError::MissingReference {
+            path: scene_path.to_path_buf(),
+            referenced: file.to_string(),
+            message: e.to_string(),
+        })?;
+        let img = image::load_from_memory(&bytes).map_err(|e| LoadError::Texture {
+            path: scene_path.to_path_buf(),
+            texture: file.to_string(),
+            message: e.to_string(),
+        })?;
+        let rgba = img.to_rgba8();
+        textures.push(Texture {
+            name: file.to_string(),
+            width: rgba.width(),
+            height: rgba.height(),
+            rgba8: rgba.into_raw(),
+        });
+        self.by_path.insert(full, textures.len() - 1);
+        Ok(textures.len() - 1)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+
+    #[test]
+    fn quads_are_triangulated_and_materials_parsed() {
+        let dir = tempfile::tempdir().unwrap();
+        write(
+            dir.path(),
+            "m.mtl",
+            "newmtl glass\nKa 0.1 0.1 0.1\nKd 0.2 0.3 0.4\nKs 1 1 1\nNs 50\nNi 1.5\nTr 0.75\nTf 0.9 0.8 0.7\nKe 0 0 0\nillum 7\n",
+        );
+        let obj = write(
+            dir.path(),
+            "q.obj",
+            "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nusemtl glass\nf 1 2 3 4\n",
+        );
+        let s = load(&obj).unwrap();
+        assert_eq!(s.unique_triangle_count(), 2);
+        let m = &s.materials[0];
+        assert_eq!(m.diffuse, Vec3::new(0.2, 0.3, 0.4));
+        assert_eq!(m.shininess, 50.0);
+        assert_eq!(m.ior, 1.5);
+        assert!((m.dissolve - 0.25).abs() < 1e-6);
+        assert_eq!(m.transmission_filter, Vec3::new(0.9, 0.8, 0.7));
+        assert_eq!(m.illum, Some(7));
+        assert_eq!(s.meshes[0].primitives[0].material, Some(0));
+    }
+
+    #[test]
+    fn a_missing_mtl_is_a_warning() {
+        let dir = tempfile::tempdir().unwrap();
+        let obj = write(
+            dir.path(),
+            "t.obj",
+            "mtllib nowhere.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+        );
+        let s = load(&obj).unwrap();
+        assert_eq!(s.unique_triangle_count(), 1);
+        assert!(
+            s.warnings.messages[0].contains("nowhere.mtl"),
+            "{:?}",
+            s.warnings
+        );
+    }
+
+    #[test]
+    fn a_missing_texture_is_an_error_naming_it() {
+        let dir = tempfile::tempdir().unwrap();
+        write(dir.path(), "m.mtl", "newmtl a\nmap_Kd gone.png\n");
+        let obj = write(
+            dir.path(),
+            "t.obj",
+            "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+        );
+        let e = load(&obj).unwrap_err().to_string();
+        assert!(e.contains("gone.png") && e.contains("t.obj"), "{e}");
+    }
+}

@@ -1,0 +1,178 @@
+//! The checks every loaded scene passes before it reaches an acceleration structure.
+//!
+//! Loaders report what the file says; this pass guarantees what the later stages rely on:
+//! indices in range, finite positions and transforms, unit normals, no zero-area triangles,
+//! and at least one triangle. Errors name the file; skipped triangles and repaired normals are
+//! counted in [`Warnings`](super::Warnings).
+
+use std::path::Path;
+
+use super::{LoadError, Scene};
+
+/// Validates and repairs `scene` in place. `path` is only used in messages.
+pub fn clean(scene: &mut Scene, path: &Path) -> Result<(), LoadError> {
+    let material_count = scene.materials.len();
+    for mesh in &mut scene.meshes {
+        for (pi, prim) in mesh.primitives.iter_mut().enumerate() {
+            let where_ = format!("mesh '{}' primitive {}", mesh.name, pi);
+            let n = prim.positions.len();
+            if let Some(v) = prim.positions.iter().position(|p| !p.is_finite()) {
+                return Err(LoadError::invalid(
+                    path,
+                    format!(
+                        "{where_}: vertex {v} has a non-finite position {:?}",
+                        prim.positions[v]
+                    ),
+                ));
+            }
+            if let Some((t, tri)) = prim
+                .triangles
+                .iter()
+                .enumerate()
+                .find(|(_, t)| t.iter().any(|&i| i as usize >= n))
+            {
+                return Err(LoadError::invalid(
+                    path,
+                    format!(
+                        "{where_}: triangle {t} has index {tri:?} out of range (vertex count {n})"
+                    ),
+                ));
+            }
+            if let Some(m) = prim.material {
+                if m >= material_count {
+                    return Err(LoadError::invalid(
+                        path,
+                        format!("{where_}: material {m} out of range ({material_count} materials)"),
+                    ));
+                }
+            }
+            if !prim.uvs.is_empty() && prim.uvs.len() != n {
+                return Err(LoadError::invalid(
+                    path,
+                    format!(
+                        "{where_}: {} texture coordinates for {n} vertices",
+                        prim.uvs.len()
+                    ),
+                ));
+            }
+            if prim.uvs.iter().any(|uv| !uv.is_finite()) {
+                return Err(LoadError::invalid(
+                    path,
+                    format!("{where_}: non-finite texture coordinate"),
+                ));
+            }
+            // Zero-area triangles can never be hit meaningfully and give no normal: drop them.
+            let before = prim.triangles.len();
+            let positions = &prim.positions;
+            prim.triangles.retain(|t| {
+                let [a, b, c] = t.map(|i| positions[i as usize]);
+                let area2 = (b - a).cross(c - a).length_squared();
+                area2 > 0.0 && area2.is_finite()
+            });
+            scene.warnings.degenerate_triangles += before - prim.triangles.len();
+            // Shading normals: regenerate a missing set; repair single bad ones from the faces.
+            if prim.normals.len() != n {
+                prim.normals = super::generate_normals(&prim.positions, &prim.triangles);
+            } else {
+                let bad: Vec<usize> = (0..n)
+                    .filter(|&i| {
+                        let l = prim.normals[i].length_squared();
+                        !(l.is_finite() && l > 1e-20)
+                    })
+                    .collect();
+                if !bad.is_empty() {
+                    let generated = super::generate_normals(&prim.positions, &prim.triangles);
+                    for &i in &bad {
+                        prim.normals[i] = generated[i];
+                    }
+                    scene.warnings.repaired_normals += bad.len();
+                }
+                for nrm in &mut prim.normals {
+                    *nrm = nrm.normalize();
+                }
+            }
+        }
+        mesh.primitives.retain(|p| !p.triangles.is_empty());
+    }
+    let mesh_count = scene.meshes.len();
+    for inst in &scene.instances {
+        if inst.mesh >= mesh_count {
+            return Err(LoadError::invalid(
+                path,
+                format!(
+                    "instance '{}' refers to mesh {} of {mesh_count}",
+                    inst.name, inst.mesh
+                ),
+            ));
+        }
+        if !inst.transform.is_finite() {
+            return Err(LoadError::invalid(
+                path,
+                format!("node '{}' has a non-finite transform", inst.name),
+            ));
+        }
+    }
+    // An instance whose transform collapses space (zero scale) has no visible surface.
+    scene
+        .instances
+        .retain(|i| i.transform.determinant().abs() > 0.0);
+    if scene.rendered_triangle_count() == 0 {
+        return Err(LoadError::Empty(path.to_path_buf()));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::{Instance, Mesh, Primitive};
+    use glam::{Mat4, Vec3};
+
+    fn one_triangle(positions: Vec<Vec3>, tri: [u32; 3]) -> Scene {
+        Scene {
+            meshes: vec![Mesh {
+                name: "m".into(),
+                primitives: vec![Primitive {
+                    positions,
+                    triangles: vec![tri],
+                    ..Default::default()
+                }],
+            }],
+            instances: vec![Instance {
+                mesh: 0,
+                transform: Mat4::IDENTITY,
+                name: String::new(),
+            }],
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn out_of_range_index_is_an_error() {
+        let mut s = one_triangle(vec![Vec3::ZERO, Vec3::X, Vec3::Y], [0, 1, 3]);
+        let e = clean(&mut s, Path::new("f.obj")).unwrap_err().to_string();
+        assert!(e.contains("f.obj") && e.contains("out of range"), "{e}");
+    }
+
+    #[test]
+    fn nan_position_is_an_error() {
+        let mut s = one_triangle(vec![Vec3::ZERO, Vec3::X, Vec3::NAN], [0, 1, 2]);
+        let e = clean(&mut s, Path::new("f.obj")).unwrap_err().to_string();
+        assert!(e.contains("non-finite"), "{e}");
+    }
+
+    #[test]
+    fn zero_area_triangles_are_counted_and_an_empty_result_is_an_error() {
+        let mut s = one_triangle(vec![Vec3::ZERO, Vec3::X, Vec3::X * 2.0], [0, 1, 2]);
+        let e = clean(&mut s, Path::new("f.obj")).unwrap_err();
+        assert!(matches!(e, LoadError::Empty(_)));
+        assert_eq!(s.warnings.degenerate_triangles, 1);
+    }
+
+    #[test]
+    fn missing_normals_are_generated_facing_the_winding() {
+        let mut s = one_triangle(vec![Vec3::ZERO, Vec3::X, Vec3::Y], [0, 1, 2]);
+        clean(&mut s, Path::new("f.obj")).unwrap();
+        assert_eq!(s.meshes[0].primitives[0].normals, vec![Vec3::Z; 3]);
+    }
+}

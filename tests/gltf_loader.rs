@@ -1,0 +1,972 @@
+//! Integration tests of the glTF loader on the Khronos sample models in `scenes/gltf/` and on
+//! small hand-written files.
+//!
+//! Expected values are derived independently of the loader: from the `.gltf` JSON (accessor
+//! counts, accessor `min`/`max`, node matrices and TRS values, camera objects) read here with
+//! `serde_json`, and, where the check needs binary data, from the `.bin` read here directly.
+
+use std::fs;
+use std::path::{Path, PathBuf};
+
+use base64::Engine as _;
+use glam::{Mat4, Quat, Vec3, Vec4};
+use raytree::scene::{AlphaMode, Bounds, LightKind, LoadError, Projection, Scene};
+use serde_json::{json, Value};
+
+// ---------------------------------------------------------------------------------------------
+// Helpers: paths, JSON, independent expectations
+// ---------------------------------------------------------------------------------------------
+
+fn scene_path(rel: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenes/gltf")
+        .join(rel)
+}
+
+fn load(rel: &str) -> Scene {
+    let path = scene_path(rel);
+    Scene::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+fn read_json(rel: &str) -> Value {
+    let text = fs::read(scene_path(rel)).unwrap();
+    serde_json::from_slice(&text).unwrap()
+}
+
+/// The JSON chunk of a GLB: header (12 bytes), chunk length (4), chunk type (4), JSON.
+fn glb_json(rel: &str) -> Value {
+    let bytes = fs::read(scene_path(rel)).unwrap();
+    let len = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
+    assert_eq!(&bytes[16..20], b"JSON");
+    serde_json::from_slice(&bytes[20..20 + len]).unwrap()
+}
+
+fn floats(v: &Value) -> Vec<f32> {
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap() as f32)
+        .collect()
+}
+
+fn vec3(v: &Value) -> Vec3 {
+    Vec3::from_slice(&floats(v))
+}
+
+/// A node's local transform per the glTF specification: `matrix` (column-major) or T * R * S.
+fn local_matrix(node: &Value) -> Mat4 {
+    if let Some(m) = node.get("matrix") {
+        return Mat4::from_cols_slice(&floats(m));
+    }
+    let t = node.get("translation").map_or(Vec3::ZERO, vec3);
+    let r = node
+        .get("rotation")
+        .map_or(Quat::IDENTITY, |q| Quat::from_slice(&floats(q)));
+    let s = node.get("scale").map_or(Vec3::ONE, vec3);
+    Mat4::from_translation(t) * Mat4::from_quat(r) * Mat4::from_scale(s)
+}
+
+/// (mesh index, world transform) for every node with a mesh, depth first from the default
+/// scene, children in order. EXT_mesh_gpu_instancing is expanded by [`expected_gpu_instances`].
+fn mesh_nodes(gltf: &Value) -> Vec<(usize, Mat4, usize)> {
+    fn walk(gltf: &Value, node: usize, parent: Mat4, out: &mut Vec<(usize, Mat4, usize)>) {
+        let n = &gltf["nodes"][node];
+        let world = parent * local_matrix(n);
+        if let Some(mesh) = n.get("mesh") {
+            out.push((mesh.as_u64().unwrap() as usize, world, node));
+        }
+        for c in n
+            .get("children")
+            .and_then(Value::as_array)
+            .into_iter()
+            .flatten()
+        {
+            walk(gltf, c.as_u64().unwrap() as usize, world, out);
+        }
+    }
+    let scene = gltf.get("scene").and_then(Value::as_u64).unwrap_or(0) as usize;
+    let mut out = Vec::new();
+    for root in gltf["scenes"][scene]["nodes"].as_array().unwrap() {
+        walk(
+            gltf,
+            root.as_u64().unwrap() as usize,
+            Mat4::IDENTITY,
+            &mut out,
+        );
+    }
+    out
+}
+
+fn accessor(gltf: &Value, index: &Value) -> Value {
+    gltf["accessors"][index.as_u64().unwrap() as usize].clone()
+}
+
+/// Triangles of one mesh from accessor counts (mode 4 only, the mode these samples use).
+fn mesh_triangles(gltf: &Value, mesh: usize) -> usize {
+    gltf["meshes"][mesh]["primitives"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| {
+            assert_eq!(p.get("mode").and_then(Value::as_u64).unwrap_or(4), 4);
+            let counted = p
+                .get("indices")
+                .map(|i| accessor(gltf, i))
+                .unwrap_or_else(|| accessor(gltf, &p["attributes"]["POSITION"]));
+            counted["count"].as_u64().unwrap() as usize / 3
+        })
+        .sum()
+}
+
+/// World bounds of the transformed corners of each POSITION accessor's min/max box. Contains the
+/// true bounds; equals them when the mesh has vertices at its box corners (boxes, flat quads) or
+/// the transform is axis-aligned.
+fn corner_bounds(gltf: &Value, placements: &[(usize, Mat4)]) -> Bounds {
+    let mut b = Bounds::empty();
+    for (mesh, m) in placements {
+        for p in gltf["meshes"][*mesh]["primitives"].as_array().unwrap() {
+            let a = accessor(gltf, &p["attributes"]["POSITION"]);
+            let (lo, hi) = (vec3(&a["min"]), vec3(&a["max"]));
+            for i in 0..8 {
+                let corner = Vec3::new(
+                    if i & 1 == 0 { lo.x } else { hi.x },
+                    if i & 2 == 0 { lo.y } else { hi.y },
+                    if i & 4 == 0 { lo.z } else { hi.z },
+                );
+                b.grow(m.transform_point3(corner));
+            }
+        }
+    }
+    b
+}
+
+fn assert_bounds_eq(actual: Bounds, expected: Bounds) {
+    let ok =
+        actual.min.abs_diff_eq(expected.min, 1e-4) && actual.max.abs_diff_eq(expected.max, 1e-4);
+    assert!(ok, "bounds {actual:?}, expected {expected:?}");
+}
+
+fn contains(outer: Bounds, inner: Bounds) -> bool {
+    let e = 1e-4;
+    outer.min.cmple(inner.min + e).all() && outer.max.cmpge(inner.max - e).all()
+}
+
+/// `count` tightly packed little-endian f32 vectors of `n` components at an accessor.
+fn raw_floats(gltf: &Value, bin: &[u8], accessor_index: &Value, n: usize) -> Vec<Vec<f32>> {
+    let a = accessor(gltf, accessor_index);
+    assert_eq!(a["componentType"], 5126, "test reads float accessors only");
+    let view = &gltf["bufferViews"][a["bufferView"].as_u64().unwrap() as usize];
+    assert!(
+        view.get("byteStride").is_none(),
+        "test reads packed views only"
+    );
+    let start = view.get("byteOffset").and_then(Value::as_u64).unwrap_or(0) as usize
+        + a.get("byteOffset").and_then(Value::as_u64).unwrap_or(0) as usize;
+    (0..a["count"].as_u64().unwrap() as usize)
+        .map(|i| {
+            (0..n)
+                .map(|c| {
+                    let o = start + (i * n + c) * 4;
+                    f32::from_le_bytes(bin[o..o + 4].try_into().unwrap())
+                })
+                .collect()
+        })
+        .collect()
+}
+
+// ---------------------------------------------------------------------------------------------
+// Khronos sample models
+// ---------------------------------------------------------------------------------------------
+
+#[test]
+fn box_has_12_triangles_and_its_accessor_bounds() {
+    let gltf = read_json("Box/glTF/Box.gltf");
+    let scene = load("Box/glTF/Box.gltf");
+    let placements: Vec<_> = mesh_nodes(&gltf)
+        .into_iter()
+        .map(|(m, t, _)| (m, t))
+        .collect();
+    assert_eq!(mesh_triangles(&gltf, 0), 12);
+    assert_eq!(scene.rendered_triangle_count(), 12);
+    assert_eq!(scene.meshes.len(), gltf["meshes"].as_array().unwrap().len());
+    assert_eq!(scene.instances.len(), placements.len());
+    assert!(scene.instances[0]
+        .transform
+        .abs_diff_eq(placements[0].1, 1e-6));
+    assert_bounds_eq(scene.bounds(), corner_bounds(&gltf, &placements));
+    // The file has normals: kept, one per position.
+    let prim = &scene.meshes[0].primitives[0];
+    assert_eq!(prim.normals.len(), prim.positions.len());
+    assert!(scene.warnings.is_empty(), "{:?}", scene.warnings);
+}
+
+#[test]
+fn box_material_maps_pbr_to_phong() {
+    let gltf = read_json("Box/glTF/Box.gltf");
+    let scene = load("Box/glTF/Box.gltf");
+    let json_mat = &gltf["materials"][0];
+    let base = Vec4::from_slice(&floats(
+        &json_mat["pbrMetallicRoughness"]["baseColorFactor"],
+    ));
+    let m = &scene.materials[0];
+    assert_eq!(m.name, json_mat["name"].as_str().unwrap());
+    let pbr = m.pbr.as_ref().unwrap();
+    assert_eq!(pbr.base_color, base);
+    assert_eq!(pbr.metallic, 0.0); // metallicFactor 0 in the file
+    assert_eq!(pbr.roughness, 1.0); // default
+    assert_eq!(pbr.alpha_mode, AlphaMode::Opaque);
+    // Non-metal: diffuse is the base colour, specular the dielectric 4 %.
+    assert!(m.diffuse.abs_diff_eq(base.truncate(), 1e-6));
+    assert!(m.specular.abs_diff_eq(Vec3::splat(0.04), 1e-6));
+    assert_eq!(m.shininess, 1.0);
+    assert_eq!(m.ior, 1.5);
+    assert_eq!(scene.meshes[0].primitives[0].material, Some(0));
+}
+
+#[test]
+fn box_gltf_glb_and_embedded_forms_load_identically() {
+    let forms = [
+        "Box/glTF/Box.gltf",
+        "Box/glTF-Binary/Box.glb",
+        "Box/glTF-Embedded/Box.gltf",
+    ];
+    let scenes: Vec<Scene> = forms.iter().map(|f| load(f)).collect();
+    // The GLB's own JSON agrees on what the box is.
+    let glb = glb_json(forms[1]);
+    assert_eq!(mesh_triangles(&glb, 0), 12);
+    let reference = &scenes[0];
+    for (form, s) in forms.iter().zip(&scenes).skip(1) {
+        assert_eq!(s.meshes.len(), reference.meshes.len(), "{form}");
+        for (a, b) in s.meshes.iter().zip(&reference.meshes) {
+            assert_eq!(a.primitives.len(), b.primitives.len(), "{form}");
+            for (p, q) in a.primitives.iter().zip(&b.primitives) {
+                assert_eq!(p.positions, q.positions, "{form}");
+                assert_eq!(p.normals, q.normals, "{form}");
+                assert_eq!(p.triangles, q.triangles, "{form}");
+                assert_eq!(p.material, q.material, "{form}");
+            }
+        }
+        let transforms = |s: &Scene| {
+            s.instances
+                .iter()
+                .map(|i| (i.mesh, i.transform))
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(transforms(s), transforms(reference), "{form}");
+        assert_eq!(s.materials, reference.materials, "{form}");
+        assert_eq!(s.rendered_triangle_count(), 12, "{form}");
+    }
+}
+
+#[test]
+fn box_interleaved_reads_strided_attributes() {
+    let gltf = read_json("BoxInterleaved/glTF/BoxInterleaved.gltf");
+    // The point of the sample: positions and normals share one view with byteStride 24.
+    assert_eq!(gltf["bufferViews"][1]["byteStride"], 24);
+    let scene = load("BoxInterleaved/glTF/BoxInterleaved.gltf");
+    let placements: Vec<_> = mesh_nodes(&gltf)
+        .into_iter()
+        .map(|(m, t, _)| (m, t))
+        .collect();
+    assert_eq!(scene.rendered_triangle_count(), mesh_triangles(&gltf, 0));
+    assert_eq!(scene.rendered_triangle_count(), 12);
+    assert_bounds_eq(scene.bounds(), corner_bounds(&gltf, &placements));
+    // Same box as the non-interleaved sample, vertex for vertex.
+    let plain = load("Box/glTF/Box.gltf");
+    let (p, q) = (
+        &scene.meshes[0].primitives[0],
+        &plain.meshes[0].primitives[0],
+    );
+    assert_eq!(p.positions, q.positions);
+    assert_eq!(p.triangles, q.triangles);
+    // Every normal is an axis of the box (a strided read gone wrong would mix in positions).
+    for n in &p.normals {
+        assert!(
+            (n.abs().max_element() - 1.0).abs() < 1e-6 && n.abs().element_sum() < 1.0 + 1e-6,
+            "{n}"
+        );
+    }
+}
+
+#[test]
+fn simple_sparse_accessor_substitutes_the_sparse_values() {
+    let rel = "SimpleSparseAccessor/glTF/SimpleSparseAccessor.gltf";
+    let gltf = read_json(rel);
+    let bin = fs::read(scene_path(
+        "SimpleSparseAccessor/glTF/SimpleSparseAccessor.bin",
+    ))
+    .unwrap();
+    let scene = load(rel);
+    assert_eq!(scene.rendered_triangle_count(), mesh_triangles(&gltf, 0));
+    assert_eq!(scene.rendered_triangle_count(), 12);
+    let positions = &scene.meshes[0].primitives[0].positions;
+    let acc = &gltf["accessors"][1];
+    assert_eq!(positions.len(), acc["count"].as_u64().unwrap() as usize);
+    // Read the sparse indices (u16) and values (vec3 f32) straight from the .bin.
+    let sparse = &acc["sparse"];
+    assert_eq!(sparse["indices"]["componentType"], 5123);
+    let view_offset = |v: &Value| {
+        gltf["bufferViews"][v.as_u64().unwrap() as usize]["byteOffset"]
+            .as_u64()
+            .unwrap() as usize
+    };
+    let idx_at = view_offset(&sparse["indices"]["bufferView"]);
+    let val_at = view_offset(&sparse["values"]["bufferView"]);
+    let base_at = view_offset(&acc["bufferView"]);
+    let f = |o: usize| f32::from_le_bytes(bin[o..o + 4].try_into().unwrap());
+    let mut substituted = vec![false; positions.len()];
+    for k in 0..sparse["count"].as_u64().unwrap() as usize {
+        let i = u16::from_le_bytes([bin[idx_at + 2 * k], bin[idx_at + 2 * k + 1]]) as usize;
+        let v = Vec3::new(
+            f(val_at + 12 * k),
+            f(val_at + 12 * k + 4),
+            f(val_at + 12 * k + 8),
+        );
+        assert_eq!(positions[i], v, "sparse element {i}");
+        substituted[i] = true;
+    }
+    for (i, p) in positions
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| !substituted[*i])
+    {
+        let o = base_at + 12 * i;
+        assert_eq!(*p, Vec3::new(f(o), f(o + 4), f(o + 8)), "base element {i}");
+    }
+    // For a sparse accessor, min/max describe the substituted data; the mesh is flat (z = 0),
+    // so the box of its corners is exact.
+    assert_bounds_eq(scene.bounds(), corner_bounds(&gltf, &[(0, Mat4::IDENTITY)]));
+}
+
+#[test]
+fn triangle_without_indices_is_one_triangle() {
+    let rel = "TriangleWithoutIndices/glTF/TriangleWithoutIndices.gltf";
+    let gltf = read_json(rel);
+    assert!(gltf["meshes"][0]["primitives"][0].get("indices").is_none());
+    let scene = load(rel);
+    assert_eq!(scene.rendered_triangle_count(), 1);
+    assert_eq!(scene.meshes[0].primitives[0].triangles, vec![[0, 1, 2]]);
+    assert_eq!(scene.meshes[0].primitives[0].material, None);
+    assert_bounds_eq(scene.bounds(), corner_bounds(&gltf, &[(0, Mat4::IDENTITY)]));
+    // No normals in the file: generated by validation, unit length.
+    let prim = &scene.meshes[0].primitives[0];
+    assert_eq!(prim.normals.len(), 3);
+    assert!(prim.normals.iter().all(|n| (n.length() - 1.0).abs() < 1e-5));
+}
+
+#[test]
+fn cameras_match_the_json_in_traversal_order() {
+    let rel = "Cameras/glTF/Cameras.gltf";
+    let gltf = read_json(rel);
+    let scene = load(rel);
+    assert_eq!(scene.cameras.len(), 2);
+    // Camera-carrying nodes in scene order, each with its camera object and world matrix.
+    let roots = gltf["scenes"][0]["nodes"].as_array().unwrap();
+    let with_camera: Vec<&Value> = roots
+        .iter()
+        .map(|n| &gltf["nodes"][n.as_u64().unwrap() as usize])
+        .filter(|n| n.get("camera").is_some())
+        .collect();
+    assert_eq!(with_camera.len(), scene.cameras.len());
+    for (node, cam) in with_camera.iter().zip(&scene.cameras) {
+        let json_cam = &gltf["cameras"][node["camera"].as_u64().unwrap() as usize];
+        match (json_cam["type"].as_str().unwrap(), cam.projection) {
+            ("perspective", Projection::Perspective { yfov, aspect_ratio }) => {
+                let p = &json_cam["perspective"];
+                assert_eq!(yfov, p["yfov"].as_f64().unwrap() as f32);
+                assert_eq!(aspect_ratio, p["aspectRatio"].as_f64().map(|a| a as f32));
+            }
+            ("orthographic", Projection::Orthographic { xmag, ymag }) => {
+                let o = &json_cam["orthographic"];
+                assert_eq!(xmag, o["xmag"].as_f64().unwrap() as f32);
+                assert_eq!(ymag, o["ymag"].as_f64().unwrap() as f32);
+            }
+            (t, p) => panic!("JSON type {t} loaded as {p:?}"),
+        }
+        assert!(cam.world_from_camera.abs_diff_eq(local_matrix(node), 1e-6));
+        assert_eq!(cam.position(), vec3(&node["translation"]));
+        assert!(cam.forward().abs_diff_eq(Vec3::NEG_Z, 1e-6));
+    }
+    assert!(matches!(
+        scene.cameras[0].projection,
+        Projection::Perspective { .. }
+    ));
+    assert!(matches!(
+        scene.cameras[1].projection,
+        Projection::Orthographic { .. }
+    ));
+    // The square: 2 triangles, rotated about X; flat, so the box of its corners is exact.
+    let placements: Vec<_> = mesh_nodes(&gltf)
+        .into_iter()
+        .map(|(m, t, _)| (m, t))
+        .collect();
+    assert_eq!(scene.rendered_triangle_count(), 2);
+    assert_bounds_eq(scene.bounds(), corner_bounds(&gltf, &placements));
+}
+
+#[test]
+fn simple_instancing_places_125_instances_of_one_mesh() {
+    let rel = "SimpleInstancing/glTF/SimpleInstancing.gltf";
+    let gltf = read_json(rel);
+    let bin = fs::read(scene_path(
+        "SimpleInstancing/glTF/SimpleInstancing_data.bin",
+    ))
+    .unwrap();
+    let scene = load(rel);
+    let attrs = &gltf["nodes"][0]["extensions"]["EXT_mesh_gpu_instancing"]["attributes"];
+    let t = raw_floats(&gltf, &bin, &attrs["TRANSLATION"], 3);
+    let r = raw_floats(&gltf, &bin, &attrs["ROTATION"], 4);
+    let s = raw_floats(&gltf, &bin, &attrs["SCALE"], 3);
+    assert_eq!(t.len(), 125);
+    assert_eq!(scene.meshes.len(), 1);
+    assert_eq!(scene.instances.len(), 125);
+    assert_eq!(scene.instance_counts(), vec![125]);
+    assert_eq!(scene.unique_triangle_count(), 12);
+    assert_eq!(
+        scene.rendered_triangle_count(),
+        125 * mesh_triangles(&gltf, 0)
+    );
+    assert_eq!(scene.rendered_triangle_count(), 1500);
+    // The node has no transform of its own: instance = T * R * S from the raw attributes.
+    let node_world = local_matrix(&gltf["nodes"][0]);
+    let mut placements = Vec::new();
+    for (i, inst) in scene.instances.iter().enumerate() {
+        let expected = node_world
+            * Mat4::from_translation(Vec3::from_slice(&t[i]))
+            * Mat4::from_quat(Quat::from_slice(&r[i]).normalize())
+            * Mat4::from_scale(Vec3::from_slice(&s[i]));
+        assert!(inst.transform.abs_diff_eq(expected, 1e-5), "instance {i}");
+        assert_eq!(inst.mesh, 0);
+        placements.push((0, expected));
+    }
+    // A cube has vertices at its box corners: the transformed-corner box is exact.
+    assert_bounds_eq(scene.bounds(), corner_bounds(&gltf, &placements));
+}
+
+#[test]
+fn orientation_test_has_524_triangles_and_plausible_bounds() {
+    let rel = "OrientationTest/glTF/OrientationTest.gltf";
+    let gltf = read_json(rel);
+    let scene = load(rel);
+    let nodes = mesh_nodes(&gltf);
+    let expected_tris: usize = nodes
+        .iter()
+        .map(|(m, _, _)| mesh_triangles(&gltf, *m))
+        .sum();
+    assert_eq!(expected_tris, 524);
+    assert_eq!(scene.rendered_triangle_count(), 524);
+    assert_eq!(scene.instances.len(), nodes.len());
+    // Instances in traversal order with the JSON's node transforms (matrix and TRS forms).
+    for (inst, (mesh, world, node)) in scene.instances.iter().zip(&nodes) {
+        assert_eq!(inst.mesh, *mesh);
+        assert!(inst.transform.abs_diff_eq(*world, 1e-5), "node {node}");
+        assert_eq!(inst.name, gltf["nodes"][*node]["name"].as_str().unwrap());
+    }
+    // The arrows are rotated off-axis, so the transformed-corner box only contains the true
+    // bounds; the untransformed target/base nodes' accessor boxes are exact and must be inside.
+    let placements: Vec<_> = nodes.iter().map(|(m, t, _)| (*m, *t)).collect();
+    let identity: Vec<_> = placements
+        .iter()
+        .filter(|(_, t)| *t == Mat4::IDENTITY)
+        .copied()
+        .collect();
+    assert!(!identity.is_empty());
+    let b = scene.bounds();
+    assert!(contains(corner_bounds(&gltf, &placements), b), "{b:?}");
+    assert!(contains(b, corner_bounds(&gltf, &identity)), "{b:?}");
+    assert_eq!(
+        scene.materials.len(),
+        gltf["materials"].as_array().unwrap().len()
+    );
+}
+
+// ---------------------------------------------------------------------------------------------
+// Hand-written files: modes, textures, lights, materials
+// ---------------------------------------------------------------------------------------------
+
+fn data_uri(bytes: &[u8]) -> String {
+    format!(
+        "data:application/octet-stream;base64,{}",
+        base64::engine::general_purpose::STANDARD.encode(bytes)
+    )
+}
+
+fn le_f32(values: &[f32]) -> Vec<u8> {
+    values.iter().flat_map(|v| v.to_le_bytes()).collect()
+}
+
+/// A document with one buffer of four positions (a unit quad in z = 0, counter-clockwise from
+/// +Z: 0 = (0,0), 1 = (1,0), 2 = (1,1), 3 = (0,1)) as accessor 0, and `extra` merged in.
+fn quad_document(extra: Value) -> Value {
+    let positions = le_f32(&[0., 0., 0., 1., 0., 0., 1., 1., 0., 0., 1., 0.]);
+    let mut doc = json!({
+        "asset": {"version": "2.0"},
+        "buffers": [{"byteLength": positions.len(), "uri": data_uri(&positions)}],
+        "bufferViews": [{"buffer": 0, "byteLength": positions.len()}],
+        "accessors": [{"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3",
+                       "min": [0, 0, 0], "max": [1, 1, 0]}],
+        "nodes": [{"mesh": 0}],
+        "scenes": [{"nodes": [0]}],
+        "scene": 0
+    });
+    merge(&mut doc, extra);
+    doc
+}
+
+fn merge(doc: &mut Value, extra: Value) {
+    if let (Some(d), Value::Object(e)) = (doc.as_object_mut(), extra) {
+        for (k, v) in e {
+            d.insert(k, v);
+        }
+    }
+}
+
+fn write_json(dir: &Path, name: &str, doc: &Value) -> PathBuf {
+    let path = dir.join(name);
+    fs::write(&path, serde_json::to_vec_pretty(doc).unwrap()).unwrap();
+    path
+}
+
+#[test]
+fn strips_and_fans_become_triangles_and_points_and_lines_are_counted() {
+    let dir = tempfile::tempdir().unwrap();
+    let doc = quad_document(json!({"meshes": [{"primitives": [
+        {"attributes": {"POSITION": 0}, "mode": 5},  // strip 0 1 3 2
+        {"attributes": {"POSITION": 0}, "mode": 6},  // fan 0 1 2 3
+        {"attributes": {"POSITION": 0}, "mode": 0},  // points
+        {"attributes": {"POSITION": 0}, "mode": 3}   // line strip
+    ]}]}));
+    // The strip needs the order 0 1 3 2 to cover the quad: give it an index buffer.
+    let mut doc = doc;
+    let indices: Vec<u8> = [0u16, 1, 3, 2]
+        .iter()
+        .flat_map(|i| i.to_le_bytes())
+        .collect();
+    doc["buffers"]
+        .as_array_mut()
+        .unwrap()
+        .push(json!({"byteLength": 8, "uri": data_uri(&indices)}));
+    doc["bufferViews"]
+        .as_array_mut()
+        .unwrap()
+        .push(json!({"buffer": 1, "byteLength": 8}));
+    doc["accessors"]
+        .as_array_mut()
+        .unwrap()
+        .push(json!({"bufferView": 1, "componentType": 5123, "count": 4, "type": "SCALAR"}));
+    doc["meshes"][0]["primitives"][0]["indices"] = json!(1);
+    let path = write_json(dir.path(), "modes.gltf", &doc);
+    let scene = Scene::load(&path).unwrap();
+    assert_eq!(scene.warnings.skipped_non_triangle_primitives, 2);
+    let prims = &scene.meshes[0].primitives;
+    assert_eq!(prims.len(), 2);
+    for p in prims {
+        assert_eq!(p.triangles.len(), 2);
+        // Both cover the quad with front faces towards +Z.
+        for t in &p.triangles {
+            let [a, b, c] = t.map(|i| p.positions[i as usize]);
+            assert!((b - a).cross(c - a).z > 0.0, "{t:?}");
+        }
+    }
+}
+
+fn png(width: u32, height: u32, rgba: &[u8]) -> Vec<u8> {
+    let img = image::RgbaImage::from_raw(width, height, rgba.to_vec()).unwrap();
+    let mut out = std::io::Cursor::new(Vec::new());
+    img.write_to(&mut out, image::ImageFormat::Png).unwrap();
+    out.into_inner()
+}
+
+#[test]
+fn base_colour_and_emissive_textures_are_decoded_once_each() {
+    let dir = tempfile::tempdir().unwrap();
+    fs::create_dir(dir.path().join("tex")).unwrap();
+    fs::write(
+        dir.path().join("tex/red green.png"),
+        png(2, 1, &[255, 0, 0, 255, 0, 255, 0, 255]),
+    )
+    .unwrap();
+    let blue = png(1, 1, &[0, 0, 255, 128]);
+    let doc = quad_document(json!({
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "material": 1}]}],
+        "images": [
+            {"uri": "tex/red%20green.png"},
+            {"uri": format!("data:image/png;base64,{}", base64::engine::general_purpose::STANDARD.encode(&blue))},
+            {"uri": "never-used.png"}
+        ],
+        "textures": [{"source": 0}, {"source": 1}, {"source": 0}, {"source": 2}],
+        "materials": [
+            {"name": "a", "pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}},
+            {"name": "b", "pbrMetallicRoughness": {"baseColorTexture": {"index": 2}},
+             "emissiveTexture": {"index": 1}, "normalTexture": {"index": 3}}
+        ]
+    }));
+    let path = write_json(dir.path(), "textured.gltf", &doc);
+    let scene = Scene::load(&path).unwrap();
+    // Image 0 is shared by textures 0 and 2; image 2 is only a normal map and is not read.
+    assert_eq!(scene.textures.len(), 2);
+    let t0 = &scene.textures[0];
+    assert_eq!((t0.width, t0.height), (2, 1));
+    assert_eq!(t0.rgba8, vec![255, 0, 0, 255, 0, 255, 0, 255]);
+    assert_eq!(t0.name, "tex/red%20green.png");
+    assert_eq!(scene.textures[1].rgba8, vec![0, 0, 255, 128]);
+    let (a, b) = (&scene.materials[0], &scene.materials[1]);
+    assert_eq!(a.base_color_texture(), Some(0));
+    assert_eq!(b.base_color_texture(), Some(0));
+    assert_eq!(b.pbr.as_ref().unwrap().emissive_texture, Some(1));
+    assert_eq!(scene.meshes[0].primitives[0].material, Some(1));
+}
+
+#[test]
+fn khr_material_extensions_are_read() {
+    let dir = tempfile::tempdir().unwrap();
+    let doc = quad_document(json!({
+        "extensionsUsed": ["KHR_materials_transmission", "KHR_materials_ior", "KHR_materials_volume",
+                           "KHR_materials_specular", "KHR_materials_emissive_strength"],
+        "extensionsRequired": ["KHR_materials_volume"],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "material": 0}]}],
+        "materials": [{
+            "name": "glass",
+            "pbrMetallicRoughness": {"baseColorFactor": [0.9, 0.8, 0.7, 0.5], "metallicFactor": 0.0,
+                                     "roughnessFactor": 0.5},
+            "emissiveFactor": [1.0, 0.5, 0.25],
+            "alphaMode": "BLEND", "doubleSided": true,
+            "extensions": {
+                "KHR_materials_transmission": {"transmissionFactor": 1.0},
+                "KHR_materials_ior": {"ior": 1.33},
+                "KHR_materials_volume": {"thicknessFactor": 0.2, "attenuationDistance": 3.0,
+                                         "attenuationColor": [0.5, 0.6, 0.7]},
+                "KHR_materials_specular": {"specularFactor": 0.5, "specularColorFactor": [1.0, 0.5, 0.0]},
+                "KHR_materials_emissive_strength": {"emissiveStrength": 4.0}
+            }
+        }]
+    }));
+    let path = write_json(dir.path(), "glass.gltf", &doc);
+    let scene = Scene::load(&path).unwrap();
+    let m = &scene.materials[0];
+    let p = m.pbr.as_ref().unwrap();
+    assert_eq!(p.transmission, 1.0);
+    assert_eq!(p.ior, 1.33);
+    assert_eq!(p.thickness, 0.2);
+    assert_eq!(p.attenuation_distance, Some(3.0));
+    assert_eq!(p.attenuation_color, Vec3::new(0.5, 0.6, 0.7));
+    assert_eq!(p.specular_factor, 0.5);
+    assert_eq!(p.specular_color, Vec3::new(1.0, 0.5, 0.0));
+    assert_eq!(p.emissive_strength, 4.0);
+    assert_eq!(p.alpha_mode, AlphaMode::Blend);
+    assert!(p.double_sided);
+    assert_eq!(m.ior, 1.33);
+    assert_eq!(m.dissolve, 0.5);
+    assert!(m.emission.abs_diff_eq(Vec3::new(4.0, 2.0, 1.0), 1e-6));
+    // 0.04 * 0.5 * (1, 0.5, 0); shininess 2 / 0.5^4 - 2 = 30.
+    assert!(m.specular.abs_diff_eq(Vec3::new(0.02, 0.01, 0.0), 1e-6));
+    assert!((m.shininess - 30.0).abs() < 1e-3);
+}
+
+#[test]
+fn punctual_lights_take_their_node_transforms() {
+    let dir = tempfile::tempdir().unwrap();
+    // Node 1: directional, rotated 90° about +X (local -Z → world +Y... i.e. (0, 1, 0)).
+    // Node 2: spot, translated, child of node 3 which translates further.
+    let h = std::f32::consts::FRAC_1_SQRT_2;
+    let doc = quad_document(json!({
+        "extensionsUsed": ["KHR_lights_punctual"],
+        "extensions": {"KHR_lights_punctual": {"lights": [
+            {"type": "directional", "name": "sun", "color": [1.0, 0.9, 0.8], "intensity": 3.0},
+            {"type": "spot", "intensity": 10.0, "range": 20.0,
+             "spot": {"innerConeAngle": 0.1, "outerConeAngle": 0.5}},
+            {"type": "point"}
+        ]}},
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
+        "nodes": [
+            {"mesh": 0},
+            {"rotation": [h, 0.0, 0.0, h], "extensions": {"KHR_lights_punctual": {"light": 0}}},
+            {"translation": [1.0, 2.0, 3.0], "extensions": {"KHR_lights_punctual": {"light": 1}}},
+            {"translation": [10.0, 0.0, 0.0], "children": [2], "name": "rig",
+             "extensions": {"KHR_lights_punctual": {"light": 2}}}
+        ],
+        "scenes": [{"nodes": [0, 1, 3]}]
+    }));
+    let path = write_json(dir.path(), "lights.gltf", &doc);
+    let scene = Scene::load(&path).unwrap();
+    assert_eq!(scene.lights.len(), 3);
+    let sun = &scene.lights[0];
+    assert_eq!(sun.name, "sun");
+    assert_eq!(sun.intensity, 3.0);
+    assert_eq!(sun.color, Vec3::new(1.0, 0.9, 0.8));
+    match sun.kind {
+        // Rotating -Z by +90° about X gives +Y.
+        LightKind::Directional { direction } => {
+            assert!(direction.abs_diff_eq(Vec3::Y, 1e-6), "{direction}")
+        }
+        k => panic!("{k:?}"),
+    }
+    // Pre-order: the parent "rig" (point) comes before its child (spot).
+    match scene.lights[1].kind {
+        LightKind::Point { position } => assert_eq!(position, Vec3::new(10.0, 0.0, 0.0)),
+        k => panic!("{k:?}"),
+    }
+    assert_eq!(scene.lights[1].name, "rig");
+    assert_eq!(scene.lights[1].range, None);
+    match scene.lights[2].kind {
+        LightKind::Spot {
+            position,
+            direction,
+            inner_cone,
+            outer_cone,
+        } => {
+            assert_eq!(position, Vec3::new(11.0, 2.0, 3.0));
+            assert_eq!(direction, Vec3::NEG_Z);
+            assert_eq!((inner_cone, outer_cone), (0.1, 0.5));
+        }
+        k => panic!("{k:?}"),
+    }
+    assert_eq!(scene.lights[2].range, Some(20.0));
+}
+
+#[test]
+fn mesh_reuse_gives_instances_not_copies_and_no_scenes_means_all_roots() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut doc = quad_document(json!({
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
+        "nodes": [
+            {"mesh": 0, "translation": [5.0, 0.0, 0.0]},
+            {"children": [2], "scale": [-1.0, 1.0, 1.0]},
+            {"mesh": 0}
+        ]
+    }));
+    let obj = doc.as_object_mut().unwrap();
+    obj.remove("scenes");
+    obj.remove("scene");
+    let path = write_json(dir.path(), "reuse.gltf", &doc);
+    let scene = Scene::load(&path).unwrap();
+    assert_eq!(scene.meshes.len(), 1);
+    assert_eq!(scene.instance_counts(), vec![2]);
+    assert_eq!(
+        scene.rendered_triangle_count(),
+        2 * scene.unique_triangle_count()
+    );
+    assert_eq!(
+        scene.instances[0].transform,
+        Mat4::from_translation(Vec3::new(5.0, 0.0, 0.0))
+    );
+    // The mirrored instance keeps its negative-determinant transform as is.
+    assert!(scene.instances[1].transform.determinant() < 0.0);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Bad input: typed errors that name the file, never panics
+// ---------------------------------------------------------------------------------------------
+
+/// A change to a document's JSON.
+type Edit = Box<dyn Fn(&mut Value)>;
+
+/// Copies Box.gltf (JSON only) into `dir` after `edit`.
+fn box_copy(dir: &Path, name: &str, edit: impl FnOnce(&mut Value)) -> PathBuf {
+    let mut doc = read_json("Box/glTF/Box.gltf");
+    edit(&mut doc);
+    write_json(dir, name, &doc)
+}
+
+fn copy_box_bin(dir: &Path) {
+    fs::copy(scene_path("Box/glTF/Box0.bin"), dir.join("Box0.bin")).unwrap();
+}
+
+fn load_err(path: &Path) -> LoadError {
+    let e = Scene::load(path).expect_err("loading should fail");
+    let text = e.to_string();
+    assert!(
+        text.contains(&path.display().to_string()),
+        "message does not name the file: {text}"
+    );
+    e
+}
+
+#[test]
+fn truncated_json_is_a_gltf_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = fs::read(scene_path("Box/glTF/Box.gltf")).unwrap();
+    let path = dir.path().join("Box.gltf");
+    fs::write(&path, &text[..text.len() / 2]).unwrap();
+    copy_box_bin(dir.path());
+    let e = load_err(&path);
+    assert!(matches!(e, LoadError::Gltf { .. }), "{e}");
+    assert!(
+        e.to_string().contains("EOF"),
+        "parser's message expected: {e}"
+    );
+}
+
+#[test]
+fn truncated_glb_is_a_gltf_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let bytes = fs::read(scene_path("Box/glTF-Binary/Box.glb")).unwrap();
+    for (i, cut) in [6, 100, bytes.len() / 2, bytes.len() - 8]
+        .into_iter()
+        .enumerate()
+    {
+        let path = dir.path().join(format!("cut{i}.glb"));
+        fs::write(&path, &bytes[..cut]).unwrap();
+        let e = load_err(&path);
+        assert!(matches!(e, LoadError::Gltf { .. }), "cut at {cut}: {e}");
+    }
+    // A header that declares fewer bytes than the header itself.
+    let mut bad = bytes.clone();
+    bad[8..12].copy_from_slice(&4u32.to_le_bytes());
+    let path = dir.path().join("short-header.glb");
+    fs::write(&path, &bad).unwrap();
+    assert!(matches!(load_err(&path), LoadError::Gltf { .. }));
+}
+
+#[test]
+fn missing_bin_is_a_missing_reference_naming_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = box_copy(dir.path(), "Box.gltf", |_| {});
+    let e = load_err(&path);
+    match &e {
+        LoadError::MissingReference { referenced, .. } => assert_eq!(referenced, "Box0.bin"),
+        other => panic!("expected MissingReference, got {other}"),
+    }
+    assert!(e.to_string().contains("Box0.bin"));
+}
+
+#[test]
+fn buffer_uri_escaping_the_folder_or_absolute_is_invalid() {
+    let dir = tempfile::tempdir().unwrap();
+    for (i, uri) in [
+        "../../etc/passwd",
+        "/etc/passwd",
+        "file:///etc/passwd",
+        "sub/../../x.bin",
+    ]
+    .iter()
+    .enumerate()
+    {
+        let path = box_copy(dir.path(), &format!("evil{i}.gltf"), |d| {
+            d["buffers"][0]["uri"] = json!(uri)
+        });
+        let e = load_err(&path);
+        assert!(matches!(e, LoadError::Invalid { .. }), "{uri}: {e}");
+    }
+}
+
+#[test]
+fn buffer_shorter_than_its_byte_length_is_an_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let bin = fs::read(scene_path("Box/glTF/Box0.bin")).unwrap();
+    fs::write(dir.path().join("Box0.bin"), &bin[..100]).unwrap();
+    let path = box_copy(dir.path(), "Box.gltf", |_| {});
+    let e = load_err(&path);
+    assert!(matches!(e, LoadError::Invalid { .. }), "{e}");
+    assert!(e.to_string().contains("byteLength"), "{e}");
+}
+
+#[test]
+fn out_of_bounds_views_strides_and_indices_are_errors_not_panics() {
+    let dir = tempfile::tempdir().unwrap();
+    copy_box_bin(dir.path());
+    let edits: Vec<(&str, Edit)> = vec![
+        (
+            "view past the buffer",
+            Box::new(|d| d["bufferViews"][1]["byteOffset"] = json!(600)),
+        ),
+        (
+            "accessor past the view",
+            Box::new(|d| d["accessors"][2]["count"] = json!(1000)),
+        ),
+        (
+            "stride under the element",
+            Box::new(|d| d["bufferViews"][1]["byteStride"] = json!(4)),
+        ),
+        (
+            "huge offset",
+            Box::new(|d| d["accessors"][2]["byteOffset"] = json!(u64::MAX / 2)),
+        ),
+        (
+            "POSITION accessor missing",
+            Box::new(|d| d["meshes"][0]["primitives"][0]["attributes"]["POSITION"] = json!(99)),
+        ),
+        (
+            "float indices",
+            Box::new(|d| d["meshes"][0]["primitives"][0]["indices"] = json!(1)),
+        ),
+        (
+            "VEC2 positions",
+            Box::new(|d| d["accessors"][2]["type"] = json!("VEC2")),
+        ),
+    ];
+    for (i, (what, edit)) in edits.iter().enumerate() {
+        let path = box_copy(dir.path(), &format!("bad{i}.gltf"), |d| edit(d));
+        let e = load_err(&path);
+        assert!(
+            matches!(e, LoadError::Invalid { .. } | LoadError::Gltf { .. }),
+            "{what}: {e}"
+        );
+    }
+}
+
+#[test]
+fn node_cycles_are_errors_not_stack_overflows() {
+    let dir = tempfile::tempdir().unwrap();
+    copy_box_bin(dir.path());
+    let path = box_copy(dir.path(), "cycle.gltf", |d| {
+        d["nodes"][1]["children"] = json!([0])
+    });
+    let e = load_err(&path);
+    assert!(
+        matches!(e, LoadError::Invalid { .. }) && e.to_string().contains("cycle"),
+        "{e}"
+    );
+    let path = box_copy(dir.path(), "self.gltf", |d| {
+        d["nodes"][0]["children"] = json!([0])
+    });
+    assert!(matches!(load_err(&path), LoadError::Invalid { .. }));
+}
+
+#[test]
+fn undecodable_and_missing_textures_are_reported() {
+    let dir = tempfile::tempdir().unwrap();
+    copy_box_bin(dir.path());
+    fs::write(dir.path().join("bad.png"), b"this is not a png").unwrap();
+    let with_texture = |uri: &'static str| {
+        move |d: &mut Value| {
+            d["images"] = json!([{"uri": uri}]);
+            d["textures"] = json!([{"source": 0}]);
+            d["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"] = json!({"index": 0});
+        }
+    };
+    let path = box_copy(dir.path(), "badtex.gltf", with_texture("bad.png"));
+    match load_err(&path) {
+        LoadError::Texture { texture, .. } => assert_eq!(texture, "bad.png"),
+        e => panic!("expected Texture, got {e}"),
+    }
+    let path = box_copy(dir.path(), "notex.gltf", with_texture("nowhere.png"));
+    match load_err(&path) {
+        LoadError::MissingReference { referenced, .. } => assert_eq!(referenced, "nowhere.png"),
+        e => panic!("expected MissingReference, got {e}"),
+    }
+    let path = box_copy(dir.path(), "evtex.gltf", with_texture("../x.png"));
+    assert!(matches!(load_err(&path), LoadError::Invalid { .. }));
+}
+
+#[test]
+fn camera_without_its_projection_object_is_an_error() {
+    let dir = tempfile::tempdir().unwrap();
+    copy_box_bin(dir.path());
+    let path = box_copy(dir.path(), "cam.gltf", |d| {
+        d["cameras"] = json!([{"type": "perspective", "orthographic": {"xmag": 1, "ymag": 1, "znear": 0.1, "zfar": 10}}]);
+        d["nodes"][0]["camera"] = json!(0);
+    });
+    assert!(matches!(load_err(&path), LoadError::Invalid { .. }));
+}
+
+#[test]
+fn a_utf8_byte_order_mark_before_the_json_is_tolerated() {
+    let dir = tempfile::tempdir().unwrap();
+    copy_box_bin(dir.path());
+    let mut text = b"\xEF\xBB\xBF".to_vec();
+    text.extend(fs::read(scene_path("Box/glTF/Box.gltf")).unwrap());
+    let path = dir.path().join("bom.gltf");
+    fs::write(&path, text).unwrap();
+    assert_eq!(Scene::load(&path).unwrap().rendered_triangle_count(), 12);
+}
