@@ -66,7 +66,7 @@ fn channel<'a>(image: &'a FlatImage, name: &str) -> &'a FlatSamples {
         .channel_data
         .list
         .iter()
-        .find(|c| c.name == Text::from(name))
+        .find(|c| c.name == *name)
         .unwrap_or_else(|| panic!("no channel {name}"))
         .sample_data
 }

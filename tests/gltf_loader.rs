@@ -666,8 +666,8 @@ fn khr_material_extensions_are_read() {
 #[test]
 fn punctual_lights_take_their_node_transforms() {
     let dir = tempfile::tempdir().unwrap();
-    // Node 1: directional, rotated 90° about +X (local -Z → world +Y... i.e. (0, 1, 0)).
-    // Node 2: spot, translated, child of node 3 which translates further.
+    // Node 1: directional, rotated 90° about +X, so its local -Z points along world +Y.
+    // Node 2: spot, translated, child of node 3 (a point light) which translates further.
     let h = std::f32::consts::FRAC_1_SQRT_2;
     let doc = quad_document(json!({
         "extensionsUsed": ["KHR_lights_punctual"],

@@ -14,8 +14,12 @@ use super::{atomic::write_atomic, Film, FilmError};
 
 /// sRGB-encodes a scene-linear value after clamping it to `[0, 1]`; NaN becomes 0.
 pub fn linear_to_srgb(linear: f32) -> f32 {
-    // `max` first: it maps NaN to 0, so a NaN from the renderer shows as black.
-    let c = f64::from(linear.max(0.0).min(1.0));
+    // Not `clamp`, which keeps NaN: a NaN from the renderer must show as black.
+    let c = if linear > 0.0 {
+        f64::from(linear.min(1.0))
+    } else {
+        0.0
+    };
     // f64 so that 1.0 maps to exactly 1.0 (in f32, 1.055 - 0.055 is 0.99999994).
     let encoded = if c <= 0.003_130_8 {
         12.92 * c

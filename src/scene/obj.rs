@@ -41,7 +41,6 @@ pub fn load_with(
         single_index: true,
         ignore_points: true,
         ignore_lines: true,
-        ..Default::default()
     };
     let (models, materials) =
         tobj::load_obj_buf(&mut Cursor::new(bytes), &options, |mtl| match read(mtl) {
