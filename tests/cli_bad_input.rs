@@ -143,7 +143,11 @@ fn a_missing_mtl_is_a_warning_and_a_missing_texture_an_error() {
         "8",
     ]);
     assert!(o.status.success());
-    assert!(common::stderr(&o).contains("gone.mtl"), "{}", common::stderr(&o));
+    assert!(
+        common::stderr(&o).contains("gone.mtl"),
+        "{}",
+        common::stderr(&o)
+    );
     std::fs::remove_file(&out).unwrap();
 
     c.file("tex.mtl", "newmtl t\nmap_Kd missing.png\n");
@@ -151,14 +155,22 @@ fn a_missing_mtl_is_a_warning_and_a_missing_texture_an_error() {
     c.assert_fails(&p, &[], 3, &["tex.obj", "missing.png"]);
     c.file("notimage.png", "this is not a PNG");
     c.file("bad.mtl", "newmtl t\nmap_Kd notimage.png\n");
-    let p = c.file("badtex.obj", format!("mtllib bad.mtl\nusemtl t\n{TRIANGLE}"));
+    let p = c.file(
+        "badtex.obj",
+        format!("mtllib bad.mtl\nusemtl t\n{TRIANGLE}"),
+    );
     c.assert_fails(&p, &[], 3, &["badtex.obj", "notimage.png"]);
 }
 
 #[test]
 fn missing_files_directories_and_unknown_formats() {
     let c = Case::new();
-    c.assert_fails(&c.dir.path().join("nowhere.obj"), &[], 3, &["nowhere.obj", "cannot read"]);
+    c.assert_fails(
+        &c.dir.path().join("nowhere.obj"),
+        &[],
+        3,
+        &["nowhere.obj", "cannot read"],
+    );
     let d = c.dir.path().join("adir.obj");
     std::fs::create_dir(&d).unwrap();
     c.assert_fails(&d, &[], 3, &["adir.obj", "directory"]);
@@ -169,7 +181,10 @@ fn missing_files_directories_and_unknown_formats() {
 #[test]
 fn truncated_and_malformed_gltf() {
     let c = Case::new();
-    let p = c.file("cut.gltf", r#"{"asset":{"version":"2.0"},"meshes":[{"primitives":[{"attr"#);
+    let p = c.file(
+        "cut.gltf",
+        r#"{"asset":{"version":"2.0"},"meshes":[{"primitives":[{"attr"#,
+    );
     c.assert_fails(&p, &[], 3, &["cut.gltf"]);
     let glb = std::fs::read(common::scene_path("gltf/Box/glTF-Binary/Box.glb")).unwrap();
     let p = c.file("cut.glb", &glb[..glb.len() / 2]);
@@ -185,13 +200,32 @@ fn unwritable_outputs_fail_before_rendering() {
     let c = Case::new();
     let scene = c.file("ok.obj", TRIANGLE);
     let missing_dir = c.dir.path().join("no/such/dir/out.exr");
-    let o = common::raytree(&["render", scene.to_str().unwrap(), "-o", missing_dir.to_str().unwrap()]);
+    let o = common::raytree(&[
+        "render",
+        scene.to_str().unwrap(),
+        "-o",
+        missing_dir.to_str().unwrap(),
+    ]);
     assert_eq!(o.status.code(), Some(4), "{}", common::stderr(&o));
-    assert!(common::stderr(&o).contains("no/such/dir"), "{}", common::stderr(&o));
-    let o = common::raytree(&["render", scene.to_str().unwrap(), "-o", c.dir.path().to_str().unwrap()]);
+    assert!(
+        common::stderr(&o).contains("no/such/dir"),
+        "{}",
+        common::stderr(&o)
+    );
+    let o = common::raytree(&[
+        "render",
+        scene.to_str().unwrap(),
+        "-o",
+        c.dir.path().to_str().unwrap(),
+    ]);
     assert_eq!(o.status.code(), Some(4), "{}", common::stderr(&o));
     let bad_preview = c.dir.path().join("nope/p.png");
-    c.assert_fails(&scene, &["--preview", bad_preview.to_str().unwrap()], 4, &["nope"]);
+    c.assert_fails(
+        &scene,
+        &["--preview", bad_preview.to_str().unwrap()],
+        4,
+        &["nope"],
+    );
 }
 
 #[test]
@@ -208,7 +242,12 @@ fn absurd_sizes_and_options_are_usage_errors() {
         vec!["--look-from", "1,2,nan"],
         vec!["--threads", "100000"],
     ] {
-        let mut all = vec!["render", scene.to_str().unwrap(), "-o", out.to_str().unwrap()];
+        let mut all = vec![
+            "render",
+            scene.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+        ];
         all.extend_from_slice(&args);
         let o = common::raytree(&all);
         assert_eq!(o.status.code(), Some(2), "{args:?}: {}", common::stderr(&o));
@@ -220,12 +259,24 @@ fn absurd_sizes_and_options_are_usage_errors() {
 fn bad_camera_options_name_the_problem() {
     let c = Case::new();
     let scene = c.file("ok.obj", TRIANGLE);
-    c.assert_fails(&scene, &["--look-from", "1,1,1", "--look-at", "1,1,1"], 3, &["same point"]);
+    c.assert_fails(
+        &scene,
+        &["--look-from", "1,1,1", "--look-at", "1,1,1"],
+        3,
+        &["same point"],
+    );
     c.assert_fails(&scene, &["--camera", "7"], 3, &["no camera '7'"]);
     c.assert_fails(&scene, &["--fov", "200"], 3, &["--fov"]);
     c.assert_fails(
         &scene,
-        &["--look-from", "0,5,0", "--look-at", "0,0,0", "--up", "0,1,0"],
+        &[
+            "--look-from",
+            "0,5,0",
+            "--look-at",
+            "0,0,0",
+            "--up",
+            "0,1,0",
+        ],
         3,
         &["parallel"],
     );

@@ -10,7 +10,12 @@ use raytree::accel::embree::{Device, EmbreeScene};
 use raytree::accel::{Accelerator, BuildOptions, BuildQuality, Ray};
 
 fn build(scene: &raytree::scene::Scene) -> EmbreeScene {
-    EmbreeScene::build(Arc::new(Device::new().unwrap()), scene, BuildOptions::default()).unwrap()
+    EmbreeScene::build(
+        Arc::new(Device::new().unwrap()),
+        scene,
+        BuildOptions::default(),
+    )
+    .unwrap()
 }
 
 fn down(x: f32, y: f32, z: f32) -> Ray {
@@ -57,7 +62,11 @@ fn packets_agree_with_single_rays_lane_by_lane() {
             let on = active & (1 << i) != 0;
             let single = if on { accel.intersect(ray) } else { None };
             assert_eq!(hits[i], single, "lane {i} active {active:#b}");
-            assert_eq!(occluded & (1 << i) != 0, on && accel.occluded(ray), "lane {i}");
+            assert_eq!(
+                occluded & (1 << i) != 0,
+                on && accel.occluded(ray),
+                "lane {i}"
+            );
         }
     }
 }
@@ -66,7 +75,12 @@ fn packets_agree_with_single_rays_lane_by_lane() {
 fn instances_map_back_to_their_placements() {
     // One quad mesh placed three times along x: the instanced (child scene) path.
     let placements: Vec<(usize, Mat4)> = (0..3)
-        .map(|i| (0, Mat4::from_translation(Vec3::new(2.0 * i as f32, 0.0, -(i as f32)))))
+        .map(|i| {
+            (
+                0,
+                Mat4::from_translation(Vec3::new(2.0 * i as f32, 0.0, -(i as f32))),
+            )
+        })
         .collect();
     let scene = common::scene_of(vec![common::unit_quad()], &placements);
     let accel = build(&scene);
@@ -94,7 +108,11 @@ fn every_build_quality_and_robust_mode_find_the_same_hit() {
             )
             .unwrap();
             let h = accel.intersect(&down(0.75, 0.25, 5.0)).unwrap();
-            assert_eq!((h.t, h.u, h.v), (5.0, 0.5, 0.25), "{quality:?} robust={robust}");
+            assert_eq!(
+                (h.t, h.u, h.v),
+                (5.0, 0.5, 0.25),
+                "{quality:?} robust={robust}"
+            );
         }
     }
 }

@@ -85,22 +85,36 @@ fn every_cornell_box_with_its_materials() {
         let undeclared_light = name.starts_with("CornellBox-Glossy");
         if undeclared_light {
             assert_eq!(s.warnings.messages.len(), 1, "{name}: {:?}", s.warnings);
-            assert!(s.warnings.messages[0].contains("usemtl light"), "{:?}", s.warnings);
+            assert!(
+                s.warnings.messages[0].contains("usemtl light"),
+                "{:?}",
+                s.warnings
+            );
         } else {
             assert!(s.warnings.messages.is_empty(), "{name}: {:?}", s.warnings);
         }
         // The library the OBJ names (Glossy-Floor shares CornellBox-Glossy.mtl).
-        let obj = std::fs::read_to_string(common::scene_path(&format!("obj/cornell-box/{name}.obj"))).unwrap();
+        let obj =
+            std::fs::read_to_string(common::scene_path(&format!("obj/cornell-box/{name}.obj")))
+                .unwrap();
         let lib = obj
             .lines()
             .find_map(|l| l.strip_prefix("mtllib "))
             .unwrap()
             .trim();
-        let mtl = std::fs::read_to_string(common::scene_path(&format!("obj/cornell-box/{lib}"))).unwrap();
-        let declared = mtl.lines().filter(|l| l.trim_start().starts_with("newmtl")).count();
+        let mtl =
+            std::fs::read_to_string(common::scene_path(&format!("obj/cornell-box/{lib}"))).unwrap();
+        let declared = mtl
+            .lines()
+            .filter(|l| l.trim_start().starts_with("newmtl"))
+            .count();
         assert_eq!(s.materials.len(), declared, "{name}");
         // Every primitive names one of the file's materials.
-        let unnamed = s.meshes[0].primitives.iter().filter(|p| p.material.is_none()).count();
+        let unnamed = s.meshes[0]
+            .primitives
+            .iter()
+            .filter(|p| p.material.is_none())
+            .count();
         assert_eq!(unnamed, usize::from(undeclared_light), "{name}");
     }
 }
@@ -120,7 +134,11 @@ fn cornell_sphere_materials_keep_every_whitted_field() {
     assert_eq!(glass.transmission_filter, Vec3::splat(0.1));
     assert_eq!(glass.specular, Vec3::splat(0.3));
     let light = by_name("light");
-    assert!(light.emission.max_element() > 0.0, "Ke of the light: {:?}", light.emission);
+    assert!(
+        light.emission.max_element() > 0.0,
+        "Ke of the light: {:?}",
+        light.emission
+    );
 }
 
 #[test]

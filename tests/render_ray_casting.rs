@@ -22,7 +22,12 @@ fn settings(width: u32, height: u32) -> RenderSettings {
 }
 
 fn accel(scene: &Scene) -> EmbreeScene {
-    EmbreeScene::build(Arc::new(Device::new().unwrap()), scene, BuildOptions::default()).unwrap()
+    EmbreeScene::build(
+        Arc::new(Device::new().unwrap()),
+        scene,
+        BuildOptions::default(),
+    )
+    .unwrap()
 }
 
 #[test]
@@ -51,7 +56,10 @@ fn depth_of_a_plane_at_a_known_distance_is_exact() {
     let (film, stats) = render(&scene, &accel(&scene), &cam, &settings(33, 17)).unwrap();
     assert_eq!(stats.primary_rays, 33 * 17);
     for (i, z) in film.depth().iter().enumerate() {
-        assert!((z - 3.0).abs() <= 3.0 * 4.0 * f32::EPSILON, "pixel {i}: Z = {z}");
+        assert!(
+            (z - 3.0).abs() <= 3.0 * 4.0 * f32::EPSILON,
+            "pixel {i}: Z = {z}"
+        );
     }
     assert!(film.alpha().iter().all(|&a| a == 1.0));
     // The normal faces the camera: +Z.
@@ -116,7 +124,10 @@ fn bunny_coverage_matches_an_independent_rasterisation() {
     // The two differ only where a pixel centre lies within float rounding of a silhouette
     // edge (the rasteriser and Embree round differently there): a handful of pixels.
     let diff = traced.abs_diff(expected);
-    assert!(expected > 10_000, "the bunny fills a good part of the frame: {expected}");
+    assert!(
+        expected > 10_000,
+        "the bunny fills a good part of the frame: {expected}"
+    );
     assert!(
         diff <= expected / 1000 + 2,
         "traced {traced}, rasterised {expected}"
@@ -127,8 +138,8 @@ fn bunny_coverage_matches_an_independent_rasterisation() {
 fn packets_and_single_rays_give_the_same_image() {
     let scene = Scene::load(&common::scene_path("obj/cornell-box/CornellBox-Sphere.obj")).unwrap();
     let a = accel(&scene);
-    let cam = RenderCamera::resolve(&scene.cameras, &scene.bounds(), 1.5, &Default::default())
-        .unwrap();
+    let cam =
+        RenderCamera::resolve(&scene.cameras, &scene.bounds(), 1.5, &Default::default()).unwrap();
     let mut s = settings(61, 41);
     let (packets, _) = render(&scene, &a, &cam, &s).unwrap();
     s.packets = false;
@@ -169,10 +180,7 @@ fn exr_from_the_binary_reads_back_with_the_documented_channels() {
         .map(|c| c.name.to_string())
         .collect();
     assert_eq!(names, ["A", "B", "G", "N.X", "N.Y", "N.Z", "R", "Z"]);
-    assert_eq!(
-        layer.encoding.compression,
-        exr::prelude::Compression::ZIP16
-    );
+    assert_eq!(layer.encoding.compression, exr::prelude::Compression::ZIP16);
     let preview = image::open(&png).unwrap();
     assert_eq!((preview.width(), preview.height()), (96, 64));
     // Nothing else was left in the folder (no temporary files).
@@ -193,7 +201,11 @@ fn the_default_scene_renders_with_no_arguments_but_the_output() {
         "36",
     ]);
     assert!(o.status.success(), "{}", common::stderr(&o));
-    assert!(common::stderr(&o).contains("built-in"), "{}", common::stderr(&o));
+    assert!(
+        common::stderr(&o).contains("built-in"),
+        "{}",
+        common::stderr(&o)
+    );
     let image = exr::prelude::read_all_flat_layers_from_file(&out).unwrap();
     assert_eq!(image.layer_data[0].size.0, 64);
 }

@@ -9,7 +9,9 @@ use raytree::scene::{Instance, Mesh, Primitive, Scene};
 
 /// A file under the repository's `scenes/`.
 pub fn scene_path(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes").join(rel)
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenes")
+        .join(rel)
 }
 
 /// Runs the built `raytree` binary with `args`.
