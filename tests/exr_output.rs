@@ -10,7 +10,7 @@ use exr::prelude::{
 use glam::{Mat4, Vec3};
 use raytree::film::{
     check_writable, write_exr, write_preview_png, ExrCompression, ExrMetadata, ExrOptions, Film,
-    FilmError, FilmTile, PixelSample, SOFTWARE,
+    FilmError, FilmTile, HitSample, PixelAccumulator, PixelSample, SOFTWARE,
 };
 
 const W: u32 = 7;
@@ -18,7 +18,8 @@ const H: u32 = 5;
 
 /// Distinct, exactly known values per pixel; every third pixel is a miss.
 fn expected(x: u32, y: u32) -> PixelSample {
-    let i = (y * W + x) as f32;
+    let n = y * W + x;
+    let i = n as f32;
     if (x + y) % 3 == 0 {
         PixelSample {
             color: [0.01 * i, 0.0, 0.25],
@@ -31,6 +32,15 @@ fn expected(x: u32, y: u32) -> PixelSample {
             // Large depth with fractional part: would not survive f16.
             depth: 1234.567 + i,
             normal: [0.6, -0.8, 0.0],
+            albedo: [0.8, 0.01 * i, 1.0 / 3.0],
+            // Above f16's exact integer range (2048) and above 2^24 (f32's): must stay u32.
+            object_id: 1 + n,
+            material_id: if n % 2 == 0 {
+                u32::MAX - n
+            } else {
+                16_777_217 + n
+            },
+            tree_depth: n % 6,
         }
     }
 }
@@ -85,7 +95,14 @@ fn f16_values(samples: &FlatSamples) -> Vec<f32> {
     }
 }
 
-/// Per-pixel value of a channel as the film defines it.
+fn u32_values(samples: &FlatSamples) -> &[u32] {
+    match samples {
+        FlatSamples::U32(v) => v,
+        other => panic!("expected u32 samples, got {other:?}"),
+    }
+}
+
+/// Per-pixel value of a float channel as the film defines it.
 fn reference(name: &str) -> Vec<f32> {
     let mut values = Vec::new();
     for y in 0..H {
@@ -100,14 +117,67 @@ fn reference(name: &str) -> Vec<f32> {
                 "N.X" => p.normal[0],
                 "N.Y" => p.normal[1],
                 "N.Z" => p.normal[2],
-                _ => unreachable!(),
+                "albedo.R" => p.albedo[0],
+                "albedo.G" => p.albedo[1],
+                "albedo.B" => p.albedo[2],
+                _ => unreachable!("{name}"),
             });
         }
     }
     values
 }
 
-const CHANNELS: [&str; 8] = ["A", "B", "G", "N.X", "N.Y", "N.Z", "R", "Z"];
+/// Per-pixel value of a u32 channel as the film defines it.
+fn reference_u32(name: &str) -> Vec<u32> {
+    let mut values = Vec::new();
+    for y in 0..H {
+        for x in 0..W {
+            let p = expected(x, y);
+            values.push(match name {
+                "objectId" => p.object_id,
+                "materialId" => p.material_id,
+                "treeDepth" => p.tree_depth,
+                _ => unreachable!("{name}"),
+            });
+        }
+    }
+    values
+}
+
+/// Every channel, in the order OpenEXR requires (byte-wise by name).
+const CHANNELS: [&str; 14] = [
+    "A",
+    "B",
+    "G",
+    "N.X",
+    "N.Y",
+    "N.Z",
+    "R",
+    "Z",
+    "albedo.B",
+    "albedo.G",
+    "albedo.R",
+    "materialId",
+    "objectId",
+    "treeDepth",
+];
+/// The channels holding u32 ids and depths, whatever the precision option.
+const U32_CHANNELS: [&str; 3] = ["materialId", "objectId", "treeDepth"];
+/// The channels that become f16 with `half`.
+const HALF_CHANNELS: [&str; 10] = [
+    "R", "G", "B", "A", "N.X", "N.Y", "N.Z", "albedo.R", "albedo.G", "albedo.B",
+];
+
+/// Checks every u32 channel bit-exactly.
+fn check_u32_channels(image: &FlatImage) {
+    for name in U32_CHANNELS {
+        assert_eq!(
+            u32_values(channel(image, name)),
+            reference_u32(name).as_slice(),
+            "channel {name}"
+        );
+    }
+}
 
 fn channel_names(image: &FlatImage) -> Vec<String> {
     image.layer_data[0]
@@ -147,15 +217,27 @@ fn f32_exr_round_trips_exactly_with_metadata() {
     assert_eq!((layer.size.x(), layer.size.y()), (W as usize, H as usize));
     assert_eq!(layer.encoding.compression, Compression::ZIP16);
 
-    for name in CHANNELS {
+    for name in CHANNELS.iter().filter(|n| !U32_CHANNELS.contains(n)) {
         let got = f32_values(channel(&image, name));
         let want = reference(name);
         // Bit-exact, including +inf depth of misses.
         assert_eq!(got, want.as_slice(), "channel {name}");
     }
+    check_u32_channels(&image);
     let z = f32_values(channel(&image, "Z"));
     assert_eq!(z[0], f32::INFINITY, "pixel (0, 0) is a miss");
     assert_eq!(f32_values(channel(&image, "A"))[0], 0.0);
+    // A miss has no albedo, no ids and tree depth 0; pixel (1, 0) is a hit.
+    for name in ["albedo.R", "albedo.G", "albedo.B"] {
+        assert_eq!(f32_values(channel(&image, name))[0], 0.0, "{name}");
+    }
+    for name in U32_CHANNELS {
+        assert_eq!(u32_values(channel(&image, name))[0], 0, "{name}");
+    }
+    assert_eq!(u32_values(channel(&image, "objectId"))[1], 2);
+    assert_eq!(u32_values(channel(&image, "materialId"))[1], 16_777_218);
+    assert_eq!(u32_values(channel(&image, "treeDepth"))[1], 1);
+    assert_eq!(f32_values(channel(&image, "albedo.B"))[1], 1.0 / 3.0);
 
     // Attributes.
     let attrs = &layer.attributes;
@@ -213,8 +295,25 @@ fn raw_header_has_exact_attribute_names_and_types() {
         );
     }
     // The channel list spells the names exactly (each is NUL-terminated in the chlist).
-    for name in ["R\0", "G\0", "B\0", "A\0", "Z\0", "N.X\0", "N.Y\0", "N.Z\0"] {
-        assert!(has(name.as_bytes()), "channel {name:?}");
+    for name in CHANNELS {
+        assert!(has(format!("{name}\0").as_bytes()), "channel {name:?}");
+    }
+    // Each chlist entry is name\0, then the pixel type as a little-endian i32: 0 = UINT,
+    // 1 = HALF, 2 = FLOAT.
+    let chlist_type = |name: &str| -> i32 {
+        let pattern = format!("\0{name}\0");
+        let at = bytes
+            .windows(pattern.len())
+            .position(|w| w == pattern.as_bytes())
+            .unwrap_or_else(|| panic!("no chlist entry {name}"))
+            + pattern.len();
+        i32::from_le_bytes(bytes[at..at + 4].try_into().unwrap())
+    };
+    for name in U32_CHANNELS {
+        assert_eq!(chlist_type(name), 0, "{name} is UINT");
+    }
+    for name in ["albedo.R", "albedo.G", "albedo.B", "N.X", "Z"] {
+        assert_eq!(chlist_type(name), 2, "{name} is FLOAT");
     }
 }
 
@@ -231,7 +330,7 @@ fn half_exr_keeps_depth_f32_and_others_within_half_precision() {
     let image = read(&path);
     assert_eq!(channel_names(&image), CHANNELS);
     assert_eq!(image.layer_data[0].encoding.compression, Compression::ZIP16);
-    for name in ["R", "G", "B", "A", "N.X", "N.Y", "N.Z"] {
+    for name in HALF_CHANNELS {
         let got = f16_values(channel(&image, name));
         for (i, (g, w)) in got.iter().zip(reference(name)).enumerate() {
             // f16 has 11 significant bits: relative error at most 2^-11 after rounding.
@@ -247,11 +346,71 @@ fn half_exr_keeps_depth_f32_and_others_within_half_precision() {
         }
     }
     assert_eq!(f32_values(channel(&image, "Z")), reference("Z").as_slice());
+    // Ids and tree depths are never halved: values above 2048 (and 2^24) survive exactly.
+    check_u32_channels(&image);
     // Default metadata still names the software.
     assert_eq!(
         image.layer_data[0].attributes.software_name,
         Some(Text::from(SOFTWARE))
     );
+}
+
+#[test]
+fn accumulated_aovs_reach_the_file() {
+    // Pixel (0, 0): two hits and two misses; pixel (1, 0): misses only; pixel (2, 0) untouched.
+    let mut acc = PixelAccumulator::new();
+    let far = HitSample {
+        color: [1.0, 1.0, 1.0],
+        depth: 8.0,
+        normal: [0.0, 0.0, 1.0],
+        albedo: [0.5, 0.25, 1.0],
+        object_id: 3,
+        material_id: 4,
+        tree_depth: 5,
+    };
+    acc.add_hit(&far);
+    acc.add_miss([0.0; 3]);
+    acc.add_hit(&HitSample {
+        depth: 2.0,
+        normal: [1.0, 0.0, 0.0],
+        albedo: [0.5, 0.75, 0.0],
+        object_id: 9,
+        material_id: 1,
+        tree_depth: 1,
+        ..far
+    });
+    acc.add_miss([0.0; 3]);
+    let mut misses = PixelAccumulator::new();
+    misses.add_miss([0.5; 3]);
+    misses.add_miss([0.5; 3]);
+
+    let mut film = Film::new(3, 1).unwrap();
+    film.set_pixel(0, 0, &acc.finish());
+    film.set_pixel(1, 0, &misses.finish());
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("aov.exr");
+    write_exr(
+        &film,
+        &path,
+        &ExrOptions::default(),
+        &ExrMetadata::default(),
+    )
+    .unwrap();
+    let image = read(&path);
+    let f = |name: &str| f32_values(channel(&image, name)).to_vec();
+    let u = |name: &str| u32_values(channel(&image, name)).to_vec();
+    assert_eq!(f("A"), [0.5, 0.0, 0.0]);
+    assert_eq!(f("Z"), [2.0, f32::INFINITY, f32::INFINITY]);
+    // Albedo: mean over all four samples, misses counting 0 (like the beauty's coverage).
+    assert_eq!(f("albedo.R"), [0.25, 0.0, 0.0]);
+    assert_eq!(f("albedo.G"), [0.25, 0.0, 0.0]);
+    assert_eq!(f("albedo.B"), [0.25, 0.0, 0.0]);
+    // Ids from the nearest hit; tree depth the maximum over the samples.
+    assert_eq!(u("objectId"), [9, 0, 0]);
+    assert_eq!(u("materialId"), [1, 0, 0]);
+    assert_eq!(u("treeDepth"), [5, 0, 0]);
+    assert_eq!(f("N.X"), [1.0, 0.0, 0.0]);
+    assert_eq!(f("R"), [0.5, 0.5, 0.0]);
 }
 
 #[test]
@@ -267,7 +426,19 @@ fn piz_and_uncompressed_round_trip() {
             write_exr(&test_film(), &path, &options, &ExrMetadata::default()).unwrap();
             let image = read(&path);
             assert_eq!(image.layer_data[0].encoding.compression, expected);
+            assert_eq!(channel_names(&image), CHANNELS);
             assert_eq!(f32_values(channel(&image, "Z")), reference("Z").as_slice());
+            check_u32_channels(&image);
+            let albedo = channel(&image, "albedo.G");
+            if half {
+                let want: Vec<f32> = reference("albedo.G")
+                    .into_iter()
+                    .map(|v| f16::from_f32(v).to_f32())
+                    .collect();
+                assert_eq!(f16_values(albedo), want);
+            } else {
+                assert_eq!(f32_values(albedo), reference("albedo.G").as_slice());
+            }
         }
     }
 }

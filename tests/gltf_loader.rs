@@ -611,9 +611,9 @@ fn base_colour_and_emissive_textures_are_decoded_once_each() {
     assert_eq!(t0.name, "tex/red%20green.png");
     assert_eq!(scene.textures[1].rgba8, vec![0, 0, 255, 128]);
     let (a, b) = (&scene.materials[0], &scene.materials[1]);
-    assert_eq!(a.base_color_texture(), Some(0));
-    assert_eq!(b.base_color_texture(), Some(0));
-    assert_eq!(b.pbr.as_ref().unwrap().emissive_texture, Some(1));
+    assert_eq!(a.base_color_texture().map(|t| t.texture), Some(0));
+    assert_eq!(b.base_color_texture().map(|t| t.texture), Some(0));
+    assert_eq!(b.pbr.as_ref().unwrap().emissive_texture.map(|t| t.texture), Some(1));
     assert_eq!(scene.meshes[0].primitives[0].material, Some(1));
 }
 
@@ -969,4 +969,282 @@ fn a_utf8_byte_order_mark_before_the_json_is_tolerated() {
     let path = dir.path().join("bom.gltf");
     fs::write(&path, text).unwrap();
     assert_eq!(Scene::load(&path).unwrap().rendered_triangle_count(), 12);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Texture references: samplers, KHR_texture_transform, UV sets; scene settings
+// ---------------------------------------------------------------------------------------------
+
+/// CRC-32 as the PNG specification defines it.
+fn crc32(bytes: &[u8]) -> u32 {
+    let mut c = 0xFFFF_FFFFu32;
+    for &b in bytes {
+        c ^= b as u32;
+        for _ in 0..8 {
+            c = if c & 1 != 0 { 0xEDB8_8320 ^ (c >> 1) } else { c >> 1 };
+        }
+    }
+    !c
+}
+
+/// A PNG written by hand (encoders refuse zero sizes): 8-bit RGBA, `width`×`height` declared,
+/// `raw` (filter bytes and pixels) as one stored, uncompressed deflate block.
+fn png_by_hand(width: u32, height: u32, raw: &[u8]) -> Vec<u8> {
+    fn chunk(out: &mut Vec<u8>, kind: &[u8; 4], data: &[u8]) {
+        let mut body = kind.to_vec();
+        body.extend_from_slice(data);
+        out.extend_from_slice(&(data.len() as u32).to_be_bytes());
+        out.extend_from_slice(&body);
+        out.extend_from_slice(&crc32(&body).to_be_bytes());
+    }
+    let mut ihdr = width.to_be_bytes().to_vec();
+    ihdr.extend_from_slice(&height.to_be_bytes());
+    ihdr.extend_from_slice(&[8, 6, 0, 0, 0]); // 8-bit RGBA, deflate, no filter, no interlace
+    // zlib: header, one final stored block (length, its complement, bytes), Adler-32.
+    let len = raw.len() as u16;
+    let mut z = vec![0x78, 0x01, 0x01];
+    z.extend_from_slice(&len.to_le_bytes());
+    z.extend_from_slice(&(!len).to_le_bytes());
+    z.extend_from_slice(raw);
+    let (mut a, mut b) = (1u32, 0u32);
+    for &x in raw {
+        a = (a + x as u32) % 65521;
+        b = (b + a) % 65521;
+    }
+    z.extend_from_slice(&((b << 16) | a).to_be_bytes());
+    let mut out = b"\x89PNG\r\n\x1a\n".to_vec();
+    chunk(&mut out, b"IHDR", &ihdr);
+    chunk(&mut out, b"IDAT", &z);
+    chunk(&mut out, b"IEND", &[]);
+    out
+}
+
+#[test]
+fn the_hand_written_png_decodes_when_its_size_is_real() {
+    // Otherwise the zero-size test below could pass for the wrong reason.
+    let one = png_by_hand(1, 1, &[0, 10, 20, 30, 40]);
+    let img = image::load_from_memory(&one).unwrap().to_rgba8();
+    assert_eq!((img.width(), img.height()), (1, 1));
+    assert_eq!(img.into_raw(), vec![10, 20, 30, 40]);
+}
+
+#[test]
+fn an_image_without_pixels_is_a_texture_error() {
+    let dir = tempfile::tempdir().unwrap();
+    copy_box_bin(dir.path());
+    for (name, w, h) in [("zero.png", 0, 0), ("flat.png", 4, 0), ("thin.png", 0, 4)] {
+        fs::write(dir.path().join(name), png_by_hand(w, h, &[])).unwrap();
+        let path = box_copy(dir.path(), &format!("{name}.gltf"), |d| {
+            d["images"] = json!([{"uri": name}]);
+            d["textures"] = json!([{"source": 0}]);
+            d["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"] = json!({"index": 0});
+        });
+        match load_err(&path) {
+            LoadError::Texture { texture, .. } => assert_eq!(texture, name),
+            e => panic!("{name}: expected Texture, got {e}"),
+        }
+    }
+}
+
+#[test]
+fn texture_refs_carry_sampler_wraps_transforms_and_uv_sets() {
+    use raytree::scene::material::{TextureTransform, Wrap};
+    let dir = tempfile::tempdir().unwrap();
+    fs::write(dir.path().join("a.png"), png(2, 2, &[9; 16])).unwrap();
+    let doc = quad_document(json!({
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "material": 0}]}],
+        "images": [{"uri": "a.png"}],
+        // 33071 CLAMP_TO_EDGE, 33648 MIRRORED_REPEAT, 10497 REPEAT.
+        "samplers": [{"wrapS": 33071, "wrapT": 33648}, {}],
+        "textures": [{"source": 0, "sampler": 0}, {"source": 0, "sampler": 1}, {"source": 0}],
+        "extensionsUsed": ["KHR_texture_transform"],
+        "materials": [
+            {"name": "t",
+             "pbrMetallicRoughness": {"baseColorTexture": {"index": 0, "extensions": {
+                 "KHR_texture_transform": {"offset": [0.25, -0.5], "rotation": 0.75,
+                                           "scale": [2, 3]}}}},
+             "emissiveTexture": {"index": 1, "texCoord": 1}},
+            {"name": "u",
+             "pbrMetallicRoughness": {"baseColorTexture": {"index": 2, "extensions": {
+                 "KHR_texture_transform": {"texCoord": 1}}}}},
+            {"name": "v",
+             "pbrMetallicRoughness": {"baseColorTexture": {"index": 2, "texCoord": 1,
+                 "extensions": {"KHR_texture_transform": {"texCoord": 0}}}}}
+        ]
+    }));
+    let path = write_json(dir.path(), "refs.gltf", &doc);
+    let scene = Scene::load(&path).unwrap();
+    // One image, three textures with two samplers: decoded once.
+    assert_eq!(scene.textures.len(), 1);
+    let pbr = |i: usize| scene.materials[i].pbr.clone().unwrap();
+    let base = pbr(0).base_color_texture.unwrap();
+    assert_eq!(base.texture, 0);
+    assert_eq!((base.wrap_s, base.wrap_t), (Wrap::ClampToEdge, Wrap::MirroredRepeat));
+    assert_eq!(base.tex_coord, 0);
+    assert_eq!(
+        base.transform,
+        Some(TextureTransform {
+            offset: glam::Vec2::new(0.25, -0.5),
+            rotation: 0.75,
+            scale: glam::Vec2::new(2.0, 3.0),
+        })
+    );
+    assert_eq!(scene.materials[0].base_color_texture(), Some(base));
+    assert_eq!(scene.materials[0].diffuse_texture, Some(0));
+    let emissive = pbr(0).emissive_texture.unwrap();
+    assert_eq!((emissive.wrap_s, emissive.wrap_t), (Wrap::Repeat, Wrap::Repeat));
+    assert_eq!((emissive.tex_coord, emissive.transform), (1, None));
+    // The extension's texCoord overrides the textureInfo's, both ways; an extension with only
+    // texCoord has the identity transform.
+    let u = pbr(1).base_color_texture.unwrap();
+    assert_eq!(u.tex_coord, 1);
+    assert_eq!(u.transform, Some(TextureTransform::default()));
+    assert_eq!(pbr(2).base_color_texture.unwrap().tex_coord, 0);
+    // Set 1 is not loaded: said once per slot that uses it (t's emissive, u's base colour).
+    let uv1: Vec<_> = scene
+        .warnings
+        .messages
+        .iter()
+        .filter(|m| m.contains("TEXCOORD_1"))
+        .collect();
+    assert_eq!(uv1.len(), 2, "{:?}", scene.warnings.messages);
+}
+
+#[test]
+fn a_texture_transform_too_large_for_f32_is_invalid() {
+    let dir = tempfile::tempdir().unwrap();
+    fs::write(dir.path().join("a.png"), png(1, 1, &[9; 4])).unwrap();
+    let doc = quad_document(json!({
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "material": 0}]}],
+        "images": [{"uri": "a.png"}],
+        "textures": [{"source": 0}],
+        "materials": [{"name": "huge", "pbrMetallicRoughness": {"baseColorTexture": {"index": 0,
+            "extensions": {"KHR_texture_transform": {"scale": [1e39, 1]}}}}}]
+    }));
+    let path = write_json(dir.path(), "huge.gltf", &doc);
+    match load_err(&path) {
+        e @ LoadError::Invalid { .. } => {
+            assert!(e.to_string().contains("KHR_texture_transform"), "{e}")
+        }
+        e => panic!("expected Invalid, got {e}"),
+    }
+}
+
+/// The quad document with `scene_extras` on scene 0 and `asset_extras` on the asset.
+fn settings_document(scene_extras: Option<Value>, asset_extras: Option<Value>) -> Value {
+    let mut doc = quad_document(json!({"meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}]}));
+    if let Some(e) = scene_extras {
+        doc["scenes"][0]["extras"] = e;
+    }
+    if let Some(e) = asset_extras {
+        doc["asset"]["extras"] = e;
+    }
+    doc
+}
+
+#[test]
+fn scene_settings_come_from_the_scene_extras_else_the_asset_extras() {
+    use raytree::scene::SceneSettings;
+    let dir = tempfile::tempdir().unwrap();
+    let load_doc = |name: &str, doc: &Value| Scene::load(&write_json(dir.path(), name, doc)).unwrap();
+
+    let none = load_doc("none.gltf", &settings_document(None, None));
+    assert_eq!(none.settings, SceneSettings::default());
+    // Extras of other tools, and not even objects, are left alone.
+    let foreign = load_doc(
+        "foreign.gltf",
+        &settings_document(Some(json!({"blender": 1})), Some(json!("a string"))),
+    );
+    assert_eq!(foreign.settings, SceneSettings::default());
+
+    let full = json!({"raytree": {"attenuation": [1, 0.5, 0.25], "background": [0.1, 0.2, 0.3],
+                                  "ambient": [0, 0, 0.5]}});
+    let from_scene = load_doc("scene.gltf", &settings_document(Some(full.clone()), None));
+    assert_eq!(
+        from_scene.settings,
+        SceneSettings {
+            attenuation: Some([1.0, 0.5, 0.25]),
+            background: Some(Vec3::new(0.1, 0.2, 0.3)),
+            ambient: Some(Vec3::new(0.0, 0.0, 0.5)),
+        }
+    );
+    let from_asset = load_doc("asset.gltf", &settings_document(None, Some(full.clone())));
+    assert_eq!(from_asset.settings, from_scene.settings);
+    // The scene's object wins as a whole over the asset's.
+    let both = load_doc(
+        "both.gltf",
+        &settings_document(Some(json!({"raytree": {"ambient": [1, 1, 1]}})), Some(full)),
+    );
+    assert_eq!(
+        both.settings,
+        SceneSettings {
+            ambient: Some(Vec3::ONE),
+            ..Default::default()
+        }
+    );
+    // Unknown keys are warnings, not silence.
+    let unknown = load_doc(
+        "unknown.gltf",
+        &settings_document(Some(json!({"raytree": {"ambiant": [1, 1, 1]}})), None),
+    );
+    assert_eq!(unknown.settings, SceneSettings::default());
+    assert!(
+        unknown.warnings.messages.iter().any(|m| m.contains("scenes[0].extras.raytree.ambiant")),
+        "{:?}",
+        unknown.warnings.messages
+    );
+}
+
+#[test]
+fn the_default_scene_is_the_one_whose_settings_count() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut doc = settings_document(Some(json!({"raytree": {"ambient": [1, 1, 1]}})), None);
+    doc["scenes"]
+        .as_array_mut()
+        .unwrap()
+        .push(json!({"nodes": [0], "extras": {"raytree": {"ambient": [0.5, 0.5, 0.5]}}}));
+    doc["scene"] = json!(1);
+    let scene = Scene::load(&write_json(dir.path(), "two.gltf", &doc)).unwrap();
+    assert_eq!(scene.settings.ambient, Some(Vec3::splat(0.5)));
+}
+
+#[test]
+fn invalid_scene_settings_name_the_file_and_the_key() {
+    let dir = tempfile::tempdir().unwrap();
+    let cases = [
+        (json!({"attenuation": [1, 0]}), "attenuation"),
+        (json!({"attenuation": [1, 0, 0, 0]}), "attenuation"),
+        (json!({"attenuation": [0, 0, 0]}), "attenuation"),
+        (json!({"attenuation": [1, -1, 0]}), "attenuation"),
+        (json!({"attenuation": [1, 1e39, 0]}), "attenuation"),
+        (json!({"background": [0.5, "x", 0]}), "background"),
+        (json!({"background": 0.5}), "background"),
+        (json!({"ambient": [-0.1, 0, 0]}), "ambient"),
+        (json!({"ambient": [0, 0, null]}), "ambient"),
+    ];
+    for (i, (raytree, key)) in cases.into_iter().enumerate() {
+        for on_scene in [true, false] {
+            let extras = json!({ "raytree": raytree });
+            let doc = if on_scene {
+                settings_document(Some(extras), None)
+            } else {
+                settings_document(None, Some(extras))
+            };
+            let path = write_json(dir.path(), &format!("bad{i}-{on_scene}.gltf"), &doc);
+            let e = load_err(&path);
+            let want = if on_scene {
+                format!("scenes[0].extras.raytree.{key}")
+            } else {
+                format!("asset.extras.raytree.{key}")
+            };
+            assert!(
+                matches!(e, LoadError::Invalid { .. }) && e.to_string().contains(&want),
+                "{raytree}: {e}"
+            );
+        }
+    }
+    // `raytree` itself must be an object.
+    let doc = settings_document(Some(json!({"raytree": [1, 2, 3]})), None);
+    let e = load_err(&write_json(dir.path(), "notobj.gltf", &doc));
+    assert!(matches!(e, LoadError::Invalid { .. }), "{e}");
 }

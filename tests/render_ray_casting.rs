@@ -16,8 +16,7 @@ fn settings(width: u32, height: u32) -> RenderSettings {
         width,
         height,
         threads: 2,
-        packets: true,
-        progress: false,
+        ..Default::default()
     }
 }
 
@@ -53,8 +52,8 @@ fn depth_of_a_plane_at_a_known_distance_is_exact() {
         },
     )
     .unwrap();
-    let (film, stats) = render(&scene, &accel(&scene), &cam, &settings(33, 17)).unwrap();
-    assert_eq!(stats.primary_rays, 33 * 17);
+    let (film, stats) = render(&scene, &accel(&scene), &cam, &[], &settings(33, 17)).unwrap();
+    assert_eq!(stats.rays.primary, 33 * 17);
     for (i, z) in film.depth().iter().enumerate() {
         assert!(
             (z - 3.0).abs() <= 3.0 * 4.0 * f32::EPSILON,
@@ -118,7 +117,7 @@ fn bunny_coverage_matches_an_independent_rasterisation() {
         &CameraOverrides::default(),
     )
     .unwrap();
-    let (film, _) = render(&scene, &accel(&scene), &cam, &settings(w, h)).unwrap();
+    let (film, _) = render(&scene, &accel(&scene), &cam, &[], &settings(w, h)).unwrap();
     let traced = film.alpha().iter().filter(|&&a| a > 0.0).count();
     let expected = rasterised_coverage(&scene, &cam, w, h);
     // The two differ only where a pixel centre lies within float rounding of a silhouette
@@ -141,10 +140,10 @@ fn packets_and_single_rays_give_the_same_image() {
     let cam =
         RenderCamera::resolve(&scene.cameras, &scene.bounds(), 1.5, &Default::default()).unwrap();
     let mut s = settings(61, 41);
-    let (packets, _) = render(&scene, &a, &cam, &s).unwrap();
+    let (packets, _) = render(&scene, &a, &cam, &[], &s).unwrap();
     s.packets = false;
     s.threads = 1;
-    let (single, _) = render(&scene, &a, &cam, &s).unwrap();
+    let (single, _) = render(&scene, &a, &cam, &[], &s).unwrap();
     assert_eq!(packets.color(), single.color());
     assert_eq!(packets.depth(), single.depth());
 }
@@ -179,7 +178,13 @@ fn exr_from_the_binary_reads_back_with_the_documented_channels() {
         .iter()
         .map(|c| c.name.to_string())
         .collect();
-    assert_eq!(names, ["A", "B", "G", "N.X", "N.Y", "N.Z", "R", "Z"]);
+    assert_eq!(
+        names,
+        [
+            "A", "B", "G", "N.X", "N.Y", "N.Z", "R", "Z", "albedo.B", "albedo.G", "albedo.R",
+            "materialId", "objectId", "treeDepth"
+        ]
+    );
     assert_eq!(layer.encoding.compression, exr::prelude::Compression::ZIP16);
     let preview = image::open(&png).unwrap();
     assert_eq!((preview.width(), preview.height()), (96, 64));

@@ -78,7 +78,8 @@ with open("whitted.obj", "w") as f:
     f.write("\n".join(out) + "\n")
 
 with open("whitted.mtl", "w") as f:
-    f.write("""# raytree built-in scene materials (MTL illum models: 2 Phong, 3 mirror, 7 glass)
+    f.write("""# raytree built-in scene materials (MTL illum models: 2 Phong, 3 mirror, 7 glass).
+# Glass: kr = Ks = 0.12, kt = Tf = 0.88, so kr + kt = 1 (no energy gain along the tree).
 newmtl red
 Ka 0.10 0.01 0.01
 Kd 0.80 0.06 0.04
@@ -102,11 +103,10 @@ illum 3
 
 newmtl glass
 Ka 0.00 0.00 0.00
-Kd 0.02 0.02 0.02
-Ks 0.90 0.90 0.90
-Ns 300
+Kd 0.00 0.00 0.00
+Ks 0.12 0.12 0.12
+Ns 400
 Ni 1.5
-d 0.1
-Tf 0.95 0.95 0.95
+Tf 0.88 0.88 0.88
 illum 7
 """)

@@ -7,7 +7,8 @@ use glam::Vec3;
 
 use crate::accel::{BuildOptions, BuildQuality};
 use crate::film::ExrCompression;
-use crate::render::CameraOverrides;
+use crate::render::{Attenuation, CameraOverrides, ShadowMode};
+use crate::scene::{Light, LightKind};
 
 /// raytree renders glTF 2.0 and OBJ scenes by Whitted-style ray tracing on Intel Embree and
 /// writes scene-linear OpenEXR.
@@ -32,9 +33,19 @@ pub enum Command {
     #[command(after_help = RENDER_EXAMPLES)]
     Render(RenderArgs),
     /// Print what a scene contains: triangles, meshes, instances, materials, lights, cameras,
-    /// bounds, load and BVH build times, and the Embree version linked.
+    /// bounds, load and BVH build times, the Embree version linked, and the effects plan.
     Info(InfoArgs),
+    /// Print one pixel's ray tree: every node's hit, local Phong terms, shadow results, f(d),
+    /// edge coefficients and share of the pixel. Takes every option `render` takes.
+    #[command(after_help = EXPLAIN_EXAMPLES)]
+    Explain(ExplainArgs),
 }
+
+const EXPLAIN_EXAMPLES: &str = "Examples:
+  raytree explain --pixel 640,300                       a pixel of the built-in scene
+  raytree explain scene.obj --pixel 10,20 --json --max-depth 3
+
+The root's total equals the pixel `render` writes with the same options at --spp 1.";
 
 const RENDER_EXAMPLES: &str = "Examples:
   raytree render                                   built-in scene -> render.exr
@@ -74,7 +85,7 @@ impl SceneArgs {
 #[derive(Debug, Clone, Args)]
 pub struct RenderArgs {
     #[command(flatten)]
-    pub scene: SceneArgs,
+    pub frame: FrameArgs,
 
     /// Output OpenEXR file (written atomically: a failed render leaves no partial file).
     #[arg(short, long, default_value = "render.exr", value_name = "FILE.exr")]
@@ -84,6 +95,40 @@ pub struct RenderArgs {
     #[arg(long, value_name = "FILE.png")]
     pub preview: Option<PathBuf>,
 
+    /// Store colour, alpha, albedo and normals as 16-bit half floats (Z stays 32-bit).
+    #[arg(long)]
+    pub half: bool,
+
+    /// EXR compression.
+    #[arg(long, value_enum, default_value_t = Compression::Zip)]
+    pub compression: Compression,
+
+    /// No progress bar, no warnings and no summary line.
+    #[arg(short, long)]
+    pub quiet: bool,
+}
+
+/// Options of `raytree explain`.
+#[derive(Debug, Clone, Args)]
+pub struct ExplainArgs {
+    #[command(flatten)]
+    pub frame: FrameArgs,
+
+    /// The pixel: column, row (0,0 is the top-left).
+    #[arg(long, value_name = "X,Y", value_parser = parse_pixel)]
+    pub pixel: (u32, u32),
+
+    /// Print JSON instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Everything that decides an image: scene, size, sampling, threads, camera, lights, tree.
+#[derive(Debug, Clone, Args)]
+pub struct FrameArgs {
+    #[command(flatten)]
+    pub scene: SceneArgs,
+
     /// Image width in pixels.
     #[arg(long, default_value_t = 1280, value_parser = clap::value_parser!(u32).range(1..=65536))]
     pub width: u32,
@@ -92,28 +137,70 @@ pub struct RenderArgs {
     #[arg(long, default_value_t = 720, value_parser = clap::value_parser!(u32).range(1..=65536))]
     pub height: u32,
 
+    /// Camera samples per pixel: stratified jitter, box filter (1 = through the pixel centre).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=4096))]
+    pub spp: u32,
+
     /// Render threads (0 = one per core).
     #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u16).range(0..=1024))]
     pub threads: u16,
 
-    /// Store colour, alpha and normals as 16-bit half floats (Z stays 32-bit).
-    #[arg(long)]
-    pub half: bool,
-
-    /// EXR compression.
-    #[arg(long, value_enum, default_value_t = Compression::Zip)]
-    pub compression: Compression,
-
-    /// Trace primary rays one by one instead of in 8-wide packets.
+    /// Trace camera rays one by one instead of in 8-wide packets.
     #[arg(long)]
     pub no_packets: bool,
 
-    /// No progress bar and no summary line.
-    #[arg(short, long)]
-    pub quiet: bool,
-
     #[command(flatten)]
     pub camera: CameraArgs,
+
+    #[command(flatten)]
+    pub tree: TreeArgs,
+}
+
+/// The ray tree and its lighting.
+#[derive(Debug, Clone, Args)]
+pub struct TreeArgs {
+    /// Deepest level of the ray tree (0 = ray casting with local shading only).
+    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(0..=64))]
+    pub max_depth: u32,
+
+    /// Prune branches whose weight (product of kr/kt·f(d) from the root) falls below this;
+    /// 0 traces every branch to --max-depth.
+    #[arg(long, default_value_t = crate::render::whitted::DEFAULT_CUTOFF, value_parser = parse_unit)]
+    pub cutoff: f32,
+
+    /// Schlick-Fresnel reflection and transmission weights instead of the constant kr, kt.
+    #[arg(long)]
+    pub fresnel: bool,
+
+    /// How semi-transparent surfaces shade shadow rays: opaque (as the notes), or transmit kt.
+    #[arg(long, value_enum, default_value_t = ShadowMode::Opaque)]
+    pub shadows: ShadowMode,
+
+    /// Ambient intensity Ia, linear RGB (default: the scene's, else 0.05 grey).
+    #[arg(long, value_name = "R,G,B", value_parser = parse_color)]
+    pub ambient: Option<Vec3>,
+
+    /// Background intensity for rays that leave the scene, linear RGB (default: the scene's,
+    /// else black).
+    #[arg(long, value_name = "R,G,B", value_parser = parse_color)]
+    pub background: Option<Vec3>,
+
+    /// Distance attenuation f(d) = 1/(a0 + a1 d + a2 d²) of every light at a position and of
+    /// every tree edge; 1,0,0 turns attenuation off. Default: the scene's, else a0 = 1, a1 = 0,
+    /// a2 = 1/D² (D the scene's diagonal) for edges and command-line lights, glTF's
+    /// inverse-square law for a glTF file's lights.
+    #[arg(long, value_name = "A0,A1,A2", value_parser = parse_attenuation)]
+    pub attenuation: Option<Attenuation>,
+
+    /// A light, repeatable: point:X,Y,Z:R,G,B or dir:X,Y,Z:R,G,B (the direction it shines
+    /// along). Added to a glTF file's lights; replaces the default rig.
+    #[arg(long, value_name = "KIND:X,Y,Z:R,G,B", value_parser = parse_light, allow_hyphen_values = true)]
+    pub light: Vec<Light>,
+
+    /// Without lights in the file or on the command line, render unlit (ambient only)
+    /// instead of using the default light rig.
+    #[arg(long)]
+    pub no_default_lights: bool,
 }
 
 /// Camera selection and overrides.
@@ -204,6 +291,69 @@ pub fn parse_vec3(s: &str) -> Result<Vec3, String> {
     Ok(Vec3::from_array(v))
 }
 
+/// Parses `X,Y` pixel coordinates.
+pub fn parse_pixel(s: &str) -> Result<(u32, u32), String> {
+    let (a, b) = s
+        .split_once(',')
+        .ok_or_else(|| format!("expected X,Y, got '{s}'"))?;
+    let p = |t: &str| {
+        t.trim()
+            .parse::<u32>()
+            .map_err(|_| format!("'{t}' is not a pixel coordinate"))
+    };
+    Ok((p(a)?, p(b)?))
+}
+
+/// Parses a non-negative linear RGB colour.
+pub fn parse_color(s: &str) -> Result<Vec3, String> {
+    let c = parse_vec3(s)?;
+    if c.min_element() < 0.0 {
+        return Err(format!("colour components must not be negative, got '{s}'"));
+    }
+    Ok(c)
+}
+
+/// Parses a number in [0, 1].
+pub fn parse_unit(s: &str) -> Result<f32, String> {
+    let v: f32 = s.trim().parse().map_err(|_| format!("'{s}' is not a number"))?;
+    if !(0.0..=1.0).contains(&v) {
+        return Err(format!("expected a value from 0 to 1, got {s}"));
+    }
+    Ok(v)
+}
+
+/// Parses `A0,A1,A2`.
+pub fn parse_attenuation(s: &str) -> Result<Attenuation, String> {
+    let v = parse_vec3(s)?;
+    Attenuation::new(v.x, v.y, v.z)
+}
+
+/// Parses `point:X,Y,Z:R,G,B` or `dir:X,Y,Z:R,G,B`.
+pub fn parse_light(s: &str) -> Result<Light, String> {
+    let parts: Vec<&str> = s.split(':').collect();
+    let [kind, xyz, rgb] = parts.as_slice() else {
+        return Err(format!("expected point:X,Y,Z:R,G,B or dir:X,Y,Z:R,G,B, got '{s}'"));
+    };
+    let v = parse_vec3(xyz)?;
+    let color = parse_color(rgb)?;
+    let kind = match *kind {
+        "point" => LightKind::Point { position: v },
+        "dir" | "directional" => LightKind::Directional {
+            direction: v
+                .try_normalize()
+                .ok_or_else(|| format!("a light direction must not be zero: '{s}'"))?,
+        },
+        other => return Err(format!("unknown light kind '{other}' (point or dir)")),
+    };
+    Ok(Light {
+        name: format!("--light {s}"),
+        kind,
+        color,
+        intensity: 1.0,
+        range: None,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -220,5 +370,20 @@ mod tests {
         assert!(parse_vec3("1,2").is_err());
         assert!(parse_vec3("1,2,nan").is_err());
         assert!(parse_vec3("1,2,x").is_err());
+    }
+
+    #[test]
+    fn light_and_option_parsing() {
+        let l = parse_light("point:1,2,3:0.5,0.5,0.5").unwrap();
+        assert_eq!(l.kind, LightKind::Point { position: Vec3::new(1.0, 2.0, 3.0) });
+        let d = parse_light("dir:0,-2,0:1,1,1").unwrap();
+        assert_eq!(d.kind, LightKind::Directional { direction: Vec3::NEG_Y });
+        assert!(parse_light("spot:0,0,0:1,1,1").is_err());
+        assert!(parse_light("dir:0,0,0:1,1,1").is_err());
+        assert!(parse_light("point:0,0,0:-1,1,1").is_err());
+        assert_eq!(parse_pixel("3, 4").unwrap(), (3, 4));
+        assert!(parse_pixel("3").is_err());
+        assert!(parse_attenuation("0,0,0").is_err());
+        assert!(parse_unit("2").is_err());
     }
 }

@@ -7,6 +7,7 @@ use serde::Serialize;
 use super::args::InfoArgs;
 use super::{load_and_build, CliError};
 use crate::accel::embree::Device;
+use crate::render::{EffectsPlan, TraceSettings};
 use crate::scene::{Bounds, LightKind, Projection, Scene, Warnings};
 
 /// Everything `info` reports; serialised as is for `--json`.
@@ -30,6 +31,9 @@ struct Report {
     embree_api: u32,
     embree_native_packets8: bool,
     warnings: Warnings,
+    /// The effects plan of a default render (default rig when the file has no lights).
+    plan: EffectsPlan,
+    plan_lights: &'static str,
 }
 
 #[derive(Debug, Serialize)]
@@ -65,6 +69,14 @@ fn report(
     dev: &Device,
 ) -> Report {
     let bounds = scene.bounds();
+    // The plan of `raytree render SCENE` with default options: the file's lights, or the
+    // default rig (two lights) when it has none.
+    let lights = if scene.lights.is_empty() {
+        2
+    } else {
+        scene.lights.len()
+    };
+    let plan = EffectsPlan::derive_for_scene(scene, lights, &TraceSettings::default());
     Report {
         scene: name,
         triangles: scene.rendered_triangle_count(),
@@ -120,6 +132,8 @@ fn report(
         embree_api: Device::api_major(),
         embree_native_packets8: dev.native_packets8(),
         warnings: scene.warnings.clone(),
+        plan,
+        plan_lights: if scene.lights.is_empty() { "default rig" } else { "the file's" },
     }
 }
 
@@ -210,6 +224,33 @@ fn write_text(out: &mut impl Write, r: &Report) -> std::io::Result<()> {
             "no"
         }
     )?;
+    let p = &r.plan;
+    let on = |b: bool| if b { "yes" } else { "no" };
+    writeln!(
+        out,
+        "plan         (default render, {} lights: {})",
+        r.plan_lights, p.lights
+    )?;
+    writeln!(
+        out,
+        "  reflection rays {}  refraction rays {}  shadow rays {}  transmittance walk {}  textures {}  alpha cut-outs {}  emitters {}",
+        on(p.reflection),
+        on(p.refraction),
+        on(p.shadows),
+        on(p.transmittance_walk),
+        on(p.textures),
+        on(p.alpha_mask),
+        on(p.emission)
+    )?;
+    for (what, list) in [
+        ("reflective", &p.reflective_materials),
+        ("transmissive", &p.transmissive_materials),
+        ("emissive", &p.emissive_materials),
+    ] {
+        if !list.is_empty() {
+            writeln!(out, "  {what}: {}", list.join(", "))?;
+        }
+    }
     if !r.warnings.is_empty() {
         writeln!(out, "warnings     {:?}", r.warnings)?;
     }

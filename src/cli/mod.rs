@@ -4,6 +4,8 @@
 
 mod args;
 mod error;
+mod explain;
+mod frame;
 mod info;
 mod render;
 
@@ -11,7 +13,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
 
-pub use args::{Cli, Command, InfoArgs, RenderArgs, SceneArgs};
+pub use args::{Cli, Command, ExplainArgs, FrameArgs, InfoArgs, RenderArgs, SceneArgs};
 pub use error::CliError;
 
 use crate::accel::embree::{Device, EmbreeScene};
@@ -23,6 +25,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
     match cli.command {
         Command::Render(a) => render::run(&a),
         Command::Info(a) => info::run(&a),
+        Command::Explain(a) => explain::run(&a),
     }
 }
 

@@ -3,17 +3,19 @@
 use std::time::Instant;
 
 use super::args::RenderArgs;
+use super::frame::frame;
 use super::{load_and_build, CliError};
 use crate::film::{self, ExrMetadata, ExrOptions, MAX_PIXELS};
-use crate::render::{render, CameraProjection, RenderCamera, RenderSettings};
+use crate::render::{render, CameraProjection};
 
 pub(super) fn run(a: &RenderArgs) -> Result<(), CliError> {
     let total = Instant::now();
-    let pixels = a.width as u64 * a.height as u64;
+    let f = &a.frame;
+    let pixels = f.width as u64 * f.height as u64;
     if pixels > MAX_PIXELS {
         return Err(CliError::Usage(format!(
             "{}×{} is {pixels} pixels; at most {MAX_PIXELS} are supported",
-            a.width, a.height
+            f.width, f.height
         )));
     }
     // Fail on an unwritable output before spending time on loading and rendering.
@@ -21,21 +23,18 @@ pub(super) fn run(a: &RenderArgs) -> Result<(), CliError> {
     if let Some(p) = &a.preview {
         film::check_writable(p)?;
     }
-    let loaded = load_and_build(a.scene.scene.as_deref(), a.scene.build_options(), a.quiet)?;
-    let camera = RenderCamera::resolve(
-        &loaded.scene.cameras,
-        &loaded.scene.bounds(),
-        a.width as f32 / a.height as f32,
-        &a.camera.overrides(),
+    let loaded = load_and_build(f.scene.scene.as_deref(), f.scene.build_options(), a.quiet)?;
+    let fr = frame(f, &loaded, !a.quiet)?;
+    let (film, stats) = render(
+        &loaded.scene,
+        &loaded.accel,
+        &fr.camera,
+        &fr.lights,
+        &fr.settings,
     )?;
-    let settings = RenderSettings {
-        width: a.width,
-        height: a.height,
-        threads: a.threads as usize,
-        packets: !a.no_packets,
-        progress: !a.quiet,
-    };
-    let (film, stats) = render(&loaded.scene, &loaded.accel, &camera, &settings)?;
+    let t = &fr.settings.trace;
+    let r = &stats.rays;
+    let camera = &fr.camera;
     let meta = ExrMetadata {
         camera_position: Some(camera.eye),
         world_to_camera: Some(camera.world_to_camera()),
@@ -48,15 +47,27 @@ pub(super) fn run(a: &RenderArgs) -> Result<(), CliError> {
             ("raytreeScene".into(), loaded.name.clone()),
             ("raytreeEmbree".into(), loaded.accel.device().version()),
             ("raytreeThreads".into(), stats.threads.to_string()),
-            ("raytreePrimaryRays".into(), stats.primary_rays.to_string()),
+            ("raytreeSpp".into(), fr.settings.spp.to_string()),
+            ("raytreeMaxDepth".into(), t.max_depth.to_string()),
+            ("raytreeCutoff".into(), t.cutoff.to_string()),
+            ("raytreeFresnel".into(), t.fresnel.to_string()),
+            ("raytreeShadows".into(), format!("{:?}", t.shadows).to_lowercase()),
+            ("raytreeAmbient".into(), vec3_text(t.ambient)),
+            ("raytreeBackground".into(), vec3_text(t.background)),
             (
-                "raytreeLoadSeconds".into(),
-                format!("{:.6}", loaded.load_seconds),
+                "raytreeAttenuation".into(),
+                format!(
+                    "{},{},{}",
+                    t.edge_attenuation.a0, t.edge_attenuation.a1, t.edge_attenuation.a2
+                ),
             ),
-            (
-                "raytreeBuildSeconds".into(),
-                format!("{:.6}", loaded.build_seconds),
-            ),
+            ("raytreeLights".into(), fr.lights.len().to_string()),
+            ("raytreePrimaryRays".into(), r.primary.to_string()),
+            ("raytreeReflectionRays".into(), r.reflection.to_string()),
+            ("raytreeRefractionRays".into(), r.refraction.to_string()),
+            ("raytreeShadowRays".into(), r.shadow.to_string()),
+            ("raytreeLoadSeconds".into(), format!("{:.6}", loaded.load_seconds)),
+            ("raytreeBuildSeconds".into(), format!("{:.6}", loaded.build_seconds)),
         ],
     };
     let options = ExrOptions {
@@ -68,17 +79,17 @@ pub(super) fn run(a: &RenderArgs) -> Result<(), CliError> {
         film::write_preview_png(&film, p)?;
     }
     if !a.quiet {
-        let mrays = stats.primary_rays as f64 / stats.seconds.max(1e-9) / 1e6;
+        let mrays = r.total() as f64 / stats.seconds.max(1e-9) / 1e6;
         eprintln!(
-            "{}: {} triangles, load {:.3} s, BVH {:.3} s, render {}×{} {:.3} s ({mrays:.1} Mrays/s, {} threads), total {:.3} s → {}{}",
+            "{}: {} triangles, load {:.3} s, BVH {:.3} s, render {}×{} at {} spp {:.3} s, total {:.3} s → {}{}",
             loaded.name,
             loaded.scene.rendered_triangle_count(),
             loaded.load_seconds,
             loaded.build_seconds,
-            a.width,
-            a.height,
+            f.width,
+            f.height,
+            fr.settings.spp,
             stats.seconds,
-            stats.threads,
             total.elapsed().as_secs_f64(),
             a.output.display(),
             a.preview
@@ -86,6 +97,14 @@ pub(super) fn run(a: &RenderArgs) -> Result<(), CliError> {
                 .map(|p| format!(" + {}", p.display()))
                 .unwrap_or_default(),
         );
+        eprintln!(
+            "rays: {} primary, {} reflection, {} refraction, {} shadow ({:.1} Mrays/s on {} threads)",
+            r.primary, r.reflection, r.refraction, r.shadow, mrays, stats.threads
+        );
     }
     Ok(())
+}
+
+fn vec3_text(v: glam::Vec3) -> String {
+    format!("{},{},{}", v.x, v.y, v.z)
 }

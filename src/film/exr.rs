@@ -1,22 +1,4 @@
-//! OpenEXR output of the film for compositing.
-//!
-//! One single-part scan-line file with the channels
-//!
-//! | channel             | contents                                    | type                  |
-//! |---------------------|---------------------------------------------|-----------------------|
-//! | `R`, `G`, `B`       | scene-linear colour (Rec.709 primaries)     | f32, or f16 with [`ExrOptions::half`] |
-//! | `A`                 | coverage: fraction of samples that hit      | f32, or f16 with `half` |
-//! | `Z`                 | camera-space depth, `+inf` for misses       | always f32            |
-//! | `N.X`, `N.Y`, `N.Z` | world-space shading normal, 0 for misses    | f32, or f16 with `half` |
-//!
-//! `Z` stays f32 even with `half`: f16 has only 11 significant bits, so depths of a few hundred
-//! units would be quantized to whole units or worse, which breaks depth-based compositing
-//! (defocus, fog, depth merges). The part has no `name` attribute, so readers see the channel
-//! names exactly as above (multi-part readers would otherwise prefix them with the part name).
-//!
-//! Header attributes: `software` ("raytree <version>"), `chromaticities` (Rec.709 / D65, which
-//! is what the colour is), and from [`ExrMetadata`] `cameraPosition` (v3f), `worldToCamera`
-//! (m44f), `fov` (f32, degrees), `renderTimeSeconds` (f32) and free-form text attributes.
+//! OpenEXR output of the film for compositing; [`write_exr`] documents the file.
 
 use std::collections::HashMap;
 use std::path::Path;
@@ -64,8 +46,9 @@ impl ExrCompression {
 /// How to encode the file.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct ExrOptions {
-    /// Store colour, alpha and normals as f16 (half the size). `Z` stays f32 regardless.
-    /// Values above 65504 become infinity in f16.
+    /// Store colour, alpha, normals and albedo as f16 (half the size). `Z` stays f32 and
+    /// `objectId`, `materialId` and `treeDepth` stay u32 regardless. Values above 65504 become
+    /// infinity in f16.
     pub half: bool,
     /// Compression of the pixel data; ZIP by default.
     pub compression: ExrCompression,
@@ -177,8 +160,32 @@ fn samples(values: impl Iterator<Item = f32>, half: bool) -> FlatSamples {
 }
 
 /// Writes `film` as an OpenEXR file at `path`, atomically (see
-/// [`write_atomic`](super::write_atomic)); channels and attributes are described in the
-/// [module documentation](self).
+/// [`write_atomic`](super::write_atomic)): one single-part scan-line file with the channels
+///
+/// | channel             | contents                                    | type                  |
+/// |---------------------|---------------------------------------------|-----------------------|
+/// | `R`, `G`, `B`       | scene-linear colour (Rec.709 primaries)     | f32, or f16 with [`ExrOptions::half`] |
+/// | `A`                 | coverage: fraction of samples that hit      | f32, or f16 with `half` |
+/// | `Z`                 | camera-space depth, `+inf` for misses       | always f32            |
+/// | `N.X`, `N.Y`, `N.Z` | world-space shading normal, 0 for misses    | f32, or f16 with `half` |
+/// | `albedo.R`, `albedo.G`, `albedo.B` | diffuse reflectance, mean over all samples (misses 0) | f32, or f16 with `half` |
+/// | `objectId`          | object id of the nearest hit, 0 = no hit    | always u32            |
+/// | `materialId`        | material id of the nearest hit, 0 = no hit  | always u32            |
+/// | `treeDepth`         | deepest ray-tree level over the samples     | always u32            |
+///
+/// See the [film](super) for the exact meaning of each buffer. The channels are stored in
+/// OpenEXR's (byte-wise) name order: `A B G N.X N.Y N.Z R Z albedo.B albedo.G albedo.R
+/// materialId objectId treeDepth`. The part has no `name` attribute, so readers see the channel
+/// names exactly as above (multi-part readers would otherwise prefix them with the part name).
+///
+/// `Z` stays f32 even with `half`: f16 has only 11 significant bits, so depths of a few hundred
+/// units would be quantized to whole units or worse, which breaks depth-based compositing
+/// (defocus, fog, depth merges). The u32 channels hold integers and are never converted.
+///
+/// Header attributes: `software` ([`SOFTWARE`], "raytree" and the version), `chromaticities`
+/// (Rec.709 / D65, which is what the colour is), and from [`ExrMetadata`] `cameraPosition`
+/// (v3f), `worldToCamera` (m44f), `fov` (f32, degrees), `renderTimeSeconds` (f32) and
+/// free-form text attributes.
 pub fn write_exr(
     film: &Film,
     path: &Path,
@@ -200,6 +207,12 @@ pub fn write_exr(
         channel("N.X", component(film.normal(), 0)),
         channel("N.Y", component(film.normal(), 1)),
         channel("N.Z", component(film.normal(), 2)),
+        channel("albedo.R", component(film.albedo(), 0)),
+        channel("albedo.G", component(film.albedo(), 1)),
+        channel("albedo.B", component(film.albedo(), 2)),
+        channel("objectId", FlatSamples::U32(film.object_id().to_vec())),
+        channel("materialId", FlatSamples::U32(film.material_id().to_vec())),
+        channel("treeDepth", FlatSamples::U32(film.tree_depth().to_vec())),
     ];
 
     let size = Vec2(film.width() as usize, film.height() as usize);
@@ -209,7 +222,8 @@ pub fn write_exr(
         // Top to bottom, matching the film and what every reader expects.
         line_order: LineOrder::Increasing,
     };
-    // OpenEXR requires channels sorted by name; `sort` does that (A B G N.X N.Y N.Z R Z).
+    // OpenEXR requires channels sorted by name; `sort` does that, byte-wise (A B G N.X N.Y N.Z
+    // R Z albedo.B albedo.G albedo.R materialId objectId treeDepth).
     let layer = Layer::new(
         size,
         layer_attributes(meta),

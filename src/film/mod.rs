@@ -1,14 +1,23 @@
 //! The film: per-pixel buffers the renderer fills, and their output as OpenEXR and PNG.
 //!
-//! A [`Film`] holds four buffers for a `width × height` image, row-major with pixel (0, 0) at
-//! the top left (the same orientation as OpenEXR scan lines and PNG rows):
+//! A [`Film`] holds eight buffers for a `width × height` image, row-major with pixel (0, 0) at
+//! the top left (the same orientation as OpenEXR scan lines and PNG rows). "The nearest hit"
+//! is the hit nearest to the camera among the camera rays of the pixel's samples;
+//! [`PixelAccumulator`] implements these rules.
 //!
-//! | buffer   | contents                                                                    |
-//! |----------|-----------------------------------------------------------------------------|
-//! | `color`  | scene-linear RGB (Rec.709/sRGB primaries), the average over the pixel's samples |
-//! | `alpha`  | fraction of the pixel's samples that hit geometry, in `[0, 1]`              |
-//! | `depth`  | camera-space depth of the nearest hit: its distance along the camera's viewing axis (not along the ray). `+∞` where no sample hit anything |
-//! | `normal` | world-space shading normal of the nearest hit; `[0, 0, 0]` where nothing was hit |
+//! | buffer        | type       | contents                                                  |
+//! |---------------|------------|-----------------------------------------------------------|
+//! | `color`       | `[f32; 3]` | scene-linear RGB (Rec.709/sRGB primaries), the average over the pixel's samples |
+//! | `alpha`       | `f32`      | fraction of the pixel's samples that hit geometry, in `[0, 1]` |
+//! | `depth`       | `f32`      | camera-space depth of the nearest hit: its distance along the camera's viewing axis (not along the ray). `+∞` where no sample hit anything |
+//! | `normal`      | `[f32; 3]` | world-space shading normal of the nearest hit; `[0, 0, 0]` where nothing was hit |
+//! | `albedo`      | `[f32; 3]` | diffuse reflectance (kd × texture) of the surface each sample's camera ray hit first, averaged over *all* the pixel's samples with misses counting as 0 — so it has the same coverage as `color` (what denoisers expect) |
+//! | `object_id`   | `u32`      | id of the object of the nearest hit: 0 = no hit, otherwise the id the renderer gives (instance index + 1) |
+//! | `material_id` | `u32`      | id of the material of the nearest hit: 0 = no hit, otherwise the id the renderer gives |
+//! | `tree_depth`  | `u32`      | deepest level of the Whitted ray tree reached over the pixel's samples: 0 = only the camera ray's node (and for misses), 1 = a reflection/refraction ray was shaded, ... |
+//!
+//! The buffers take 56 bytes per pixel ([`FILM_BYTES_PER_PIXEL`]), which is what bounds
+//! [`MAX_PIXELS`].
 //!
 //! # Filling a film from many threads
 //!
@@ -29,6 +38,7 @@
 //!             for tile in chunk {
 //!                 let buffer = FilmTile::from_fn(*tile, |x, y| PixelSample {
 //!                     color: [x as f32, y as f32, 0.0],
+//!                     object_id: x + 1,
 //!                     ..PixelSample::EMPTY
 //!                 });
 //!                 // The receiver outlives the scope, so sending cannot fail.
@@ -42,15 +52,17 @@
 //!     film.write_tile(&buffer)?;
 //! }
 //! assert_eq!(film.pixel(63, 47).color, [63.0, 47.0, 0.0]);
+//! assert_eq!(film.object_id()[film.pixel_count() - 1], 64);
 //! # Ok::<(), raytree::film::FilmError>(())
 //! ```
 //!
 //! # Output
 //!
-//! [`write_exr`] writes the buffers as channels `R G B A Z N.X N.Y N.Z` of a single-part
-//! OpenEXR; [`write_preview_png`] writes an 8-bit sRGB preview of the colour. Both write
-//! atomically (see [`write_atomic`]); call [`check_writable`] before a long render so a bad
-//! output path fails in milliseconds, not after the render.
+//! [`write_exr`] writes the buffers as channels `R G B A Z N.X N.Y N.Z albedo.R albedo.G
+//! albedo.B objectId materialId treeDepth` of a single-part OpenEXR; [`write_preview_png`]
+//! writes an 8-bit sRGB preview of the colour. Both write atomically (see [`write_atomic`]);
+//! call [`check_writable`] before a long render so a bad output path fails in milliseconds, not
+//! after the render.
 
 mod atomic;
 mod error;
@@ -65,8 +77,14 @@ pub use self::preview::{linear_to_srgb, linear_to_srgb8, write_preview_png};
 /// Largest accepted width or height, in pixels.
 pub const MAX_DIMENSION: u32 = 65_536;
 
-/// Largest accepted pixel count (2^28 ≈ 268 M pixels, 8 GiB of film buffers).
-pub const MAX_PIXELS: u64 = 1 << 28;
+/// Memory the film's buffers take per pixel, in bytes: colour, normal and albedo 12 each; alpha,
+/// depth, object id, material id and tree depth 4 each.
+pub const FILM_BYTES_PER_PIXEL: u64 = 56;
+
+/// Largest accepted pixel count: 3 × 2^26 ≈ 201 M pixels (e.g. 16384 × 12288 or 65536 × 3072),
+/// so that the film's buffers stay under 12 GiB (10.5 GiB at [`FILM_BYTES_PER_PIXEL`]).
+/// Writing the EXR and rendering need memory on top of that (channel copies, tile buffers).
+pub const MAX_PIXELS: u64 = 3 << 26;
 
 /// What one pixel of the film holds; see the [module documentation](self) for the meaning of
 /// each field.
@@ -80,16 +98,29 @@ pub struct PixelSample {
     pub depth: f32,
     /// World-space shading normal of the nearest hit; zero for a miss.
     pub normal: [f32; 3],
+    /// Diffuse reflectance, averaged over all samples (misses count as 0); zero for a miss.
+    pub albedo: [f32; 3],
+    /// Object id of the nearest hit as the renderer gives it; 0 for a miss.
+    pub object_id: u32,
+    /// Material id of the nearest hit as the renderer gives it; 0 for a miss.
+    pub material_id: u32,
+    /// Deepest ray-tree level reached over the samples; 0 for a miss.
+    pub tree_depth: u32,
 }
 
 impl PixelSample {
     /// A pixel where nothing was hit and nothing was seen: black, transparent, infinitely far,
-    /// no normal. Every film and tile buffer starts out filled with it.
+    /// no normal, zero albedo, ids and tree depth 0. Every film and tile buffer starts out
+    /// filled with it.
     pub const EMPTY: PixelSample = PixelSample {
         color: [0.0; 3],
         alpha: 0.0,
         depth: f32::INFINITY,
         normal: [0.0; 3],
+        albedo: [0.0; 3],
+        object_id: 0,
+        material_id: 0,
+        tree_depth: 0,
     };
 }
 
@@ -99,28 +130,65 @@ impl Default for PixelSample {
     }
 }
 
+/// One sample whose camera ray hit geometry, as the renderer hands it to
+/// [`PixelAccumulator::add_hit`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HitSample {
+    /// Scene-linear RGB the sample sees (the whole ray tree's contribution).
+    pub color: [f32; 3],
+    /// Camera-space depth of the camera ray's hit (distance along the viewing axis).
+    pub depth: f32,
+    /// World-space shading normal at the camera ray's hit.
+    pub normal: [f32; 3],
+    /// Diffuse reflectance (kd × texture) at the camera ray's hit.
+    pub albedo: [f32; 3],
+    /// Id of the hit object; 0 is reserved for "no hit", so the renderer passes
+    /// instance index + 1.
+    pub object_id: u32,
+    /// Id of the hit material; 0 is reserved for "no hit", so the renderer passes a value
+    /// ≥ 1 (e.g. material index + 1).
+    pub material_id: u32,
+    /// Deepest level of the sample's Whitted ray tree that was traced: 0 if only the camera
+    /// ray's node was shaded, 1 if a reflection or refraction ray from it was, and so on.
+    pub tree_depth: u32,
+}
+
 /// Combines a pixel's individual samples into the [`PixelSample`] the film stores, following
-/// the film's conventions: colour is the mean over all samples (misses contribute whatever
-/// colour the renderer gives them, e.g. black or the background), alpha is the fraction of hits,
-/// depth and normal come from the nearest hit.
+/// the film's conventions:
+///
+/// - colour is the mean over all samples (misses contribute whatever colour the renderer gives
+///   them, e.g. black or the background);
+/// - albedo is the mean over all samples, misses contributing 0;
+/// - alpha is the fraction of hits;
+/// - depth, normal, object id and material id come from the nearest hit (smallest depth; the
+///   first one added among equally near hits; hits with a NaN depth never count as nearest);
+/// - tree depth is the maximum over all samples, misses contributing 0.
 #[derive(Debug, Clone, Copy)]
 pub struct PixelAccumulator {
     // f64 so that summing thousands of samples does not lose the small ones.
     color_sum: [f64; 3],
+    albedo_sum: [f64; 3],
     samples: u32,
     hits: u32,
     nearest_depth: f32,
     nearest_normal: [f32; 3],
+    nearest_object_id: u32,
+    nearest_material_id: u32,
+    max_tree_depth: u32,
 }
 
 impl Default for PixelAccumulator {
     fn default() -> Self {
         PixelAccumulator {
             color_sum: [0.0; 3],
+            albedo_sum: [0.0; 3],
             samples: 0,
             hits: 0,
             nearest_depth: f32::INFINITY,
             nearest_normal: [0.0; 3],
+            nearest_object_id: 0,
+            nearest_material_id: 0,
+            max_tree_depth: 0,
         }
     }
 }
@@ -131,15 +199,20 @@ impl PixelAccumulator {
         Self::default()
     }
 
-    /// Adds a sample whose camera ray hit geometry at camera-space `depth` with world-space
-    /// shading `normal`.
-    pub fn add_hit(&mut self, color: [f32; 3], depth: f32, normal: [f32; 3]) {
-        self.add_color(color);
+    /// Adds a sample whose camera ray hit geometry.
+    pub fn add_hit(&mut self, hit: &HitSample) {
+        self.add_color(hit.color);
+        for (sum, a) in self.albedo_sum.iter_mut().zip(hit.albedo) {
+            *sum += f64::from(a);
+        }
         self.hits += 1;
+        self.max_tree_depth = self.max_tree_depth.max(hit.tree_depth);
         // `<` keeps the first of equally near hits, and ignores NaN depths.
-        if depth < self.nearest_depth {
-            self.nearest_depth = depth;
-            self.nearest_normal = normal;
+        if hit.depth < self.nearest_depth {
+            self.nearest_depth = hit.depth;
+            self.nearest_normal = hit.normal;
+            self.nearest_object_id = hit.object_id;
+            self.nearest_material_id = hit.material_id;
         }
     }
 
@@ -167,6 +240,10 @@ impl PixelAccumulator {
             alpha: (f64::from(self.hits) / n) as f32,
             depth: self.nearest_depth,
             normal: self.nearest_normal,
+            albedo: self.albedo_sum.map(|sum| (sum / n) as f32),
+            object_id: self.nearest_object_id,
+            material_id: self.nearest_material_id,
+            tree_depth: self.max_tree_depth,
         }
     }
 }
@@ -273,6 +350,10 @@ pub struct Film {
     alpha: Vec<f32>,
     depth: Vec<f32>,
     normal: Vec<[f32; 3]>,
+    albedo: Vec<[f32; 3]>,
+    object_id: Vec<u32>,
+    material_id: Vec<u32>,
+    tree_depth: Vec<u32>,
 }
 
 impl Film {
@@ -319,6 +400,10 @@ impl Film {
             alpha: filled(n, PixelSample::EMPTY.alpha).ok_or_else(oom)?,
             depth: filled(n, PixelSample::EMPTY.depth).ok_or_else(oom)?,
             normal: filled(n, PixelSample::EMPTY.normal).ok_or_else(oom)?,
+            albedo: filled(n, PixelSample::EMPTY.albedo).ok_or_else(oom)?,
+            object_id: filled(n, PixelSample::EMPTY.object_id).ok_or_else(oom)?,
+            material_id: filled(n, PixelSample::EMPTY.material_id).ok_or_else(oom)?,
+            tree_depth: filled(n, PixelSample::EMPTY.tree_depth).ok_or_else(oom)?,
         })
     }
 
@@ -359,6 +444,28 @@ impl Film {
         &self.normal
     }
 
+    /// Diffuse reflectance averaged over each pixel's samples (misses count as 0); row-major
+    /// from the top left.
+    pub fn albedo(&self) -> &[[f32; 3]] {
+        &self.albedo
+    }
+
+    /// Object id of each pixel's nearest hit, 0 for misses; row-major from the top left.
+    pub fn object_id(&self) -> &[u32] {
+        &self.object_id
+    }
+
+    /// Material id of each pixel's nearest hit, 0 for misses; row-major from the top left.
+    pub fn material_id(&self) -> &[u32] {
+        &self.material_id
+    }
+
+    /// Deepest ray-tree level reached over each pixel's samples, 0 for misses; row-major from
+    /// the top left.
+    pub fn tree_depth(&self) -> &[u32] {
+        &self.tree_depth
+    }
+
     /// Index of pixel (`x`, `y`) in the buffers.
     ///
     /// # Panics
@@ -384,6 +491,10 @@ impl Film {
             alpha: self.alpha[i],
             depth: self.depth[i],
             normal: self.normal[i],
+            albedo: self.albedo[i],
+            object_id: self.object_id[i],
+            material_id: self.material_id[i],
+            tree_depth: self.tree_depth[i],
         }
     }
 
@@ -393,10 +504,19 @@ impl Film {
     /// If the pixel is outside the film (like slice indexing).
     pub fn set_pixel(&mut self, x: u32, y: u32, sample: &PixelSample) {
         let i = self.index(x, y);
+        self.store(i, sample);
+    }
+
+    /// Sets all buffers at index `i`.
+    fn store(&mut self, i: usize, sample: &PixelSample) {
         self.color[i] = sample.color;
         self.alpha[i] = sample.alpha;
         self.depth[i] = sample.depth;
         self.normal[i] = sample.normal;
+        self.albedo[i] = sample.albedo;
+        self.object_id[i] = sample.object_id;
+        self.material_id[i] = sample.material_id;
+        self.tree_depth[i] = sample.tree_depth;
     }
 
     /// Splits the film into tiles of `tile_size × tile_size` pixels (smaller at the right and
@@ -449,21 +569,8 @@ impl Film {
         let (w, film_w) = (tile.width as usize, self.width as usize);
         for (dy, row) in buffer.pixels.chunks_exact(w).enumerate() {
             let start = (tile.y0 as usize + dy) * film_w + tile.x0 as usize;
-            let range = start..start + w;
-            for (((pixel, color), alpha), (depth, normal)) in row
-                .iter()
-                .zip(&mut self.color[range.clone()])
-                .zip(&mut self.alpha[range.clone()])
-                .zip(
-                    self.depth[range.clone()]
-                        .iter_mut()
-                        .zip(&mut self.normal[range]),
-                )
-            {
-                *color = pixel.color;
-                *alpha = pixel.alpha;
-                *depth = pixel.depth;
-                *normal = pixel.normal;
+            for (i, pixel) in (start..start + w).zip(row) {
+                self.store(i, pixel);
             }
         }
         Ok(())
@@ -515,6 +622,35 @@ mod tests {
         );
         assert!(film.depth().iter().all(|d| *d == f32::INFINITY));
         assert!(film.alpha().iter().all(|a| *a == 0.0));
+        assert!(film.albedo().iter().all(|a| *a == [0.0; 3]));
+        assert!(film.object_id().iter().all(|id| *id == 0));
+        assert!(film.material_id().iter().all(|id| *id == 0));
+        assert!(film.tree_depth().iter().all(|d| *d == 0));
+        for len in [
+            film.color().len(),
+            film.alpha().len(),
+            film.depth().len(),
+            film.normal().len(),
+            film.albedo().len(),
+            film.object_id().len(),
+            film.material_id().len(),
+            film.tree_depth().len(),
+        ] {
+            assert_eq!(len, 35);
+        }
+    }
+
+    #[test]
+    fn largest_film_stays_under_12_gib() {
+        use std::mem::size_of;
+        // One element of every buffer; keep in sync with `Film`'s fields.
+        let per_pixel = 3 * size_of::<[f32; 3]>() + 2 * size_of::<f32>() + 3 * size_of::<u32>();
+        assert_eq!(per_pixel as u64, FILM_BYTES_PER_PIXEL);
+        assert_eq!(size_of::<PixelSample>() as u64, FILM_BYTES_PER_PIXEL);
+        const { assert!(MAX_PIXELS * FILM_BYTES_PER_PIXEL <= 12 << 30) };
+        // A 16K 4:3 image still fits.
+        const { assert!(16_384 * 12_288 <= MAX_PIXELS) };
+        assert_eq!(MAX_PIXELS % u64::from(MAX_DIMENSION), 0);
     }
 
     #[test]
@@ -551,6 +687,10 @@ mod tests {
             alpha: 1.0,
             depth: (x + y) as f32,
             normal: [0.0, 1.0, 0.0],
+            albedo: [0.25, x as f32 / 64.0, y as f32 / 64.0],
+            object_id: x + 1,
+            material_id: y + 1,
+            tree_depth: (x * y) % 5,
         };
         let buffers: Vec<FilmTile> = std::thread::scope(|scope| {
             let workers: Vec<_> = tiles
@@ -574,7 +714,13 @@ mod tests {
         }
         for y in 0..h {
             for x in 0..w {
-                assert_eq!(film.pixel(x, y), shade(x, y), "pixel ({x}, {y})");
+                let want = shade(x, y);
+                assert_eq!(film.pixel(x, y), want, "pixel ({x}, {y})");
+                let i = (y * w + x) as usize;
+                assert_eq!(film.albedo()[i], want.albedo);
+                assert_eq!(film.object_id()[i], want.object_id);
+                assert_eq!(film.material_id()[i], want.material_id);
+                assert_eq!(film.tree_depth()[i], want.tree_depth);
             }
         }
     }
@@ -617,12 +763,33 @@ mod tests {
         assert!(small.write_tile(&FilmTile::new(huge)).is_err());
     }
 
+    fn hit(depth: f32, object_id: u32) -> HitSample {
+        HitSample {
+            color: [1.0, 0.0, 0.0],
+            depth,
+            normal: [0.0, 0.0, 1.0],
+            albedo: [0.5, 0.5, 0.5],
+            object_id,
+            material_id: object_id + 10,
+            tree_depth: 0,
+        }
+    }
+
     #[test]
     fn accumulator_follows_film_conventions() {
         assert_eq!(PixelAccumulator::new().finish(), PixelSample::EMPTY);
         let mut acc = PixelAccumulator::new();
-        acc.add_hit([1.0, 0.0, 0.0], 5.0, [0.0, 0.0, 1.0]);
-        acc.add_hit([1.0, 0.0, 0.0], 3.0, [0.0, 1.0, 0.0]);
+        acc.add_hit(&HitSample {
+            albedo: [0.8, 0.4, 0.0],
+            tree_depth: 2,
+            ..hit(5.0, 1)
+        });
+        acc.add_hit(&HitSample {
+            normal: [0.0, 1.0, 0.0],
+            albedo: [0.4, 0.0, 1.0],
+            tree_depth: 1,
+            ..hit(3.0, 2)
+        });
         acc.add_miss([0.0, 0.0, 1.0]);
         acc.add_miss([0.0, 0.0, 1.0]);
         let p = acc.finish();
@@ -630,10 +797,59 @@ mod tests {
         assert_eq!(p.alpha, 0.5);
         assert_eq!(p.depth, 3.0);
         assert_eq!(p.normal, [0.0, 1.0, 0.0]);
+        // Mean over all four samples, the misses counting as 0.
+        assert_eq!(p.albedo, [0.3, 0.1, 0.25]);
+        // Ids of the nearest hit, not of the first or the deepest.
+        assert_eq!((p.object_id, p.material_id), (2, 12));
+        // Deepest tree over the samples, although it is not the nearest hit's.
+        assert_eq!(p.tree_depth, 2);
 
         let mut misses = PixelAccumulator::new();
         misses.add_miss([0.2; 3]);
         let p = misses.finish();
         assert_eq!((p.alpha, p.depth, p.normal), (0.0, f32::INFINITY, [0.0; 3]));
+        assert_eq!(p.albedo, [0.0; 3]);
+        assert_eq!((p.object_id, p.material_id, p.tree_depth), (0, 0, 0));
+        assert_eq!(
+            p,
+            PixelSample {
+                color: [0.2; 3],
+                ..PixelSample::EMPTY
+            }
+        );
+    }
+
+    #[test]
+    fn accumulator_nearest_hit_ties_and_nan() {
+        // Equally near: the first one added wins.
+        let mut acc = PixelAccumulator::new();
+        acc.add_hit(&hit(2.0, 7));
+        acc.add_hit(&hit(2.0, 8));
+        assert_eq!(acc.finish().object_id, 7);
+
+        // A NaN depth never becomes the nearest hit, but still counts for coverage, albedo
+        // and tree depth.
+        let mut acc = PixelAccumulator::new();
+        acc.add_hit(&HitSample {
+            tree_depth: 4,
+            ..hit(f32::NAN, 3)
+        });
+        acc.add_hit(&hit(9.0, 5));
+        let p = acc.finish();
+        assert_eq!((p.depth, p.object_id, p.material_id), (9.0, 5, 15));
+        assert_eq!((p.alpha, p.albedo, p.tree_depth), (1.0, [0.5; 3], 4));
+
+        // Later nearer hit replaces every nearest-hit field together.
+        let mut acc = PixelAccumulator::new();
+        acc.add_hit(&hit(9.0, 5));
+        acc.add_hit(&HitSample {
+            normal: [1.0, 0.0, 0.0],
+            ..hit(1.0, 6)
+        });
+        let p = acc.finish();
+        assert_eq!(
+            (p.depth, p.normal, p.object_id, p.material_id),
+            (1.0, [1.0, 0.0, 0.0], 6, 16)
+        );
     }
 }

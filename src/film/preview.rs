@@ -36,7 +36,11 @@ pub fn linear_to_srgb8(linear: f32) -> u8 {
 }
 
 /// Writes the film's colour as an 8-bit sRGB RGB PNG at `path`, atomically (see
-/// [`write_atomic`]); see the [module documentation](self) for the encoding.
+/// [`write_atomic`]).
+///
+/// Each component is encoded with [`linear_to_srgb8`]: clamped to `[0, 1]`, sRGB transfer
+/// function, no tone mapping or exposure, so highlights above 1 clip to white. Alpha is not
+/// written. The preview is for a quick look; the EXR is for compositing.
 pub fn write_preview_png(film: &Film, path: &Path) -> Result<(), FilmError> {
     let bytes: Vec<u8> = film
         .color()

@@ -1,21 +1,37 @@
-//! The renderer: camera rays over tiles in parallel, the nearest hit of each, and its shading.
+//! The renderer: camera rays over tiles in parallel, the Whitted ray tree of each sample
+//! ([`whitted`]), and the pixels they give.
 //!
-//! Shading is for now a headlight (base colour × |N·V|), enough to see meshes; the Whitted ray
-//! tree replaces it. Tiles are rendered on a rayon pool whose threads all set flush-to-zero
-//! (Embree asks for it); each thread fills its own tile buffer, merged into the film at the end.
+//! Tiles are rendered on a rayon pool whose threads all set flush-to-zero (Embree asks for
+//! it); each thread fills its own tile buffer and ray counters, merged at the end, so no
+//! locking happens per ray. Camera rays go to Embree in 8-wide packets of 4×2 pixels; the
+//! trees below them use single rays. Sample positions are a deterministic function of the
+//! pixel and sample index, so a render is the same for any number of threads.
 
 pub mod camera;
+pub mod lights;
+pub mod optics;
+pub mod phong;
+pub mod plan;
 pub mod surface;
+pub mod texture;
+mod texture_lookup;
+pub mod whitted;
 
 use std::time::Instant;
 
+use glam::Vec3;
 use rayon::prelude::*;
 
 use crate::accel::embree::enable_flush_to_zero;
 use crate::accel::{Accelerator, Hit, Ray};
-use crate::film::{Film, FilmError, FilmTile, PixelAccumulator, PixelSample, Tile};
+use crate::film::{Film, FilmError, FilmTile, HitSample, PixelAccumulator, Tile};
+use crate::scene::Scene;
 pub use camera::{CameraError, CameraOverrides, CameraProjection, RenderCamera};
+pub use lights::{Attenuation, RenderLight};
+pub use plan::{EffectsPlan, ShadowMode};
 use surface::PreparedScene;
+pub use whitted::{NodeRecord, RayCounts, TraceSettings, TreeRecorder};
+use whitted::{Integrator, NoObserver, SampleResult};
 
 /// Why a render could not run.
 #[derive(Debug, thiserror::Error)]
@@ -26,6 +42,9 @@ pub enum RenderError {
     /// The thread pool could not start.
     #[error("cannot start {threads} render threads: {message}")]
     Threads { threads: usize, message: String },
+    /// `explain` was asked for a pixel outside the image.
+    #[error("pixel {x},{y} is outside the {width}×{height} image")]
+    PixelOutside { x: u32, y: u32, width: u32, height: u32 },
 }
 
 /// Settings of a render.
@@ -35,12 +54,16 @@ pub struct RenderSettings {
     pub width: u32,
     /// Image height in pixels.
     pub height: u32,
+    /// Camera samples per pixel (stratified jitter, box filter); 1 = through the centre.
+    pub spp: u32,
     /// Worker threads; 0 uses one per core.
     pub threads: usize,
-    /// Trace primary rays in 8-wide packets (4×2 pixels) rather than one by one.
+    /// Trace camera rays in 8-wide packets (4×2 pixels) rather than one by one.
     pub packets: bool,
     /// Show a progress bar on stderr (drawn only when stderr is a terminal).
     pub progress: bool,
+    /// The ray tree's settings.
+    pub trace: TraceSettings,
 }
 
 impl Default for RenderSettings {
@@ -48,37 +71,67 @@ impl Default for RenderSettings {
         RenderSettings {
             width: 1280,
             height: 720,
+            spp: 1,
             threads: 0,
             packets: true,
             progress: false,
+            trace: TraceSettings::default(),
         }
     }
 }
 
 /// What a render measured.
-#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct RenderStats {
     /// Wall time of tracing and shading, seconds.
     pub seconds: f64,
-    /// Primary (camera) rays traced.
-    pub primary_rays: u64,
+    /// Rays traced, by kind.
+    pub rays: RayCounts,
     /// Threads used.
     pub threads: usize,
+    /// The plan the integrator followed.
+    pub plan: EffectsPlan,
 }
 
 /// Edge length of a render tile; 32×32 keeps a tile's rays coherent and gives a 1280×720
 /// image 920 tiles to balance over the threads.
 pub const TILE_SIZE: u32 = 32;
 
-/// Renders `scene` (already built into `accel`) as seen by `camera`.
+impl EffectsPlan {
+    /// The plan for `scene` lit by `lights` lights under `trace`.
+    pub fn derive_for_scene(scene: &Scene, lights: usize, trace: &TraceSettings) -> EffectsPlan {
+        plan_prepared(&PreparedScene::new(scene), lights, trace)
+    }
+}
+
+fn plan_prepared(prepared: &PreparedScene<'_>, lights: usize, trace: &TraceSettings) -> EffectsPlan {
+    let table = prepared.phong_table();
+    let names = |i: usize| -> &str {
+        prepared
+            .scene
+            .materials
+            .get(i)
+            .map_or("(default)", |m| m.name.as_str())
+    };
+    EffectsPlan::derive(
+        prepared.used_materials().into_iter().map(|i| (names(i), &table[i])),
+        lights,
+        trace.shadows,
+        trace.max_depth,
+    )
+}
+
+/// Renders `scene` (already built into `accel`) as seen by `camera`, lit by `lights`.
 pub fn render<A: Accelerator>(
-    scene: &crate::scene::Scene,
+    scene: &Scene,
     accel: &A,
     camera: &RenderCamera,
+    lights: &[RenderLight],
     settings: &RenderSettings,
 ) -> Result<(Film, RenderStats), RenderError> {
     let mut film = Film::new(settings.width, settings.height)?;
     let prepared = PreparedScene::new(scene);
+    let plan = plan_prepared(&prepared, lights.len(), &settings.trace);
     let tiles = film.tiles(TILE_SIZE);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(settings.threads)
@@ -95,115 +148,247 @@ pub fn render<A: Accelerator>(
     };
     let start = Instant::now();
     let tracer = Tracer {
-        prepared: &prepared,
-        accel,
+        integrator: Integrator {
+            prepared: &prepared,
+            accel,
+            lights,
+            settings: &settings.trace,
+            plan: &plan,
+        },
         camera,
-        width: settings.width,
-        height: settings.height,
+        settings,
+        default_material_id: scene.materials.len() as u32 + 1,
     };
-    let buffers: Vec<FilmTile> = pool.install(|| {
+    let results: Vec<(FilmTile, RayCounts)> = pool.install(|| {
         tiles
             .par_iter()
             .map(|tile| {
-                let buffer = if settings.packets {
-                    tracer.tile_packets(*tile)
-                } else {
-                    tracer.tile_single(*tile)
-                };
+                let r = tracer.tile(*tile);
                 bar.inc(1);
-                buffer
+                r
             })
             .collect()
     });
     bar.finish_and_clear();
     let seconds = start.elapsed().as_secs_f64();
-    for b in &buffers {
-        film.write_tile(b)?;
+    let mut rays = RayCounts::default();
+    for (buffer, counts) in &results {
+        film.write_tile(buffer)?;
+        rays.add(counts);
     }
     Ok((
         film,
         RenderStats {
             seconds,
-            primary_rays: film_pixels(settings),
+            rays,
             threads: pool.current_num_threads(),
+            plan,
         },
     ))
 }
 
-fn film_pixels(s: &RenderSettings) -> u64 {
-    s.width as u64 * s.height as u64
+/// The ray tree of pixel (`x`, `y`) at its first camera sample (the pixel centre at 1 spp),
+/// evaluated by the same code as [`render`]: its root total is that pixel's value at `--spp 1`.
+pub fn explain<A: Accelerator>(
+    scene: &Scene,
+    accel: &A,
+    camera: &RenderCamera,
+    lights: &[RenderLight],
+    settings: &RenderSettings,
+    x: u32,
+    y: u32,
+) -> Result<(Vec<NodeRecord>, RayCounts, EffectsPlan), RenderError> {
+    if x >= settings.width || y >= settings.height {
+        return Err(RenderError::PixelOutside {
+            x,
+            y,
+            width: settings.width,
+            height: settings.height,
+        });
+    }
+    enable_flush_to_zero();
+    let prepared = PreparedScene::new(scene);
+    let plan = plan_prepared(&prepared, lights.len(), &settings.trace);
+    let tracer = Tracer {
+        integrator: Integrator {
+            prepared: &prepared,
+            accel,
+            lights,
+            settings: &settings.trace,
+            plan: &plan,
+        },
+        camera,
+        settings,
+        default_material_id: scene.materials.len() as u32 + 1,
+    };
+    let ray = tracer.camera_ray(x, y, 0);
+    let mut recorder = TreeRecorder::default();
+    let mut counts = RayCounts::default();
+    let hit = accel.intersect(&ray);
+    tracer
+        .integrator
+        .sample(&ray, hit, &mut counts, &mut recorder);
+    Ok((recorder.nodes, counts, plan))
 }
 
 struct Tracer<'a, A> {
-    prepared: &'a PreparedScene<'a>,
-    accel: &'a A,
+    integrator: Integrator<'a, A>,
     camera: &'a RenderCamera,
-    width: u32,
-    height: u32,
+    settings: &'a RenderSettings,
+    default_material_id: u32,
+}
+
+/// A 32-bit hash (PCG's output permutation) for deterministic per-pixel jitter.
+#[inline]
+fn hash(mut v: u32) -> u32 {
+    v = v.wrapping_mul(747_796_405).wrapping_add(2_891_336_453);
+    let w = ((v >> ((v >> 28) + 4)) ^ v).wrapping_mul(277_803_737);
+    (w >> 22) ^ w
+}
+
+#[inline]
+fn unit(v: u32) -> f32 {
+    (v >> 8) as f32 * (1.0 / 16_777_216.0)
+}
+
+/// Position of sample `k` of `n` inside its pixel, in [0, 1)²: the centre for one sample;
+/// jittered cells of an m×m grid when n = m²; otherwise jittered Latin-hypercube strata (each
+/// row and column of an n×n grid used once).
+fn sample_offset(k: u32, n: u32, x: u32, y: u32) -> (f32, f32) {
+    if n <= 1 {
+        return (0.5, 0.5);
+    }
+    let seed = hash(x ^ hash(y ^ hash(k.wrapping_mul(0x9E37_79B9))));
+    let (jx, jy) = (unit(seed), unit(hash(seed)));
+    let m = (n as f32).sqrt() as u32;
+    if m * m == n {
+        (((k % m) as f32 + jx) / m as f32, ((k / m) as f32 + jy) / m as f32)
+    } else {
+        // 7919 is prime and n ≤ 4096, so k ↦ (7919 k + s) mod n is a permutation.
+        let shift = hash(x.wrapping_mul(31) ^ y) % n;
+        let row = (k as u64 * 7919 + shift as u64) % n as u64;
+        ((k as f32 + jx) / n as f32, (row as f32 + jy) / n as f32)
+    }
 }
 
 impl<A: Accelerator> Tracer<'_, A> {
-    fn primary(&self, x: u32, y: u32) -> Ray {
-        self.camera
-            .ray(x as f32 + 0.5, y as f32 + 0.5, self.width, self.height)
+    fn camera_ray(&self, x: u32, y: u32, k: u32) -> Ray {
+        let (ox, oy) = sample_offset(k, self.settings.spp, x, y);
+        self.camera.ray(
+            x as f32 + ox,
+            y as f32 + oy,
+            self.settings.width,
+            self.settings.height,
+        )
     }
 
-    fn tile_single(&self, tile: Tile) -> FilmTile {
-        FilmTile::from_fn(tile, |x, y| {
-            let ray = self.primary(x, y);
-            let hit = self.accel.intersect(&ray);
-            self.shade(&ray, hit.as_ref())
-        })
-    }
-
-    /// The tile in blocks of 4×2 pixels, each block one 8-wide packet query.
-    fn tile_packets(&self, tile: Tile) -> FilmTile {
-        let mut buffer = FilmTile::new(tile);
-        let mut rays = [self.primary(tile.x0, tile.y0); 8];
-        let mut hits = [None; 8];
+    /// Every sample of the tile: camera rays in 4×2-pixel packets (one sample index per
+    /// packet), then each lane's tree.
+    fn tile(&self, tile: Tile) -> (FilmTile, RayCounts) {
+        let mut counts = RayCounts::default();
+        let w = tile.width as usize;
+        let mut acc = vec![PixelAccumulator::new(); tile.pixel_count()];
+        let mut rays = [self.camera_ray(tile.x0, tile.y0, 0); 8];
+        let mut hits: [Option<Hit>; 8] = [None; 8];
         for by in (tile.y0..tile.y0 + tile.height).step_by(2) {
             for bx in (tile.x0..tile.x0 + tile.width).step_by(4) {
-                let mut active = 0u8;
-                for lane in 0..8u32 {
-                    let (x, y) = (bx + lane % 4, by + lane / 4);
-                    if tile.contains(x, y) {
-                        rays[lane as usize] = self.primary(x, y);
-                        active |= 1 << lane;
+                for k in 0..self.settings.spp {
+                    let mut active = 0u8;
+                    for lane in 0..8u32 {
+                        let (x, y) = (bx + lane % 4, by + lane / 4);
+                        if tile.contains(x, y) {
+                            rays[lane as usize] = self.camera_ray(x, y, k);
+                            active |= 1 << lane;
+                        }
                     }
-                }
-                self.accel.intersect8(&rays, active, &mut hits);
-                for lane in 0..8u32 {
-                    if active & (1 << lane) == 0 {
-                        continue;
+                    if self.settings.packets {
+                        self.integrator.accel.intersect8(&rays, active, &mut hits);
+                    } else {
+                        for lane in 0..8 {
+                            if active & (1 << lane) != 0 {
+                                hits[lane] = self.integrator.accel.intersect(&rays[lane]);
+                            }
+                        }
                     }
-                    let (x, y) = (bx + lane % 4, by + lane / 4);
-                    let sample = self.shade(&rays[lane as usize], hits[lane as usize].as_ref());
-                    if let Some(px) = buffer.get_mut(x, y) {
-                        *px = sample;
+                    for lane in 0..8u32 {
+                        if active & (1 << lane) == 0 {
+                            continue;
+                        }
+                        let (x, y) = (bx + lane % 4, by + lane / 4);
+                        let l = lane as usize;
+                        let r = self.integrator.sample(&rays[l], hits[l], &mut counts, &mut NoObserver);
+                        let i = (y - tile.y0) as usize * w + (x - tile.x0) as usize;
+                        self.accumulate(&mut acc[i], &rays[l], &r);
                     }
                 }
             }
         }
-        buffer
+        let mut buffer = FilmTile::new(tile);
+        for (x, y, px) in buffer.pixels_mut() {
+            let i = (y - tile.y0) as usize * w + (x - tile.x0) as usize;
+            *px = acc[i].finish();
+        }
+        (buffer, counts)
     }
 
-    /// Headlight shading: base colour × |N·V|, N facing the viewer.
-    fn shade(&self, ray: &Ray, hit: Option<&Hit>) -> PixelSample {
-        let mut acc = PixelAccumulator::new();
-        match hit.and_then(|h| Some((h, self.prepared.surface(ray, h)?))) {
-            Some((h, s)) => {
-                let view = -ray.dir;
-                let n = if s.shading_normal.dot(view) < 0.0 {
-                    -s.shading_normal
-                } else {
-                    s.shading_normal
-                };
-                let c = s.material.base_color() * n.dot(view).max(0.0);
-                let depth = h.t * ray.dir.dot(self.camera.forward);
-                acc.add_hit(c.to_array(), depth, n.to_array());
-            }
-            None => acc.add_miss([0.0; 3]),
+    fn accumulate(&self, acc: &mut PixelAccumulator, ray: &Ray, r: &SampleResult) {
+        let color = sanitize(r.intensity).to_array();
+        match &r.primary {
+            Some(p) => acc.add_hit(&HitSample {
+                color,
+                depth: p.distance * ray.dir.dot(self.camera.forward),
+                normal: p.normal.to_array(),
+                albedo: p.albedo.to_array(),
+                object_id: p.instance + 1,
+                material_id: p.material.map_or(self.default_material_id, |m| m as u32 + 1),
+                tree_depth: r.tree_depth,
+            }),
+            None => acc.add_miss(color),
         }
-        acc.finish()
+    }
+}
+
+/// No NaN, infinite or negative value reaches the film: a NaN (which a correct tree never
+/// makes) becomes 0, an infinity the largest finite value.
+#[inline]
+fn sanitize(c: Vec3) -> Vec3 {
+    let f = |v: f32| {
+        if v.is_nan() {
+            0.0
+        } else {
+            v.clamp(0.0, f32::MAX)
+        }
+    };
+    Vec3::new(f(c.x), f(c.y), f(c.z))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sample_offsets_are_stratified() {
+        for n in [4u32, 16, 5, 7] {
+            let mut xs: Vec<u32> = (0..n).map(|k| (sample_offset(k, n, 3, 9).0 * n as f32) as u32).collect();
+            xs.sort();
+            if (n as f32).sqrt().fract() != 0.0 {
+                assert_eq!(xs, (0..n).collect::<Vec<_>>(), "n = {n}");
+                let mut ys: Vec<u32> =
+                    (0..n).map(|k| (sample_offset(k, n, 3, 9).1 * n as f32) as u32).collect();
+                ys.sort();
+                assert_eq!(ys, (0..n).collect::<Vec<_>>(), "n = {n}");
+            }
+            for k in 0..n {
+                let (a, b) = sample_offset(k, n, 3, 9);
+                assert!((0.0..1.0).contains(&a) && (0.0..1.0).contains(&b));
+            }
+        }
+        assert_eq!(sample_offset(0, 1, 5, 5), (0.5, 0.5));
+    }
+
+    #[test]
+    fn sanitize_removes_non_finite_and_negative() {
+        let s = sanitize(Vec3::new(f32::NAN, f32::INFINITY, -1.0));
+        assert_eq!(s, Vec3::new(0.0, f32::MAX, 0.0));
     }
 }

@@ -4,7 +4,8 @@
 
 use glam::{Mat3, Vec2, Vec3};
 
-use crate::accel::{Hit, Ray};
+use super::phong::{self, Phong};
+use crate::accel::Hit;
 use crate::scene::{Material, Scene};
 
 /// Per-instance data the renderer derives once before tracing.
@@ -15,6 +16,8 @@ pub struct PreparedScene<'s> {
     /// Per instance: the matrix that takes object-space normals to world space (inverse
     /// transpose of the upper 3×3; correct under non-uniform and negative scale).
     normal_matrices: Vec<Mat3>,
+    /// Shading coefficients per material (index = material), then the default material's.
+    phong: Vec<Phong>,
 }
 
 /// The surface at a hit.
@@ -32,6 +35,10 @@ pub struct SurfaceHit<'s> {
     pub uv: Vec2,
     /// The hit primitive's material.
     pub material: &'s Material,
+    /// Its index in the scene's materials; `None` for the default material.
+    pub material_index: Option<usize>,
+    /// Its shading coefficients.
+    pub phong: &'s Phong,
 }
 
 impl<'s> PreparedScene<'s> {
@@ -42,16 +49,36 @@ impl<'s> PreparedScene<'s> {
             .iter()
             .map(|i| Mat3::from_mat4(i.transform).inverse().transpose())
             .collect();
+        let mut phong: Vec<Phong> = scene.materials.iter().map(phong::from_material).collect();
+        phong.push(phong::from_material(&crate::scene::material::DEFAULT_MATERIAL));
         PreparedScene {
             scene,
             normal_matrices,
+            phong,
         }
     }
 
-    /// Evaluates the surface at `hit` on `ray`. `None` only if the accelerator returned ids
+    /// Shading coefficients of every material, the default material's last.
+    pub fn phong_table(&self) -> &[Phong] {
+        &self.phong
+    }
+
+    /// The materials primitives actually use (indices into [`Self::phong_table`]).
+    pub fn used_materials(&self) -> Vec<usize> {
+        let default = self.phong.len() - 1;
+        let mut used = vec![false; self.phong.len()];
+        for inst in &self.scene.instances {
+            for p in &self.scene.meshes[inst.mesh].primitives {
+                used[p.material.unwrap_or(default).min(default)] = true;
+            }
+        }
+        (0..used.len()).filter(|&i| used[i]).collect()
+    }
+
+    /// Evaluates the surface at `hit`. `None` only if the accelerator returned ids
     /// that do not exist in the scene (it never should).
     #[inline]
-    pub fn surface(&self, ray: &Ray, hit: &Hit) -> Option<SurfaceHit<'s>> {
+    pub fn surface<'p>(&'p self, hit: &Hit) -> Option<SurfaceHit<'p>> {
         let inst = self.scene.instances.get(hit.instance as usize)?;
         let prim = self
             .scene
@@ -67,6 +94,11 @@ impl<'s> PreparedScene<'s> {
         let (p0, p1, p2) = (prim.positions[a], prim.positions[b], prim.positions[c]);
         let geometric_normal = (nm * (p1 - p0).cross(p2 - p0)).normalize_or_zero();
         let w = 1.0 - hit.u - hit.v;
+        // From the barycentrics rather than origin + t·dir: far more precise far from the
+        // ray's origin, which the spawned rays' offset relies on.
+        let position = inst
+            .transform
+            .transform_point3(p0 * w + p1 * hit.u + p2 * hit.v);
         let n = prim.normals[a] * w + prim.normals[b] * hit.u + prim.normals[c] * hit.v;
         // Interpolated normals can cancel on sharp creases; fall back to the face's.
         let shading_normal = (nm * n).try_normalize().unwrap_or(geometric_normal);
@@ -75,12 +107,16 @@ impl<'s> PreparedScene<'s> {
         } else {
             prim.uvs[a] * w + prim.uvs[b] * hit.u + prim.uvs[c] * hit.v
         };
+        let material_index = prim.material.filter(|&m| m < self.phong.len() - 1);
+        let phong = &self.phong[material_index.unwrap_or(self.phong.len() - 1)];
         Some(SurfaceHit {
-            position: ray.origin + ray.dir * hit.t,
+            position,
             geometric_normal,
             shading_normal,
             uv,
             material: self.scene.material_of(prim),
+            material_index,
+            phong,
         })
     }
 }

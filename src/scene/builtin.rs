@@ -6,7 +6,7 @@ use std::path::Path;
 
 use glam::{Mat4, Vec3};
 
-use super::{obj, validate, Camera, LoadError, Projection, Scene};
+use super::{obj, validate, Camera, Light, LightKind, LoadError, Projection, Scene};
 
 const OBJ: &[u8] = include_bytes!("../../scenes/whitted/whitted.obj");
 const MTL: &[u8] = include_bytes!("../../scenes/whitted/whitted.mtl");
@@ -39,6 +39,21 @@ pub fn default_scene() -> Result<Scene, LoadError> {
         },
         world_from_camera: Mat4::look_at_rh(eye, target, Vec3::Y).inverse(),
     });
+    // Whitted's image: two lights and a blue sky.
+    for (name, position, intensity) in [
+        ("key", Vec3::new(-5.0, 9.0, 7.0), 1.0),
+        ("fill", Vec3::new(6.0, 7.0, 3.0), 0.6),
+    ] {
+        scene.lights.push(Light {
+            name: name.into(),
+            kind: LightKind::Point { position },
+            color: Vec3::ONE,
+            intensity,
+            range: None,
+        });
+    }
+    scene.settings.background = Some(Vec3::new(0.18, 0.38, 0.78));
+    scene.settings.attenuation = Some([1.0, 0.0, 0.004]);
     Ok(scene)
 }
 

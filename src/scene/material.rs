@@ -4,7 +4,99 @@
 //! verbatim) and, for glTF, the original metallic-roughness parameters with their KHR extensions,
 //! so that the renderer's mapping from PBR to Phong is done (and documented) in one place.
 
-use glam::{Vec3, Vec4};
+use glam::{Vec2, Vec3, Vec4};
+
+/// How texture coordinates outside [0, 1] map onto the image along one axis (glTF sampler
+/// `wrapS`/`wrapT`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+pub enum Wrap {
+    /// The image tiles: u and u + 1 show the same texel (glTF's default, and OBJ's).
+    #[default]
+    Repeat,
+    /// The image tiles, every other copy mirrored: u and 2 − u show the same texel.
+    MirroredRepeat,
+    /// Coordinates are clamped: outside [0, 1] the edge texels continue.
+    ClampToEdge,
+}
+
+/// `KHR_texture_transform`: an affine map of texture coordinates, applied before the lookup.
+///
+/// `uv' = T · R · S · uv`: scale first, then rotate by `rotation` radians about the origin, then
+/// offset. The rotation matrix is the one the extension's specification writes out,
+/// `[[cos r, sin r], [−sin r, cos r]]` read row by row, i.e. `u' = cos r · u + sin r · v`,
+/// `v' = −sin r · u + cos r · v`: counter-clockwise as seen on the image, whose v axis points
+/// down (the specification's example — offset (0, 1), rotation π/2, scale ½ selects the lower
+/// left quadrant — and the Khronos sample viewer agree on this reading).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct TextureTransform {
+    /// `offset`, in UV units (default (0, 0)).
+    pub offset: Vec2,
+    /// `rotation`, radians (default 0).
+    pub rotation: f32,
+    /// `scale` (default (1, 1)).
+    pub scale: Vec2,
+}
+
+impl Default for TextureTransform {
+    fn default() -> Self {
+        TextureTransform {
+            offset: Vec2::ZERO,
+            rotation: 0.0,
+            scale: Vec2::ONE,
+        }
+    }
+}
+
+impl TextureTransform {
+    /// The transformed coordinates `T · R · S · uv`.
+    pub fn apply(&self, uv: Vec2) -> Vec2 {
+        let (sin, cos) = self.rotation.sin_cos();
+        let s = uv * self.scale;
+        Vec2::new(cos * s.x + sin * s.y, -sin * s.x + cos * s.y) + self.offset
+    }
+}
+
+/// A material's use of a texture: glTF `textureInfo` with its sampler's wrap modes and
+/// `KHR_texture_transform`.
+///
+/// The wrap modes live here rather than on [`Texture`] because one glTF image may be used by
+/// textures with different samplers; the image is still decoded once.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct TextureRef {
+    /// Index into [`super::Scene::textures`].
+    pub texture: usize,
+    /// The UV set to look up with (`TEXCOORD_n`): the extension's `texCoord` override where
+    /// given, else the `textureInfo`'s. The loaders read only set 0 (and warn otherwise).
+    pub tex_coord: u32,
+    /// `KHR_texture_transform`, when the file gives it.
+    pub transform: Option<TextureTransform>,
+    /// Sampler `wrapS` (along u).
+    pub wrap_s: Wrap,
+    /// Sampler `wrapT` (along v).
+    pub wrap_t: Wrap,
+}
+
+impl TextureRef {
+    /// Texture `texture` with UV set 0, no transform and repeating in both directions.
+    pub fn new(texture: usize) -> TextureRef {
+        TextureRef {
+            texture,
+            tex_coord: 0,
+            transform: None,
+            wrap_s: Wrap::Repeat,
+            wrap_t: Wrap::Repeat,
+        }
+    }
+
+    /// The coordinates to sample the texture at for a surface point with coordinates `uv`
+    /// (of set [`TextureRef::tex_coord`]): `uv` transformed, if there is a transform.
+    pub fn transform_uv(&self, uv: Vec2) -> Vec2 {
+        match &self.transform {
+            Some(t) => t.apply(uv),
+            None => uv,
+        }
+    }
+}
 
 /// How a glTF material's alpha is used.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
@@ -23,16 +115,16 @@ pub enum AlphaMode {
 pub struct PbrMaterial {
     /// `baseColorFactor`, linear RGBA.
     pub base_color: Vec4,
-    /// Index into [`super::Scene::textures`] of `baseColorTexture`.
-    pub base_color_texture: Option<usize>,
+    /// `baseColorTexture`: which texture, UV set, transform and wrap modes.
+    pub base_color_texture: Option<TextureRef>,
     /// `metallicFactor`.
     pub metallic: f32,
     /// `roughnessFactor`.
     pub roughness: f32,
     /// `emissiveFactor`, linear RGB.
     pub emissive: Vec3,
-    /// Index of `emissiveTexture`.
-    pub emissive_texture: Option<usize>,
+    /// `emissiveTexture`.
+    pub emissive_texture: Option<TextureRef>,
     /// `KHR_materials_emissive_strength`.
     pub emissive_strength: f32,
     /// `KHR_materials_transmission` `transmissionFactor` (0 without the extension).
@@ -104,7 +196,9 @@ pub struct Material {
     pub emission: Vec3,
     /// `illum`: the MTL illumination model (0–10), when given.
     pub illum: Option<u8>,
-    /// `map_Kd`: index into [`super::Scene::textures`].
+    /// `map_Kd`: index into [`super::Scene::textures`]. For glTF materials it repeats the
+    /// base-colour texture's index only; use [`Material::base_color_texture`], which also gives
+    /// its UV transform and wrap modes.
     pub diffuse_texture: Option<usize>,
     /// For glTF materials: the original PBR parameters.
     pub pbr: Option<PbrMaterial>,
@@ -119,11 +213,12 @@ impl Material {
         }
     }
 
-    /// The base-colour texture, PBR or `map_Kd`.
-    pub fn base_color_texture(&self) -> Option<usize> {
+    /// The base-colour texture: PBR `baseColorTexture`, or `map_Kd` (UV set 0, no transform,
+    /// repeating, as MTL has no sampler state the loader reads).
+    pub fn base_color_texture(&self) -> Option<TextureRef> {
         match &self.pbr {
             Some(p) => p.base_color_texture,
-            None => self.diffuse_texture,
+            None => self.diffuse_texture.map(TextureRef::new),
         }
     }
 }
@@ -151,7 +246,9 @@ impl Default for Material {
 }
 
 /// A decoded texture: 8-bit RGBA as stored in the file (sRGB-encoded colour for base colour and
-/// emissive textures).
+/// emissive textures). The loaders never produce one of zero width or height. How it is sampled
+/// (wrap modes, UV transform) is in the [`TextureRef`]s that use it; `render::texture` samples
+/// it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Texture {
     /// Where it came from (file name or `image #i`).

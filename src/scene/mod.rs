@@ -120,6 +120,20 @@ impl Warnings {
     }
 }
 
+/// Rendering defaults a scene file may carry: glTF `extras.raytree` on the scene or the asset
+/// (`{"attenuation": [a0, a1, a2], "background": [r, g, b], "ambient": [r, g, b]}`), OBJ comment
+/// lines `# raytree: attenuation a0 a1 a2` (likewise `background`, `ambient`). The command line
+/// overrides them.
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+pub struct SceneSettings {
+    /// Distance attenuation coefficients (a0, a1, a2) of f(d) = 1 / (a0 + a1 d + a2 d²).
+    pub attenuation: Option<[f32; 3]>,
+    /// Background intensity (linear RGB) for rays that leave the scene.
+    pub background: Option<Vec3>,
+    /// Ambient intensity Ia (linear RGB).
+    pub ambient: Option<Vec3>,
+}
+
 /// A loaded scene.
 #[derive(Debug, Clone, Default)]
 pub struct Scene {
@@ -137,6 +151,8 @@ pub struct Scene {
     pub cameras: Vec<Camera>,
     /// What the loader skipped or repaired.
     pub warnings: Warnings,
+    /// Rendering defaults the file carries.
+    pub settings: SceneSettings,
 }
 
 impl Scene {

@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 use glam::{Mat4, Vec2, Vec3};
 
 use super::material::{Material, Texture};
-use super::{Instance, LoadError, Mesh, Primitive, Scene};
+use super::{Instance, LoadError, Mesh, Primitive, Scene, SceneSettings};
 
 /// Loads an `.obj` file with the material libraries and textures it names.
 pub fn load(path: &Path) -> Result<Scene, LoadError> {
@@ -84,6 +84,7 @@ pub fn load_with(
     }
 
     warn_unknown_materials(bytes, &scene.materials, path, &mut scene.warnings.messages);
+    scene.settings = directives(bytes, path)?;
     let mut mesh = Mesh {
         name: path
             .file_stem()
@@ -103,6 +104,38 @@ pub fn load_with(
         name: String::new(),
     });
     Ok(scene)
+}
+
+/// Rendering defaults in comment lines: `# raytree: attenuation a0 a1 a2`, `# raytree:
+/// background r g b`, `# raytree: ambient r g b` (other OBJ readers ignore comments).
+fn directives(bytes: &[u8], path: &Path) -> Result<SceneSettings, LoadError> {
+    let mut settings = SceneSettings::default();
+    let text = String::from_utf8_lossy(bytes);
+    for (n, line) in text.lines().enumerate() {
+        let Some(rest) = line.trim_start().strip_prefix("# raytree:") else {
+            continue;
+        };
+        let mut words = rest.split_whitespace();
+        let key = words.next().unwrap_or("");
+        let values: Vec<f32> = words.filter_map(|w| w.parse().ok()).collect();
+        let bad = |why: &str| {
+            LoadError::invalid(path, format!("line {}: '# raytree: {}': {why}", n + 1, rest.trim()))
+        };
+        let [a, b, c] = values[..] else {
+            return Err(bad("expected three numbers"));
+        };
+        if ![a, b, c].iter().all(|v| v.is_finite() && *v >= 0.0) {
+            return Err(bad("values must be finite and non-negative"));
+        }
+        match key {
+            "attenuation" if a + b + c > 0.0 => settings.attenuation = Some([a, b, c]),
+            "attenuation" => return Err(bad("the coefficients must not all be zero")),
+            "background" => settings.background = Some(Vec3::new(a, b, c)),
+            "ambient" => settings.ambient = Some(Vec3::new(a, b, c)),
+            _ => return Err(bad("unknown setting (attenuation, background, ambient)")),
+        }
+    }
+    Ok(settings)
 }
 
 /// tobj silently gives faces after `usemtl NAME` no material when NAME is not in any library;
@@ -301,6 +334,24 @@ mod tests {
         assert_eq!(m.transmission_filter, Vec3::new(0.9, 0.8, 0.7));
         assert_eq!(m.illum, Some(7));
         assert_eq!(s.meshes[0].primitives[0].material, Some(0));
+    }
+
+    #[test]
+    fn raytree_comment_directives_set_scene_defaults() {
+        let dir = tempfile::tempdir().unwrap();
+        let body = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
+        let obj = write(
+            dir.path(),
+            "d.obj",
+            &format!("# raytree: attenuation 1 0 0.5\n# raytree: background 0.1 0.2 0.3\n{body}"),
+        );
+        let s = load(&obj).unwrap();
+        assert_eq!(s.settings.attenuation, Some([1.0, 0.0, 0.5]));
+        assert_eq!(s.settings.background, Some(Vec3::new(0.1, 0.2, 0.3)));
+        let bad = write(dir.path(), "b.obj", &format!("# raytree: attenuation 0 0 0\n{body}"));
+        assert!(load(&bad).unwrap_err().to_string().contains("line 1"));
+        let bad = write(dir.path(), "c.obj", &format!("# raytree: glow 1 1 1\n{body}"));
+        assert!(load(&bad).is_err());
     }
 
     #[test]

@@ -69,3 +69,89 @@ pub fn scene_of(meshes: Vec<Mesh>, placements: &[(usize, Mat4)]) -> Scene {
     raytree::scene::validate::clean(&mut s, Path::new("test")).expect("valid test scene");
     s
 }
+
+/// A quad from four corners in counter-clockwise order seen from its front.
+pub fn quad(a: Vec3, b: Vec3, c: Vec3, d: Vec3) -> Mesh {
+    mesh(vec![a, b, c, d], vec![[0, 1, 2], [0, 2, 3]])
+}
+
+/// The horizontal square y = `y`, |x|, |z| ≤ `half`, facing +Y.
+pub fn floor(y: f32, half: f32) -> Mesh {
+    quad(
+        Vec3::new(-half, y, half),
+        Vec3::new(half, y, half),
+        Vec3::new(half, y, -half),
+        Vec3::new(-half, y, -half),
+    )
+}
+
+/// A closed axis-aligned box with outward-facing triangles and flat faces (each face has its
+/// own four vertices, so generated normals are the face normals, not averaged at corners).
+pub fn cuboid(min: Vec3, max: Vec3) -> Mesh {
+    let p = |i: usize| {
+        Vec3::new(
+            if i & 1 != 0 { max.x } else { min.x },
+            if i & 2 != 0 { max.y } else { min.y },
+            if i & 4 != 0 { max.z } else { min.z },
+        )
+    };
+    // Faces as corner indices, counter-clockwise seen from outside.
+    let faces = [
+        [0, 4, 6, 2], // −x
+        [1, 3, 7, 5], // +x
+        [0, 1, 5, 4], // −y
+        [2, 6, 7, 3], // +y
+        [0, 2, 3, 1], // −z
+        [4, 5, 7, 6], // +z
+    ];
+    let mut positions = Vec::new();
+    let mut triangles = Vec::new();
+    for f in faces {
+        let b = positions.len() as u32;
+        positions.extend(f.iter().map(|&i| p(i)));
+        triangles.push([b, b + 1, b + 2]);
+        triangles.push([b, b + 2, b + 3]);
+    }
+    mesh(positions, triangles)
+}
+
+/// A scene of meshes placed once each at the identity, mesh i with material i.
+pub fn material_scene(parts: Vec<(Mesh, raytree::scene::Material)>) -> Scene {
+    let mut meshes = Vec::new();
+    let mut materials = Vec::new();
+    for (i, (mut m, mat)) in parts.into_iter().enumerate() {
+        for p in &mut m.primitives {
+            p.material = Some(i);
+        }
+        meshes.push(m);
+        materials.push(mat);
+    }
+    let instances = (0..meshes.len())
+        .map(|i| Instance {
+            mesh: i,
+            transform: Mat4::IDENTITY,
+            name: String::new(),
+        })
+        .collect();
+    let mut s = Scene {
+        meshes,
+        instances,
+        materials,
+        ..Default::default()
+    };
+    raytree::scene::validate::clean(&mut s, Path::new("test")).expect("valid test scene");
+    s
+}
+
+/// An MTL-style material.
+pub fn mtl(illum: u8, ka: f32, kd: Vec3, ks: f32, ns: f32) -> raytree::scene::Material {
+    raytree::scene::Material {
+        name: format!("illum{illum}"),
+        ambient: Vec3::splat(ka),
+        diffuse: kd,
+        specular: Vec3::splat(ks),
+        shininess: ns,
+        illum: Some(illum),
+        ..Default::default()
+    }
+}

@@ -1,15 +1,17 @@
 //! glTF materials → [`Material`] (PBR parameters kept, Phong fields filled for display), and the
 //! base-colour and emissive textures they use, decoded to RGBA8.
 //!
-//! `KHR_texture_transform` offsets/rotations are not applied here: the loader keeps only the
-//! texture index, and the renderer's texture-lookup issue owns the UV transform.
+//! Each texture slot becomes a [`TextureRef`]: the decoded image, the sampler's wrap modes, the
+//! UV set and the `KHR_texture_transform` (kept, not applied: `render::texture` applies it at
+//! lookup). Images are decoded once however many textures, samplers or materials use them.
 
 use std::collections::HashMap;
 
-use glam::{Vec3, Vec4};
+use glam::{Vec2, Vec3, Vec4};
 
 use super::uri::{self, UriError};
 use super::{accessor, document, Context};
+use crate::scene::material::{TextureRef, TextureTransform, Wrap};
 use crate::scene::{AlphaMode, LoadError, Material, PbrMaterial, Texture, Warnings};
 
 /// Converts every material in document order (glTF material `i` is `Material` `i`), decoding the
@@ -113,7 +115,7 @@ pub(super) fn phong_from_pbr(name: String, pbr: PbrMaterial) -> Material {
         transmission_filter: base * pbr.transmission,
         emission: pbr.emissive * pbr.emissive_strength,
         illum: None,
-        diffuse_texture: pbr.base_color_texture,
+        diffuse_texture: pbr.base_color_texture.map(|t| t.texture),
         pbr: Some(pbr),
     }
 }
@@ -127,28 +129,85 @@ struct TextureLoader<'c, 't> {
 }
 
 impl TextureLoader<'_, '_> {
+    /// The [`TextureRef`] of one material slot, decoding its image on first use.
     fn texture(
         &mut self,
         material: &str,
         slot: &str,
         info: &gltf::texture::Info<'_>,
         warnings: &mut Warnings,
-    ) -> Result<usize, LoadError> {
-        if info.tex_coord() != 0 {
+    ) -> Result<TextureRef, LoadError> {
+        let transform = info
+            .texture_transform()
+            .map(|t| texture_transform(self.cx, material, slot, &t))
+            .transpose()?;
+        // The extension's `texCoord`, where given, overrides the textureInfo's.
+        let tex_coord = info
+            .texture_transform()
+            .and_then(|t| t.tex_coord())
+            .unwrap_or_else(|| info.tex_coord());
+        if tex_coord != 0 {
             warnings.messages.push(format!(
-                "material '{material}' {slot} uses TEXCOORD_{}; only TEXCOORD_0 is loaded",
-                info.tex_coord()
+                "material '{material}' {slot} uses TEXCOORD_{tex_coord}; only TEXCOORD_0 is loaded"
             ));
         }
-        let image = info.texture().source().index();
-        if let Some(&t) = self.by_image.get(&image) {
-            return Ok(t);
-        }
-        let texture = decode_image(self.cx, image)?;
-        self.textures.push(texture);
-        let t = self.textures.len() - 1;
-        self.by_image.insert(image, t);
-        Ok(t)
+        let texture = info.texture();
+        let sampler = texture.sampler();
+        let image = texture.source().index();
+        let index = match self.by_image.get(&image) {
+            Some(&t) => t,
+            None => {
+                self.textures.push(decode_image(self.cx, image)?);
+                let t = self.textures.len() - 1;
+                self.by_image.insert(image, t);
+                t
+            }
+        };
+        Ok(TextureRef {
+            texture: index,
+            tex_coord,
+            transform,
+            wrap_s: wrap(sampler.wrap_s()),
+            wrap_t: wrap(sampler.wrap_t()),
+        })
+    }
+}
+
+fn wrap(mode: gltf::texture::WrappingMode) -> Wrap {
+    match mode {
+        gltf::texture::WrappingMode::Repeat => Wrap::Repeat,
+        gltf::texture::WrappingMode::MirroredRepeat => Wrap::MirroredRepeat,
+        gltf::texture::WrappingMode::ClampToEdge => Wrap::ClampToEdge,
+    }
+}
+
+/// `KHR_texture_transform` of a slot; non-finite values (a number too large for `f32`) are
+/// refused rather than turned into NaN coordinates.
+fn texture_transform(
+    cx: &Context<'_>,
+    material: &str,
+    slot: &str,
+    t: &gltf::texture::TextureTransform<'_>,
+) -> Result<TextureTransform, LoadError> {
+    let transform = TextureTransform {
+        offset: Vec2::from(t.offset()),
+        rotation: t.rotation(),
+        scale: Vec2::from(t.scale()),
+    };
+    if transform.offset.is_finite() && transform.rotation.is_finite() && transform.scale.is_finite()
+    {
+        Ok(transform)
+    } else {
+        Err(LoadError::invalid(
+            cx.path,
+            format!(
+                "material '{material}' {slot} KHR_texture_transform: offset {:?}, rotation {}, \
+                 scale {:?} are not all finite",
+                t.offset(),
+                t.rotation(),
+                t.scale()
+            ),
+        ))
     }
 }
 
@@ -192,6 +251,13 @@ fn decode_image(cx: &Context<'_>, index: usize) -> Result<Texture, LoadError> {
     let rgba = image::load_from_memory(&bytes)
         .map_err(|e| texture_error(format!("not a decodable PNG/JPEG image: {e}")))?
         .to_rgba8();
+    if rgba.width() == 0 || rgba.height() == 0 {
+        return Err(texture_error(format!(
+            "the image is {}×{} pixels; a texture needs at least one",
+            rgba.width(),
+            rgba.height()
+        )));
+    }
     Ok(Texture {
         name,
         width: rgba.width(),

@@ -11,7 +11,9 @@
 //!   decoded;
 //! - cameras and `KHR_lights_punctual` lights with world transforms, in depth-first traversal
 //!   order of the scene's nodes: pre-order, children in file order, starting from the default
-//!   scene (else the first scene, else every parentless node).
+//!   scene (else the first scene, else every parentless node);
+//! - [`SceneSettings`](crate::scene::SceneSettings) from `extras.raytree` of that scene, else of
+//!   `asset` (see `settings`).
 //!
 //! Files are untrusted: every offset, length, stride and index is checked, URIs may not leave the
 //! scene's folder, and malformed data gives a [`LoadError`] naming the file, never a panic.
@@ -22,6 +24,7 @@ mod document;
 mod geometry;
 mod materials;
 mod nodes;
+mod settings;
 mod uri;
 
 use std::path::Path;
@@ -40,8 +43,9 @@ struct Context<'a> {
 /// Errors: [`LoadError::Io`] when the file cannot be read; [`LoadError::Gltf`] for malformed JSON,
 /// GLB or glTF structure; [`LoadError::MissingReference`] when a buffer or texture file is missing
 /// or unreadable; [`LoadError::Invalid`] for a URI that is absolute or leaves the scene's folder,
-/// buffers shorter than declared, out-of-range accessors or node cycles;
-/// [`LoadError::Texture`] for an image that does not decode.
+/// buffers shorter than declared, out-of-range accessors, node cycles, non-finite
+/// `KHR_texture_transform` values or bad `extras.raytree` settings;
+/// [`LoadError::Texture`] for an image that does not decode or has no pixels.
 pub fn load(path: &Path) -> Result<Scene, LoadError> {
     let parsed = document::open(path)?;
     let buffers = document::load_buffers(path, &parsed.document, parsed.blob)?;
@@ -54,5 +58,6 @@ pub fn load(path: &Path) -> Result<Scene, LoadError> {
     scene.meshes = geometry::meshes(&cx, &mut scene.warnings)?;
     scene.materials = materials::materials(&cx, &mut scene.textures, &mut scene.warnings)?;
     nodes::place(&cx, &mut scene)?;
+    scene.settings = settings::settings(&cx, &mut scene.warnings)?;
     Ok(scene)
 }

@@ -1,0 +1,174 @@
+//! `raytree explain`: one pixel's ray tree, node by node.
+
+use std::io::Write;
+
+use glam::Vec3;
+use serde::Serialize;
+
+use super::args::ExplainArgs;
+use super::frame::frame;
+use super::{load_and_build, CliError};
+use crate::render::{explain, EffectsPlan, NodeRecord, RayCounts, RenderLight, TraceSettings};
+
+#[derive(Serialize)]
+struct Report<'a> {
+    scene: &'a str,
+    pixel: [u32; 2],
+    width: u32,
+    height: u32,
+    settings: &'a TraceSettings,
+    lights: &'a [RenderLight],
+    plan: &'a EffectsPlan,
+    rays: &'a RayCounts,
+    /// The root's total: the pixel's value at `--spp 1`.
+    pixel_value: Vec3,
+    /// Σ node shares; equals `pixel_value` up to rounding.
+    sum_of_shares: Vec3,
+    nodes: &'a [NodeRecord],
+}
+
+pub(super) fn run(a: &ExplainArgs) -> Result<(), CliError> {
+    let f = &a.frame;
+    let loaded = load_and_build(f.scene.scene.as_deref(), f.scene.build_options(), a.json)?;
+    let fr = frame(f, &loaded, false)?;
+    let (x, y) = a.pixel;
+    let (nodes, rays, plan) = explain(
+        &loaded.scene,
+        &loaded.accel,
+        &fr.camera,
+        &fr.lights,
+        &fr.settings,
+        x,
+        y,
+    )?;
+    let pixel_value = nodes.first().map_or(Vec3::ZERO, |n| n.total);
+    let sum_of_shares = nodes.iter().map(|n| n.contribution).sum();
+    let report = Report {
+        scene: &loaded.name,
+        pixel: [x, y],
+        width: f.width,
+        height: f.height,
+        settings: &fr.settings.trace,
+        lights: &fr.lights,
+        plan: &plan,
+        rays: &rays,
+        pixel_value,
+        sum_of_shares,
+        nodes: &nodes,
+    };
+    let mut out = std::io::stdout().lock();
+    if a.json {
+        let text = serde_json::to_string_pretty(&report).map_err(std::io::Error::other)?;
+        writeln!(out, "{text}")?;
+    } else {
+        write_text(&mut out, &report)?;
+    }
+    Ok(())
+}
+
+fn v(c: Vec3) -> String {
+    format!("({:.5}, {:.5}, {:.5})", c.x, c.y, c.z)
+}
+
+fn write_text(out: &mut impl Write, r: &Report<'_>) -> std::io::Result<()> {
+    let s = r.settings;
+    writeln!(
+        out,
+        "pixel {},{} of {}×{} — {}",
+        r.pixel[0], r.pixel[1], r.width, r.height, r.scene
+    )?;
+    writeln!(
+        out,
+        "max depth {}, cutoff {}, fresnel {}, shadows {:?}, Ia {}, background {}, edge f(d) = 1/({} + {} d + {} d²)",
+        s.max_depth,
+        s.cutoff,
+        if s.fresnel { "on" } else { "off" },
+        s.shadows,
+        v(s.ambient),
+        v(s.background),
+        s.edge_attenuation.a0,
+        s.edge_attenuation.a1,
+        s.edge_attenuation.a2
+    )?;
+    for (i, l) in r.lights.iter().enumerate() {
+        let at = match l.position {
+            Some(p) => format!("point at {}", v(p)),
+            None => format!("directional along {}", v(l.direction)),
+        };
+        writeln!(out, "light {i}: '{}' {at}, Il {} ({:?})", l.name, v(l.intensity), l.source)?;
+    }
+    for n in r.nodes {
+        let indent = "  ".repeat(n.depth as usize);
+        let edge = if n.parent.is_some() {
+            format!(
+                ", edge k {} × f(d) {:.5}",
+                v(n.edge_coefficient),
+                n.edge_attenuation
+            )
+        } else {
+            String::new()
+        };
+        match &n.hit {
+            None => writeln!(
+                out,
+                "{indent}#{} {:?} depth {} → background {}{edge}",
+                n.id, n.kind, n.depth, v(n.local)
+            )?,
+            Some(h) => writeln!(
+                out,
+                "{indent}#{} {:?} depth {} → {} of mesh '{}' material '{}' at d = {:.6}{}{edge}",
+                n.id,
+                n.kind,
+                n.depth,
+                n.terminal,
+                h.mesh,
+                h.material,
+                h.distance,
+                if h.entering { "" } else { " (from inside)" },
+            )?,
+        }
+        if n.terminal == "surface" {
+            writeln!(out, "{indent}    ambient ka·Ia {}", v(n.ambient))?;
+            for t in &n.lights {
+                if !t.shadow_ray {
+                    writeln!(out, "{indent}    light {}: faces away (N·L {:.5})", t.light, t.n_dot_l)?;
+                    continue;
+                }
+                writeln!(
+                    out,
+                    "{indent}    light {}: N·L {:.5}, d {:.5}, f(d) {:.6}, shadow {} → kd(N·L) {} + ks(V·R)^ns {} → {}",
+                    t.light,
+                    t.n_dot_l,
+                    t.distance,
+                    t.attenuation,
+                    if t.visibility == Vec3::ONE {
+                        "clear".to_string()
+                    } else if t.visibility == Vec3::ZERO {
+                        "blocked".to_string()
+                    } else {
+                        format!("transmits {}", v(t.visibility))
+                    },
+                    v(t.diffuse),
+                    v(t.specular),
+                    v(t.contribution)
+                )?;
+            }
+        }
+        writeln!(
+            out,
+            "{indent}    local {}, total {}, weight {}, share of the pixel {}",
+            v(n.local),
+            v(n.total),
+            v(n.weight),
+            v(n.contribution)
+        )?;
+    }
+    writeln!(out, "pixel = root total = {}", v(r.pixel_value))?;
+    writeln!(out, "      = Σ shares   = {}", v(r.sum_of_shares))?;
+    writeln!(
+        out,
+        "rays: {} primary, {} reflection, {} refraction, {} shadow",
+        r.rays.primary, r.rays.reflection, r.rays.refraction, r.rays.shadow
+    )?;
+    Ok(())
+}

@@ -1,0 +1,76 @@
+//! From the command line's frame options and a loaded scene to what the renderer takes:
+//! camera, lights and settings. `render` and `explain` share it, so `explain` sees exactly the
+//! tree `render` computes.
+
+use glam::Vec3;
+
+use super::args::FrameArgs;
+use super::{CliError, Loaded};
+use crate::render::lights::build_lights;
+use crate::render::whitted::DEFAULT_AMBIENT;
+use crate::render::{Attenuation, RenderCamera, RenderLight, RenderSettings, TraceSettings};
+
+/// Camera, lights and settings of a frame.
+pub(crate) struct Frame {
+    pub camera: RenderCamera,
+    pub lights: Vec<RenderLight>,
+    pub settings: RenderSettings,
+}
+
+/// Resolves the frame `a` describes for the loaded scene.
+pub(crate) fn frame(a: &FrameArgs, loaded: &Loaded, progress: bool) -> Result<Frame, CliError> {
+    let scene = &loaded.scene;
+    let bounds = scene.bounds();
+    let camera = RenderCamera::resolve(
+        &scene.cameras,
+        &bounds,
+        a.width as f32 / a.height as f32,
+        &a.camera.overrides(),
+    )?;
+    let declared = match scene.settings.attenuation {
+        Some([a0, a1, a2]) => Some(Attenuation::new(a0, a1, a2).map_err(|e| {
+            CliError::Usage(format!("{}: scene attenuation: {e}", loaded.name))
+        })?),
+        None => None,
+    };
+    let t = &a.tree;
+    let chosen = t.attenuation.or(declared);
+    let fallback = Attenuation::scene_default(&bounds);
+    let lights = build_lights(
+        &scene.lights,
+        &t.light,
+        chosen,
+        fallback,
+        &camera,
+        &bounds,
+        !t.no_default_lights,
+    );
+    let trace = TraceSettings {
+        max_depth: t.max_depth,
+        cutoff: t.cutoff,
+        fresnel: t.fresnel,
+        shadows: t.shadows,
+        ambient: t
+            .ambient
+            .or(scene.settings.ambient)
+            .unwrap_or(Vec3::splat(DEFAULT_AMBIENT)),
+        background: t
+            .background
+            .or(scene.settings.background)
+            .unwrap_or(Vec3::ZERO),
+        edge_attenuation: chosen.unwrap_or(fallback),
+    };
+    Ok(Frame {
+        camera,
+        lights,
+        settings: RenderSettings {
+            width: a.width,
+            height: a.height,
+            spp: a.spp,
+            threads: a.threads as usize,
+            packets: !a.no_packets,
+            progress,
+            trace,
+        },
+    })
+}

@@ -1,0 +1,137 @@
+//! The geometric optics of the ray tree: mirror reflection, Snell refraction with total internal
+//! reflection, Schlick's Fresnel approximation, and the scale-independent offset of spawned rays.
+
+use glam::Vec3;
+
+/// Mirror direction of incident `u` about unit normal `n`: R = u − 2 (u·N) N.
+#[inline]
+pub fn reflect(u: Vec3, n: Vec3) -> Vec3 {
+    u - 2.0 * u.dot(n) * n
+}
+
+/// Refraction of unit incident `u` at a surface with unit normal `n` facing the incident side
+/// (u·n ≤ 0), where `eta` = ηi / ηr:
+/// T = (ηi/ηr) u − (cos θr − (ηi/ηr) cos θi) N, with cos θi = −u·N and
+/// cos θr = √(1 − (ηi/ηr)² (1 − cos² θi)). `None` is total internal reflection (negative
+/// radicand). The result is renormalised against rounding.
+#[inline]
+pub fn refract(u: Vec3, n: Vec3, eta: f32) -> Option<Vec3> {
+    let cos_i = (-u.dot(n)).clamp(0.0, 1.0);
+    let sin2_t = eta * eta * (1.0 - cos_i * cos_i);
+    let radicand = 1.0 - sin2_t;
+    if radicand < 0.0 {
+        return None;
+    }
+    let cos_t = radicand.sqrt();
+    let t = eta * u - (cos_t - eta * cos_i) * n;
+    t.try_normalize()
+}
+
+/// Schlick's approximation of the Fresnel reflectance at a dielectric interface:
+/// R(θ) = R0 + (1 − R0)(1 − cos θ)⁵ with R0 = ((ηi − ηr)/(ηi + ηr))². `cos_theta` is the cosine on
+/// the optically thinner side (the transmitted angle when leaving a denser medium).
+#[inline]
+pub fn schlick(cos_theta: f32, eta_i: f32, eta_r: f32) -> f32 {
+    let r0 = ((eta_i - eta_r) / (eta_i + eta_r)).powi(2);
+    schlick_r0(cos_theta, r0)
+}
+
+/// Schlick's formula for a given normal-incidence reflectance `r0`, in [r0, 1].
+#[inline]
+pub fn schlick_r0(cos_theta: f32, r0: f32) -> f32 {
+    let m = (1.0 - cos_theta.clamp(0.0, 1.0)).powi(5);
+    (r0 + (1.0 - r0) * m).clamp(0.0, 1.0)
+}
+
+/// Origins closer to zero than this use a fixed offset instead of integer ULPs (Wächter &
+/// Binder, *Ray Tracing Gems* ch. 6: origin 1/32, float scale 1/65536, int scale 256).
+const ORIGIN: f32 = 1.0 / 32.0;
+const FLOAT_SCALE: f32 = 1.0 / 65536.0;
+const INT_SCALE: f32 = 256.0;
+
+/// Moves `p` off the surface along `n` (the geometric normal on the side the new ray leaves
+/// into) by a few hundred ULPs of each coordinate, so a ray from it does not re-hit its own
+/// surface at any scene scale or distance from the origin.
+#[inline]
+pub fn offset_ray_origin(p: Vec3, n: Vec3) -> Vec3 {
+    let of = [
+        (INT_SCALE * n.x) as i32,
+        (INT_SCALE * n.y) as i32,
+        (INT_SCALE * n.z) as i32,
+    ];
+    let mut out = [0.0f32; 3];
+    for (i, o) in out.iter_mut().enumerate() {
+        let pc = p[i];
+        let step = if pc < 0.0 { -of[i] } else { of[i] };
+        let moved = f32::from_bits((pc.to_bits() as i32).wrapping_add(step) as u32);
+        *o = if pc.abs() < ORIGIN {
+            pc + FLOAT_SCALE * n[i]
+        } else {
+            moved
+        };
+    }
+    Vec3::from_array(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reflection_is_an_involution_and_keeps_length() {
+        let n = Vec3::new(0.0, 1.0, 0.0);
+        let u = Vec3::new(1.0, -1.0, 0.5).normalize();
+        let r = reflect(u, n);
+        assert!((r.length() - 1.0).abs() < 1e-6);
+        assert!((reflect(r, n) - u).length() < 1e-6);
+        assert_eq!(r.y, -u.y);
+    }
+
+    #[test]
+    fn refraction_follows_snell() {
+        let n = Vec3::Y;
+        let theta_i: f32 = 40f32.to_radians();
+        let u = Vec3::new(theta_i.sin(), -theta_i.cos(), 0.0);
+        let eta = 1.0 / 1.5;
+        let t = refract(u, n, eta).unwrap();
+        let sin_t = t.x;
+        assert!((sin_t - eta * theta_i.sin()).abs() < 1e-6);
+        assert!((t.length() - 1.0).abs() < 1e-6);
+        // Index 1: straight through.
+        assert!((refract(u, n, 1.0).unwrap() - u).length() < 1e-6);
+    }
+
+    #[test]
+    fn total_internal_reflection_past_the_critical_angle() {
+        let n = Vec3::Y;
+        let eta = 1.5f32; // leaving glass into air
+        let critical = (1.0 / eta).asin();
+        let at = |a: f32| refract(Vec3::new(a.sin(), -a.cos(), 0.0), n, eta);
+        assert!(at(critical - 1e-3).is_some());
+        assert!(at(critical + 1e-3).is_none());
+        assert!(at(std::f32::consts::FRAC_PI_2).is_none());
+    }
+
+    #[test]
+    fn schlick_limits() {
+        assert!((schlick(1.0, 1.0, 1.5) - 0.04).abs() < 1e-6);
+        assert!((schlick(0.0, 1.0, 1.5) - 1.0).abs() < 1e-6);
+        assert_eq!(schlick(0.5, 1.0, 1.0), schlick_r0(0.5, 0.0));
+    }
+
+    #[test]
+    fn offsets_leave_the_surface_at_every_scale() {
+        for scale in [1e-4f32, 1.0, 1e3, 1e7] {
+            let p = Vec3::new(scale, -scale * 0.5, scale * 0.25);
+            let n = Vec3::new(0.0, 1.0, 0.0);
+            let q = offset_ray_origin(p, n);
+            assert!(q.y > p.y, "scale {scale}");
+            assert_eq!((q.x, q.z), (p.x, p.z));
+            let q = offset_ray_origin(p, -n);
+            assert!(q.y < p.y, "scale {scale}");
+        }
+        // Near the origin a fixed step is used.
+        let q = offset_ray_origin(Vec3::ZERO, Vec3::X);
+        assert!(q.x > 0.0);
+    }
+}

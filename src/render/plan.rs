@@ -1,0 +1,87 @@
+//! "Simulate only the effects a scene calls for": after loading, the scene and the render's
+//! settings give a plan, and the integrator follows it: no refraction rays when nothing
+//! transmits, no reflection rays when nothing reflects (or refracts: total internal reflection
+//! turns into reflection), no shadow rays without lights, any-hit occlusion for opaque casters
+//! and a transmittance walk only where semi-transparent casters or cut-outs need one, no
+//! texture work without textures.
+
+use super::phong::Phong;
+
+/// How semi-transparent surfaces shade shadow rays.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize)]
+pub enum ShadowMode {
+    /// Every surface blocks light, as in the course notes.
+    #[default]
+    Opaque,
+    /// Transmitting surfaces let kt of the light through (multiplied along the shadow ray).
+    Transmit,
+}
+
+/// Which effects a render simulates, and the facts that decided it.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
+pub struct EffectsPlan {
+    /// Reflection rays are traced (some used material reflects, or refracts: TIR).
+    pub reflection: bool,
+    /// Refraction rays are traced (some used material transmits).
+    pub refraction: bool,
+    /// Some surface is a light source (emission).
+    pub emission: bool,
+    /// Shadow rays are traced (there are lights).
+    pub shadows: bool,
+    /// Shadow rays walk through surfaces (closest-hit loop) instead of one any-hit query:
+    /// semi-transparent casters with `--shadows transmit`, or alpha cut-outs.
+    pub transmittance_walk: bool,
+    /// Base-colour textures are sampled.
+    pub textures: bool,
+    /// Some material has alpha-mask cut-outs.
+    pub alpha_mask: bool,
+    /// Number of lights.
+    pub lights: usize,
+    /// Names of the used materials that reflect, transmit, emit.
+    pub reflective_materials: Vec<String>,
+    pub transmissive_materials: Vec<String>,
+    pub emissive_materials: Vec<String>,
+}
+
+impl EffectsPlan {
+    /// The plan for the used materials `(name, coefficients)`, `lights` lights, and `shadows`.
+    pub fn derive<'a>(
+        used: impl IntoIterator<Item = (&'a str, &'a Phong)>,
+        lights: usize,
+        shadows: ShadowMode,
+        max_depth: u32,
+    ) -> EffectsPlan {
+        let mut reflective = Vec::new();
+        let mut transmissive = Vec::new();
+        let mut emissive = Vec::new();
+        let (mut textures, mut alpha_mask) = (false, false);
+        for (name, p) in used {
+            if p.reflects() {
+                reflective.push(name.to_string());
+            }
+            if p.transmits() {
+                transmissive.push(name.to_string());
+            }
+            if p.emits() {
+                emissive.push(name.to_string());
+            }
+            textures |= p.textured;
+            alpha_mask |= p.alpha_cutoff.is_some();
+        }
+        let deep = max_depth > 0;
+        EffectsPlan {
+            reflection: deep && (!reflective.is_empty() || !transmissive.is_empty()),
+            refraction: deep && !transmissive.is_empty(),
+            emission: !emissive.is_empty(),
+            shadows: lights > 0,
+            transmittance_walk: lights > 0
+                && (alpha_mask || (shadows == ShadowMode::Transmit && !transmissive.is_empty())),
+            textures,
+            alpha_mask,
+            lights,
+            reflective_materials: reflective,
+            transmissive_materials: transmissive,
+            emissive_materials: emissive,
+        }
+    }
+}

@@ -1,0 +1,712 @@
+//! The Whitted ray tree of the course notes, evaluated bottom-up.
+//!
+//! Each node is a surface hit. Its intensity is the local Phong term
+//! I = ka Ia + Σi f(di) Ili [kd (N·Li) + ks (V·Ri)^ns], with a shadow ray per light (Ili = 0, or
+//! the transmittance with `--shadows transmit`, when something lies between the point and light
+//! i), plus what comes up the edges from its two children: the reflection ray along
+//! R = u − 2(u·N)N, scaled by kr, and the refraction ray along
+//! T = (ηi/ηr) u − (cos θr − (ηi/ηr) cos θi) N, scaled by kt; each child's intensity is
+//! attenuated by f(d) of the edge's length d. A ray that hits nothing takes the background
+//! (f = 1), a ray that hits a light source (an emissive surface) takes its emission; both end
+//! the branch, as does the maximum depth, and a branch whose weight (the product of the k·f
+//! along the path) falls below the cutoff. The pixel is the root's intensity.
+//!
+//! The same code evaluates every pixel of a render and the one pixel `explain` prints: an
+//! [`Observer`] receives each node, and the renderer's observer does nothing (compiled out).
+
+use glam::Vec3;
+
+use super::lights::{Attenuation, RenderLight};
+use super::optics::{offset_ray_origin, reflect, refract, schlick, schlick_r0};
+use super::plan::{EffectsPlan, ShadowMode};
+use super::surface::{PreparedScene, SurfaceHit};
+use crate::accel::{Accelerator, Hit, Ray};
+
+/// Settings of the ray tree.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct TraceSettings {
+    /// Deepest level of the tree: 0 is ray casting with local shading only.
+    pub max_depth: u32,
+    /// Children whose weight (product of the kr/kt·f(d) from the root) would fall below this
+    /// are not traced; 0 traces every branch to `max_depth`.
+    pub cutoff: f32,
+    /// Schlick-Fresnel weights instead of the constant kr, kt of the notes.
+    pub fresnel: bool,
+    /// How semi-transparent surfaces shade shadow rays.
+    pub shadows: ShadowMode,
+    /// Ambient intensity Ia.
+    pub ambient: Vec3,
+    /// Intensity of rays that leave the scene.
+    pub background: Vec3,
+    /// f(d) along the tree's edges.
+    pub edge_attenuation: Attenuation,
+}
+
+impl Default for TraceSettings {
+    fn default() -> Self {
+        TraceSettings {
+            max_depth: 5,
+            cutoff: DEFAULT_CUTOFF,
+            fresnel: false,
+            shadows: ShadowMode::Opaque,
+            ambient: Vec3::splat(DEFAULT_AMBIENT),
+            background: Vec3::ZERO,
+            edge_attenuation: Attenuation::NONE,
+        }
+    }
+}
+
+/// Default contribution cutoff: branches that can change the pixel by less than 1/1000 of
+/// their intensity are pruned.
+pub const DEFAULT_CUTOFF: f32 = 1e-3;
+
+/// Default ambient intensity Ia (grey, linear).
+pub const DEFAULT_AMBIENT: f32 = 0.05;
+
+/// Longest run of alpha cut-out holes a ray passes through before the hit counts.
+const MAX_CUTOUT_SKIPS: u32 = 64;
+
+/// The kind of a ray.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RayKind {
+    /// From the eye through the pixel.
+    Primary,
+    /// Mirror direction.
+    Reflection,
+    /// Refracted (transmitted) direction.
+    Refraction,
+    /// Towards a light.
+    Shadow,
+}
+
+/// Rays traced, by kind.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
+pub struct RayCounts {
+    pub primary: u64,
+    pub reflection: u64,
+    pub refraction: u64,
+    pub shadow: u64,
+}
+
+impl RayCounts {
+    /// All rays.
+    pub fn total(&self) -> u64 {
+        self.primary + self.reflection + self.refraction + self.shadow
+    }
+
+    /// Adds `other`.
+    pub fn add(&mut self, other: &RayCounts) {
+        self.primary += other.primary;
+        self.reflection += other.reflection;
+        self.refraction += other.refraction;
+        self.shadow += other.shadow;
+    }
+
+    fn bump(&mut self, kind: RayKind) {
+        match kind {
+            RayKind::Primary => self.primary += 1,
+            RayKind::Reflection => self.reflection += 1,
+            RayKind::Refraction => self.refraction += 1,
+            RayKind::Shadow => self.shadow += 1,
+        }
+    }
+}
+
+/// What one light gave a node.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct LightTerm {
+    /// The light's index in the render's lights.
+    pub light: usize,
+    /// Distance to the light (infinite for directional lights).
+    pub distance: f32,
+    /// f(d) (with range window and spot cone); 1 for lights at infinity.
+    pub attenuation: f32,
+    /// N·L.
+    pub n_dot_l: f32,
+    /// The shadow ray's result: 1 unoccluded, 0 occluded, between for transmitted light.
+    pub visibility: Vec3,
+    /// Whether a shadow ray was traced (not for lights behind the surface).
+    pub shadow_ray: bool,
+    /// kd (N·L).
+    pub diffuse: Vec3,
+    /// ks (V·R)^ns.
+    pub specular: Vec3,
+    /// f(d) Il visibility [kd (N·L) + ks (V·R)^ns].
+    pub contribution: Vec3,
+}
+
+/// How a node ended or what it hit.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct NodeHit {
+    /// Distance from the ray's origin.
+    pub distance: f32,
+    /// Instance index (object id − 1).
+    pub instance: u32,
+    /// Mesh name.
+    pub mesh: String,
+    /// Material name (empty: the default material).
+    pub material: String,
+    /// World-space point.
+    pub position: Vec3,
+    /// Shading normal facing the ray.
+    pub normal: Vec3,
+    /// Whether the ray entered the surface (hit its front side).
+    pub entering: bool,
+}
+
+/// One node of a pixel's ray tree, as `explain` prints it.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct NodeRecord {
+    /// Index in the tree's node list; the root is 0.
+    pub id: usize,
+    /// The parent node.
+    pub parent: Option<usize>,
+    /// Depth: 0 for the primary ray.
+    pub depth: u32,
+    /// Kind of the ray that made this node.
+    pub kind: RayKind,
+    /// The ray.
+    pub origin: Vec3,
+    pub direction: Vec3,
+    /// What it hit; `None`: it left the scene (background).
+    pub hit: Option<NodeHit>,
+    /// `background`, `light source`, or `surface`.
+    pub terminal: &'static str,
+    /// ka Ia.
+    pub ambient: Vec3,
+    /// Per light.
+    pub lights: Vec<LightTerm>,
+    /// The node's own intensity: local Phong, or the background / emission of a terminal.
+    pub local: Vec3,
+    /// The coefficient of its edge (kr or kt after Fresnel, TIR), 1 for the root.
+    pub edge_coefficient: Vec3,
+    /// f(d) of its edge (1 for the root and for misses).
+    pub edge_attenuation: f32,
+    /// Product of edge coefficients and attenuations from the root: what one unit of this
+    /// node's intensity is worth in the pixel.
+    pub weight: Vec3,
+    /// The node's total: local plus what its children send up.
+    pub total: Vec3,
+    /// weight × local: this node's share of the pixel (the shares sum to the pixel).
+    pub contribution: Vec3,
+}
+
+/// Receives the nodes of a tree. The renderer's [`NoObserver`] is compiled out.
+pub trait Observer {
+    /// Whether records are built at all.
+    const ENABLED: bool;
+    /// Stores a record, returning its id.
+    fn push(&mut self, record: NodeRecord) -> usize;
+    /// The record with `id`, to fill in its total after the children.
+    fn get_mut(&mut self, id: usize) -> Option<&mut NodeRecord>;
+    /// The next id `push` will return.
+    fn next_id(&self) -> usize;
+}
+
+/// Records nothing.
+pub struct NoObserver;
+
+impl Observer for NoObserver {
+    const ENABLED: bool = false;
+    fn push(&mut self, _: NodeRecord) -> usize {
+        0
+    }
+    fn get_mut(&mut self, _: usize) -> Option<&mut NodeRecord> {
+        None
+    }
+    fn next_id(&self) -> usize {
+        0
+    }
+}
+
+/// Records every node, for `explain`.
+#[derive(Debug, Default)]
+pub struct TreeRecorder {
+    /// The nodes in the order they were visited (depth first, reflection before refraction).
+    pub nodes: Vec<NodeRecord>,
+}
+
+impl Observer for TreeRecorder {
+    const ENABLED: bool = true;
+    fn push(&mut self, mut record: NodeRecord) -> usize {
+        record.id = self.nodes.len();
+        self.nodes.push(record);
+        self.nodes.len() - 1
+    }
+    fn get_mut(&mut self, id: usize) -> Option<&mut NodeRecord> {
+        self.nodes.get_mut(id)
+    }
+    fn next_id(&self) -> usize {
+        self.nodes.len()
+    }
+}
+
+/// The result of a camera sample's tree.
+#[derive(Debug, Clone, Copy)]
+pub struct SampleResult {
+    /// The pixel intensity: the root's.
+    pub intensity: Vec3,
+    /// The primary hit: (instance, material index or None, albedo, shading normal, distance).
+    pub primary: Option<PrimaryHit>,
+    /// Deepest level reached.
+    pub tree_depth: u32,
+}
+
+/// What the camera ray hit, for the AOVs.
+#[derive(Debug, Clone, Copy)]
+pub struct PrimaryHit {
+    pub instance: u32,
+    pub material: Option<usize>,
+    pub albedo: Vec3,
+    pub normal: Vec3,
+    pub distance: f32,
+}
+
+/// Evaluates ray trees over one built scene.
+pub struct Integrator<'a, A> {
+    pub prepared: &'a PreparedScene<'a>,
+    pub accel: &'a A,
+    pub lights: &'a [RenderLight],
+    pub settings: &'a TraceSettings,
+    pub plan: &'a EffectsPlan,
+}
+
+/// What a child sends up its edge.
+struct Up {
+    value: Vec3,
+    depth: u32,
+}
+
+impl<A: Accelerator> Integrator<'_, A> {
+    /// The tree of a camera ray whose first hit is already known (from a packet query).
+    pub fn sample<O: Observer>(
+        &self,
+        ray: &Ray,
+        first: Option<Hit>,
+        counts: &mut RayCounts,
+        obs: &mut O,
+    ) -> SampleResult {
+        counts.primary += 1;
+        let mut primary = None;
+        let hit = self.skip_cutouts(ray, first, RayKind::Primary, counts);
+        let up = self.node(
+            ray,
+            hit,
+            0,
+            RayKind::Primary,
+            Vec3::ONE,
+            Vec3::ONE,
+            None,
+            counts,
+            obs,
+            Some(&mut primary),
+        );
+        SampleResult {
+            intensity: up.value,
+            primary,
+            tree_depth: up.depth,
+        }
+    }
+
+    /// Closest hit of a secondary ray, counted, past any cut-out holes.
+    fn trace(&self, ray: &Ray, kind: RayKind, counts: &mut RayCounts) -> Option<(Hit, SurfaceHit<'_>)> {
+        counts.bump(kind);
+        let hit = self.accel.intersect(ray);
+        self.skip_cutouts(ray, hit, kind, counts)
+    }
+
+    /// Follows a ray through alpha-mask holes: a hit where alpha < cutoff is not a hit.
+    fn skip_cutouts(
+        &self,
+        ray: &Ray,
+        mut hit: Option<Hit>,
+        kind: RayKind,
+        counts: &mut RayCounts,
+    ) -> Option<(Hit, SurfaceHit<'_>)> {
+        let mut current = *ray;
+        for skipped in 0..MAX_CUTOUT_SKIPS {
+            let h = hit?;
+            let s = self.prepared.surface(&h)?;
+            if !(self.plan.alpha_mask && self.is_hole(&s)) {
+                if skipped == 0 {
+                    return Some((h, s));
+                }
+                // Past holes, distances stay measured from the original ray's origin.
+                let t = (s.position - ray.origin).length() / ray.dir.length();
+                return Some((Hit { t, ..h }, s));
+            }
+            let n = if current.dir.dot(s.geometric_normal) < 0.0 {
+                -s.geometric_normal
+            } else {
+                s.geometric_normal
+            };
+            current = Ray {
+                origin: offset_ray_origin(s.position, n),
+                dir: current.dir,
+                tmin: 0.0,
+                tmax: f32::INFINITY,
+            };
+            counts.bump(kind);
+            hit = self.accel.intersect(&current);
+        }
+        None
+    }
+
+    fn is_hole(&self, s: &SurfaceHit<'_>) -> bool {
+        match s.phong.alpha_cutoff {
+            Some(cutoff) => super::texture_lookup::alpha(self.prepared.scene, s) < cutoff,
+            None => false,
+        }
+    }
+
+    /// Evaluates the node a ray makes and returns what goes up its edge:
+    /// coefficient × f(d) × (local + children).
+    #[allow(clippy::too_many_arguments)]
+    fn node<O: Observer>(
+        &self,
+        ray: &Ray,
+        hit: Option<(Hit, SurfaceHit<'_>)>,
+        depth: u32,
+        kind: RayKind,
+        coefficient: Vec3,
+        parent_weight: Vec3,
+        parent: Option<usize>,
+        counts: &mut RayCounts,
+        obs: &mut O,
+        primary: Option<&mut Option<PrimaryHit>>,
+    ) -> Up {
+        let Some((h, s)) = hit else {
+            // Left the scene: the background, f = 1.
+            let value = coefficient * self.settings.background;
+            if O::ENABLED {
+                obs.push(self.record(ray, None, depth, kind, parent, coefficient, 1.0, parent_weight, "background", self.settings.background));
+            }
+            return Up { value, depth };
+        };
+        let f_edge = if kind == RayKind::Primary {
+            1.0
+        } else {
+            self.settings.edge_attenuation.at(h.t * ray.dir.length())
+        };
+        let weight = parent_weight * coefficient * f_edge;
+        let p = s.phong;
+        let entering = ray.dir.dot(s.geometric_normal) < 0.0;
+        // The geometric normal on the side the ray came from; shading normals are turned to it.
+        let ng = if entering { s.geometric_normal } else { -s.geometric_normal };
+        let mut ns = if s.shading_normal.dot(ng) < 0.0 {
+            -s.shading_normal
+        } else {
+            s.shading_normal
+        };
+        if !ns.is_finite() || ns == Vec3::ZERO {
+            ns = ng;
+        }
+        let base = if self.plan.textures && p.textured {
+            super::texture_lookup::base_color(self.prepared.scene, &s)
+        } else {
+            Vec3::ONE
+        };
+        let kd = p.kd * base;
+        if let Some(out) = primary {
+            *out = Some(PrimaryHit {
+                instance: h.instance,
+                material: s.material_index,
+                albedo: kd,
+                normal: ns,
+                distance: h.t,
+            });
+        }
+        let id = obs.next_id();
+        if p.emits() {
+            // A light source: a terminal node with the source's intensity.
+            let e = p.emission * super::texture_lookup::emission_scale(self.prepared.scene, &s);
+            if O::ENABLED {
+                let mut r = self.record(ray, Some((&h, &s, ns, entering)), depth, kind, parent, coefficient, f_edge, parent_weight, "light source", e);
+                r.total = e;
+                obs.push(r);
+            }
+            return Up {
+                value: coefficient * f_edge * e,
+                depth,
+            };
+        }
+        if O::ENABLED {
+            obs.push(self.record(ray, Some((&h, &s, ns, entering)), depth, kind, parent, coefficient, f_edge, parent_weight, "surface", Vec3::ZERO));
+        }
+
+        // Local intensity.
+        let view = -ray.dir.normalize();
+        let mut terms = Vec::new();
+        let (ambient, local) = if !p.lit {
+            (Vec3::ZERO, kd)
+        } else {
+            let ambient = p.ka * base * self.settings.ambient;
+            let mut local = ambient;
+            // A surface without diffuse or highlight terms needs no shadow rays: every
+            // light's term is zero whatever the shadow ray would say.
+            let shaded = kd.max_element() > 0.0 || (p.highlight && p.ks.max_element() > 0.0);
+            if self.plan.shadows && shaded {
+                let origin = offset_ray_origin(s.position, ng);
+                for (li, light) in self.lights.iter().enumerate() {
+                    let Some(ls) = light.sample(s.position) else {
+                        continue;
+                    };
+                    let n_dot_l = ns.dot(ls.to_light);
+                    // A light behind the surface (geometrically) cannot reach this side.
+                    if ng.dot(ls.to_light) <= 0.0 || n_dot_l <= 0.0 {
+                        if O::ENABLED {
+                            terms.push(LightTerm {
+                                light: li,
+                                distance: ls.distance,
+                                attenuation: ls.attenuation,
+                                n_dot_l,
+                                visibility: Vec3::ZERO,
+                                shadow_ray: false,
+                                diffuse: Vec3::ZERO,
+                                specular: Vec3::ZERO,
+                                contribution: Vec3::ZERO,
+                            });
+                        }
+                        continue;
+                    }
+                    let visibility = self.shadow(origin, ls.to_light, ls.distance, counts);
+                    let diffuse = kd * n_dot_l;
+                    let specular = if p.highlight && p.ks.max_element() > 0.0 {
+                        // R: the light's direction mirrored about N.
+                        let r = 2.0 * n_dot_l * ns - ls.to_light;
+                        p.ks * view.dot(r).max(0.0).powf(p.ns)
+                    } else {
+                        Vec3::ZERO
+                    };
+                    let contribution =
+                        ls.attenuation * light.intensity * visibility * (diffuse + specular);
+                    local += contribution;
+                    if O::ENABLED {
+                        terms.push(LightTerm {
+                            light: li,
+                            distance: ls.distance,
+                            attenuation: ls.attenuation,
+                            n_dot_l,
+                            visibility,
+                            shadow_ray: true,
+                            diffuse,
+                            specular,
+                            contribution,
+                        });
+                    }
+                }
+            }
+            (ambient, local)
+        };
+        if O::ENABLED {
+            if let Some(r) = obs.get_mut(id) {
+                r.ambient = ambient;
+                r.lights = terms;
+                r.local = local;
+                r.contribution = weight * local;
+            }
+        }
+
+        // Children: reflection and refraction, when the tree may grow.
+        let mut total = local;
+        let mut deepest = depth;
+        if depth < self.settings.max_depth && (self.plan.reflection || self.plan.refraction) {
+            let u = ray.dir.normalize();
+            let (mut kr, mut kt) = (p.kr, if self.plan.refraction { p.kt } else { Vec3::ZERO });
+            // ηi/ηr across this interface: entering goes from the outside (air) into η.
+            let eta_ratio = if !p.refracts {
+                1.0
+            } else if entering {
+                1.0 / p.eta
+            } else {
+                p.eta
+            };
+            let mut refracted = None;
+            if kt.max_element() > 0.0 {
+                refracted = refract(u, ns, eta_ratio)
+                    .filter(|t| t.dot(ng) < 0.0)
+                    .or_else(|| refract(u, ng, eta_ratio));
+                if refracted.is_none() {
+                    // Total internal reflection: the transmitted share goes to the reflection.
+                    kr += kt;
+                    kt = Vec3::ZERO;
+                }
+            }
+            if self.settings.fresnel && (kr.max_element() > 0.0 || kt.max_element() > 0.0) {
+                let cos_i = (-u.dot(ns)).clamp(0.0, 1.0);
+                if kt.max_element() > 0.0 {
+                    let (ei, er) = if entering { (1.0, p.eta) } else { (p.eta, 1.0) };
+                    // Schlick on the thinner side's angle.
+                    let cos = match refracted {
+                        Some(t) if ei > er => (-t.dot(ns)).abs(),
+                        _ => cos_i,
+                    };
+                    let f = schlick(cos, ei, er);
+                    kr = Vec3::splat(f);
+                    kt *= 1.0 - f;
+                } else {
+                    kr = Vec3::new(
+                        schlick_r0(cos_i, kr.x),
+                        schlick_r0(cos_i, kr.y),
+                        schlick_r0(cos_i, kr.z),
+                    );
+                }
+            }
+            if kr.max_element() > 0.0 && self.pass_cutoff(weight.max_element() * kr.max_element()) {
+                let mut dir = reflect(u, ns);
+                if dir.dot(ng) <= 0.0 {
+                    dir = reflect(u, ng);
+                }
+                let child = Ray {
+                    origin: offset_ray_origin(s.position, ng),
+                    dir,
+                    tmin: 0.0,
+                    tmax: f32::INFINITY,
+                };
+                let hit = self.trace(&child, RayKind::Reflection, counts);
+                let up = self.node(&child, hit, depth + 1, RayKind::Reflection, kr, weight, Some(id), counts, obs, None);
+                total += up.value;
+                deepest = deepest.max(up.depth);
+            }
+            if let Some(dir) = refracted {
+                if self.pass_cutoff(weight.max_element() * kt.max_element()) {
+                    let child = Ray {
+                        origin: offset_ray_origin(s.position, -ng),
+                        dir,
+                        tmin: 0.0,
+                        tmax: f32::INFINITY,
+                    };
+                    let hit = self.trace(&child, RayKind::Refraction, counts);
+                    let up = self.node(&child, hit, depth + 1, RayKind::Refraction, kt, weight, Some(id), counts, obs, None);
+                    total += up.value;
+                    deepest = deepest.max(up.depth);
+                }
+            }
+        }
+        if O::ENABLED {
+            if let Some(r) = obs.get_mut(id) {
+                r.total = total;
+            }
+        }
+        Up {
+            value: coefficient * f_edge * total,
+            depth: deepest,
+        }
+    }
+
+    #[inline]
+    fn pass_cutoff(&self, weight: f32) -> bool {
+        weight >= self.settings.cutoff
+    }
+
+    /// The light that reaches along a shadow ray: 1 (clear) or 0 (blocked); with the
+    /// transmittance walk, the product of the kt of the transmitting surfaces crossed.
+    fn shadow(&self, origin: glam::Vec3, to_light: Vec3, distance: f32, counts: &mut RayCounts) -> Vec3 {
+        // Stop short of the light, so the light's own position is never an occluder.
+        let tmax = if distance.is_finite() {
+            distance * (1.0 - 1e-4)
+        } else {
+            f32::INFINITY
+        };
+        let ray = Ray {
+            origin,
+            dir: to_light,
+            tmin: 0.0,
+            tmax,
+        };
+        if !self.plan.transmittance_walk {
+            counts.shadow += 1;
+            return if self.accel.occluded(&ray) {
+                Vec3::ZERO
+            } else {
+                Vec3::ONE
+            };
+        }
+        let mut t = Vec3::ONE;
+        let mut current = ray;
+        for _ in 0..MAX_CUTOUT_SKIPS {
+            counts.shadow += 1;
+            let Some(h) = self.accel.intersect(&current) else {
+                return t;
+            };
+            let Some(s) = self.prepared.surface(&h) else {
+                return t;
+            };
+            if !self.is_hole(&s) {
+                let p = s.phong;
+                if self.settings.shadows == ShadowMode::Transmit && p.transmits() {
+                    t *= p.kt;
+                    if t.max_element() <= 0.0 {
+                        return Vec3::ZERO;
+                    }
+                } else {
+                    return Vec3::ZERO;
+                }
+            }
+            let travelled = (s.position - current.origin).length();
+            let n = if to_light.dot(s.geometric_normal) < 0.0 {
+                -s.geometric_normal
+            } else {
+                s.geometric_normal
+            };
+            current = Ray {
+                origin: offset_ray_origin(s.position, n),
+                dir: to_light,
+                tmin: 0.0,
+                tmax: (current.tmax - travelled).max(0.0),
+            };
+        }
+        t
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn record(
+        &self,
+        ray: &Ray,
+        hit: Option<(&Hit, &SurfaceHit<'_>, Vec3, bool)>,
+        depth: u32,
+        kind: RayKind,
+        parent: Option<usize>,
+        coefficient: Vec3,
+        f_edge: f32,
+        parent_weight: Vec3,
+        terminal: &'static str,
+        local: Vec3,
+    ) -> NodeRecord {
+        let weight = parent_weight * coefficient * f_edge;
+        NodeRecord {
+            id: 0,
+            parent,
+            depth,
+            kind,
+            origin: ray.origin,
+            direction: ray.dir,
+            hit: hit.map(|(h, s, n, entering)| NodeHit {
+                distance: h.t,
+                instance: h.instance,
+                mesh: self
+                    .prepared
+                    .scene
+                    .instances
+                    .get(h.instance as usize)
+                    .and_then(|i| self.prepared.scene.meshes.get(i.mesh))
+                    .map(|m| m.name.clone())
+                    .unwrap_or_default(),
+                material: s.material.name.clone(),
+                position: s.position,
+                normal: n,
+                entering,
+            }),
+            terminal,
+            ambient: Vec3::ZERO,
+            lights: Vec::new(),
+            local,
+            edge_coefficient: coefficient,
+            edge_attenuation: f_edge,
+            weight,
+            total: local,
+            contribution: weight * local,
+        }
+    }
+}

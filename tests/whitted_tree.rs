@@ -1,0 +1,559 @@
+//! The Whitted ray tree checked against independent computations of the course notes'
+//! formulas: each test computes the expected values here, analytically, from the scene's
+//! definition, and compares them with the renderer's pixels (or with `explain`'s nodes).
+
+mod common;
+
+use std::sync::Arc;
+
+use common::{cuboid, floor, material_scene, mtl, quad};
+use glam::Vec3;
+use raytree::accel::embree::{Device, EmbreeScene};
+use raytree::accel::BuildOptions;
+use raytree::render::lights::LightSource;
+use raytree::render::whitted::RayKind;
+use raytree::render::{
+    explain, render, Attenuation, CameraProjection, RenderCamera, RenderLight, RenderSettings,
+    ShadowMode, TraceSettings,
+};
+use raytree::scene::{Material, Scene};
+
+fn accel(scene: &Scene) -> EmbreeScene {
+    EmbreeScene::build(Arc::new(Device::new().unwrap()), scene, BuildOptions::default()).unwrap()
+}
+
+fn settings(width: u32, height: u32, trace: TraceSettings) -> RenderSettings {
+    RenderSettings {
+        width,
+        height,
+        threads: 2,
+        trace,
+        ..Default::default()
+    }
+}
+
+fn point_light(p: Vec3, il: Vec3, attenuation: Attenuation) -> RenderLight {
+    RenderLight {
+        name: "test point".into(),
+        source: LightSource::CommandLine,
+        position: Some(p),
+        direction: Vec3::NEG_Z,
+        intensity: il,
+        attenuation,
+        range: None,
+        cone: None,
+    }
+}
+
+fn directional(dir: Vec3, il: Vec3) -> RenderLight {
+    RenderLight {
+        name: "test sun".into(),
+        source: LightSource::CommandLine,
+        position: None,
+        direction: dir.normalize(),
+        intensity: il,
+        attenuation: Attenuation::NONE,
+        range: None,
+        cone: None,
+    }
+}
+
+fn perspective(eye: Vec3, target: Vec3, fov_degrees: f32) -> RenderCamera {
+    RenderCamera::look_at(
+        eye,
+        target,
+        Vec3::Y,
+        CameraProjection::Perspective {
+            tan_half_fov: (fov_degrees.to_radians() * 0.5).tan(),
+        },
+    )
+    .unwrap()
+}
+
+fn pixel(film: &raytree::film::Film, x: u32, y: u32) -> Vec3 {
+    Vec3::from_array(film.pixel(x, y).color)
+}
+
+fn assert_close(a: Vec3, b: Vec3, tol: f32, what: &str) {
+    assert!(
+        (a - b).abs().max_element() <= tol,
+        "{what}: rendered {a}, expected {b}"
+    );
+}
+
+#[test]
+fn a_plane_lit_by_one_point_light_matches_the_phong_formula() {
+    let (ka, kd, ks, ns) = (0.2, Vec3::new(0.6, 0.5, 0.4), 0.3, 20.0);
+    let scene = material_scene(vec![(floor(0.0, 10.0), mtl(2, ka, kd, ks, ns))]);
+    let light_pos = Vec3::new(1.0, 4.0, 1.0);
+    let il = Vec3::new(1.0, 0.9, 0.8);
+    let att = Attenuation::new(1.0, 0.1, 0.02).unwrap();
+    let ia = Vec3::splat(0.1);
+    let cam = perspective(Vec3::new(0.0, 3.0, 6.0), Vec3::ZERO, 50.0);
+    let trace = TraceSettings {
+        ambient: ia,
+        edge_attenuation: att,
+        ..Default::default()
+    };
+    let (w, h) = (48, 32);
+    let lights = [point_light(light_pos, il, att)];
+    let (film, stats) = render(&scene, &accel(&scene), &cam, &lights, &settings(w, h, trace)).unwrap();
+    let mut checked = 0;
+    for y in 0..h {
+        for x in 0..w {
+            let ray = cam.ray(x as f32 + 0.5, y as f32 + 0.5, w, h);
+            let t = -ray.origin.y / ray.dir.y;
+            let p = ray.origin + ray.dir * t;
+            let expected = if t > 0.0 && p.x.abs() < 9.99 && p.z.abs() < 9.99 {
+                checked += 1;
+                let n = Vec3::Y;
+                let to_l = light_pos - p;
+                let d = to_l.length();
+                let l = to_l / d;
+                let f = 1.0 / (1.0 + 0.1 * d + 0.02 * d * d);
+                let v = -ray.dir;
+                let r = 2.0 * n.dot(l) * n - l;
+                let spec = ks * v.dot(r).max(0.0).powf(ns);
+                Vec3::splat(ka) * ia + f * il * (kd * n.dot(l).max(0.0) + Vec3::splat(spec))
+            } else if t > 0.0 && p.x.abs() < 10.01 && p.z.abs() < 10.01 {
+                continue; // the plane's edge: either side is right
+            } else {
+                Vec3::ZERO
+            };
+            assert_close(pixel(&film, x, y), expected, 1e-4, &format!("pixel {x},{y}"));
+        }
+    }
+    assert!(checked > 500, "{checked}");
+    // An opaque, non-reflective scene: no secondary rays at all, one shadow ray per hit.
+    assert_eq!(stats.rays.reflection + stats.rays.refraction, 0);
+    assert_eq!(stats.rays.shadow, checked as u64);
+}
+
+/// Whether the segment from `p` along `dir` (unbounded) crosses the horizontal rectangle at
+/// height `y` spanning `x0..x1` (all z).
+fn crosses(p: Vec3, dir: Vec3, y: f32, x0: f32, x1: f32) -> bool {
+    if dir.y <= 0.0 {
+        return false;
+    }
+    let t = (y - p.y) / dir.y;
+    let x = p.x + t * dir.x;
+    t > 0.0 && x > x0 && x < x1
+}
+
+#[test]
+fn shadow_within_shadow_gives_the_four_values_of_the_formula() {
+    let kd = Vec3::splat(0.7);
+    let ka = 0.1;
+    let m = mtl(1, ka, kd, 0.0, 1.0);
+    // Two occluding strips above the floor: A at height 2 (x −3..−1), B at height 1 (x 1.5..2.5).
+    let strip = |y: f32, x0: f32, x1: f32| {
+        quad(
+            Vec3::new(x0, y, 20.0),
+            Vec3::new(x1, y, 20.0),
+            Vec3::new(x1, y, -20.0),
+            Vec3::new(x0, y, -20.0),
+        )
+    };
+    let scene = material_scene(vec![
+        (floor(0.0, 20.0), m.clone()),
+        (strip(2.0, -3.0, -1.0), m.clone()),
+        (strip(1.0, 1.5, 2.5), m),
+    ]);
+    // Two suns shining down at 45° from opposite sides, red and green so the regions differ.
+    let d1 = Vec3::new(-1.0, -1.0, 0.0).normalize();
+    let d2 = Vec3::new(1.0, -1.0, 0.0).normalize();
+    let (i1, i2) = (Vec3::new(1.0, 0.2, 0.0), Vec3::new(0.0, 0.8, 0.3));
+    let lights = [directional(d1, i1), directional(d2, i2)];
+    let cam = RenderCamera::look_at(
+        Vec3::new(0.0, 10.0, 0.0),
+        Vec3::ZERO,
+        Vec3::NEG_Z,
+        CameraProjection::Orthographic { half_height: 5.0 },
+    )
+    .unwrap();
+    let ia = Vec3::splat(0.2);
+    let trace = TraceSettings {
+        ambient: ia,
+        ..Default::default()
+    };
+    // Aspect 3: the view spans x from −15 to 15.
+    let (w, h) = (96, 32);
+    let (film, _) = render(&scene, &accel(&scene), &cam, &lights, &settings(w, h, trace)).unwrap();
+    let mut seen = [0usize; 4];
+    for y in 0..h {
+        for x in 0..w {
+            let ray = cam.ray(x as f32 + 0.5, y as f32 + 0.5, w, h);
+            let p = Vec3::new(ray.origin.x, 0.0, ray.origin.z);
+            let under = |x0: f32, x1: f32| p.x > x0 - 1e-3 && p.x < x1 + 1e-3;
+            if under(-3.0, -1.0) || under(1.5, 2.5) {
+                continue; // the camera sees a strip here, not the floor
+            }
+            let near_edge = [-5.0f32, -3.0, -1.0, 0.5, 1.0, 1.5, 2.5, 3.5]
+                .iter()
+                .any(|e| (p.x - e).abs() < 0.05);
+            if near_edge {
+                continue;
+            }
+            let blocked = |d: Vec3| {
+                let to = -d;
+                crosses(p, to, 2.0, -3.0, -1.0) || crosses(p, to, 1.0, 1.5, 2.5)
+            };
+            let (lit1, lit2) = (!blocked(d1), !blocked(d2));
+            seen[lit1 as usize * 2 + lit2 as usize] += 1;
+            let nl1 = Vec3::Y.dot(-d1);
+            let nl2 = Vec3::Y.dot(-d2);
+            let expected = ka * ia
+                + if lit1 { i1 * kd * nl1 } else { Vec3::ZERO }
+                + if lit2 { i2 * kd * nl2 } else { Vec3::ZERO };
+            assert_close(pixel(&film, x, y), expected, 1e-5, &format!("x = {}", p.x));
+        }
+    }
+    assert!(seen.iter().all(|&n| n > 20), "pixels per region (neither, 2, 1, both): {seen:?}");
+}
+
+#[test]
+fn a_mirror_returns_the_background_times_kr_and_an_emitter_times_kr_f_d() {
+    // A mirror facing +Z, the camera in front of it, an emitter behind the camera covering
+    // x > 0.2: the reflection of the left part is the background, of the right part the emitter.
+    let mirror = mtl(3, 0.0, Vec3::ZERO, 1.0, 10.0);
+    let mut emitter = mtl(2, 0.0, Vec3::ZERO, 0.0, 1.0);
+    let e = Vec3::new(2.0, 1.5, 0.5);
+    emitter.emission = e;
+    let scene = material_scene(vec![
+        (
+            quad(
+                Vec3::new(-1.0, -1.0, 0.0),
+                Vec3::new(1.0, -1.0, 0.0),
+                Vec3::new(1.0, 1.0, 0.0),
+                Vec3::new(-1.0, 1.0, 0.0),
+            ),
+            mirror,
+        ),
+        (
+            // Facing −Z, towards the mirror.
+            quad(
+                Vec3::new(0.2, -5.0, 5.0),
+                Vec3::new(0.2, 5.0, 5.0),
+                Vec3::new(5.0, 5.0, 5.0),
+                Vec3::new(5.0, -5.0, 5.0),
+            ),
+            emitter,
+        ),
+    ]);
+    let bg = Vec3::new(0.1, 0.3, 0.6);
+    let att = Attenuation::new(1.0, 0.2, 0.0).unwrap();
+    let trace = TraceSettings {
+        background: bg,
+        edge_attenuation: att,
+        cutoff: 0.0,
+        ..Default::default()
+    };
+    let cam = perspective(Vec3::new(0.0, 0.0, 3.0), Vec3::ZERO, 30.0);
+    let (w, h) = (40, 40);
+    let (film, stats) = render(&scene, &accel(&scene), &cam, &[], &settings(w, h, trace)).unwrap();
+    let (mut saw_bg, mut saw_emitter) = (0, 0);
+    for y in 0..h {
+        for x in 0..w {
+            let ray = cam.ray(x as f32 + 0.5, y as f32 + 0.5, w, h);
+            let t = -ray.origin.z / ray.dir.z;
+            let p = ray.origin + ray.dir * t;
+            if p.x.abs() > 0.99 || p.y.abs() > 0.99 {
+                continue;
+            }
+            let r = ray.dir - 2.0 * ray.dir.dot(Vec3::Z) * Vec3::Z;
+            let te = (5.0 - p.z) / r.z;
+            let q = p + r * te;
+            let expected = if q.x > 0.21 {
+                saw_emitter += 1;
+                e * att.at(te)
+            } else if q.x < 0.19 {
+                saw_bg += 1;
+                bg
+            } else {
+                continue;
+            };
+            assert_close(pixel(&film, x, y), expected, 1e-5, &format!("pixel {x},{y}"));
+        }
+    }
+    assert!(saw_bg > 50 && saw_emitter > 50, "{saw_bg} {saw_emitter}");
+    assert_eq!(stats.rays.refraction, 0);
+    assert_eq!(stats.rays.shadow, 0);
+}
+
+fn glass(eta: f32, kr: f32, kt: f32) -> Material {
+    Material {
+        name: "glass".into(),
+        ambient: Vec3::ZERO,
+        diffuse: Vec3::ZERO,
+        specular: Vec3::splat(kr),
+        shininess: 100.0,
+        ior: eta,
+        transmission_filter: Vec3::splat(kt),
+        illum: Some(6),
+        ..Default::default()
+    }
+}
+
+#[test]
+fn a_slab_of_index_one_and_full_transmission_changes_nothing() {
+    let back = (
+        quad(
+            Vec3::new(-10.0, -10.0, -2.0),
+            Vec3::new(10.0, -10.0, -2.0),
+            Vec3::new(10.0, 10.0, -2.0),
+            Vec3::new(-10.0, 10.0, -2.0),
+        ),
+        mtl(1, 1.0, Vec3::new(0.3, 0.6, 0.2), 0.0, 1.0),
+    );
+    let slab = (
+        cuboid(Vec3::new(-0.5, -0.5, -1.0), Vec3::new(0.5, 0.5, -0.5)),
+        glass(1.0, 0.0, 1.0),
+    );
+    let with = material_scene(vec![back.clone(), slab]);
+    let without = material_scene(vec![back]);
+    let trace = TraceSettings {
+        ambient: Vec3::new(0.9, 0.7, 1.0),
+        edge_attenuation: Attenuation::NONE,
+        cutoff: 0.0,
+        ..Default::default()
+    };
+    let cam = perspective(Vec3::new(0.3, 0.2, 3.0), Vec3::new(0.0, 0.0, -1.0), 40.0);
+    let s = settings(32, 32, trace);
+    let (a, sa) = render(&with, &accel(&with), &cam, &[], &s).unwrap();
+    let (b, _) = render(&without, &accel(&without), &cam, &[], &s).unwrap();
+    assert!(sa.rays.refraction > 100, "the slab is in view: {:?}", sa.rays);
+    for (i, (p, q)) in a.color().iter().zip(b.color()).enumerate() {
+        assert_close(Vec3::from_array(*p), Vec3::from_array(*q), 1e-6, &format!("pixel {i}"));
+    }
+}
+
+/// A 1×1 image whose single camera ray is exactly `dir` from `eye`.
+fn single_ray_camera(eye: Vec3, dir: Vec3) -> RenderCamera {
+    let up = if dir.cross(Vec3::Y).length() > 1e-3 { Vec3::Y } else { Vec3::X };
+    RenderCamera::look_at(
+        eye,
+        eye + dir,
+        up,
+        CameraProjection::Perspective { tan_half_fov: 0.5 },
+    )
+    .unwrap()
+}
+
+#[test]
+fn a_glass_slab_shifts_a_ray_by_the_lateral_offset_of_snells_law() {
+    let h = 0.5;
+    let eta = 1.5;
+    let scene = material_scene(vec![(
+        cuboid(Vec3::new(-50.0, -50.0, -h), Vec3::new(50.0, 50.0, 0.0)),
+        glass(eta, 0.0, 1.0),
+    )]);
+    let a = accel(&scene);
+    for theta_deg in [10.0f32, 30.0, 60.0, 80.0] {
+        let theta = theta_deg.to_radians();
+        let u = Vec3::new(theta.sin(), 0.0, -theta.cos());
+        let cam = single_ray_camera(Vec3::new(0.0, 0.0, 2.0), u);
+        let trace = TraceSettings {
+            cutoff: 0.0,
+            edge_attenuation: Attenuation::NONE,
+            ..Default::default()
+        };
+        let (nodes, _, _) = explain(&scene, &a, &cam, &[], &settings(1, 1, trace), 0, 0).unwrap();
+        let kinds: Vec<RayKind> = nodes.iter().map(|n| n.kind).collect();
+        assert_eq!(
+            kinds,
+            [RayKind::Primary, RayKind::Refraction, RayKind::Refraction],
+            "θ = {theta_deg}°"
+        );
+        let p1 = nodes[0].hit.as_ref().unwrap().position;
+        let p2 = nodes[1].hit.as_ref().unwrap().position;
+        let theta_t = (theta.sin() / eta).asin();
+        let expected = h * (theta - theta_t).sin() / theta_t.cos();
+        let offset = (p2 - p1).cross(u).length();
+        assert!(
+            (offset - expected).abs() < 1e-4 * expected.max(1.0),
+            "θ = {theta_deg}°: offset {offset}, Snell {expected}"
+        );
+        // The ray leaves parallel to how it came in.
+        assert!((nodes[2].direction - u).length() < 1e-5, "θ = {theta_deg}°");
+    }
+}
+
+#[test]
+fn inside_glass_beyond_the_critical_angle_the_ray_reflects_totally_without_nan() {
+    let eta = 1.5;
+    let (kr, kt) = (0.1, 0.9);
+    let scene = material_scene(vec![(
+        // Wide enough that the totally reflected ray never reaches a side wall.
+        cuboid(Vec3::new(-1e4, -1e4, -1.0), Vec3::new(1e4, 1e4, 1.0)),
+        glass(eta, kr, kt),
+    )]);
+    let a = accel(&scene);
+    let critical = (1.0f32 / eta).asin().to_degrees();
+    for theta_deg in [critical + 0.5, 60.0, 89.0] {
+        let theta = theta_deg.to_radians();
+        // From inside the slab, up towards its top face at θ from the normal.
+        let cam = single_ray_camera(Vec3::ZERO, Vec3::new(theta.sin(), 0.0, theta.cos()));
+        let trace = TraceSettings {
+            cutoff: 0.0,
+            max_depth: 4,
+            ..Default::default()
+        };
+        let (nodes, counts, _) =
+            explain(&scene, &a, &cam, &[], &settings(1, 1, trace), 0, 0).unwrap();
+        assert!(!nodes[0].hit.as_ref().unwrap().entering, "the ray starts inside");
+        let children: Vec<_> = nodes.iter().filter(|n| n.parent == Some(0)).collect();
+        assert_eq!(children.len(), 1, "θ = {theta_deg}°: only a reflection");
+        assert_eq!(children[0].kind, RayKind::Reflection);
+        // Its share is kr + kt: the transmitted part went to the reflection.
+        assert_close(children[0].edge_coefficient, Vec3::splat(kr + kt), 1e-6, "TIR coefficient");
+        assert_eq!(counts.refraction, 0, "θ = {theta_deg}°");
+        for n in &nodes {
+            assert!(n.total.is_finite() && n.direction.is_finite(), "{n:?}");
+        }
+    }
+}
+
+#[test]
+fn max_depth_bounds_every_tree_and_the_counters_match_the_nodes() {
+    // A glass cube (kr = kt = ½) inside a closed mirror box: rays never escape, every node
+    // branches until TIR or the maximum depth.
+    let scene = material_scene(vec![
+        (
+            cuboid(Vec3::splat(-0.5), Vec3::splat(0.5)),
+            glass(1.5, 0.5, 0.5),
+        ),
+        (
+            // Inward-facing: the outward box seen from inside.
+            cuboid(Vec3::splat(-3.0), Vec3::splat(3.0)),
+            mtl(3, 0.0, Vec3::ZERO, 1.0, 10.0),
+        ),
+    ]);
+    let a = accel(&scene);
+    let cam = perspective(Vec3::new(1.0, 0.7, 2.5), Vec3::ZERO, 60.0);
+    for d in 0..=5u32 {
+        let trace = TraceSettings {
+            max_depth: d,
+            cutoff: 0.0,
+            ..Default::default()
+        };
+        let (w, h) = (6, 5);
+        let s = settings(w, h, trace);
+        let (_, stats) = render(&scene, &a, &cam, &[], &s).unwrap();
+        let bound = (1u64 << (d + 1)) - 1;
+        let mut sum = raytree::render::RayCounts::default();
+        for y in 0..h {
+            for x in 0..w {
+                let (nodes, counts, _) = explain(&scene, &a, &cam, &[], &s, x, y).unwrap();
+                assert!(nodes.len() as u64 <= bound, "depth {d}: {} nodes", nodes.len());
+                assert!(nodes.iter().all(|n| n.depth <= d));
+                assert_eq!(
+                    nodes.len() as u64,
+                    counts.primary + counts.reflection + counts.refraction
+                );
+                sum.add(&counts);
+            }
+        }
+        assert_eq!(sum, stats.rays, "depth {d}: explain's counts add up to the render's");
+        assert!(stats.rays.primary + stats.rays.reflection + stats.rays.refraction <= bound * (w * h) as u64);
+        if d >= 2 {
+            assert!(stats.rays.refraction > 0 && stats.rays.reflection > 0);
+        }
+    }
+}
+
+#[test]
+fn the_plan_traces_only_the_rays_a_scene_needs() {
+    let cam = perspective(Vec3::new(0.0, 3.0, 6.0), Vec3::ZERO, 50.0);
+    let lights = [point_light(Vec3::new(0.0, 5.0, 0.0), Vec3::ONE, Attenuation::NONE)];
+    let s = settings(24, 16, TraceSettings::default());
+    let diffuse = material_scene(vec![(floor(0.0, 10.0), mtl(2, 0.1, Vec3::splat(0.5), 0.2, 10.0))]);
+    let (_, st) = render(&diffuse, &accel(&diffuse), &cam, &lights, &s).unwrap();
+    assert_eq!((st.rays.reflection, st.rays.refraction), (0, 0));
+    assert!(st.rays.shadow > 0);
+    assert!(!st.plan.reflection && !st.plan.refraction && st.plan.shadows);
+    // No light: no shadow ray.
+    let (_, st) = render(&diffuse, &accel(&diffuse), &cam, &[], &s).unwrap();
+    assert_eq!(st.rays.shadow, 0);
+    assert!(!st.plan.shadows);
+    // A mirror but nothing transmits: reflections, no refraction.
+    let mirror = material_scene(vec![
+        (floor(0.0, 10.0), mtl(3, 0.1, Vec3::splat(0.5), 0.5, 10.0)),
+        (cuboid(Vec3::splat(-0.5), Vec3::splat(0.5)), mtl(2, 0.1, Vec3::ONE, 0.0, 1.0)),
+    ]);
+    let (_, st) = render(&mirror, &accel(&mirror), &cam, &lights, &s).unwrap();
+    assert!(st.rays.reflection > 0);
+    assert_eq!(st.rays.refraction, 0);
+    assert!(!st.plan.transmittance_walk);
+    // Semi-transparent casters with --shadows transmit walk; opaque mode does not.
+    let glassy = material_scene(vec![
+        (floor(0.0, 10.0), mtl(2, 0.1, Vec3::splat(0.5), 0.0, 1.0)),
+        (cuboid(Vec3::new(-0.5, 1.0, -0.5), Vec3::new(0.5, 2.0, 0.5)), glass(1.5, 0.1, 0.8)),
+    ]);
+    let transmit = settings(
+        24,
+        16,
+        TraceSettings {
+            shadows: ShadowMode::Transmit,
+            ..Default::default()
+        },
+    );
+    let (opaque_film, st) = render(&glassy, &accel(&glassy), &cam, &lights, &s).unwrap();
+    assert!(!st.plan.transmittance_walk && st.rays.refraction > 0);
+    let (transmit_film, st) = render(&glassy, &accel(&glassy), &cam, &lights, &transmit).unwrap();
+    assert!(st.plan.transmittance_walk);
+    // The transmitted shadow is brighter than the opaque one (kt² = 0.64 of the light gets
+    // through both faces), and nothing else changes.
+    let sum = |f: &raytree::film::Film| f.color().iter().map(|c| c[0] as f64).sum::<f64>();
+    assert!(sum(&transmit_film) > sum(&opaque_film) + 0.1);
+}
+
+#[test]
+fn explain_equals_the_rendered_pixel() {
+    let scene = raytree::scene::builtin::default_scene().unwrap();
+    let a = accel(&scene);
+    let (w, h) = (64, 36);
+    let cam = RenderCamera::resolve(&scene.cameras, &scene.bounds(), w as f32 / h as f32, &Default::default()).unwrap();
+    let lights = raytree::render::lights::build_lights(
+        &scene.lights,
+        &[],
+        Some(Attenuation::new(1.0, 0.0, 0.004).unwrap()),
+        Attenuation::NONE,
+        &cam,
+        &scene.bounds(),
+        true,
+    );
+    let trace = TraceSettings {
+        background: Vec3::new(0.18, 0.38, 0.78),
+        ..Default::default()
+    };
+    let s = settings(w, h, trace);
+    let (film, _) = render(&scene, &a, &cam, &lights, &s).unwrap();
+    let mut deep = 0;
+    for y in (0..h).step_by(5) {
+        for x in (0..w).step_by(7) {
+            let (nodes, _, _) = explain(&scene, &a, &cam, &lights, &s, x, y).unwrap();
+            let root = nodes[0].total;
+            assert_eq!(root.to_array(), film.pixel(x, y).color, "pixel {x},{y}");
+            let shares: Vec3 = nodes.iter().map(|n| n.contribution).sum();
+            assert_close(shares, root, 1e-5, "Σ shares = root");
+            deep += usize::from(nodes.len() > 3);
+        }
+    }
+    assert!(deep > 3, "some sampled pixels see the spheres");
+}
+
+#[test]
+fn threads_do_not_change_a_single_bit() {
+    let scene = raytree::scene::builtin::default_scene().unwrap();
+    let a = accel(&scene);
+    let cam = RenderCamera::resolve(&scene.cameras, &scene.bounds(), 1.5, &Default::default()).unwrap();
+    let lights = [point_light(Vec3::new(-5.0, 9.0, 7.0), Vec3::ONE, Attenuation::NONE)];
+    let mut s = settings(45, 30, TraceSettings::default());
+    s.spp = 4;
+    s.threads = 1;
+    let (one, _) = render(&scene, &a, &cam, &lights, &s).unwrap();
+    s.threads = 2;
+    let (two, _) = render(&scene, &a, &cam, &lights, &s).unwrap();
+    assert_eq!(one.color(), two.color());
+    assert_eq!(one.albedo(), two.albedo());
+}
