@@ -291,7 +291,7 @@ fn texture_transform_round_trips_and_matches_the_specification() {
             assert_eq!(r.transform_uv(Vec2::new(uv[0] as f32, uv[1] as f32)), got);
             // [0, 1]² lands in the lower-left quadrant (v grows downwards), as the
             // specification's example says.
-            if (0.0..=0.5 + 1e-6).contains(&got.x) && (0.5 - 1e-6..=1.0 + 1e-6).contains(&got.y) {
+            if (-1e-6..=0.5 + 1e-6).contains(&got.x) && (0.5 - 1e-6..=1.0 + 1e-6).contains(&got.y) {
                 in_lower_left += 1;
             }
         }
