@@ -613,7 +613,10 @@ fn base_colour_and_emissive_textures_are_decoded_once_each() {
     let (a, b) = (&scene.materials[0], &scene.materials[1]);
     assert_eq!(a.base_color_texture().map(|t| t.texture), Some(0));
     assert_eq!(b.base_color_texture().map(|t| t.texture), Some(0));
-    assert_eq!(b.pbr.as_ref().unwrap().emissive_texture.map(|t| t.texture), Some(1));
+    assert_eq!(
+        b.pbr.as_ref().unwrap().emissive_texture.map(|t| t.texture),
+        Some(1)
+    );
     assert_eq!(scene.meshes[0].primitives[0].material, Some(1));
 }
 
@@ -981,7 +984,11 @@ fn crc32(bytes: &[u8]) -> u32 {
     for &b in bytes {
         c ^= b as u32;
         for _ in 0..8 {
-            c = if c & 1 != 0 { 0xEDB8_8320 ^ (c >> 1) } else { c >> 1 };
+            c = if c & 1 != 0 {
+                0xEDB8_8320 ^ (c >> 1)
+            } else {
+                c >> 1
+            };
         }
     }
     !c
@@ -1000,7 +1007,7 @@ fn png_by_hand(width: u32, height: u32, raw: &[u8]) -> Vec<u8> {
     let mut ihdr = width.to_be_bytes().to_vec();
     ihdr.extend_from_slice(&height.to_be_bytes());
     ihdr.extend_from_slice(&[8, 6, 0, 0, 0]); // 8-bit RGBA, deflate, no filter, no interlace
-    // zlib: header, one final stored block (length, its complement, bytes), Adler-32.
+                                              // zlib: header, one final stored block (length, its complement, bytes), Adler-32.
     let len = raw.len() as u16;
     let mut z = vec![0x78, 0x01, 0x01];
     z.extend_from_slice(&len.to_le_bytes());
@@ -1079,7 +1086,10 @@ fn texture_refs_carry_sampler_wraps_transforms_and_uv_sets() {
     let pbr = |i: usize| scene.materials[i].pbr.clone().unwrap();
     let base = pbr(0).base_color_texture.unwrap();
     assert_eq!(base.texture, 0);
-    assert_eq!((base.wrap_s, base.wrap_t), (Wrap::ClampToEdge, Wrap::MirroredRepeat));
+    assert_eq!(
+        (base.wrap_s, base.wrap_t),
+        (Wrap::ClampToEdge, Wrap::MirroredRepeat)
+    );
     assert_eq!(base.tex_coord, 0);
     assert_eq!(
         base.transform,
@@ -1092,7 +1102,10 @@ fn texture_refs_carry_sampler_wraps_transforms_and_uv_sets() {
     assert_eq!(scene.materials[0].base_color_texture(), Some(base));
     assert_eq!(scene.materials[0].diffuse_texture, Some(0));
     let emissive = pbr(0).emissive_texture.unwrap();
-    assert_eq!((emissive.wrap_s, emissive.wrap_t), (Wrap::Repeat, Wrap::Repeat));
+    assert_eq!(
+        (emissive.wrap_s, emissive.wrap_t),
+        (Wrap::Repeat, Wrap::Repeat)
+    );
     assert_eq!((emissive.tex_coord, emissive.transform), (1, None));
     // The extension's texCoord overrides the textureInfo's, both ways; an extension with only
     // texCoord has the identity transform.
@@ -1132,7 +1145,8 @@ fn a_texture_transform_too_large_for_f32_is_invalid() {
 
 /// The quad document with `scene_extras` on scene 0 and `asset_extras` on the asset.
 fn settings_document(scene_extras: Option<Value>, asset_extras: Option<Value>) -> Value {
-    let mut doc = quad_document(json!({"meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}]}));
+    let mut doc =
+        quad_document(json!({"meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}]}));
     if let Some(e) = scene_extras {
         doc["scenes"][0]["extras"] = e;
     }
@@ -1146,7 +1160,8 @@ fn settings_document(scene_extras: Option<Value>, asset_extras: Option<Value>) -
 fn scene_settings_come_from_the_scene_extras_else_the_asset_extras() {
     use raytree::scene::SceneSettings;
     let dir = tempfile::tempdir().unwrap();
-    let load_doc = |name: &str, doc: &Value| Scene::load(&write_json(dir.path(), name, doc)).unwrap();
+    let load_doc =
+        |name: &str, doc: &Value| Scene::load(&write_json(dir.path(), name, doc)).unwrap();
 
     let none = load_doc("none.gltf", &settings_document(None, None));
     assert_eq!(none.settings, SceneSettings::default());
@@ -1189,7 +1204,11 @@ fn scene_settings_come_from_the_scene_extras_else_the_asset_extras() {
     );
     assert_eq!(unknown.settings, SceneSettings::default());
     assert!(
-        unknown.warnings.messages.iter().any(|m| m.contains("scenes[0].extras.raytree.ambiant")),
+        unknown
+            .warnings
+            .messages
+            .iter()
+            .any(|m| m.contains("scenes[0].extras.raytree.ambiant")),
         "{:?}",
         unknown.warnings.messages
     );

@@ -12,7 +12,9 @@ use raytree::scene::{LoadError, Scene};
 use serde_json::json;
 
 fn scene_path(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes").join(rel)
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenes")
+        .join(rel)
 }
 
 /// IEC 61966-2-1 sRGB EOTF of an 8-bit code value.
@@ -79,7 +81,10 @@ fn teapot_texture_samples_to_its_png_at_texel_centres() {
         .expect("the teapot's material");
     let r = material.base_color_texture().expect("map_Kd default.png");
     assert_eq!(r, TextureRef::new(r.texture));
-    assert_eq!((r.wrap_s, r.wrap_t, r.tex_coord), (Wrap::Repeat, Wrap::Repeat, 0));
+    assert_eq!(
+        (r.wrap_s, r.wrap_t, r.tex_coord),
+        (Wrap::Repeat, Wrap::Repeat, 0)
+    );
     let tex = &scene.textures[r.texture];
     assert_eq!((tex.width, tex.height), png.dimensions());
     // The image uses more than one colour, so the probes do compare something.
@@ -90,11 +95,18 @@ fn teapot_texture_samples_to_its_png_at_texel_centres() {
         let got = lookup(&scene.textures, &r, texel_centre(&png, x, y)).unwrap();
         assert!(close(got, want), "texel ({x}, {y}): {got} vs {want}");
         // One period further, repeating.
-        let got = lookup(&scene.textures, &r, texel_centre(&png, x, y) + Vec2::new(1.0, -2.0));
+        let got = lookup(
+            &scene.textures,
+            &r,
+            texel_centre(&png, x, y) + Vec2::new(1.0, -2.0),
+        );
         assert!(close(got.unwrap(), want), "texel ({x}, {y}) repeated");
     }
     // OBJ materials are never cut out.
-    assert_eq!(base_alpha(material, &scene.textures, Vec2::new(0.3, 0.7)), 1.0);
+    assert_eq!(
+        base_alpha(material, &scene.textures, Vec2::new(0.3, 0.7)),
+        1.0
+    );
 }
 
 #[test]
@@ -112,7 +124,12 @@ fn texture_coordinate_test_loads_its_texture_and_orients_it_top_left_first() {
         (512, 512)
     );
     assert_eq!(scene.textures[0].rgba8, png.as_raw().clone());
-    for name in ["TopLeftMat", "TopRightMat", "BottomLeftMat", "BottomRightMat"] {
+    for name in [
+        "TopLeftMat",
+        "TopRightMat",
+        "BottomLeftMat",
+        "BottomRightMat",
+    ] {
         let m = scene.materials.iter().find(|m| m.name == name).unwrap();
         let r = m.base_color_texture().unwrap();
         // The file's sampler is `{}`: repeat both ways; no transform.
@@ -123,7 +140,11 @@ fn texture_coordinate_test_loads_its_texture_and_orients_it_top_left_first() {
             assert!((a - png.get_pixel(x, y).0[3] as f32 / 255.0).abs() < 1e-6);
         }
     }
-    let back = scene.materials.iter().find(|m| m.name == "BackPlaneMat").unwrap();
+    let back = scene
+        .materials
+        .iter()
+        .find(|m| m.name == "BackPlaneMat")
+        .unwrap();
     assert_eq!(back.base_color_texture(), None);
 
     // The top-left quad (highest y, lowest x in the model) carries the smallest texture
@@ -145,7 +166,11 @@ fn texture_coordinate_test_loads_its_texture_and_orients_it_top_left_first() {
             score(a).total_cmp(&score(b))
         })
         .unwrap();
-    assert!(prim.uvs[corner].abs_diff_eq(Vec2::ZERO, 1e-5), "{}", prim.uvs[corner]);
+    assert!(
+        prim.uvs[corner].abs_diff_eq(Vec2::ZERO, 1e-5),
+        "{}",
+        prim.uvs[corner]
+    );
     for uv in &prim.uvs {
         assert!(uv.cmpge(Vec2::ZERO).all() && uv.cmple(Vec2::splat(0.4 + 1e-6)).all());
     }
@@ -188,7 +213,11 @@ fn mul(a: &Mat3, b: &Mat3) -> Mat3 {
 /// there, row by row, applied to (u, v, 1).
 fn spec_transform(offset: [f64; 2], rotation: f64, scale: [f64; 2], uv: [f64; 2]) -> [f64; 2] {
     let (s, c) = rotation.sin_cos();
-    let translation = [[1.0, 0.0, offset[0]], [0.0, 1.0, offset[1]], [0.0, 0.0, 1.0]];
+    let translation = [
+        [1.0, 0.0, offset[0]],
+        [0.0, 1.0, offset[1]],
+        [0.0, 0.0, 1.0],
+    ];
     let rotation = [[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]];
     let scale = [[scale[0], 0.0, 0.0], [0.0, scale[1], 0.0], [0.0, 0.0, 1.0]];
     let m = mul(&mul(&translation, &rotation), &scale);
@@ -200,7 +229,12 @@ fn spec_transform(offset: [f64; 2], rotation: f64, scale: [f64; 2], uv: [f64; 2]
 /// An 8×8 texture with every texel different, PNG-encoded.
 fn gradient_png() -> (image::RgbaImage, Vec<u8>) {
     let img = image::RgbaImage::from_fn(8, 8, |x, y| {
-        image::Rgba([(x * 32) as u8, (y * 32) as u8, (x * 8 + y * 16) as u8, 255 - (x * y) as u8])
+        image::Rgba([
+            (x * 32) as u8,
+            (y * 32) as u8,
+            (x * 8 + y * 16) as u8,
+            255 - (x * y) as u8,
+        ])
     });
     let mut bytes = std::io::Cursor::new(Vec::new());
     img.write_to(&mut bytes, image::ImageFormat::Png).unwrap();
@@ -208,7 +242,10 @@ fn gradient_png() -> (image::RgbaImage, Vec<u8>) {
 }
 
 /// One triangle with TEXCOORD_0, one material whose base colour texture has `texture_info`.
-fn transformed_document(texture_info: serde_json::Value, sampler: serde_json::Value) -> serde_json::Value {
+fn transformed_document(
+    texture_info: serde_json::Value,
+    sampler: serde_json::Value,
+) -> serde_json::Value {
     let floats: Vec<u8> = [0f32, 0., 0., 1., 0., 0., 0., 1., 0., 0., 0., 1., 0., 0., 1.]
         .iter()
         .flat_map(|v| v.to_le_bytes())
@@ -310,7 +347,10 @@ fn texture_transform_round_trips_and_matches_the_specification() {
     }
 
     // Alpha for the cut-out: factor 0.5 × texture alpha at the transformed coordinates.
-    let uv = Vec2::new(2.0 * (1.0 - texel_centre(&img, 3, 7).y), 2.0 * texel_centre(&img, 3, 7).x);
+    let uv = Vec2::new(
+        2.0 * (1.0 - texel_centre(&img, 3, 7).y),
+        2.0 * texel_centre(&img, 3, 7).x,
+    );
     let a = base_alpha(m, &scene.textures, uv);
     assert!((a - 0.5 * (255 - 21) as f32 / 255.0).abs() < 1e-6, "{a}");
 }
@@ -327,9 +367,18 @@ fn transform_with_clamped_and_mirrored_samplers() {
         json!({"wrapS": 33071, "wrapT": 33648}),
     );
     let r = scene.materials[0].base_color_texture().unwrap();
-    assert_eq!((r.wrap_s, r.wrap_t), (Wrap::ClampToEdge, Wrap::MirroredRepeat));
+    assert_eq!(
+        (r.wrap_s, r.wrap_t),
+        (Wrap::ClampToEdge, Wrap::MirroredRepeat)
+    );
     let (img, _) = gradient_png();
-    for uv in [[0.1f64, 0.2], [0.9, 0.1], [0.5, 0.5], [-0.4, 1.3], [0.77, 0.01]] {
+    for uv in [
+        [0.1f64, 0.2],
+        [0.9, 0.1],
+        [0.5, 0.5],
+        [-0.4, 1.3],
+        [0.77, 0.01],
+    ] {
         let [u, v] = spec_transform(offset, rotation, scale, uv);
         // Wrap the transformed coordinate the way the samplers say, in texels.
         let u = u.clamp(0.5 / 8.0, 7.5 / 8.0);
@@ -342,14 +391,14 @@ fn transform_with_clamped_and_mirrored_samplers() {
         let px = |dx: f64, dy: f64| {
             linear_pixel(&img, ((x0 + dx) as u32).min(7), ((y0 + dy) as u32).min(7))
         };
-        let want = px(0.0, 0.0).lerp(px(1.0, 0.0), fx).lerp(px(0.0, 1.0).lerp(px(1.0, 1.0), fx), fy);
-        let got = lookup(
-            &scene.textures,
-            &r,
-            Vec2::new(uv[0] as f32, uv[1] as f32),
-        )
-        .unwrap();
-        assert!((got - want).abs().max_element() < 1e-4, "{uv:?}: {got} vs {want}");
+        let want = px(0.0, 0.0)
+            .lerp(px(1.0, 0.0), fx)
+            .lerp(px(0.0, 1.0).lerp(px(1.0, 1.0), fx), fy);
+        let got = lookup(&scene.textures, &r, Vec2::new(uv[0] as f32, uv[1] as f32)).unwrap();
+        assert!(
+            (got - want).abs().max_element() < 1e-4,
+            "{uv:?}: {got} vs {want}"
+        );
     }
 }
 
@@ -361,7 +410,11 @@ fn an_obj_texture_without_pixels_is_a_texture_error() {
         for &b in bytes {
             c ^= b as u32;
             for _ in 0..8 {
-                c = if c & 1 != 0 { 0xEDB8_8320 ^ (c >> 1) } else { c >> 1 };
+                c = if c & 1 != 0 {
+                    0xEDB8_8320 ^ (c >> 1)
+                } else {
+                    c >> 1
+                };
             }
         }
         !c
@@ -382,11 +435,18 @@ fn an_obj_texture_without_pixels_is_a_texture_error() {
     fs::write(dir.path().join("empty.png"), png).unwrap();
     fs::write(dir.path().join("m.mtl"), "newmtl a\nmap_Kd empty.png\n").unwrap();
     let obj = dir.path().join("t.obj");
-    fs::write(&obj, "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl a\nf 1 2 3\n").unwrap();
+    fs::write(
+        &obj,
+        "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl a\nf 1 2 3\n",
+    )
+    .unwrap();
     match Scene::load(&obj) {
         Err(e @ LoadError::Texture { .. }) => {
             let text = e.to_string();
-            assert!(text.contains("empty.png") && text.contains("t.obj"), "{text}");
+            assert!(
+                text.contains("empty.png") && text.contains("t.obj"),
+                "{text}"
+            );
         }
         Err(e) => panic!("expected a texture error, got {e}"),
         Ok(s) => panic!(

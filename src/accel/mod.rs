@@ -6,6 +6,7 @@
 //! dispatch per ray).
 
 pub mod embree;
+pub mod obvhs;
 
 use glam::Vec3;
 
@@ -93,4 +94,16 @@ pub struct BuildOptions {
     pub quality: BuildQuality,
     /// Embree's robust mode (watertight traversal, slower).
     pub robust: bool,
+}
+
+/// Which BVH library answers the queries.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Backend {
+    /// Intel Embree, the system's shared library ([`embree::EmbreeScene`]).
+    #[default]
+    Embree,
+    /// The pure-Rust CWBVH of the `obvhs` crate ([`obvhs::ObvhsScene`]); instances are
+    /// flattened to world space.
+    Obvhs,
 }

@@ -234,7 +234,10 @@ mod tests {
         // Whole periods away, in either direction, give the same value.
         for k in [-3.0, -1.0, 1.0, 2.0, 1000.0] {
             let uv = centre(&t, 2, 0) + Vec2::new(k, 0.0);
-            assert!(close(sample(&t, Wrap::Repeat, Wrap::Repeat, uv), row0(2)), "{k}");
+            assert!(
+                close(sample(&t, Wrap::Repeat, Wrap::Repeat, uv), row0(2)),
+                "{k}"
+            );
         }
         // v wraps too: v = 1 is between row 1 and row 0.
         let got = sample(&t, Wrap::Repeat, Wrap::Repeat, Vec2::new(0.125, 1.0));
@@ -309,7 +312,10 @@ mod tests {
                 for &v in &wild {
                     let uv = Vec2::new(u, v);
                     assert!(sample(&t, wrap, wrap, uv).is_finite());
-                    assert!(close(sample(&one, wrap, wrap, uv), expected([255, 128, 0, 51])));
+                    assert!(close(
+                        sample(&one, wrap, wrap, uv),
+                        expected([255, 128, 0, 51])
+                    ));
                     assert_eq!(sample(&empty, wrap, wrap, uv), Vec4::ONE);
                     assert_eq!(sample(&short, wrap, wrap, uv), Vec4::ONE);
                 }
