@@ -358,7 +358,7 @@ fn texture_transform_round_trips_and_matches_the_specification() {
 #[test]
 fn transform_with_clamped_and_mirrored_samplers() {
     let dir = tempfile::tempdir().unwrap();
-    let (offset, rotation, scale) = ([0.3f64, -0.2], 0.392699, [1.5f64, -2.0]);
+    let (offset, rotation, scale) = ([0.3f64, -0.2], 0.4, [1.5f64, -2.0]);
     // 33071 CLAMP_TO_EDGE along s, 33648 MIRRORED_REPEAT along t.
     let scene = load_transformed(
         dir.path(),

@@ -222,10 +222,7 @@ impl ObvhsScene {
     }
 
     /// Builds the BVH with one of obvhs's presets.
-    pub fn build_with_preset(
-        scene: &Scene,
-        preset: ObvhsPreset,
-    ) -> Result<ObvhsScene, ObvhsError> {
+    pub fn build_with_preset(scene: &Scene, preset: ObvhsPreset) -> Result<ObvhsScene, ObvhsError> {
         let total = scene.rendered_triangle_count();
         to_u32(total, "triangles after flattening instances")?;
         let mut input = Vec::with_capacity(total);
@@ -347,15 +344,15 @@ impl Accelerator for ObvhsScene {
         // obvhs keeps the candidate whose returned t is below its ray's current tmax (the
         // closest so far) and then lowers tmax to it; the same comparison here decides whose
         // barycentrics to keep, so `uv` always belongs to `hit.primitive_id`.
-        let found = self.bvh.ray_traverse(oray, &mut hit, |r, i| {
-            match self.test(ray, i, r.tmax) {
+        let found = self
+            .bvh
+            .ray_traverse(oray, &mut hit, |r, i| match self.test(ray, i, r.tmax) {
                 Some((t, u, v)) => {
                     uv = (u, v);
                     t
                 }
                 None => f32::INFINITY,
-            }
-        });
+            });
         if !found {
             return None;
         }
@@ -437,10 +434,18 @@ mod tests {
             let accel = ObvhsScene::build_with_preset(&s, preset).unwrap();
             // (0.75, 0.25) in triangle 0 = (0,0,0) (1,0,0) (1,1,0): u = 0.5, v = 0.25.
             let h = accel.intersect(&down(0.75, 0.25, 5.0)).expect("hit");
-            assert_eq!((h.t, h.u, h.v, h.triangle), (5.0, 0.5, 0.25, 0), "{preset:?}");
+            assert_eq!(
+                (h.t, h.u, h.v, h.triangle),
+                (5.0, 0.5, 0.25, 0),
+                "{preset:?}"
+            );
             // (0.25, 0.75) in triangle 1 = (0,0,0) (1,1,0) (0,1,0): u = 0.25, v = 0.5.
             let h = accel.intersect(&down(0.25, 0.75, 2.0)).expect("hit");
-            assert_eq!((h.t, h.u, h.v, h.triangle), (2.0, 0.25, 0.5, 1), "{preset:?}");
+            assert_eq!(
+                (h.t, h.u, h.v, h.triangle),
+                (2.0, 0.25, 0.5, 1),
+                "{preset:?}"
+            );
             assert_eq!((h.instance, h.primitive), (0, 0));
             // From behind (two-sided, like Embree): the same point and barycentrics.
             let mut up = down(0.75, 0.25, -3.0);
@@ -528,8 +533,14 @@ mod tests {
     #[test]
     fn quality_maps_to_obvhs_presets() {
         assert_eq!(ObvhsPreset::from(BuildQuality::Low), ObvhsPreset::FastBuild);
-        assert_eq!(ObvhsPreset::from(BuildQuality::Medium), ObvhsPreset::MediumBuild);
-        assert_eq!(ObvhsPreset::from(BuildQuality::High), ObvhsPreset::SlowBuild);
+        assert_eq!(
+            ObvhsPreset::from(BuildQuality::Medium),
+            ObvhsPreset::MediumBuild
+        );
+        assert_eq!(
+            ObvhsPreset::from(BuildQuality::High),
+            ObvhsPreset::SlowBuild
+        );
         assert!(ObvhsPreset::SlowBuild.params().pre_split);
         assert_eq!(ObvhsPreset::default().name(), "medium_build");
     }

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use glam::Vec3;
 
-use crate::accel::{BuildOptions, BuildQuality};
+use crate::accel::{Backend, BuildOptions, BuildQuality};
 use crate::film::ExrCompression;
 use crate::render::{Attenuation, CameraOverrides, ShadowMode};
 use crate::scene::{Light, LightKind};
@@ -67,8 +67,14 @@ pub struct SceneArgs {
     pub quality: BuildQuality,
 
     /// Build with Embree's robust (watertight) traversal: slower, no cracks along edges.
+    /// Embree only: obvhs has no robust mode.
     #[arg(long)]
     pub robust: bool,
+
+    /// BVH library: Embree, or the pure-Rust CWBVH of the obvhs crate (instances flattened to
+    /// world space; --quality low/medium/high = obvhs's fast/medium/slow_build).
+    #[arg(long, value_enum, default_value_t = Backend::Embree)]
+    pub backend: Backend,
 }
 
 impl SceneArgs {

@@ -29,18 +29,23 @@ struct Report<'a> {
 
 pub(super) fn run(a: &ExplainArgs) -> Result<(), CliError> {
     let f = &a.frame;
-    let loaded = load_and_build(f.scene.scene.as_deref(), f.scene.build_options(), a.json)?;
+    let loaded = load_and_build(
+        f.scene.scene.as_deref(),
+        f.scene.build_options(),
+        f.scene.backend,
+        a.json,
+    )?;
     let fr = frame(f, &loaded, false)?;
     let (x, y) = a.pixel;
-    let (nodes, rays, plan) = explain(
+    let (nodes, rays, plan) = with_accel!(&loaded.accel, |accel| explain(
         &loaded.scene,
-        &loaded.accel,
+        accel,
         &fr.camera,
         &fr.lights,
         &fr.settings,
         x,
         y,
-    )?;
+    ))?;
     let pixel_value = nodes.first().map_or(Vec3::ZERO, |n| n.total);
     let sum_of_shares = nodes.iter().map(|n| n.contribution).sum();
     let report = Report {

@@ -27,6 +27,9 @@ struct Report {
     load_seconds: f64,
     bvh_build_seconds: f64,
     bvh_top_level_geometries: usize,
+    /// The backend that built the BVH and its version: `embree 3.13.5`, `obvhs 0.4`.
+    backend: String,
+    /// The Embree library linked into the binary (reported whichever backend built the BVH).
     embree_version: String,
     embree_api: u32,
     embree_native_packets8: bool,
@@ -66,6 +69,7 @@ fn report(
     load: f64,
     build: f64,
     geoms: usize,
+    backend: String,
     dev: &Device,
 ) -> Report {
     let bounds = scene.bounds();
@@ -128,6 +132,7 @@ fn report(
         load_seconds: load,
         bvh_build_seconds: build,
         bvh_top_level_geometries: geoms,
+        backend,
         embree_version: dev.version(),
         embree_api: Device::api_major(),
         embree_native_packets8: dev.native_packets8(),
@@ -138,14 +143,30 @@ fn report(
 }
 
 pub(super) fn run(a: &InfoArgs) -> Result<(), CliError> {
-    let l = load_and_build(a.scene.scene.as_deref(), a.scene.build_options(), a.json)?;
+    let l = load_and_build(
+        a.scene.scene.as_deref(),
+        a.scene.build_options(),
+        a.scene.backend,
+        a.json,
+    )?;
+    // `info` reports the linked Embree library whichever backend built the BVH: with obvhs a
+    // device is created only to read its version and packet support.
+    let own_device;
+    let dev = match l.accel.embree_device() {
+        Some(d) => d,
+        None => {
+            own_device = Device::new()?;
+            &own_device
+        }
+    };
     let r = report(
         &l.scene,
         l.name.clone(),
         l.load_seconds,
         l.build_seconds,
         l.accel.top_level_geometries(),
-        l.accel.device(),
+        l.accel.backend_text(),
+        dev,
     );
     let mut out = std::io::stdout().lock();
     if a.json {
@@ -213,6 +234,7 @@ fn write_text(out: &mut impl Write, r: &Report) -> std::io::Result<()> {
         "BVH build    {:.3} s ({} top-level geometries)",
         r.bvh_build_seconds, r.bvh_top_level_geometries
     )?;
+    writeln!(out, "backend      {}", r.backend)?;
     writeln!(
         out,
         "Embree       {} (API {}, native 8-wide packets: {})",

@@ -1,6 +1,18 @@
 //! The command line: clap definitions and the commands, which run the pipeline
-//! files → Scene → Embree → renderer → film → files. `main.rs` only parses, calls [`run`] and
-//! maps [`CliError`] to an exit code.
+//! files → Scene → BVH (Embree or obvhs, `--backend`) → renderer → film → files. `main.rs`
+//! only parses, calls [`run`] and maps [`CliError`] to an exit code.
+
+/// Runs `$body` with `$a` bound to the concrete accelerator of a [`Built`]: one `match` per
+/// command, so the renderer is instantiated for each backend and no query is dispatched
+/// dynamically.
+macro_rules! with_accel {
+    ($built:expr, |$a:ident| $body:expr) => {
+        match $built {
+            $crate::cli::Built::Embree($a) => $body,
+            $crate::cli::Built::Obvhs($a) => $body,
+        }
+    };
+}
 
 mod args;
 mod error;
@@ -17,7 +29,8 @@ pub use args::{Cli, Command, ExplainArgs, FrameArgs, InfoArgs, RenderArgs, Scene
 pub use error::CliError;
 
 use crate::accel::embree::{Device, EmbreeScene};
-use crate::accel::BuildOptions;
+use crate::accel::obvhs::{ObvhsScene, OBVHS_VERSION};
+use crate::accel::{Backend, BuildOptions};
 use crate::scene::{builtin, Scene};
 
 /// Runs a parsed command line.
@@ -29,21 +42,56 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
     }
 }
 
-/// A scene loaded and built into Embree, with the times each step took.
+/// The BVH of the chosen backend. Commands reach the concrete type through `with_accel!`.
+pub(crate) enum Built {
+    Embree(EmbreeScene),
+    Obvhs(ObvhsScene),
+}
+
+impl Built {
+    /// The backend and its version, e.g. `embree 3.13.5` or `obvhs 0.4`: what the EXR header's
+    /// `raytreeBackend` and `info` report.
+    pub fn backend_text(&self) -> String {
+        match self {
+            Built::Embree(a) => format!("embree {}", a.device().version()),
+            Built::Obvhs(_) => format!("obvhs {OBVHS_VERSION}"),
+        }
+    }
+
+    /// Top-level geometries: Embree's baked primitives plus instances; for obvhs, every
+    /// (instance, primitive) pair, all flattened into one BVH.
+    pub fn top_level_geometries(&self) -> usize {
+        match self {
+            Built::Embree(a) => a.top_level_geometries(),
+            Built::Obvhs(a) => a.top_level_geometries(),
+        }
+    }
+
+    /// The Embree device, when Embree built the BVH.
+    pub fn embree_device(&self) -> Option<&Device> {
+        match self {
+            Built::Embree(a) => Some(a.device()),
+            Built::Obvhs(_) => None,
+        }
+    }
+}
+
+/// A scene loaded and built into the chosen backend, with the times each step took.
 pub(crate) struct Loaded {
     pub scene: Scene,
     /// The scene file, or the built-in scene's name.
     pub name: String,
-    pub accel: EmbreeScene,
+    pub accel: Built,
     pub load_seconds: f64,
     pub build_seconds: f64,
 }
 
-/// Loads the scene file (or the built-in scene) and builds its BVH, printing the loader's
-/// warnings to stderr.
+/// Loads the scene file (or the built-in scene) and builds its BVH with `backend`, printing
+/// the loader's warnings to stderr.
 pub(crate) fn load_and_build(
     path: Option<&Path>,
     options: BuildOptions,
+    backend: Backend,
     quiet: bool,
 ) -> Result<Loaded, CliError> {
     let start = Instant::now();
@@ -56,8 +104,21 @@ pub(crate) fn load_and_build(
         print_warnings(&scene, &name);
     }
     let start = Instant::now();
-    let device = Arc::new(Device::new()?);
-    let accel = EmbreeScene::build(device, &scene, options)?;
+    let accel = match backend {
+        Backend::Embree => {
+            let device = Arc::new(Device::new()?);
+            Built::Embree(EmbreeScene::build(device, &scene, options)?)
+        }
+        Backend::Obvhs => {
+            if options.robust && !quiet {
+                eprintln!("warning: --robust has no effect with --backend obvhs");
+            }
+            // Only a scene past 2³² triangles fails, which is a usage limit of this backend.
+            let built = ObvhsScene::build(&scene, options)
+                .map_err(|e| CliError::Usage(format!("{name}: {e}")))?;
+            Built::Obvhs(built)
+        }
+    };
     let build_seconds = start.elapsed().as_secs_f64();
     Ok(Loaded {
         scene,

@@ -23,15 +23,20 @@ pub(super) fn run(a: &RenderArgs) -> Result<(), CliError> {
     if let Some(p) = &a.preview {
         film::check_writable(p)?;
     }
-    let loaded = load_and_build(f.scene.scene.as_deref(), f.scene.build_options(), a.quiet)?;
+    let loaded = load_and_build(
+        f.scene.scene.as_deref(),
+        f.scene.build_options(),
+        f.scene.backend,
+        a.quiet,
+    )?;
     let fr = frame(f, &loaded, !a.quiet)?;
-    let (film, stats) = render(
+    let (film, stats) = with_accel!(&loaded.accel, |accel| render(
         &loaded.scene,
-        &loaded.accel,
+        accel,
         &fr.camera,
         &fr.lights,
         &fr.settings,
-    )?;
+    ))?;
     let t = &fr.settings.trace;
     let r = &stats.rays;
     let camera = &fr.camera;
@@ -43,9 +48,19 @@ pub(super) fn run(a: &RenderArgs) -> Result<(), CliError> {
             CameraProjection::Orthographic { .. } => None,
         },
         render_time_seconds: Some(stats.seconds as f32),
-        extra: vec![
+        extra: [
             ("raytreeScene".into(), loaded.name.clone()),
-            ("raytreeEmbree".into(), loaded.accel.device().version()),
+            ("raytreeBackend".into(), loaded.accel.backend_text()),
+        ]
+        .into_iter()
+        // `raytreeEmbree` (the linked version) only when Embree traced the image.
+        .chain(
+            loaded
+                .accel
+                .embree_device()
+                .map(|d| ("raytreeEmbree".into(), d.version())),
+        )
+        .chain([
             ("raytreeThreads".into(), stats.threads.to_string()),
             ("raytreeSpp".into(), fr.settings.spp.to_string()),
             ("raytreeMaxDepth".into(), t.max_depth.to_string()),
@@ -68,7 +83,8 @@ pub(super) fn run(a: &RenderArgs) -> Result<(), CliError> {
             ("raytreeShadowRays".into(), r.shadow.to_string()),
             ("raytreeLoadSeconds".into(), format!("{:.6}", loaded.load_seconds)),
             ("raytreeBuildSeconds".into(), format!("{:.6}", loaded.build_seconds)),
-        ],
+        ])
+        .collect(),
     };
     let options = ExrOptions {
         half: a.half,
@@ -81,10 +97,11 @@ pub(super) fn run(a: &RenderArgs) -> Result<(), CliError> {
     if !a.quiet {
         let mrays = r.total() as f64 / stats.seconds.max(1e-9) / 1e6;
         eprintln!(
-            "{}: {} triangles, load {:.3} s, BVH {:.3} s, render {}×{} at {} spp {:.3} s, total {:.3} s → {}{}",
+            "{}: {} triangles, load {:.3} s, BVH ({}) {:.3} s, render {}×{} at {} spp {:.3} s, total {:.3} s → {}{}",
             loaded.name,
             loaded.scene.rendered_triangle_count(),
             loaded.load_seconds,
+            loaded.accel.backend_text(),
             loaded.build_seconds,
             f.width,
             f.height,

@@ -43,17 +43,20 @@ pub fn schlick_r0(cos_theta: f32, r0: f32) -> f32 {
     (r0 + (1.0 - r0) * m).clamp(0.0, 1.0)
 }
 
-/// Origins closer to zero than this use a fixed offset instead of integer ULPs (Wächter &
-/// Binder, *Ray Tracing Gems* ch. 6: origin 1/32, float scale 1/65536, int scale 256).
+/// Coordinates closer to zero than `ORIGIN × scale` use a fixed offset of `FLOAT_SCALE ×
+/// scale` instead of integer ULPs (Wächter & Binder, *Ray Tracing Gems* ch. 6: origin 1/32,
+/// float scale 1/65536, int scale 256, for scenes of unit size; `scale` generalises them).
 const ORIGIN: f32 = 1.0 / 32.0;
 const FLOAT_SCALE: f32 = 1.0 / 65536.0;
 const INT_SCALE: f32 = 256.0;
 
 /// Moves `p` off the surface along `n` (the geometric normal on the side the new ray leaves
 /// into) by a few hundred ULPs of each coordinate, so a ray from it does not re-hit its own
-/// surface at any scene scale or distance from the origin.
+/// surface at any distance from the origin. `scale` is the magnitude of the scene's
+/// coordinates (1 reproduces Wächter & Binder exactly): near zero, where ULPs vanish, the
+/// fixed offset is proportional to it, so a scene 10⁻⁴ in size is offset like a unit one.
 #[inline]
-pub fn offset_ray_origin(p: Vec3, n: Vec3) -> Vec3 {
+pub fn offset_ray_origin(p: Vec3, n: Vec3, scale: f32) -> Vec3 {
     let of = [
         (INT_SCALE * n.x) as i32,
         (INT_SCALE * n.y) as i32,
@@ -64,8 +67,8 @@ pub fn offset_ray_origin(p: Vec3, n: Vec3) -> Vec3 {
         let pc = p[i];
         let step = if pc < 0.0 { -of[i] } else { of[i] };
         let moved = f32::from_bits((pc.to_bits() as i32).wrapping_add(step) as u32);
-        *o = if pc.abs() < ORIGIN {
-            pc + FLOAT_SCALE * n[i]
+        *o = if pc.abs() < ORIGIN * scale {
+            pc + FLOAT_SCALE * scale * n[i]
         } else {
             moved
         };
@@ -124,14 +127,81 @@ mod tests {
         for scale in [1e-4f32, 1.0, 1e3, 1e7] {
             let p = Vec3::new(scale, -scale * 0.5, scale * 0.25);
             let n = Vec3::new(0.0, 1.0, 0.0);
-            let q = offset_ray_origin(p, n);
+            let q = offset_ray_origin(p, n, 1.0);
             assert!(q.y > p.y, "scale {scale}");
             assert_eq!((q.x, q.z), (p.x, p.z));
-            let q = offset_ray_origin(p, -n);
+            let q = offset_ray_origin(p, -n, 1.0);
             assert!(q.y < p.y, "scale {scale}");
         }
-        // Near the origin a fixed step is used.
-        let q = offset_ray_origin(Vec3::ZERO, Vec3::X);
+        // Near the origin a fixed step proportional to the scene's scale is used.
+        let q = offset_ray_origin(Vec3::ZERO, Vec3::X, 1.0);
         assert!(q.x > 0.0);
+        let tiny = offset_ray_origin(Vec3::splat(1e-5), Vec3::X, 1e-4);
+        assert!(tiny.x > 1e-5 && tiny.x - 1e-5 < 1e-8, "{tiny}");
+    }
+}
+
+#[cfg(test)]
+mod properties {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn unit_vec() -> impl Strategy<Value = Vec3> {
+        (-1.0f32..1.0, -1.0f32..1.0, -1.0f32..1.0)
+            .prop_filter_map("non-zero", |(x, y, z)| Vec3::new(x, y, z).try_normalize())
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 2000, ..ProptestConfig::default() })]
+
+        #[test]
+        fn reflection_is_an_involution(u in unit_vec(), n in unit_vec()) {
+            let r = reflect(u, n);
+            prop_assert!((r.length() - 1.0).abs() < 1e-5);
+            prop_assert!((reflect(r, n) - u).length() < 1e-5);
+            // Angle of incidence equals angle of reflection.
+            prop_assert!((r.dot(n) + u.dot(n)).abs() < 1e-5);
+        }
+
+        #[test]
+        fn refraction_obeys_snell_and_tir_happens_exactly_past_one(
+            u in unit_vec(), n in unit_vec(), eta in 0.25f32..4.0
+        ) {
+            // Orient the normal against the incident direction, as the integrator does.
+            let n = if u.dot(n) > 0.0 { -n } else { n };
+            let cos_i = (-u.dot(n)).clamp(0.0, 1.0);
+            let sin_i = (1.0 - cos_i * cos_i).max(0.0).sqrt();
+            let sin_t = eta * sin_i;
+            match refract(u, n, eta) {
+                Some(t) => {
+                    prop_assert!(sin_t <= 1.0 + 1e-4, "refracted although sin θt = {sin_t}");
+                    prop_assert!(t.is_finite());
+                    prop_assert!((t.length() - 1.0).abs() < 1e-5);
+                    // Transmitted to the other side, with sin θt = η sin θi.
+                    prop_assert!(t.dot(n) <= 1e-6);
+                    let got = t.cross(n).length();
+                    prop_assert!((got - sin_t).abs() < 2e-3, "sin θt {got} vs η sin θi {sin_t}");
+                }
+                None => prop_assert!(sin_t >= 1.0 - 1e-4, "TIR although sin θt = {sin_t}"),
+            }
+        }
+
+        #[test]
+        fn fresnel_stays_in_the_unit_interval(cos in -2.0f32..2.0, a in 1.0f32..4.0, b in 1.0f32..4.0, r0 in 0.0f32..1.0) {
+            let f = schlick(cos, a, b);
+            prop_assert!((0.0..=1.0).contains(&f));
+            let g = schlick_r0(cos, r0);
+            prop_assert!((0.0..=1.0).contains(&g));
+        }
+
+        #[test]
+        fn offsets_are_finite_and_leave_along_the_normal(
+            p in (-1e7f32..1e7, -1e7f32..1e7, -1e7f32..1e7), n in unit_vec()
+        ) {
+            let p = Vec3::new(p.0, p.1, p.2);
+            let q = offset_ray_origin(p, n, 1.0);
+            prop_assert!(q.is_finite());
+            prop_assert!((q - p).dot(n) >= 0.0);
+        }
     }
 }

@@ -342,7 +342,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                 s.geometric_normal
             };
             current = Ray {
-                origin: offset_ray_origin(s.position, n),
+                origin: offset_ray_origin(s.position, n, self.prepared.offset_scale()),
                 dir: current.dir,
                 tmin: 0.0,
                 tmax: f32::INFINITY,
@@ -447,7 +447,7 @@ impl<A: Accelerator> Integrator<'_, A> {
             // light's term is zero whatever the shadow ray would say.
             let shaded = kd.max_element() > 0.0 || (p.highlight && p.ks.max_element() > 0.0);
             if self.plan.shadows && shaded {
-                let origin = offset_ray_origin(s.position, ng);
+                let origin = offset_ray_origin(s.position, ng, self.prepared.offset_scale());
                 for (li, light) in self.lights.iter().enumerate() {
                     let Some(ls) = light.sample(s.position) else {
                         continue;
@@ -559,7 +559,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                     dir = reflect(u, ng);
                 }
                 let child = Ray {
-                    origin: offset_ray_origin(s.position, ng),
+                    origin: offset_ray_origin(s.position, ng, self.prepared.offset_scale()),
                     dir,
                     tmin: 0.0,
                     tmax: f32::INFINITY,
@@ -572,7 +572,7 @@ impl<A: Accelerator> Integrator<'_, A> {
             if let Some(dir) = refracted {
                 if self.pass_cutoff(weight.max_element() * kt.max_element()) {
                     let child = Ray {
-                        origin: offset_ray_origin(s.position, -ng),
+                        origin: offset_ray_origin(s.position, -ng, self.prepared.offset_scale()),
                         dir,
                         tmin: 0.0,
                         tmax: f32::INFINITY,
@@ -651,7 +651,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                 s.geometric_normal
             };
             current = Ray {
-                origin: offset_ray_origin(s.position, n),
+                origin: offset_ray_origin(s.position, n, self.prepared.offset_scale()),
                 dir: to_light,
                 tmin: 0.0,
                 tmax: (current.tmax - travelled).max(0.0),
