@@ -1,5 +1,6 @@
-//! Criterion benchmarks of the foundation on the Stanford bunny: Embree BVH build and the
-//! ray-casting render (primary rays, single and 8-wide packets), at 640×360 on two threads.
+//! Criterion benchmarks on the Stanford bunny: Embree BVH build and the full Whitted render
+//! (default light rig: primary and shadow rays; camera rays single or in 8-wide packets), at
+//! 640×360 on two threads.
 //! Run: `cargo bench --bench trace`.
 
 use std::path::Path;
@@ -55,6 +56,16 @@ fn primary(c: &mut Criterion) {
         &Default::default(),
     )
     .expect("camera");
+    let bounds = scene.bounds();
+    let lights = raytree::render::lights::build_lights(
+        &[],
+        &[],
+        None,
+        raytree::render::Attenuation::scene_default(&bounds),
+        &camera,
+        &bounds,
+        true,
+    );
     let mut g = c.benchmark_group("bunny_render_640x360");
     g.sample_size(20);
     for packets in [true, false] {
@@ -63,11 +74,11 @@ fn primary(c: &mut Criterion) {
             height: h,
             threads: 2,
             packets,
-            progress: false,
+            ..Default::default()
         };
         let name = if packets { "packets8" } else { "single" };
         g.bench_function(name, |b| {
-            b.iter(|| render(&scene, &accel, &camera, &settings).expect("render"))
+            b.iter(|| render(&scene, &accel, &camera, &lights, &settings).expect("render"))
         });
     }
     g.finish();

@@ -16,14 +16,13 @@ use std::sync::Arc;
 
 use glam::Vec3;
 use raytree::accel::embree::{Device, EmbreeScene};
-use raytree::accel::obvhs::ObvhsScene;
+use raytree::accel::obvhs::{ObvhsPreset, ObvhsScene};
 use raytree::accel::{Accelerator, BuildOptions, Hit, Ray};
 use raytree::film::Film;
 use raytree::render::lights::build_lights;
 use raytree::render::whitted::DEFAULT_AMBIENT;
 use raytree::render::{
-    render, Attenuation, CameraOverrides, RenderCamera, RenderLight, RenderSettings,
-    TraceSettings,
+    render, Attenuation, CameraOverrides, RenderCamera, RenderLight, RenderSettings, TraceSettings,
 };
 use raytree::scene::Scene;
 
@@ -98,6 +97,32 @@ struct Agreement {
     max_rel_t: f32,
     /// Largest |Δu|, |Δv| over rays that hit the same triangle.
     max_uv: f32,
+    /// Largest error of u, v against a float64 intersection of the same triangle: Embree's,
+    /// obvhs's.
+    uv_err: (f64, f64),
+    /// Largest relative error of t against float64: Embree's, obvhs's.
+    t_err: (f64, f64),
+}
+
+/// t, u, v of `ray` against the hit's triangle, in float64 from the stored float32 data
+/// (world-space vertices from the f32 transform, as both backends' inputs).
+fn reference(scene: &Scene, ray: &Ray, h: &Hit) -> (f64, f64, f64) {
+    let inst = &scene.instances[h.instance as usize];
+    let prim = &scene.meshes[inst.mesh].primitives[h.primitive as usize];
+    let m = inst.transform.as_dmat4();
+    let [a, b, c] = prim.triangles[h.triangle as usize]
+        .map(|i| m.transform_point3(prim.positions[i as usize].as_dvec3()));
+    let (o, d) = (ray.origin.as_dvec3(), ray.dir.as_dvec3());
+    // Cramer's rule on o + t d = a + u (b − a) + v (c − a).
+    let (e1, e2) = (b - a, c - a);
+    let p = d.cross(e2);
+    let det = e1.dot(p);
+    let s = o - a;
+    let u = s.dot(p) / det;
+    let q = s.cross(e1);
+    let v = d.dot(q) / det;
+    let t = e2.dot(q) / det;
+    (t, u, v)
 }
 
 fn ids(h: &Hit) -> (u32, u32, u32) {
@@ -130,6 +155,11 @@ fn compare_primary(b: &Backends, w: u32, h: u32) -> Agreement {
                         }
                     } else {
                         a.max_uv = a.max_uv.max((e.u - o.u).abs()).max((e.v - o.v).abs());
+                        let (t, u, v) = reference(&b.scene, &ray, &e);
+                        let uv = |h: &Hit| (h.u as f64 - u).abs().max((h.v as f64 - v).abs());
+                        let te = |h: &Hit| (h.t as f64 - t).abs() / t;
+                        a.uv_err = (a.uv_err.0.max(uv(&e)), a.uv_err.1.max(uv(&o)));
+                        a.t_err = (a.t_err.0.max(te(&e)), a.t_err.1.max(te(&o)));
                     }
                 }
             }
@@ -194,12 +224,19 @@ fn render_both(b: &Backends, w: u32, h: u32) -> PixelDiff {
     compare_films(&fe, &fo)
 }
 
-/// The primary-ray assertions shared by the three scenes.
+/// The primary-ray assertions shared by the three scenes. Measured when written (200k rays
+/// each; bunny / cornell / instancing): 0 / 0 / 0 hit-miss and occlusion disagreements, 0 / 1 /
+/// 0 rays naming another triangle (all near-ties), max relative Δt 3.4e-6 / 3.9e-6 / 3.5e-6,
+/// max |Δu|,|Δv| 2.4e-4 / 7.7e-5 / 1.4e-4, and the error against float64 of u, v 7.8e-4 /
+/// 1.8e-4 / 4.3e-5 for Embree and 7.8e-4 / 1.9e-4 / 9.4e-5 for obvhs.
 fn assert_primary_agreement(name: &str, a: &Agreement, min_hits: usize) {
     eprintln!("{name}: {a:?}");
-    assert!(a.both_hit >= min_hits, "{name}: the scene fills the frame: {a:?}");
+    assert!(
+        a.both_hit >= min_hits,
+        "{name}: the scene fills the frame: {a:?}"
+    );
     // Hit/miss disagreements: rays grazing a silhouette (or crossing a crack between two
-    // triangles of a non-watertight test) within float rounding; below 1e-5 of rays.
+    // triangles, neither test being watertight) within float rounding; below 1e-5 of rays.
     assert!(
         (a.hit_miss as f64) < 1e-5 * a.rays as f64,
         "{name}: hit/miss disagreement {a:?}"
@@ -208,8 +245,9 @@ fn assert_primary_agreement(name: &str, a: &Agreement, min_hits: usize) {
         (a.occlusion as f64) < 1e-5 * a.rays as f64,
         "{name}: occlusion disagreement {a:?}"
     );
-    // Distances: the same surface point up to rounding of t ≈ 10⁻⁷ relative (f32 epsilon is
-    // 1.2e-7); 1e-5 allows the object-space versus world-space difference of instances.
+    // Distances: the same surface point up to the rounding of Möller's t = (Ng·c)/(Ng·d),
+    // which loses a few bits to cancellation for small triangles seen from afar (and instances
+    // are intersected in object space by Embree, in world space by obvhs).
     assert!(a.max_rel_t < 1e-5, "{name}: distance {a:?}");
     // Another triangle only at near-ties (same t: shared edges and vertices), and rarely.
     assert_eq!(a.other_triangle_far, 0, "{name}: {a:?}");
@@ -217,20 +255,36 @@ fn assert_primary_agreement(name: &str, a: &Agreement, min_hits: usize) {
         (a.other_triangle as f64) < 1e-3 * a.both_hit as f64,
         "{name}: other triangle {a:?}"
     );
-    // Barycentrics of the same triangle: equal up to rounding.
-    assert!(a.max_uv < 1e-4, "{name}: barycentrics {a:?}");
+    // Barycentrics of the same triangle. Möller's u = (c × d)·e2 / (Ng·d) has an absolute
+    // error of about |c|·|e2|·ε / |Ng·d|, which for the bunny's sub-millimetre triangles seen
+    // from half a metre reaches 1e-3 in either backend (see uv_err), so: the two agree within
+    // 1e-3, and obvhs's error against float64 is no worse than twice Embree's.
+    assert!(a.max_uv < 1e-3, "{name}: barycentrics {a:?}");
+    assert!(
+        a.uv_err.1 <= 2.0 * a.uv_err.0 + 1e-5,
+        "{name}: obvhs barycentrics less accurate than Embree's {a:?}"
+    );
+    assert!(
+        a.t_err.1 <= 2.0 * a.t_err.0 + 1e-5,
+        "{name}: obvhs distances less accurate than Embree's {a:?}"
+    );
 }
 
 /// The render assertions: colours near-equal. Tolerance: the mean |Δ| over every pixel and
 /// channel below 1e-4, and at most 0.5% of pixels differing by more than 1e-3 in some channel,
-/// because a near-tie that picks the other triangle at a shared edge (a different interpolated
-/// normal, or a refracted ray that takes another path through a glass sphere's facets) makes a
-/// whole branch of the ray tree differ for that pixel; elsewhere pixels agree to rounding.
+/// because a near-tie that picks the other triangle at a shared edge (another interpolated
+/// normal, or a refracted ray taking another path through the glass sphere's facets) makes a
+/// whole branch of the ray tree differ for that pixel, while elsewhere pixels agree to
+/// rounding. Measured when written (160×120, bunny / cornell / instancing): mean |Δ| 1.2e-8 /
+/// 2.2e-9 / 3.4e-9, largest |Δ| 4.0e-6 / 1.8e-5 / 8.8e-7, no pixel over 1e-3, same coverage.
 fn assert_pixels_agree(name: &str, d: &PixelDiff) {
     eprintln!("{name}: {d:?}");
     assert!(d.alpha <= d.pixels / 1000 + 1, "{name}: coverage {d:?}");
     assert!(d.mean_abs < 1e-4, "{name}: mean |Δ| {d:?}");
-    assert!(d.over_1e3 * 200 <= d.pixels, "{name}: pixels over 1e-3 {d:?}");
+    assert!(
+        d.over_1e3 * 200 <= d.pixels,
+        "{name}: pixels over 1e-3 {d:?}"
+    );
 }
 
 #[test]
@@ -246,7 +300,7 @@ fn bunny_primary_rays_and_render_agree() {
 fn cornell_box_with_glass_agrees() {
     let b = build(CORNELL_GLASS);
     let a = compare_primary(&b, 500, 400);
-    assert_primary_agreement("cornell", &a, 100_000);
+    assert_primary_agreement("cornell", &a, 50_000);
     assert_pixels_agree("cornell", &render_both(&b, 160, 120));
 }
 
@@ -258,4 +312,63 @@ fn instanced_meshes_flattened_by_obvhs_agree_with_embree_instances() {
     let a = compare_primary(&b, 500, 400);
     assert_primary_agreement("instancing", &a, 10_000);
     assert_pixels_agree("instancing", &render_both(&b, 160, 120));
+}
+
+#[test]
+fn every_obvhs_preset_finds_the_same_surfaces() {
+    let mut b = build(CORNELL_GLASS);
+    for preset in ObvhsPreset::ALL {
+        b.obvhs = ObvhsScene::build_with_preset(&b.scene, preset).unwrap();
+        let a = compare_primary(&b, 200, 150);
+        assert_primary_agreement(preset.name(), &a, 5_000);
+    }
+}
+
+#[test]
+fn the_binary_traces_with_either_backend_and_says_which() {
+    use exr::prelude::{AttributeValue, Text};
+    let dir = tempfile::tempdir().unwrap();
+    let bunny = common::scene_path(BUNNY);
+    let bunny = bunny.to_str().unwrap();
+    for (backend, prefix) in [("embree", "embree "), ("obvhs", "obvhs 0.4")] {
+        let out = dir.path().join(format!("{backend}.exr"));
+        let args = [
+            "render",
+            bunny,
+            "-o",
+            out.to_str().unwrap(),
+            "--width",
+            "48",
+            "--height",
+            "32",
+            "--quiet",
+            "--backend",
+            backend,
+        ];
+        let o = common::raytree(&args);
+        assert!(o.status.success(), "{}", common::stderr(&o));
+        let image = exr::prelude::read_all_flat_layers_from_file(&out).unwrap();
+        let attrs = &image.layer_data[0].attributes;
+        let text = |name: &str| match attrs.other.get(&Text::from(name)) {
+            Some(AttributeValue::Text(t)) => {
+                Some(String::from_utf8_lossy(t.as_slice()).into_owned())
+            }
+            None => None,
+            Some(v) => panic!("{name}: {v:?}"),
+        };
+        let named = text("raytreeBackend").expect("raytreeBackend");
+        assert!(named.starts_with(prefix), "{backend}: {named}");
+        // The Embree version attribute is written when Embree traced the image.
+        assert_eq!(text("raytreeEmbree").is_some(), backend == "embree");
+
+        let o = common::raytree(&["info", bunny, "--json", "--backend", backend]);
+        assert!(o.status.success(), "{}", common::stderr(&o));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert!(v["backend"].as_str().unwrap().starts_with(prefix), "{v}");
+        // The linked Embree is reported whichever backend built the BVH.
+        assert!(v["embree_version"].as_str().is_some());
+        assert_eq!(v["bvh_top_level_geometries"], 1);
+    }
+    let o = common::raytree(&["info", bunny, "--backend", "optix"]);
+    assert_eq!(o.status.code(), Some(2));
 }

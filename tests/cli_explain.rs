@@ -43,21 +43,35 @@ fn explain_json_root_equals_the_exr_pixel() {
             .map(|v| v.as_f64().unwrap() as f32)
             .collect();
         assert_eq!(root, exr_pixel(&out, x, y), "pixel {pixel}");
-        assert!(report["nodes"].as_array().unwrap().len() >= 1);
+        assert!(!report["nodes"].as_array().unwrap().is_empty());
     }
 }
 
 #[test]
 fn explain_text_names_the_terms_and_rejects_pixels_outside() {
-    let o = common::raytree(&["explain", "--pixel", "47,22", "--width", "80", "--height", "45"]);
+    let o = common::raytree(&[
+        "explain", "--pixel", "47,22", "--width", "80", "--height", "45",
+    ]);
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success());
-    for needle in ["Primary", "Refraction", "glass", "f(d)", "pixel = root total"] {
+    for needle in [
+        "Primary",
+        "Refraction",
+        "glass",
+        "f(d)",
+        "pixel = root total",
+    ] {
         assert!(text.contains(needle), "lacks {needle}: {text}");
     }
-    let o = common::raytree(&["explain", "--pixel", "80,0", "--width", "80", "--height", "45"]);
+    let o = common::raytree(&[
+        "explain", "--pixel", "80,0", "--width", "80", "--height", "45",
+    ]);
     assert_ne!(o.status.code(), Some(0));
-    assert!(common::stderr(&o).contains("outside"), "{}", common::stderr(&o));
+    assert!(
+        common::stderr(&o).contains("outside"),
+        "{}",
+        common::stderr(&o)
+    );
 }
 
 #[test]

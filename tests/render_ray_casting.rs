@@ -181,8 +181,20 @@ fn exr_from_the_binary_reads_back_with_the_documented_channels() {
     assert_eq!(
         names,
         [
-            "A", "B", "G", "N.X", "N.Y", "N.Z", "R", "Z", "albedo.B", "albedo.G", "albedo.R",
-            "materialId", "objectId", "treeDepth"
+            "A",
+            "B",
+            "G",
+            "N.X",
+            "N.Y",
+            "N.Z",
+            "R",
+            "Z",
+            "albedo.B",
+            "albedo.G",
+            "albedo.R",
+            "materialId",
+            "objectId",
+            "treeDepth"
         ]
     );
     assert_eq!(layer.encoding.compression, exr::prelude::Compression::ZIP16);

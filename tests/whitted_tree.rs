@@ -19,7 +19,12 @@ use raytree::render::{
 use raytree::scene::{Material, Scene};
 
 fn accel(scene: &Scene) -> EmbreeScene {
-    EmbreeScene::build(Arc::new(Device::new().unwrap()), scene, BuildOptions::default()).unwrap()
+    EmbreeScene::build(
+        Arc::new(Device::new().unwrap()),
+        scene,
+        BuildOptions::default(),
+    )
+    .unwrap()
 }
 
 fn settings(width: u32, height: u32, trace: TraceSettings) -> RenderSettings {
@@ -97,7 +102,14 @@ fn a_plane_lit_by_one_point_light_matches_the_phong_formula() {
     };
     let (w, h) = (48, 32);
     let lights = [point_light(light_pos, il, att)];
-    let (film, stats) = render(&scene, &accel(&scene), &cam, &lights, &settings(w, h, trace)).unwrap();
+    let (film, stats) = render(
+        &scene,
+        &accel(&scene),
+        &cam,
+        &lights,
+        &settings(w, h, trace),
+    )
+    .unwrap();
     let mut checked = 0;
     for y in 0..h {
         for x in 0..w {
@@ -120,7 +132,12 @@ fn a_plane_lit_by_one_point_light_matches_the_phong_formula() {
             } else {
                 Vec3::ZERO
             };
-            assert_close(pixel(&film, x, y), expected, 1e-4, &format!("pixel {x},{y}"));
+            assert_close(
+                pixel(&film, x, y),
+                expected,
+                1e-4,
+                &format!("pixel {x},{y}"),
+            );
         }
     }
     assert!(checked > 500, "{checked}");
@@ -178,7 +195,14 @@ fn shadow_within_shadow_gives_the_four_values_of_the_formula() {
     };
     // Aspect 3: the view spans x from −15 to 15.
     let (w, h) = (96, 32);
-    let (film, _) = render(&scene, &accel(&scene), &cam, &lights, &settings(w, h, trace)).unwrap();
+    let (film, _) = render(
+        &scene,
+        &accel(&scene),
+        &cam,
+        &lights,
+        &settings(w, h, trace),
+    )
+    .unwrap();
     let mut seen = [0usize; 4];
     for y in 0..h {
         for x in 0..w {
@@ -208,7 +232,10 @@ fn shadow_within_shadow_gives_the_four_values_of_the_formula() {
             assert_close(pixel(&film, x, y), expected, 1e-5, &format!("x = {}", p.x));
         }
     }
-    assert!(seen.iter().all(|&n| n > 20), "pixels per region (neither, 2, 1, both): {seen:?}");
+    assert!(
+        seen.iter().all(|&n| n > 20),
+        "pixels per region (neither, 2, 1, both): {seen:?}"
+    );
 }
 
 #[test]
@@ -272,7 +299,12 @@ fn a_mirror_returns_the_background_times_kr_and_an_emitter_times_kr_f_d() {
             } else {
                 continue;
             };
-            assert_close(pixel(&film, x, y), expected, 1e-5, &format!("pixel {x},{y}"));
+            assert_close(
+                pixel(&film, x, y),
+                expected,
+                1e-5,
+                &format!("pixel {x},{y}"),
+            );
         }
     }
     assert!(saw_bg > 50 && saw_emitter > 50, "{saw_bg} {saw_emitter}");
@@ -321,15 +353,28 @@ fn a_slab_of_index_one_and_full_transmission_changes_nothing() {
     let s = settings(32, 32, trace);
     let (a, sa) = render(&with, &accel(&with), &cam, &[], &s).unwrap();
     let (b, _) = render(&without, &accel(&without), &cam, &[], &s).unwrap();
-    assert!(sa.rays.refraction > 100, "the slab is in view: {:?}", sa.rays);
+    assert!(
+        sa.rays.refraction > 100,
+        "the slab is in view: {:?}",
+        sa.rays
+    );
     for (i, (p, q)) in a.color().iter().zip(b.color()).enumerate() {
-        assert_close(Vec3::from_array(*p), Vec3::from_array(*q), 1e-6, &format!("pixel {i}"));
+        assert_close(
+            Vec3::from_array(*p),
+            Vec3::from_array(*q),
+            1e-6,
+            &format!("pixel {i}"),
+        );
     }
 }
 
 /// A 1×1 image whose single camera ray is exactly `dir` from `eye`.
 fn single_ray_camera(eye: Vec3, dir: Vec3) -> RenderCamera {
-    let up = if dir.cross(Vec3::Y).length() > 1e-3 { Vec3::Y } else { Vec3::X };
+    let up = if dir.cross(Vec3::Y).length() > 1e-3 {
+        Vec3::Y
+    } else {
+        Vec3::X
+    };
     RenderCamera::look_at(
         eye,
         eye + dir,
@@ -400,12 +445,20 @@ fn inside_glass_beyond_the_critical_angle_the_ray_reflects_totally_without_nan()
         };
         let (nodes, counts, _) =
             explain(&scene, &a, &cam, &[], &settings(1, 1, trace), 0, 0).unwrap();
-        assert!(!nodes[0].hit.as_ref().unwrap().entering, "the ray starts inside");
+        assert!(
+            !nodes[0].hit.as_ref().unwrap().entering,
+            "the ray starts inside"
+        );
         let children: Vec<_> = nodes.iter().filter(|n| n.parent == Some(0)).collect();
         assert_eq!(children.len(), 1, "θ = {theta_deg}°: only a reflection");
         assert_eq!(children[0].kind, RayKind::Reflection);
         // Its share is kr + kt: the transmitted part went to the reflection.
-        assert_close(children[0].edge_coefficient, Vec3::splat(kr + kt), 1e-6, "TIR coefficient");
+        assert_close(
+            children[0].edge_coefficient,
+            Vec3::splat(kr + kt),
+            1e-6,
+            "TIR coefficient",
+        );
         assert_eq!(counts.refraction, 0, "θ = {theta_deg}°");
         for n in &nodes {
             assert!(n.total.is_finite() && n.direction.is_finite(), "{n:?}");
@@ -444,7 +497,11 @@ fn max_depth_bounds_every_tree_and_the_counters_match_the_nodes() {
         for y in 0..h {
             for x in 0..w {
                 let (nodes, counts, _) = explain(&scene, &a, &cam, &[], &s, x, y).unwrap();
-                assert!(nodes.len() as u64 <= bound, "depth {d}: {} nodes", nodes.len());
+                assert!(
+                    nodes.len() as u64 <= bound,
+                    "depth {d}: {} nodes",
+                    nodes.len()
+                );
                 assert!(nodes.iter().all(|n| n.depth <= d));
                 assert_eq!(
                     nodes.len() as u64,
@@ -453,8 +510,14 @@ fn max_depth_bounds_every_tree_and_the_counters_match_the_nodes() {
                 sum.add(&counts);
             }
         }
-        assert_eq!(sum, stats.rays, "depth {d}: explain's counts add up to the render's");
-        assert!(stats.rays.primary + stats.rays.reflection + stats.rays.refraction <= bound * (w * h) as u64);
+        assert_eq!(
+            sum, stats.rays,
+            "depth {d}: explain's counts add up to the render's"
+        );
+        assert!(
+            stats.rays.primary + stats.rays.reflection + stats.rays.refraction
+                <= bound * (w * h) as u64
+        );
         if d >= 2 {
             assert!(stats.rays.refraction > 0 && stats.rays.reflection > 0);
         }
@@ -464,9 +527,16 @@ fn max_depth_bounds_every_tree_and_the_counters_match_the_nodes() {
 #[test]
 fn the_plan_traces_only_the_rays_a_scene_needs() {
     let cam = perspective(Vec3::new(0.0, 3.0, 6.0), Vec3::ZERO, 50.0);
-    let lights = [point_light(Vec3::new(0.0, 5.0, 0.0), Vec3::ONE, Attenuation::NONE)];
+    let lights = [point_light(
+        Vec3::new(0.0, 5.0, 0.0),
+        Vec3::ONE,
+        Attenuation::NONE,
+    )];
     let s = settings(24, 16, TraceSettings::default());
-    let diffuse = material_scene(vec![(floor(0.0, 10.0), mtl(2, 0.1, Vec3::splat(0.5), 0.2, 10.0))]);
+    let diffuse = material_scene(vec![(
+        floor(0.0, 10.0),
+        mtl(2, 0.1, Vec3::splat(0.5), 0.2, 10.0),
+    )]);
     let (_, st) = render(&diffuse, &accel(&diffuse), &cam, &lights, &s).unwrap();
     assert_eq!((st.rays.reflection, st.rays.refraction), (0, 0));
     assert!(st.rays.shadow > 0);
@@ -478,7 +548,10 @@ fn the_plan_traces_only_the_rays_a_scene_needs() {
     // A mirror but nothing transmits: reflections, no refraction.
     let mirror = material_scene(vec![
         (floor(0.0, 10.0), mtl(3, 0.1, Vec3::splat(0.5), 0.5, 10.0)),
-        (cuboid(Vec3::splat(-0.5), Vec3::splat(0.5)), mtl(2, 0.1, Vec3::ONE, 0.0, 1.0)),
+        (
+            cuboid(Vec3::splat(-0.5), Vec3::splat(0.5)),
+            mtl(2, 0.1, Vec3::ONE, 0.0, 1.0),
+        ),
     ]);
     let (_, st) = render(&mirror, &accel(&mirror), &cam, &lights, &s).unwrap();
     assert!(st.rays.reflection > 0);
@@ -487,7 +560,10 @@ fn the_plan_traces_only_the_rays_a_scene_needs() {
     // Semi-transparent casters with --shadows transmit walk; opaque mode does not.
     let glassy = material_scene(vec![
         (floor(0.0, 10.0), mtl(2, 0.1, Vec3::splat(0.5), 0.0, 1.0)),
-        (cuboid(Vec3::new(-0.5, 1.0, -0.5), Vec3::new(0.5, 2.0, 0.5)), glass(1.5, 0.1, 0.8)),
+        (
+            cuboid(Vec3::new(-0.5, 1.0, -0.5), Vec3::new(0.5, 2.0, 0.5)),
+            glass(1.5, 0.1, 0.8),
+        ),
     ]);
     let transmit = settings(
         24,
@@ -512,7 +588,13 @@ fn explain_equals_the_rendered_pixel() {
     let scene = raytree::scene::builtin::default_scene().unwrap();
     let a = accel(&scene);
     let (w, h) = (64, 36);
-    let cam = RenderCamera::resolve(&scene.cameras, &scene.bounds(), w as f32 / h as f32, &Default::default()).unwrap();
+    let cam = RenderCamera::resolve(
+        &scene.cameras,
+        &scene.bounds(),
+        w as f32 / h as f32,
+        &Default::default(),
+    )
+    .unwrap();
     let lights = raytree::render::lights::build_lights(
         &scene.lights,
         &[],
@@ -546,8 +628,13 @@ fn explain_equals_the_rendered_pixel() {
 fn threads_do_not_change_a_single_bit() {
     let scene = raytree::scene::builtin::default_scene().unwrap();
     let a = accel(&scene);
-    let cam = RenderCamera::resolve(&scene.cameras, &scene.bounds(), 1.5, &Default::default()).unwrap();
-    let lights = [point_light(Vec3::new(-5.0, 9.0, 7.0), Vec3::ONE, Attenuation::NONE)];
+    let cam =
+        RenderCamera::resolve(&scene.cameras, &scene.bounds(), 1.5, &Default::default()).unwrap();
+    let lights = [point_light(
+        Vec3::new(-5.0, 9.0, 7.0),
+        Vec3::ONE,
+        Attenuation::NONE,
+    )];
     let mut s = settings(45, 30, TraceSettings::default());
     s.spp = 4;
     s.threads = 1;
@@ -556,4 +643,124 @@ fn threads_do_not_change_a_single_bit() {
     let (two, _) = render(&scene, &a, &cam, &lights, &s).unwrap();
     assert_eq!(one.color(), two.color());
     assert_eq!(one.albedo(), two.albedo());
+}
+
+#[test]
+fn map_kd_multiplies_kd_by_the_srgb_decoded_texture() {
+    // A 1×1 texture of sRGB (200, 100, 50): the textured quad must equal an untextured one whose
+    // Kd is multiplied by the decoded colour, computed here from the sRGB formula.
+    let dir = tempfile::tempdir().unwrap();
+    image::RgbaImage::from_pixel(1, 1, image::Rgba([200, 100, 50, 255]))
+        .save(dir.path().join("t.png"))
+        .unwrap();
+    let quad_obj =
+        "v -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nvn 0 0 1\n";
+    let faces = "f 1/1/1 2/2/1 3/3/1 4/4/1\n";
+    std::fs::write(
+        dir.path().join("t.mtl"),
+        "newmtl t\nKa 0 0 0\nKd 0.8 0.9 1\nKs 0 0 0\nillum 1\nmap_Kd t.png\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.path().join("t.obj"),
+        format!("mtllib t.mtl\n{quad_obj}usemtl t\n{faces}"),
+    )
+    .unwrap();
+    let srgb = |c: f32| {
+        let c = c / 255.0;
+        if c <= 0.04045 {
+            c / 12.92
+        } else {
+            ((c + 0.055) / 1.055).powf(2.4)
+        }
+    };
+    let tex = Vec3::new(srgb(200.0), srgb(100.0), srgb(50.0));
+    let kd = Vec3::new(0.8, 0.9, 1.0) * tex;
+    std::fs::write(
+        dir.path().join("p.mtl"),
+        format!(
+            "newmtl p\nKa 0 0 0\nKd {} {} {}\nKs 0 0 0\nillum 1\n",
+            kd.x, kd.y, kd.z
+        ),
+    )
+    .unwrap();
+    std::fs::write(
+        dir.path().join("p.obj"),
+        format!("mtllib p.mtl\n{quad_obj}usemtl p\n{faces}"),
+    )
+    .unwrap();
+    let textured = Scene::load(&dir.path().join("t.obj")).unwrap();
+    let plain = Scene::load(&dir.path().join("p.obj")).unwrap();
+    let cam = perspective(Vec3::new(0.0, 0.0, 3.0), Vec3::ZERO, 30.0);
+    let lights = [point_light(
+        Vec3::new(0.5, 0.5, 2.0),
+        Vec3::ONE,
+        Attenuation::NONE,
+    )];
+    let s = settings(16, 16, TraceSettings::default());
+    let (a, st) = render(&textured, &accel(&textured), &cam, &lights, &s).unwrap();
+    let (b, _) = render(&plain, &accel(&plain), &cam, &lights, &s).unwrap();
+    assert!(st.plan.textures);
+    for (i, (p, q)) in a.color().iter().zip(b.color()).enumerate() {
+        assert_close(
+            Vec3::from_array(*p),
+            Vec3::from_array(*q),
+            1e-5,
+            &format!("pixel {i}"),
+        );
+    }
+    assert_close(
+        Vec3::from_array(a.pixel(8, 8).albedo),
+        kd,
+        1e-6,
+        "albedo AOV",
+    );
+}
+
+#[test]
+fn alpha_mask_cut_outs_let_rays_through() {
+    use raytree::scene::{AlphaMode, PbrMaterial};
+    let cut = Material {
+        name: "cut".into(),
+        pbr: Some(PbrMaterial {
+            base_color: glam::Vec4::new(1.0, 0.0, 0.0, 0.2),
+            alpha_mode: AlphaMode::Mask,
+            alpha_cutoff: 0.5,
+            metallic: 0.0,
+            ..Default::default()
+        }),
+        ..Default::default()
+    };
+    let wall = quad(
+        Vec3::new(-1.0, -1.0, 0.0),
+        Vec3::new(1.0, -1.0, 0.0),
+        Vec3::new(1.0, 1.0, 0.0),
+        Vec3::new(-1.0, 1.0, 0.0),
+    );
+    let scene = material_scene(vec![(wall, cut)]);
+    let bg = Vec3::new(0.3, 0.2, 0.1);
+    let trace = TraceSettings {
+        background: bg,
+        ..Default::default()
+    };
+    let cam = perspective(Vec3::new(0.0, 0.0, 3.0), Vec3::ZERO, 20.0);
+    let lights = [point_light(
+        Vec3::new(0.0, 0.0, 2.0),
+        Vec3::ONE,
+        Attenuation::NONE,
+    )];
+    let (film, st) = render(
+        &scene,
+        &accel(&scene),
+        &cam,
+        &lights,
+        &settings(8, 8, trace),
+    )
+    .unwrap();
+    assert!(st.plan.alpha_mask);
+    assert!(
+        film.color().iter().all(|c| Vec3::from_array(*c) == bg),
+        "the wall is all hole"
+    );
+    assert!(film.alpha().iter().all(|a| *a == 0.0));
 }

@@ -96,14 +96,15 @@ pub struct BuildOptions {
     pub robust: bool,
 }
 
-/// Which BVH library answers the queries.
+/// Which BVH library answers the queries: [`embree::EmbreeScene`] or
+/// [`obvhs::ObvhsScene`]. (The variants' docs are the command line's help.)
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Backend {
-    /// Intel Embree, the system's shared library ([`embree::EmbreeScene`]).
+    /// Intel Embree, the system's shared library (instances traced as instances).
     #[default]
     Embree,
-    /// The pure-Rust CWBVH of the `obvhs` crate ([`obvhs::ObvhsScene`]); instances are
-    /// flattened to world space.
+    /// The pure-Rust compressed wide BVH of the obvhs crate (instances flattened to world
+    /// space; no robust mode, no packet traversal).
     Obvhs,
 }

@@ -523,6 +523,17 @@ mod tests {
     }
 
     #[test]
+    fn a_single_triangle_builds_and_hits() {
+        let mut m = quad();
+        m.primitives[0].triangles.truncate(1);
+        let s = scene(vec![m], &[(0, Mat4::from_scale(Vec3::splat(2.0)))]);
+        let accel = ObvhsScene::build(&s, BuildOptions::default()).unwrap();
+        let h = accel.intersect(&down(1.5, 0.5, 5.0)).expect("hit");
+        assert_eq!((h.t, h.u, h.v, h.triangle), (5.0, 0.5, 0.25, 0));
+        assert!(accel.intersect(&down(0.5, 1.5, 5.0)).is_none());
+    }
+
+    #[test]
     fn an_empty_scene_misses_everything() {
         let accel = ObvhsScene::build(&Scene::default(), BuildOptions::default()).unwrap();
         assert_eq!(accel.nodes(), 0);

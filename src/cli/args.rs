@@ -321,7 +321,10 @@ pub fn parse_color(s: &str) -> Result<Vec3, String> {
 
 /// Parses a number in [0, 1].
 pub fn parse_unit(s: &str) -> Result<f32, String> {
-    let v: f32 = s.trim().parse().map_err(|_| format!("'{s}' is not a number"))?;
+    let v: f32 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{s}' is not a number"))?;
     if !(0.0..=1.0).contains(&v) {
         return Err(format!("expected a value from 0 to 1, got {s}"));
     }
@@ -338,7 +341,9 @@ pub fn parse_attenuation(s: &str) -> Result<Attenuation, String> {
 pub fn parse_light(s: &str) -> Result<Light, String> {
     let parts: Vec<&str> = s.split(':').collect();
     let [kind, xyz, rgb] = parts.as_slice() else {
-        return Err(format!("expected point:X,Y,Z:R,G,B or dir:X,Y,Z:R,G,B, got '{s}'"));
+        return Err(format!(
+            "expected point:X,Y,Z:R,G,B or dir:X,Y,Z:R,G,B, got '{s}'"
+        ));
     };
     let v = parse_vec3(xyz)?;
     let color = parse_color(rgb)?;
@@ -381,9 +386,19 @@ mod tests {
     #[test]
     fn light_and_option_parsing() {
         let l = parse_light("point:1,2,3:0.5,0.5,0.5").unwrap();
-        assert_eq!(l.kind, LightKind::Point { position: Vec3::new(1.0, 2.0, 3.0) });
+        assert_eq!(
+            l.kind,
+            LightKind::Point {
+                position: Vec3::new(1.0, 2.0, 3.0)
+            }
+        );
         let d = parse_light("dir:0,-2,0:1,1,1").unwrap();
-        assert_eq!(d.kind, LightKind::Directional { direction: Vec3::NEG_Y });
+        assert_eq!(
+            d.kind,
+            LightKind::Directional {
+                direction: Vec3::NEG_Y
+            }
+        );
         assert!(parse_light("spot:0,0,0:1,1,1").is_err());
         assert!(parse_light("dir:0,0,0:1,1,1").is_err());
         assert!(parse_light("point:0,0,0:-1,1,1").is_err());

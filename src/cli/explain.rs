@@ -100,7 +100,13 @@ fn write_text(out: &mut impl Write, r: &Report<'_>) -> std::io::Result<()> {
             Some(p) => format!("point at {}", v(p)),
             None => format!("directional along {}", v(l.direction)),
         };
-        writeln!(out, "light {i}: '{}' {at}, Il {} ({:?})", l.name, v(l.intensity), l.source)?;
+        writeln!(
+            out,
+            "light {i}: '{}' {at}, Il {} ({:?})",
+            l.name,
+            v(l.intensity),
+            l.source
+        )?;
     }
     for n in r.nodes {
         let indent = "  ".repeat(n.depth as usize);
@@ -117,7 +123,10 @@ fn write_text(out: &mut impl Write, r: &Report<'_>) -> std::io::Result<()> {
             None => writeln!(
                 out,
                 "{indent}#{} {:?} depth {} → background {}{edge}",
-                n.id, n.kind, n.depth, v(n.local)
+                n.id,
+                n.kind,
+                n.depth,
+                v(n.local)
             )?,
             Some(h) => writeln!(
                 out,
@@ -136,7 +145,11 @@ fn write_text(out: &mut impl Write, r: &Report<'_>) -> std::io::Result<()> {
             writeln!(out, "{indent}    ambient ka·Ia {}", v(n.ambient))?;
             for t in &n.lights {
                 if !t.shadow_ray {
-                    writeln!(out, "{indent}    light {}: faces away (N·L {:.5})", t.light, t.n_dot_l)?;
+                    writeln!(
+                        out,
+                        "{indent}    light {}: faces away (N·L {:.5})",
+                        t.light, t.n_dot_l
+                    )?;
                     continue;
                 }
                 writeln!(

@@ -28,9 +28,10 @@ pub(crate) fn frame(a: &FrameArgs, loaded: &Loaded, progress: bool) -> Result<Fr
         &a.camera.overrides(),
     )?;
     let declared = match scene.settings.attenuation {
-        Some([a0, a1, a2]) => Some(Attenuation::new(a0, a1, a2).map_err(|e| {
-            CliError::Usage(format!("{}: scene attenuation: {e}", loaded.name))
-        })?),
+        Some([a0, a1, a2]) => Some(
+            Attenuation::new(a0, a1, a2)
+                .map_err(|e| CliError::Usage(format!("{}: scene attenuation: {e}", loaded.name)))?,
+        ),
         None => None,
     };
     let t = &a.tree;

@@ -138,7 +138,11 @@ fn report(
         embree_native_packets8: dev.native_packets8(),
         warnings: scene.warnings.clone(),
         plan,
-        plan_lights: if scene.lights.is_empty() { "default rig" } else { "the file's" },
+        plan_lights: if scene.lights.is_empty() {
+            "default rig"
+        } else {
+            "the file's"
+        },
     }
 }
 

@@ -66,7 +66,10 @@ pub(super) fn run(a: &RenderArgs) -> Result<(), CliError> {
             ("raytreeMaxDepth".into(), t.max_depth.to_string()),
             ("raytreeCutoff".into(), t.cutoff.to_string()),
             ("raytreeFresnel".into(), t.fresnel.to_string()),
-            ("raytreeShadows".into(), format!("{:?}", t.shadows).to_lowercase()),
+            (
+                "raytreeShadows".into(),
+                format!("{:?}", t.shadows).to_lowercase(),
+            ),
             ("raytreeAmbient".into(), vec3_text(t.ambient)),
             ("raytreeBackground".into(), vec3_text(t.background)),
             (
@@ -81,8 +84,14 @@ pub(super) fn run(a: &RenderArgs) -> Result<(), CliError> {
             ("raytreeReflectionRays".into(), r.reflection.to_string()),
             ("raytreeRefractionRays".into(), r.refraction.to_string()),
             ("raytreeShadowRays".into(), r.shadow.to_string()),
-            ("raytreeLoadSeconds".into(), format!("{:.6}", loaded.load_seconds)),
-            ("raytreeBuildSeconds".into(), format!("{:.6}", loaded.build_seconds)),
+            (
+                "raytreeLoadSeconds".into(),
+                format!("{:.6}", loaded.load_seconds),
+            ),
+            (
+                "raytreeBuildSeconds".into(),
+                format!("{:.6}", loaded.build_seconds),
+            ),
         ])
         .collect(),
     };

@@ -51,7 +51,11 @@ impl Attenuation {
         } else {
             0.0
         };
-        Attenuation { a0: 1.0, a1: 0.0, a2 }
+        Attenuation {
+            a0: 1.0,
+            a1: 0.0,
+            a2,
+        }
     }
 
     /// Checks the coefficients: finite, non-negative, not all zero.
@@ -172,10 +176,20 @@ pub fn build_lights(
 ) -> Vec<RenderLight> {
     let mut out: Vec<RenderLight> = file_lights
         .iter()
-        .map(|l| convert(l, LightSource::File, chosen.unwrap_or(Attenuation::INVERSE_SQUARE)))
+        .map(|l| {
+            convert(
+                l,
+                LightSource::File,
+                chosen.unwrap_or(Attenuation::INVERSE_SQUARE),
+            )
+        })
         .collect();
     let user = chosen.unwrap_or(fallback);
-    out.extend(extra.iter().map(|l| convert(l, LightSource::CommandLine, user)));
+    out.extend(
+        extra
+            .iter()
+            .map(|l| convert(l, LightSource::CommandLine, user)),
+    );
     if out.is_empty() && default_rig {
         out = rig(camera, bounds)
             .iter()

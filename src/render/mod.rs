@@ -30,8 +30,8 @@ pub use camera::{CameraError, CameraOverrides, CameraProjection, RenderCamera};
 pub use lights::{Attenuation, RenderLight};
 pub use plan::{EffectsPlan, ShadowMode};
 use surface::PreparedScene;
-pub use whitted::{NodeRecord, RayCounts, TraceSettings, TreeRecorder};
 use whitted::{Integrator, NoObserver, SampleResult};
+pub use whitted::{NodeRecord, RayCounts, TraceSettings, TreeRecorder};
 
 /// Why a render could not run.
 #[derive(Debug, thiserror::Error)]
@@ -44,7 +44,12 @@ pub enum RenderError {
     Threads { threads: usize, message: String },
     /// `explain` was asked for a pixel outside the image.
     #[error("pixel {x},{y} is outside the {width}×{height} image")]
-    PixelOutside { x: u32, y: u32, width: u32, height: u32 },
+    PixelOutside {
+        x: u32,
+        y: u32,
+        width: u32,
+        height: u32,
+    },
 }
 
 /// Settings of a render.
@@ -104,7 +109,11 @@ impl EffectsPlan {
     }
 }
 
-fn plan_prepared(prepared: &PreparedScene<'_>, lights: usize, trace: &TraceSettings) -> EffectsPlan {
+fn plan_prepared(
+    prepared: &PreparedScene<'_>,
+    lights: usize,
+    trace: &TraceSettings,
+) -> EffectsPlan {
     let table = prepared.phong_table();
     let names = |i: usize| -> &str {
         prepared
@@ -114,7 +123,10 @@ fn plan_prepared(prepared: &PreparedScene<'_>, lights: usize, trace: &TraceSetti
             .map_or("(default)", |m| m.name.as_str())
     };
     EffectsPlan::derive(
-        prepared.used_materials().into_iter().map(|i| (names(i), &table[i])),
+        prepared
+            .used_materials()
+            .into_iter()
+            .map(|i| (names(i), &table[i])),
         lights,
         trace.shadows,
         trace.max_depth,
@@ -262,7 +274,10 @@ fn sample_offset(k: u32, n: u32, x: u32, y: u32) -> (f32, f32) {
     let (jx, jy) = (unit(seed), unit(hash(seed)));
     let m = (n as f32).sqrt() as u32;
     if m * m == n {
-        (((k % m) as f32 + jx) / m as f32, ((k / m) as f32 + jy) / m as f32)
+        (
+            ((k % m) as f32 + jx) / m as f32,
+            ((k / m) as f32 + jy) / m as f32,
+        )
     } else {
         // 7919 is prime and n ≤ 4096, so k ↦ (7919 k + s) mod n is a permutation.
         let shift = hash(x.wrapping_mul(31) ^ y) % n;
@@ -316,7 +331,9 @@ impl<A: Accelerator> Tracer<'_, A> {
                         }
                         let (x, y) = (bx + lane % 4, by + lane / 4);
                         let l = lane as usize;
-                        let r = self.integrator.sample(&rays[l], hits[l], &mut counts, &mut NoObserver);
+                        let r =
+                            self.integrator
+                                .sample(&rays[l], hits[l], &mut counts, &mut NoObserver);
                         let i = (y - tile.y0) as usize * w + (x - tile.x0) as usize;
                         self.accumulate(&mut acc[i], &rays[l], &r);
                     }
@@ -340,7 +357,9 @@ impl<A: Accelerator> Tracer<'_, A> {
                 normal: p.normal.to_array(),
                 albedo: p.albedo.to_array(),
                 object_id: p.instance + 1,
-                material_id: p.material.map_or(self.default_material_id, |m| m as u32 + 1),
+                material_id: p
+                    .material
+                    .map_or(self.default_material_id, |m| m as u32 + 1),
                 tree_depth: r.tree_depth,
             }),
             None => acc.add_miss(color),
@@ -369,12 +388,15 @@ mod tests {
     #[test]
     fn sample_offsets_are_stratified() {
         for n in [4u32, 16, 5, 7] {
-            let mut xs: Vec<u32> = (0..n).map(|k| (sample_offset(k, n, 3, 9).0 * n as f32) as u32).collect();
+            let mut xs: Vec<u32> = (0..n)
+                .map(|k| (sample_offset(k, n, 3, 9).0 * n as f32) as u32)
+                .collect();
             xs.sort();
             if (n as f32).sqrt().fract() != 0.0 {
                 assert_eq!(xs, (0..n).collect::<Vec<_>>(), "n = {n}");
-                let mut ys: Vec<u32> =
-                    (0..n).map(|k| (sample_offset(k, n, 3, 9).1 * n as f32) as u32).collect();
+                let mut ys: Vec<u32> = (0..n)
+                    .map(|k| (sample_offset(k, n, 3, 9).1 * n as f32) as u32)
+                    .collect();
                 ys.sort();
                 assert_eq!(ys, (0..n).collect::<Vec<_>>(), "n = {n}");
             }

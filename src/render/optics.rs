@@ -52,9 +52,9 @@ const INT_SCALE: f32 = 256.0;
 
 /// Moves `p` off the surface along `n` (the geometric normal on the side the new ray leaves
 /// into) by a few hundred ULPs of each coordinate, so a ray from it does not re-hit its own
-/// surface at any distance from the origin. `scale` is the magnitude of the scene's
-/// coordinates (1 reproduces Wächter & Binder exactly): near zero, where ULPs vanish, the
-/// fixed offset is proportional to it, so a scene 10⁻⁴ in size is offset like a unit one.
+/// surface at any distance from the origin. `scale` is the magnitude of the coordinates that
+/// computed `p` (1 reproduces Wächter & Binder exactly): near zero, where ULPs vanish, the fixed
+/// offset is proportional to it, so a scene 10⁻⁴ in size is offset like a unit one.
 #[inline]
 pub fn offset_ray_origin(p: Vec3, n: Vec3, scale: f32) -> Vec3 {
     let of = [

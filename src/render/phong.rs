@@ -111,7 +111,11 @@ fn from_mtl(m: &Material) -> Phong {
         ns: m.shininess.max(0.0),
         kr: if reflects { m.specular } else { Vec3::ZERO },
         kt,
-        eta: if m.ior > 0.0 && m.ior.is_finite() { m.ior } else { 1.0 },
+        eta: if m.ior > 0.0 && m.ior.is_finite() {
+            m.ior
+        } else {
+            1.0
+        },
         refracts: refracts && kt.max_element() > 0.0,
         emission: m.emission.max(Vec3::ZERO),
         lit: illum != 0,
@@ -130,7 +134,11 @@ fn from_gltf(m: &Material) -> Phong {
     let metallic = p.metallic.clamp(0.0, 1.0);
     let roughness = p.roughness.clamp(0.0, 1.0);
     let transmission = p.transmission.clamp(0.0, 1.0);
-    let eta = if p.ior >= 1.0 && p.ior.is_finite() { p.ior } else { 1.5 };
+    let eta = if p.ior >= 1.0 && p.ior.is_finite() {
+        p.ior
+    } else {
+        1.5
+    };
     let f0 = ((eta - 1.0) / (eta + 1.0)).powi(2) * p.specular_factor.max(0.0) * p.specular_color;
     let ks = f0.lerp(base, metallic);
     let alpha = roughness * roughness;

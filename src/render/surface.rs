@@ -18,8 +18,6 @@ pub struct PreparedScene<'s> {
     normal_matrices: Vec<Mat3>,
     /// Shading coefficients per material (index = material), then the default material's.
     phong: Vec<Phong>,
-    /// Magnitude of the scene's coordinates, for the spawned rays' offset.
-    offset_scale: f32,
 }
 
 /// The surface at a hit.
@@ -52,26 +50,14 @@ impl<'s> PreparedScene<'s> {
             .map(|i| Mat3::from_mat4(i.transform).inverse().transpose())
             .collect();
         let mut phong: Vec<Phong> = scene.materials.iter().map(phong::from_material).collect();
-        phong.push(phong::from_material(&crate::scene::material::DEFAULT_MATERIAL));
-        let b = scene.bounds();
-        let extent = if b.is_empty() {
-            1.0
-        } else {
-            b.min.abs().max(b.max.abs()).max_element()
-        };
+        phong.push(phong::from_material(
+            &crate::scene::material::DEFAULT_MATERIAL,
+        ));
         PreparedScene {
             scene,
             normal_matrices,
             phong,
-            offset_scale: if extent.is_finite() && extent > 0.0 { extent } else { 1.0 },
         }
-    }
-
-    /// Magnitude of the scene's coordinates (largest absolute bound), which scales the spawned
-    /// rays' offset near the origin (see [`super::optics::offset_ray_origin`]).
-    #[inline]
-    pub fn offset_scale(&self) -> f32 {
-        self.offset_scale
     }
 
     /// Shading coefficients of every material, the default material's last.

@@ -1,22 +1,35 @@
-//! Texture values at a surface hit, for the integrator (base colour, alpha, emission).
-//! Without textures every lookup is the constant 1.
+//! Texture values at a surface hit, for the integrator: base colour, alpha, emission. Each
+//! lookup applies the texture reference's `KHR_texture_transform` and wrap modes
+//! ([`super::texture`]); without a texture it is the constant 1.
 
 use glam::Vec3;
 
 use super::surface::SurfaceHit;
+use super::texture::{base_alpha, lookup};
 use crate::scene::Scene;
 
 /// The base-colour texture's linear RGB at the hit (1 without a texture).
-pub fn base_color(_scene: &Scene, _s: &SurfaceHit<'_>) -> Vec3 {
-    Vec3::ONE
+#[inline]
+pub fn base_color(scene: &Scene, s: &SurfaceHit<'_>) -> Vec3 {
+    s.material
+        .base_color_texture()
+        .and_then(|t| lookup(&scene.textures, &t, s.uv))
+        .map_or(Vec3::ONE, |c| c.truncate())
 }
 
 /// The material's alpha at the hit: base-colour alpha × texture alpha.
-pub fn alpha(_scene: &Scene, s: &SurfaceHit<'_>) -> f32 {
-    s.material.pbr.as_ref().map_or(1.0, |p| p.base_color.w)
+#[inline]
+pub fn alpha(scene: &Scene, s: &SurfaceHit<'_>) -> f32 {
+    base_alpha(s.material, &scene.textures, s.uv)
 }
 
 /// The emissive texture's linear RGB at the hit (1 without a texture).
-pub fn emission_scale(_scene: &Scene, _s: &SurfaceHit<'_>) -> Vec3 {
-    Vec3::ONE
+#[inline]
+pub fn emission_scale(scene: &Scene, s: &SurfaceHit<'_>) -> Vec3 {
+    s.material
+        .pbr
+        .as_ref()
+        .and_then(|p| p.emissive_texture.as_ref())
+        .and_then(|t| lookup(&scene.textures, t, s.uv))
+        .map_or(Vec3::ONE, |c| c.truncate())
 }

@@ -192,6 +192,15 @@ pub struct NodeRecord {
     pub contribution: Vec3,
 }
 
+/// The origin of a ray spawned at `p` (reached by a ray from `from`) into the side `n` points
+/// to. The rounding error of `p` grows with the magnitudes of the coordinates that computed it,
+/// the hit point's and the incoming ray's origin, so they set the offset's scale.
+#[inline]
+fn spawn(p: Vec3, n: Vec3, from: Vec3) -> Vec3 {
+    let scale = p.abs().max(from.abs()).max_element().max(f32::MIN_POSITIVE);
+    offset_ray_origin(p, n, scale)
+}
+
 /// Receives the nodes of a tree. The renderer's [`NoObserver`] is compiled out.
 pub trait Observer {
     /// Whether records are built at all.
@@ -310,7 +319,12 @@ impl<A: Accelerator> Integrator<'_, A> {
     }
 
     /// Closest hit of a secondary ray, counted, past any cut-out holes.
-    fn trace(&self, ray: &Ray, kind: RayKind, counts: &mut RayCounts) -> Option<(Hit, SurfaceHit<'_>)> {
+    fn trace(
+        &self,
+        ray: &Ray,
+        kind: RayKind,
+        counts: &mut RayCounts,
+    ) -> Option<(Hit, SurfaceHit<'_>)> {
         counts.bump(kind);
         let hit = self.accel.intersect(ray);
         self.skip_cutouts(ray, hit, kind, counts)
@@ -342,7 +356,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                 s.geometric_normal
             };
             current = Ray {
-                origin: offset_ray_origin(s.position, n, self.prepared.offset_scale()),
+                origin: spawn(s.position, n, current.origin),
                 dir: current.dir,
                 tmin: 0.0,
                 tmax: f32::INFINITY,
@@ -380,7 +394,18 @@ impl<A: Accelerator> Integrator<'_, A> {
             // Left the scene: the background, f = 1.
             let value = coefficient * self.settings.background;
             if O::ENABLED {
-                obs.push(self.record(ray, None, depth, kind, parent, coefficient, 1.0, parent_weight, "background", self.settings.background));
+                obs.push(self.record(
+                    ray,
+                    None,
+                    depth,
+                    kind,
+                    parent,
+                    coefficient,
+                    1.0,
+                    parent_weight,
+                    "background",
+                    self.settings.background,
+                ));
             }
             return Up { value, depth };
         };
@@ -393,7 +418,11 @@ impl<A: Accelerator> Integrator<'_, A> {
         let p = s.phong;
         let entering = ray.dir.dot(s.geometric_normal) < 0.0;
         // The geometric normal on the side the ray came from; shading normals are turned to it.
-        let ng = if entering { s.geometric_normal } else { -s.geometric_normal };
+        let ng = if entering {
+            s.geometric_normal
+        } else {
+            -s.geometric_normal
+        };
         let mut ns = if s.shading_normal.dot(ng) < 0.0 {
             -s.shading_normal
         } else {
@@ -422,7 +451,18 @@ impl<A: Accelerator> Integrator<'_, A> {
             // A light source: a terminal node with the source's intensity.
             let e = p.emission * super::texture_lookup::emission_scale(self.prepared.scene, &s);
             if O::ENABLED {
-                let mut r = self.record(ray, Some((&h, &s, ns, entering)), depth, kind, parent, coefficient, f_edge, parent_weight, "light source", e);
+                let mut r = self.record(
+                    ray,
+                    Some((&h, &s, ns, entering)),
+                    depth,
+                    kind,
+                    parent,
+                    coefficient,
+                    f_edge,
+                    parent_weight,
+                    "light source",
+                    e,
+                );
                 r.total = e;
                 obs.push(r);
             }
@@ -432,7 +472,18 @@ impl<A: Accelerator> Integrator<'_, A> {
             };
         }
         if O::ENABLED {
-            obs.push(self.record(ray, Some((&h, &s, ns, entering)), depth, kind, parent, coefficient, f_edge, parent_weight, "surface", Vec3::ZERO));
+            obs.push(self.record(
+                ray,
+                Some((&h, &s, ns, entering)),
+                depth,
+                kind,
+                parent,
+                coefficient,
+                f_edge,
+                parent_weight,
+                "surface",
+                Vec3::ZERO,
+            ));
         }
 
         // Local intensity.
@@ -447,7 +498,7 @@ impl<A: Accelerator> Integrator<'_, A> {
             // light's term is zero whatever the shadow ray would say.
             let shaded = kd.max_element() > 0.0 || (p.highlight && p.ks.max_element() > 0.0);
             if self.plan.shadows && shaded {
-                let origin = offset_ray_origin(s.position, ng, self.prepared.offset_scale());
+                let origin = spawn(s.position, ng, ray.origin);
                 for (li, light) in self.lights.iter().enumerate() {
                     let Some(ls) = light.sample(s.position) else {
                         continue;
@@ -513,7 +564,14 @@ impl<A: Accelerator> Integrator<'_, A> {
         let mut deepest = depth;
         if depth < self.settings.max_depth && (self.plan.reflection || self.plan.refraction) {
             let u = ray.dir.normalize();
-            let (mut kr, mut kt) = (p.kr, if self.plan.refraction { p.kt } else { Vec3::ZERO });
+            let (mut kr, mut kt) = (
+                p.kr,
+                if self.plan.refraction {
+                    p.kt
+                } else {
+                    Vec3::ZERO
+                },
+            );
             // ηi/ηr across this interface: entering goes from the outside (air) into η.
             let eta_ratio = if !p.refracts {
                 1.0
@@ -559,26 +617,48 @@ impl<A: Accelerator> Integrator<'_, A> {
                     dir = reflect(u, ng);
                 }
                 let child = Ray {
-                    origin: offset_ray_origin(s.position, ng, self.prepared.offset_scale()),
+                    origin: spawn(s.position, ng, ray.origin),
                     dir,
                     tmin: 0.0,
                     tmax: f32::INFINITY,
                 };
                 let hit = self.trace(&child, RayKind::Reflection, counts);
-                let up = self.node(&child, hit, depth + 1, RayKind::Reflection, kr, weight, Some(id), counts, obs, None);
+                let up = self.node(
+                    &child,
+                    hit,
+                    depth + 1,
+                    RayKind::Reflection,
+                    kr,
+                    weight,
+                    Some(id),
+                    counts,
+                    obs,
+                    None,
+                );
                 total += up.value;
                 deepest = deepest.max(up.depth);
             }
             if let Some(dir) = refracted {
                 if self.pass_cutoff(weight.max_element() * kt.max_element()) {
                     let child = Ray {
-                        origin: offset_ray_origin(s.position, -ng, self.prepared.offset_scale()),
+                        origin: spawn(s.position, -ng, ray.origin),
                         dir,
                         tmin: 0.0,
                         tmax: f32::INFINITY,
                     };
                     let hit = self.trace(&child, RayKind::Refraction, counts);
-                    let up = self.node(&child, hit, depth + 1, RayKind::Refraction, kt, weight, Some(id), counts, obs, None);
+                    let up = self.node(
+                        &child,
+                        hit,
+                        depth + 1,
+                        RayKind::Refraction,
+                        kt,
+                        weight,
+                        Some(id),
+                        counts,
+                        obs,
+                        None,
+                    );
                     total += up.value;
                     deepest = deepest.max(up.depth);
                 }
@@ -602,7 +682,13 @@ impl<A: Accelerator> Integrator<'_, A> {
 
     /// The light that reaches along a shadow ray: 1 (clear) or 0 (blocked); with the
     /// transmittance walk, the product of the kt of the transmitting surfaces crossed.
-    fn shadow(&self, origin: glam::Vec3, to_light: Vec3, distance: f32, counts: &mut RayCounts) -> Vec3 {
+    fn shadow(
+        &self,
+        origin: glam::Vec3,
+        to_light: Vec3,
+        distance: f32,
+        counts: &mut RayCounts,
+    ) -> Vec3 {
         // Stop short of the light, so the light's own position is never an occluder.
         let tmax = if distance.is_finite() {
             distance * (1.0 - 1e-4)
@@ -651,7 +737,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                 s.geometric_normal
             };
             current = Ray {
-                origin: offset_ray_origin(s.position, n, self.prepared.offset_scale()),
+                origin: spawn(s.position, n, current.origin),
                 dir: to_light,
                 tmin: 0.0,
                 tmax: (current.tmax - travelled).max(0.0),

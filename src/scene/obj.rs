@@ -119,7 +119,10 @@ fn directives(bytes: &[u8], path: &Path) -> Result<SceneSettings, LoadError> {
         let key = words.next().unwrap_or("");
         let values: Vec<f32> = words.filter_map(|w| w.parse().ok()).collect();
         let bad = |why: &str| {
-            LoadError::invalid(path, format!("line {}: '# raytree: {}': {why}", n + 1, rest.trim()))
+            LoadError::invalid(
+                path,
+                format!("line {}: '# raytree: {}': {why}", n + 1, rest.trim()),
+            )
         };
         let [a, b, c] = values[..] else {
             return Err(bad("expected three numbers"));
@@ -348,9 +351,17 @@ mod tests {
         let s = load(&obj).unwrap();
         assert_eq!(s.settings.attenuation, Some([1.0, 0.0, 0.5]));
         assert_eq!(s.settings.background, Some(Vec3::new(0.1, 0.2, 0.3)));
-        let bad = write(dir.path(), "b.obj", &format!("# raytree: attenuation 0 0 0\n{body}"));
+        let bad = write(
+            dir.path(),
+            "b.obj",
+            &format!("# raytree: attenuation 0 0 0\n{body}"),
+        );
         assert!(load(&bad).unwrap_err().to_string().contains("line 1"));
-        let bad = write(dir.path(), "c.obj", &format!("# raytree: glow 1 1 1\n{body}"));
+        let bad = write(
+            dir.path(),
+            "c.obj",
+            &format!("# raytree: glow 1 1 1\n{body}"),
+        );
         assert!(load(&bad).is_err());
     }
 
