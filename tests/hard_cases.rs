@@ -436,3 +436,255 @@ fn every_shipped_scene_renders_without_nan_inf_or_negative_values() {
         assert_eq!(one.color(), two.color(), "--threads 1 and 2 differ");
     }
 }
+
+#[test]
+fn nested_dielectrics_use_the_eta_ratio_of_each_interface() {
+    // A glass slab (η 1.5) inside a water slab (η 1.33): n sin θ is the same in every layer.
+    let (water, glass_eta) = (1.33f32, 1.5f32);
+    let scene = material_scene(vec![
+        (
+            cuboid(Vec3::new(-1e3, -1e3, -3.0), Vec3::new(1e3, 1e3, 0.0)),
+            glass(water, 0.0, 1.0),
+        ),
+        (
+            cuboid(Vec3::new(-1e3, -1e3, -2.0), Vec3::new(1e3, 1e3, -1.0)),
+            glass(glass_eta, 0.0, 1.0),
+        ),
+    ]);
+    let a = accel(&scene);
+    for deg in [15.0f32, 40.0, 70.0] {
+        let t = deg.to_radians();
+        let u = Vec3::new(t.sin(), 0.0, -t.cos());
+        let eye = Vec3::new(0.0, 0.0, 1.0);
+        let cam = RenderCamera::look_at(
+            eye,
+            eye + u,
+            Vec3::Y,
+            CameraProjection::Perspective { tan_half_fov: 0.5 },
+        )
+        .unwrap();
+        let trace = TraceSettings {
+            cutoff: 0.0,
+            ..Default::default()
+        };
+        let (nodes, _, _) = explain(&scene, &a, &cam, &[], &settings(1, 1, trace), 0, 0).unwrap();
+        let kinds: Vec<RayKind> = nodes.iter().map(|n| n.kind).collect();
+        assert_eq!(kinds[1..], [RayKind::Refraction; 4], "{deg}°: {kinds:?}");
+        let sin = |i: usize| nodes[i].direction.normalize().x;
+        let s0 = t.sin();
+        for (i, eta) in [(1, water), (2, glass_eta), (3, water), (4, 1.0)] {
+            assert!(
+                (sin(i) * eta - s0).abs() < 1e-5,
+                "{deg}°, layer {i}: n sin θ = {} vs {s0}",
+                sin(i) * eta
+            );
+        }
+    }
+}
+
+#[test]
+fn a_thin_glass_sheet_seen_edge_on_stays_finite() {
+    let scene = material_scene(vec![(
+        cuboid(Vec3::new(-1.0, -1.0, -1e-4), Vec3::new(1.0, 1.0, 1e-4)),
+        glass(1.5, 0.1, 0.9),
+    )]);
+    let a = accel(&scene);
+    // Looking along the sheet's plane, straight at its 2·10⁻⁴ thick edge.
+    let cam = RenderCamera::look_at(
+        Vec3::new(3.0, 0.0, 0.0),
+        Vec3::ZERO,
+        Vec3::Y,
+        CameraProjection::Perspective { tan_half_fov: 1e-4 },
+    )
+    .unwrap();
+    let bg = Vec3::splat(0.5);
+    let trace = TraceSettings {
+        background: bg,
+        cutoff: 0.0,
+        max_depth: 10,
+        ..Default::default()
+    };
+    let (film, _) = render(
+        &scene,
+        &a,
+        &cam,
+        &[point_light(Vec3::new(0.0, 3.0, 0.5))],
+        &settings(16, 16, trace),
+    )
+    .unwrap();
+    for c in film.color() {
+        assert!(
+            c.iter()
+                .all(|v| v.is_finite() && *v >= 0.0 && *v <= 0.5 + 1e-5),
+            "{c:?}"
+        );
+    }
+}
+
+/// A UV sphere of radius 1 with shared vertices (a closed, watertight mesh).
+fn uv_sphere(seg_u: u32, seg_v: u32) -> raytree::scene::Mesh {
+    let mut p = vec![Vec3::Y, Vec3::NEG_Y];
+    for j in 1..seg_v {
+        let th = std::f32::consts::PI * j as f32 / seg_v as f32;
+        for i in 0..seg_u {
+            let ph = std::f32::consts::TAU * i as f32 / seg_u as f32;
+            p.push(Vec3::new(
+                th.sin() * ph.cos(),
+                th.cos(),
+                th.sin() * ph.sin(),
+            ));
+        }
+    }
+    let ring = |j: u32, i: u32| 2 + (j - 1) * seg_u + i % seg_u;
+    let mut t = Vec::new();
+    for i in 0..seg_u {
+        t.push([0, ring(1, i + 1), ring(1, i)]);
+        t.push([1, ring(seg_v - 1, i), ring(seg_v - 1, i + 1)]);
+        for j in 1..seg_v - 1 {
+            t.push([ring(j, i), ring(j, i + 1), ring(j + 1, i + 1)]);
+            t.push([ring(j, i), ring(j + 1, i + 1), ring(j + 1, i)]);
+        }
+    }
+    common::mesh(p, t)
+}
+
+#[test]
+fn rays_at_shared_edges_and_vertices_never_pass_through_with_robust_on() {
+    use raytree::accel::{Accelerator, BuildQuality, Ray};
+    let mesh = uv_sphere(24, 12);
+    let prim = mesh.primitives[0].clone();
+    let scene = common::scene_of(
+        vec![mesh],
+        &[(0, Mat4::from_translation(Vec3::new(0.3, -0.2, 0.1)))],
+    );
+    let centre = Vec3::new(0.3, -0.2, 0.1);
+    // Targets: every edge's midpoint and every vertex, hit from outside along directions
+    // tilted around the radial one.
+    let mut targets: Vec<Vec3> = prim.positions.iter().map(|v| *v + centre).collect();
+    for t in &prim.triangles {
+        for k in 0..3 {
+            let (a, b) = (
+                prim.positions[t[k] as usize],
+                prim.positions[t[(k + 1) % 3] as usize],
+            );
+            targets.push((a + b) * 0.5 + centre);
+        }
+    }
+    let mut rays = Vec::new();
+    for (n, q) in targets.iter().enumerate() {
+        for k in 0..4 {
+            let radial = (*q - centre).normalize();
+            let tilt = Vec3::new(
+                ((n * 7 + k * 3) % 11) as f32 - 5.0,
+                ((n * 5 + k) % 7) as f32 - 3.0,
+                (k as f32) - 1.5,
+            ) * 0.05;
+            let from = *q + (radial + tilt).normalize() * 3.0;
+            rays.push(Ray {
+                origin: from,
+                dir: (*q - from).normalize(),
+                tmin: 0.0,
+                tmax: f32::INFINITY,
+            });
+        }
+    }
+    let mut misses = [0usize; 2];
+    for (i, robust) in [false, true].into_iter().enumerate() {
+        let a = EmbreeScene::build(
+            Arc::new(Device::new().unwrap()),
+            &scene,
+            BuildOptions {
+                quality: BuildQuality::Medium,
+                robust,
+            },
+        )
+        .unwrap();
+        misses[i] = rays.iter().filter(|r| a.intersect(r).is_none()).count();
+    }
+    eprintln!(
+        "{} rays at shared edges and vertices: {} pass through with --robust off, {} with it on",
+        rays.len(),
+        misses[0],
+        misses[1]
+    );
+    assert_eq!(misses[1], 0, "robust mode is watertight");
+}
+
+#[test]
+fn degenerate_geometry_and_bad_normals_are_repaired_and_render_cleanly() {
+    let dir = tempfile::tempdir().unwrap();
+    // A quad with duplicate vertices, a needle triangle, a zero-area triangle, a NaN normal, a
+    // zero normal, and a normal facing away from the geometric normal.
+    let obj = "\
+v -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\nv 1 1 0\nv 0 -0.5 0\nv 0.000001 0.9 0\nv 0 0.95 0\n\
+vn nan 0 0\nvn 0 0 0\nvn 0 0 -1\nvn 0 0 1\n\
+f 1//4 2//1 3//2\nf 1//4 5//3 4//4\nf 6//4 7//4 8//4\nf 2//4 2//4 3//4\n";
+    let path = dir.path().join("degenerate.obj");
+    std::fs::write(&path, obj).unwrap();
+    let scene = Scene::load(&path).unwrap();
+    assert_eq!(
+        scene.warnings.degenerate_triangles, 1,
+        "{:?}",
+        scene.warnings
+    );
+    assert!(scene.warnings.repaired_normals >= 2, "{:?}", scene.warnings);
+    let cam = RenderCamera::look_at(
+        Vec3::new(0.0, 0.0, 3.0),
+        Vec3::ZERO,
+        Vec3::Y,
+        CameraProjection::Perspective { tan_half_fov: 0.5 },
+    )
+    .unwrap();
+    let trace = TraceSettings {
+        ambient: Vec3::ZERO,
+        ..Default::default()
+    };
+    let lights = [point_light(Vec3::new(0.0, 0.0, 2.0))];
+    let a = accel(&scene);
+    let (film, _) = render(&scene, &a, &cam, &lights, &settings(24, 24, trace)).unwrap();
+    for (i, c) in film.color().iter().enumerate() {
+        assert!(c.iter().all(|v| v.is_finite()), "pixel {i}: {c:?}");
+        if film.alpha()[i] == 1.0 {
+            // Lit from the front: never black, whatever the file's normals said.
+            assert!(c[0] > 0.0, "pixel {i} is black");
+        }
+    }
+}
+
+#[test]
+fn coincident_faces_give_a_deterministic_image() {
+    let red = mtl(1, 0.0, Vec3::new(1.0, 0.0, 0.0), 0.0, 1.0);
+    let blue = mtl(1, 0.0, Vec3::new(0.0, 0.0, 1.0), 0.0, 1.0);
+    let scene = material_scene(vec![(floor(0.0, 1.0), red), (floor(0.0, 1.0), blue)]);
+    let a = accel(&scene);
+    let cam = RenderCamera::look_at(
+        Vec3::new(0.0, 2.0, 1.0),
+        Vec3::ZERO,
+        Vec3::Y,
+        CameraProjection::Perspective { tan_half_fov: 0.5 },
+    )
+    .unwrap();
+    let lights = [point_light(Vec3::new(0.0, 3.0, 0.0))];
+    let mut s = settings(32, 32, TraceSettings::default());
+    let (first, _) = render(&scene, &a, &cam, &lights, &s).unwrap();
+    s.threads = 1;
+    let (second, _) = render(&scene, &a, &cam, &lights, &s).unwrap();
+    let again = accel(&scene);
+    let (third, _) = render(&scene, &again, &cam, &lights, &s).unwrap();
+    // The same options give the same image, whatever the threads or a rebuild of the BVH.
+    assert_eq!(first.color(), second.color());
+    assert_eq!(first.color(), third.color());
+    // Embree's 8-wide packet traversal and its single-ray traversal may pick different faces
+    // of an exactly coincident pair (each deterministically): report how many.
+    s.packets = false;
+    let (single, _) = render(&scene, &a, &cam, &lights, &s).unwrap();
+    let (single_again, _) = render(&scene, &a, &cam, &lights, &s).unwrap();
+    assert_eq!(single.color(), single_again.color());
+    let differ = first
+        .color()
+        .iter()
+        .zip(single.color())
+        .filter(|(p, q)| p != q)
+        .count();
+    eprintln!("coincident faces: {differ} of 1024 pixels differ between packets and single rays");
+}

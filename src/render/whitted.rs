@@ -192,6 +192,53 @@ pub struct NodeRecord {
     pub contribution: Vec3,
 }
 
+/// The dielectrics a ray is inside, innermost last: entering a refracting surface pushes its
+/// η, leaving pops it, so the η ratio at every interface of nested media (a glass sphere in
+/// water) is right. A ray from the camera starts in air (η = 1). Small and `Copy`: each branch of
+/// the tree carries its own.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Media {
+    /// (material id, η) per enclosing medium.
+    stack: [(u32, f32); MAX_NESTED_MEDIA],
+    len: usize,
+}
+
+/// Nesting depth of dielectrics that is tracked; deeper media are treated as the innermost.
+pub const MAX_NESTED_MEDIA: usize = 6;
+
+impl Media {
+    /// η of the medium the ray is in (1 outside everything).
+    #[inline]
+    pub fn eta(&self) -> f32 {
+        if self.len == 0 {
+            1.0
+        } else {
+            self.stack[self.len - 1].1
+        }
+    }
+
+    /// The media after entering material `id` of index `eta`.
+    #[inline]
+    pub fn entered(mut self, id: u32, eta: f32) -> Media {
+        if self.len < MAX_NESTED_MEDIA {
+            self.stack[self.len] = (id, eta);
+            self.len += 1;
+        }
+        self
+    }
+
+    /// The media after leaving material `id`: its innermost entry is removed. A ray that
+    /// leaves a medium it never entered (it started inside) loses nothing.
+    #[inline]
+    pub fn left(mut self, id: u32) -> Media {
+        if let Some(i) = (0..self.len).rev().find(|&i| self.stack[i].0 == id) {
+            self.stack.copy_within(i + 1..self.len, i);
+            self.len -= 1;
+        }
+        self
+    }
+}
+
 /// The origin of a ray spawned at `p` (reached by a ray from `from`) into the side `n` points
 /// to. The rounding error of `p` grows with the magnitudes of the coordinates that computed it,
 /// the hit point's and the incoming ray's origin, so they set the offset's scale.
@@ -307,6 +354,7 @@ impl<A: Accelerator> Integrator<'_, A> {
             Vec3::ONE,
             Vec3::ONE,
             None,
+            Media::default(),
             counts,
             obs,
             Some(&mut primary),
@@ -386,6 +434,7 @@ impl<A: Accelerator> Integrator<'_, A> {
         coefficient: Vec3,
         parent_weight: Vec3,
         parent: Option<usize>,
+        media: Media,
         counts: &mut RayCounts,
         obs: &mut O,
         primary: Option<&mut Option<PrimaryHit>>,
@@ -572,14 +621,18 @@ impl<A: Accelerator> Integrator<'_, A> {
                     Vec3::ZERO
                 },
             );
-            // ηi/ηr across this interface: entering goes from the outside (air) into η.
-            let eta_ratio = if !p.refracts {
-                1.0
+            // ηi and ηr across this interface from the media the ray is in: entering goes from
+            // the enclosing medium into η, leaving from η into the medium around this one.
+            let mat_id = s.material_index.map_or(u32::MAX, |m| m as u32);
+            let (ei, er, inner) = if !p.refracts {
+                (media.eta(), media.eta(), media)
             } else if entering {
-                1.0 / p.eta
+                (media.eta(), p.eta, media.entered(mat_id, p.eta))
             } else {
-                p.eta
+                let outer = media.left(mat_id);
+                (p.eta, outer.eta(), outer)
             };
+            let eta_ratio = ei / er;
             let mut refracted = None;
             if kt.max_element() > 0.0 {
                 refracted = refract(u, ns, eta_ratio)
@@ -594,7 +647,6 @@ impl<A: Accelerator> Integrator<'_, A> {
             if self.settings.fresnel && (kr.max_element() > 0.0 || kt.max_element() > 0.0) {
                 let cos_i = (-u.dot(ns)).clamp(0.0, 1.0);
                 if kt.max_element() > 0.0 {
-                    let (ei, er) = if entering { (1.0, p.eta) } else { (p.eta, 1.0) };
                     // Schlick on the thinner side's angle.
                     let cos = match refracted {
                         Some(t) if ei > er => (-t.dot(ns)).abs(),
@@ -631,6 +683,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                     kr,
                     weight,
                     Some(id),
+                    media,
                     counts,
                     obs,
                     None,
@@ -655,6 +708,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                         kt,
                         weight,
                         Some(id),
+                        inner,
                         counts,
                         obs,
                         None,
