@@ -1,88 +1,169 @@
-//! Criterion benchmarks on the Stanford bunny: Embree BVH build and the full Whitted render
-//! (default light rig: primary and shadow rays; camera rays single or in 8-wide packets), at
-//! 640×360 on two threads.
-//! Run: `cargo bench --bench trace`.
+//! Criterion benchmarks on the Stanford bunny (69,451 triangles), dragon (100,000) and
+//! armadillo (345,944), for both backends:
+//! - `MESH/build`: BVH build at medium quality (Embree `medium`, obvhs `medium_build`);
+//! - `MESH/rays`: each ray kind on the fixed ray sets of a 480×270 frame
+//!   ([`raytree::bench::RaySets`]: camera rays single and in 4×2 packets (Embree only; obvhs
+//!   has no packet traversal), cosine bounces from the primary hits, shadow rays to the default
+//!   light rig), traced on two threads; throughput is in rays;
+//! - `MESH/render_480x270`: the full Whitted render with default settings on two threads.
+//!
+//! Run: `cargo bench --bench trace` (about two minutes), or a subset, e.g.
+//! `cargo bench --bench trace -- dragon/rays`. `raytree bench SCENE` measures the same at any
+//! size, with medians and the Embree/obvhs ratios in one table.
 
 use std::path::Path;
 use std::sync::Arc;
+use std::time::Duration;
 
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::{criterion_group, criterion_main, BenchmarkGroup, Criterion, Throughput};
 use raytree::accel::embree::{Device, EmbreeScene};
-use raytree::accel::{BuildOptions, BuildQuality};
-use raytree::render::{render, RenderCamera, RenderSettings};
+use raytree::accel::obvhs::ObvhsScene;
+use raytree::accel::{Accelerator, BuildOptions};
+use raytree::bench::{QueryKind, RaySets};
+use raytree::render::lights::build_lights;
+use raytree::render::{render, Attenuation, RenderCamera, RenderLight, RenderSettings};
 use raytree::scene::Scene;
 
-fn bunny() -> Scene {
-    let path =
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/obj/stanford-bunny/stanford-bunny.obj");
-    Scene::load(&path).expect("the bunny loads")
+const MESHES: [(&str, &str); 3] = [
+    ("bunny", "scenes/obj/stanford-bunny/stanford-bunny.obj"),
+    ("dragon", "scenes/obj/stanford-dragon-100k/dragon.obj"),
+    ("armadillo", "scenes/obj/stanford-armadillo/armadillo.obj"),
+];
+const WIDTH: u32 = 480;
+const HEIGHT: u32 = 270;
+const THREADS: usize = 2;
+
+/// A loaded mesh with its frame, both BVHs and the ray sets.
+struct Fixture {
+    scene: Scene,
+    camera: RenderCamera,
+    lights: Vec<RenderLight>,
+    settings: RenderSettings,
+    device: Arc<Device>,
+    embree: EmbreeScene,
+    obvhs: ObvhsScene,
+    sets: RaySets,
 }
 
-fn build(c: &mut Criterion) {
-    let scene = bunny();
-    let device = Arc::new(Device::new().expect("Embree device"));
-    let mut g = c.benchmark_group("bunny_build");
-    for quality in [BuildQuality::Low, BuildQuality::Medium, BuildQuality::High] {
-        g.bench_function(format!("{quality:?}"), |b| {
-            b.iter(|| {
-                EmbreeScene::build(
-                    device.clone(),
-                    &scene,
-                    BuildOptions {
-                        quality,
-                        robust: false,
-                    },
-                )
-                .expect("build")
-            })
-        });
-    }
-    g.finish();
-}
-
-fn primary(c: &mut Criterion) {
-    let scene = bunny();
-    let accel = EmbreeScene::build(
-        Arc::new(Device::new().expect("Embree device")),
-        &scene,
-        BuildOptions::default(),
-    )
-    .expect("build");
-    let (w, h) = (640, 360);
+fn fixture(rel: &str, pool: &rayon::ThreadPool) -> Fixture {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(rel);
+    let scene = Scene::load(&path).expect("the mesh loads");
+    let bounds = scene.bounds();
     let camera = RenderCamera::resolve(
         &scene.cameras,
-        &scene.bounds(),
-        w as f32 / h as f32,
+        &bounds,
+        WIDTH as f32 / HEIGHT as f32,
         &Default::default(),
     )
     .expect("camera");
-    let bounds = scene.bounds();
-    let lights = raytree::render::lights::build_lights(
-        &[],
+    let attenuation = Attenuation::scene_default(&bounds);
+    let lights = build_lights(
+        &scene.lights,
         &[],
         None,
-        raytree::render::Attenuation::scene_default(&bounds),
+        attenuation,
         &camera,
         &bounds,
         true,
     );
-    let mut g = c.benchmark_group("bunny_render_640x360");
-    g.sample_size(20);
-    for packets in [true, false] {
-        let settings = RenderSettings {
-            width: w,
-            height: h,
-            threads: 2,
-            packets,
-            ..Default::default()
-        };
-        let name = if packets { "packets8" } else { "single" };
-        g.bench_function(name, |b| {
-            b.iter(|| render(&scene, &accel, &camera, &lights, &settings).expect("render"))
-        });
+    let mut settings = RenderSettings {
+        width: WIDTH,
+        height: HEIGHT,
+        threads: THREADS,
+        ..Default::default()
+    };
+    settings.trace.edge_attenuation = attenuation;
+    let device = Arc::new(Device::new().expect("Embree device"));
+    let embree =
+        EmbreeScene::build(device.clone(), &scene, BuildOptions::default()).expect("Embree BVH");
+    let obvhs = ObvhsScene::build(&scene, BuildOptions::default()).expect("obvhs BVH");
+    let sets = pool.install(|| RaySets::generate(&scene, &embree, &camera, &lights, WIDTH, HEIGHT));
+    Fixture {
+        scene,
+        camera,
+        lights,
+        settings,
+        device,
+        embree,
+        obvhs,
+        sets,
     }
-    g.finish();
 }
 
-criterion_group!(benches, build, primary);
-criterion_main!(benches);
+fn short<M: criterion::measurement::Measurement>(g: &mut BenchmarkGroup<'_, M>) {
+    g.sample_size(10)
+        .warm_up_time(Duration::from_millis(500))
+        .measurement_time(Duration::from_secs(2));
+}
+
+fn rays<A: Accelerator>(
+    g: &mut BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    backend: &str,
+    accel: &A,
+    f: &Fixture,
+    pool: &rayon::ThreadPool,
+    kinds: &[QueryKind],
+) {
+    for &kind in kinds {
+        g.throughput(Throughput::Elements(f.sets.rays(kind)));
+        g.bench_function(format!("{backend}/{}", kind.id()), |b| {
+            b.iter(|| pool.install(|| raytree::bench::trace(accel, &f.sets, kind)))
+        });
+    }
+}
+
+fn benches(c: &mut Criterion) {
+    let pool = raytree::bench::pool(THREADS).expect("thread pool");
+    for (name, rel) in MESHES {
+        let f = fixture(rel, &pool);
+
+        let mut g = c.benchmark_group(format!("{name}/build"));
+        short(&mut g);
+        g.bench_function("embree_medium", |b| {
+            b.iter_with_large_drop(|| {
+                EmbreeScene::build(f.device.clone(), &f.scene, BuildOptions::default())
+                    .expect("build")
+            })
+        });
+        g.bench_function("obvhs_medium_build", |b| {
+            b.iter_with_large_drop(|| {
+                ObvhsScene::build(&f.scene, BuildOptions::default()).expect("build")
+            })
+        });
+        g.finish();
+
+        let mut g = c.benchmark_group(format!("{name}/rays"));
+        short(&mut g);
+        rays(&mut g, "embree", &f.embree, &f, &pool, &QueryKind::ALL[..4]);
+        rays(
+            &mut g,
+            "obvhs",
+            &f.obvhs,
+            &f,
+            &pool,
+            &[
+                QueryKind::PrimarySingle,
+                QueryKind::Incoherent,
+                QueryKind::ShadowSingle,
+            ],
+        );
+        g.finish();
+
+        let mut g = c.benchmark_group(format!("{name}/render_{WIDTH}x{HEIGHT}"));
+        short(&mut g);
+        g.bench_function("embree", |b| {
+            b.iter(|| {
+                render(&f.scene, &f.embree, &f.camera, &f.lights, &f.settings).expect("render")
+            })
+        });
+        g.bench_function("obvhs", |b| {
+            b.iter(|| {
+                render(&f.scene, &f.obvhs, &f.camera, &f.lights, &f.settings).expect("render")
+            })
+        });
+        g.finish();
+    }
+}
+
+criterion_group!(trace, benches);
+criterion_main!(trace);

@@ -6,7 +6,9 @@
 //! tiles, shading) → [`film`] (pixel buffers → EXR and PNG files).
 
 pub mod accel;
+pub mod bench;
 pub mod cli;
 pub mod film;
 pub mod render;
 pub mod scene;
+pub mod study;

@@ -39,7 +39,24 @@ pub enum Command {
     /// edge coefficients and share of the pixel. Takes every option `render` takes.
     #[command(after_help = EXPLAIN_EXAMPLES)]
     Explain(ExplainArgs),
+    /// Benchmark the BVH backends on a scene: build times, raw query throughput (primary rays
+    /// single and in packets, incoherent bounces, shadow rays) on the same ray sets, a full
+    /// render, and the renderer's efficiency against the raw queries.
+    #[command(after_help = BENCH_EXAMPLES)]
+    Bench(BenchArgs),
+    /// Show what accuracy costs in time: render the scene under sweeps of max depth, spp,
+    /// cutoff, Fresnel, shadows, BVH quality, robust mode, ray offset, packets and backend,
+    /// and write a report (CSV, Markdown summary, plots, reference and difference images).
+    #[command(after_help = super::study::STUDY_EXAMPLES)]
+    Study(super::study::StudyArgs),
 }
+
+const BENCH_EXAMPLES: &str = "Examples:
+  raytree bench scenes/obj/stanford-bunny/stanford-bunny.obj --threads 2
+  raytree bench scene.glb --backend embree --width 1280 --height 720 --repeat 5 --json
+
+Rates are medians of --repeat runs, in millions of rays per second. efficiency = rays the
+full render traced per second / what the raw queries reach on the render's own ray mix.";
 
 const EXPLAIN_EXAMPLES: &str = "Examples:
   raytree explain --pixel 640,300                       a pixel of the built-in scene
@@ -256,6 +273,69 @@ pub struct InfoArgs {
     /// Print JSON instead of text.
     #[arg(long)]
     pub json: bool,
+}
+
+/// Which backends `bench` measures.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum BenchBackend {
+    /// Embree only.
+    Embree,
+    /// obvhs only.
+    Obvhs,
+    /// Both, on the same ray sets, with the Embree/obvhs ratio of every row.
+    Both,
+}
+
+impl BenchBackend {
+    /// The backends, Embree first.
+    pub fn backends(self) -> &'static [Backend] {
+        match self {
+            BenchBackend::Embree => &[Backend::Embree],
+            BenchBackend::Obvhs => &[Backend::Obvhs],
+            BenchBackend::Both => &[Backend::Embree, Backend::Obvhs],
+        }
+    }
+}
+
+/// Options of `raytree bench`.
+#[derive(Debug, Clone, Args)]
+pub struct BenchArgs {
+    /// Scene file: .gltf, .glb or .obj. Omitted: the built-in scene.
+    pub scene: Option<PathBuf>,
+
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    pub json: bool,
+
+    /// Backends to measure.
+    #[arg(long, value_enum, default_value_t = BenchBackend::Both)]
+    pub backend: BenchBackend,
+
+    /// Frame width in pixels (one camera ray per pixel).
+    #[arg(long, default_value_t = 1920, value_parser = clap::value_parser!(u32).range(1..=65536))]
+    pub width: u32,
+
+    /// Frame height in pixels.
+    #[arg(long, default_value_t = 1080, value_parser = clap::value_parser!(u32).range(1..=65536))]
+    pub height: u32,
+
+    /// Tracing and render threads (0 = one per core).
+    #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u16).range(0..=1024))]
+    pub threads: u16,
+
+    /// Repetitions of every measurement; the table gives their medians.
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    pub repeat: u32,
+
+    /// BVH quality of the query and render rows (the build rows measure all three).
+    #[arg(long, value_enum, default_value_t = BuildQuality::Medium)]
+    pub quality: BuildQuality,
+
+    #[command(flatten)]
+    pub camera: CameraArgs,
+
+    #[command(flatten)]
+    pub tree: TreeArgs,
 }
 
 /// EXR compression choices on the command line.

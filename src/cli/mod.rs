@@ -15,18 +15,23 @@ macro_rules! with_accel {
 }
 
 mod args;
+mod bench;
 mod error;
 mod explain;
 mod frame;
 mod info;
 mod render;
+mod study;
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
 
-pub use args::{Cli, Command, ExplainArgs, FrameArgs, InfoArgs, RenderArgs, SceneArgs};
+pub use args::{
+    BenchArgs, BenchBackend, Cli, Command, ExplainArgs, FrameArgs, InfoArgs, RenderArgs, SceneArgs,
+};
 pub use error::CliError;
+pub use study::StudyArgs;
 
 use crate::accel::embree::{Device, EmbreeScene};
 use crate::accel::obvhs::{ObvhsScene, OBVHS_VERSION};
@@ -39,6 +44,8 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Render(a) => render::run(&a),
         Command::Info(a) => info::run(&a),
         Command::Explain(a) => explain::run(&a),
+        Command::Bench(a) => bench::run(&a),
+        Command::Study(a) => study::run(&a),
     }
 }
 

@@ -40,6 +40,11 @@ pub struct TraceSettings {
     pub background: Vec3,
     /// f(d) along the tree's edges.
     pub edge_attenuation: Attenuation,
+    /// Spawned rays start at p + ε n (a naive fixed offset ε in world units) instead of the
+    /// scale-aware offset of [`offset_ray_origin`]; `None` (the default) is the latter. Only
+    /// `raytree study` sets it, to measure the acne and leaks a fixed ε gives.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub naive_epsilon: Option<f32>,
 }
 
 impl Default for TraceSettings {
@@ -52,6 +57,7 @@ impl Default for TraceSettings {
             ambient: Vec3::splat(DEFAULT_AMBIENT),
             background: Vec3::ZERO,
             edge_attenuation: Attenuation::NONE,
+            naive_epsilon: None,
         }
     }
 }
@@ -404,7 +410,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                 s.geometric_normal
             };
             current = Ray {
-                origin: spawn(s.position, n, current.origin),
+                origin: self.spawn(s.position, n, current.origin),
                 dir: current.dir,
                 tmin: 0.0,
                 tmax: f32::INFINITY,
@@ -413,6 +419,15 @@ impl<A: Accelerator> Integrator<'_, A> {
             hit = self.accel.intersect(&current);
         }
         None
+    }
+
+    /// The origin of a spawned ray: [`spawn`], or p + ε n with `naive_epsilon`.
+    #[inline]
+    fn spawn(&self, p: Vec3, n: Vec3, from: Vec3) -> Vec3 {
+        match self.settings.naive_epsilon {
+            Some(eps) => p + eps * n,
+            None => spawn(p, n, from),
+        }
     }
 
     fn is_hole(&self, s: &SurfaceHit<'_>) -> bool {
@@ -547,7 +562,7 @@ impl<A: Accelerator> Integrator<'_, A> {
             // light's term is zero whatever the shadow ray would say.
             let shaded = kd.max_element() > 0.0 || (p.highlight && p.ks.max_element() > 0.0);
             if self.plan.shadows && shaded {
-                let origin = spawn(s.position, ng, ray.origin);
+                let origin = self.spawn(s.position, ng, ray.origin);
                 for (li, light) in self.lights.iter().enumerate() {
                     let Some(ls) = light.sample(s.position) else {
                         continue;
@@ -669,7 +684,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                     dir = reflect(u, ng);
                 }
                 let child = Ray {
-                    origin: spawn(s.position, ng, ray.origin),
+                    origin: self.spawn(s.position, ng, ray.origin),
                     dir,
                     tmin: 0.0,
                     tmax: f32::INFINITY,
@@ -694,7 +709,7 @@ impl<A: Accelerator> Integrator<'_, A> {
             if let Some(dir) = refracted {
                 if self.pass_cutoff(weight.max_element() * kt.max_element()) {
                     let child = Ray {
-                        origin: spawn(s.position, -ng, ray.origin),
+                        origin: self.spawn(s.position, -ng, ray.origin),
                         dir,
                         tmin: 0.0,
                         tmax: f32::INFINITY,
@@ -791,7 +806,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                 s.geometric_normal
             };
             current = Ray {
-                origin: spawn(s.position, n, current.origin),
+                origin: self.spawn(s.position, n, current.origin),
                 dir: to_light,
                 tmin: 0.0,
                 tmax: (current.tmax - travelled).max(0.0),

@@ -222,6 +222,19 @@ impl Scene {
     }
 }
 
+/// Reads a file the scene references, refusing anything but a regular file: `mtllib /dev/zero`
+/// or `map_Kd /dev/urandom` would otherwise be read until memory runs out, and a FIFO would
+/// block forever.
+pub(crate) fn read_referenced_file(path: &Path) -> std::io::Result<Vec<u8>> {
+    if !std::fs::metadata(path)?.is_file() {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            "not a regular file",
+        ));
+    }
+    std::fs::read(path)
+}
+
 /// Smooth per-vertex normals: area-weighted sum of the face normals around each vertex.
 /// Vertices no face touches (or whose faces cancel) get +Z rather than NaN.
 pub fn generate_normals(positions: &[Vec3], triangles: &[[u32; 3]]) -> Vec<Vec3> {

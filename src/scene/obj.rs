@@ -23,7 +23,9 @@ pub fn load(path: &Path) -> Result<Scene, LoadError> {
         source,
     })?;
     let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
-    load_with(path, &bytes, |name| std::fs::read(dir.join(name)))
+    load_with(path, &bytes, |name| {
+        super::read_referenced_file(&dir.join(name))
+    })
 }
 
 /// Loads OBJ text `bytes`; `read` fetches the files it references (material libraries,
@@ -34,28 +36,54 @@ pub fn load_with(
     bytes: &[u8],
     read: impl Fn(&Path) -> std::io::Result<Vec<u8>>,
 ) -> Result<Scene, LoadError> {
+    check_face_indices(bytes, path)?;
     // tobj takes an `Fn` loader, so the missing libraries are collected through a RefCell.
     let missing_mtl: std::cell::RefCell<Vec<String>> = Default::default();
+    // Why a library failed to parse, naming it (tobj's error does not).
+    let bad_mtl: std::cell::RefCell<Option<String>> = Default::default();
     let options = tobj::LoadOptions {
         triangulate: true,
         single_index: true,
         ignore_points: true,
         ignore_lines: true,
     };
-    let (models, materials) =
-        tobj::load_obj_buf(&mut Cursor::new(bytes), &options, |mtl| match read(mtl) {
-            Ok(data) => tobj::load_mtl_buf(&mut BufReader::new(Cursor::new(data))),
+    // Libraries already read: `mtllib a.mtl` repeated ten thousand times would otherwise add all
+    // of a.mtl's materials ten thousand times.
+    let loaded_mtl: std::cell::RefCell<std::collections::HashSet<PathBuf>> = Default::default();
+    let (models, materials) = tobj::load_obj_buf(&mut Cursor::new(bytes), &options, |mtl| {
+        if !loaded_mtl.borrow_mut().insert(same_file_key(mtl)) {
+            return Ok((Vec::new(), Default::default()));
+        }
+        match read(mtl) {
+            Ok(data) => {
+                let parsed = match colours_for_tobj(&data) {
+                    Ok(text) => tobj::load_mtl_buf(&mut BufReader::new(Cursor::new(&text[..]))),
+                    Err(why) => {
+                        bad_mtl
+                            .borrow_mut()
+                            .get_or_insert_with(|| format!("{}: {why}", mtl.display()));
+                        return Err(tobj::LoadError::MaterialParseError);
+                    }
+                };
+                if let Err(e) = &parsed {
+                    bad_mtl
+                        .borrow_mut()
+                        .get_or_insert_with(|| format!("{}: {e}", mtl.display()));
+                }
+                parsed
+            }
             Err(e) => {
                 missing_mtl
                     .borrow_mut()
                     .push(format!("material library {}: {e}", mtl.display()));
                 Err(tobj::LoadError::OpenFileFailed)
             }
-        })
-        .map_err(|e| LoadError::Obj {
-            path: path.to_path_buf(),
-            message: e.to_string(),
-        })?;
+        }
+    })
+    .map_err(|e| LoadError::Obj {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })?;
 
     let mut scene = Scene::default();
     for m in missing_mtl.into_inner() {
@@ -70,7 +98,10 @@ pub fn load_with(
         Err(e) => {
             return Err(LoadError::Obj {
                 path: path.to_path_buf(),
-                message: format!("material library: {e}"),
+                message: match bad_mtl.into_inner() {
+                    Some(why) => format!("material library {why}"),
+                    None => format!("material library: {e}"),
+                },
             })
         }
     };
@@ -104,6 +135,134 @@ pub fn load_with(
         name: String::new(),
     });
     Ok(scene)
+}
+
+/// Checks every index of every `f` and `l` line before tobj sees it. tobj resolves an index
+/// with unchecked arithmetic (`vt * 2`, `vn * 3`): a relative texture-coordinate or normal index
+/// reaching before the first one (`f 1/-5 ...` with one `vt`), or one near 2⁶³, overflows (a
+/// panic with overflow checks, a wrapped, in-range index without them). The rules are tobj's,
+/// stated where they can be checked: a negative index counts back from the elements defined so
+/// far, a positive one must exist in the file, index 0 is invalid for positions, and texture
+/// coordinate and normal indices are ignored when the file has none of that kind (or 0).
+fn check_face_indices(bytes: &[u8], path: &Path) -> Result<(), LoadError> {
+    const KINDS: [(&str, &str); 3] = [
+        ("vertex", "vertices"),
+        ("texture coordinate", "texture coordinates"),
+        ("normal", "normals"),
+    ];
+    // Lines as tobj reads them (split at '\n'); a line that is not UTF-8 is tobj's to refuse.
+    let lines = || {
+        bytes
+            .split(|&b| b == b'\n')
+            .map(|l| std::str::from_utf8(l).unwrap_or(""))
+    };
+    let count = |line: &str, counts: &mut [usize; 3]| match line.split_whitespace().next() {
+        Some("v") => counts[0] += 1,
+        Some("vt") => counts[1] += 1,
+        Some("vn") => counts[2] += 1,
+        _ => {}
+    };
+    let mut total = [0usize; 3];
+    lines().for_each(|l| count(l, &mut total));
+    let mut so_far = [0usize; 3];
+    for (n, line) in lines().enumerate() {
+        count(line, &mut so_far);
+        let mut words = line.split_whitespace();
+        if !matches!(words.next(), Some("f") | Some("l")) {
+            continue;
+        }
+        // Points and two-point lines are skipped by tobj (ignore_points, ignore_lines) unread.
+        if words.clone().count() < 3 {
+            continue;
+        }
+        for corner in words {
+            for (kind, part) in corner.split('/').enumerate().take(3) {
+                if part.is_empty() {
+                    continue; // `1//3`: no texture coordinate
+                }
+                // tobj refuses these too, but without saying where.
+                let Ok(x) = part.parse::<i64>() else {
+                    return Err(LoadError::Obj {
+                        path: path.to_path_buf(),
+                        message: format!(
+                            "line {}: face {} index '{part}' is not an integer",
+                            n + 1,
+                            KINDS[kind].0
+                        ),
+                    });
+                };
+                if kind > 0 && (total[kind] == 0 || x == 0) {
+                    continue;
+                }
+                let (resolved, available, which) = if x < 0 {
+                    (
+                        so_far[kind] as i64 + x,
+                        so_far[kind],
+                        "defined before the line",
+                    )
+                } else {
+                    (x - 1, total[kind], "in the file")
+                };
+                if resolved < 0 || resolved >= available as i64 {
+                    let (one, many) = KINDS[kind];
+                    return Err(LoadError::Obj {
+                        path: path.to_path_buf(),
+                        message: format!(
+                            "line {}: face {one} index {x} out of range ({many} {which}: {available})",
+                            n + 1
+                        ),
+                    });
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// MTL text as tobj can take it. tobj reads `Ka`/`Kd`/`Ks`/`Ke` with `take(3)` and unwraps the
+/// conversion to an array, so a colour with fewer than three numbers panics it. The MTL format
+/// lets `g` and `b` default to `r` (`Kd 0.5` is grey), so one number is expanded to three; none
+/// or two are an error naming the line.
+fn colours_for_tobj(data: &[u8]) -> Result<std::borrow::Cow<'_, [u8]>, String> {
+    // The expanded line of a colour with one number, `None` for lines left as they are.
+    let expand = |n: usize, line: &[u8]| -> Result<Option<String>, String> {
+        let Ok(text) = std::str::from_utf8(line) else {
+            return Ok(None); // tobj refuses it ("read error")
+        };
+        let mut words = text.split_whitespace();
+        let Some(key @ ("Ka" | "Kd" | "Ks" | "Ke")) = words.next() else {
+            return Ok(None);
+        };
+        let values: Vec<&str> = words.take(3).collect();
+        if values.len() == 3 || values.iter().any(|v| v.parse::<f32>().is_err()) {
+            return Ok(None); // three numbers, or a parse error tobj reports
+        }
+        match values[..] {
+            [r] => Ok(Some(format!("{key} {r} {r} {r}"))),
+            _ => Err(format!(
+                "line {}: '{}' needs three numbers (or one for all three channels)",
+                n + 1,
+                text.trim()
+            )),
+        }
+    };
+    let lines = || data.split(|&b| b == b'\n').enumerate();
+    let mut changed = false;
+    for (n, line) in lines() {
+        changed |= expand(n, line)?.is_some();
+    }
+    if !changed {
+        return Ok(std::borrow::Cow::Borrowed(data));
+    }
+    let mut out = Vec::with_capacity(data.len() + 64);
+    for (n, line) in lines() {
+        match expand(n, line)? {
+            Some(new) => out.extend_from_slice(new.as_bytes()),
+            None => out.extend_from_slice(line),
+        }
+        out.push(b'\n');
+    }
+    Ok(std::borrow::Cow::Owned(out))
 }
 
 /// Rendering defaults in comment lines: `# raytree: attenuation a0 a1 a2`, `# raytree:
@@ -150,16 +309,18 @@ fn warn_unknown_materials(
     out: &mut Vec<String>,
 ) {
     let text = String::from_utf8_lossy(bytes);
-    let mut reported: Vec<&str> = Vec::new();
+    // Sets, not lists: a file with 100 000 different names must not take 10¹⁰ comparisons.
+    let known: std::collections::HashSet<&str> =
+        materials.iter().map(|m| m.name.as_str()).collect();
+    let mut reported = std::collections::HashSet::new();
     for line in text.lines() {
         let Some(name) = line.trim_start().strip_prefix("usemtl") else {
             continue;
         };
         let name = name.trim();
-        if name.is_empty() || reported.contains(&name) || materials.iter().any(|m| m.name == name) {
+        if name.is_empty() || known.contains(name) || !reported.insert(name) {
             continue;
         }
-        reported.push(name);
         out.push(format!(
             "{}: usemtl {name}: no material of that name in the material libraries; using the default material",
             path.display()
@@ -262,6 +423,14 @@ fn convert_material(m: &tobj::Material, path: &Path) -> Result<Material, LoadErr
     })
 }
 
+/// A referenced file's name with `.` steps and doubled separators dropped, so that `t.png`,
+/// `./t.png` and `.//t.png` are read (and decoded) once.
+fn same_file_key(name: &Path) -> PathBuf {
+    name.components()
+        .filter(|c| !matches!(c, std::path::Component::CurDir))
+        .collect()
+}
+
 /// Decodes each texture file once, however many materials name it.
 #[derive(Default)]
 struct TextureCache {
@@ -279,7 +448,7 @@ impl TextureCache {
         // MTL texture statements may carry options (`-bm 1 file.png`); the file is the last word.
         let file = name.split_whitespace().last().unwrap_or(name);
         let full = PathBuf::from(file);
-        if let Some(&i) = self.by_path.get(&full) {
+        if let Some(&i) = self.by_path.get(&same_file_key(&full)) {
             return Ok(i);
         }
         let bytes = read(&full).map_err(|e| LoadError::MissingReference {
@@ -290,16 +459,28 @@ impl TextureCache {
         let img = image::load_from_memory(&bytes).map_err(|e| LoadError::Texture {
             path: scene_path.to_path_buf(),
             texture: file.to_string(),
-            message: e.to_string(),
+            message: format!("not a decodable PNG/JPEG image: {e}"),
         })?;
         let rgba = img.to_rgba8();
+        if rgba.width() == 0 || rgba.height() == 0 {
+            return Err(LoadError::Texture {
+                path: scene_path.to_path_buf(),
+                texture: file.to_string(),
+                message: format!(
+                    "the image is {}×{} pixels; a texture needs at least one",
+                    rgba.width(),
+                    rgba.height()
+                ),
+            });
+        }
         textures.push(Texture {
             name: file.to_string(),
             width: rgba.width(),
             height: rgba.height(),
             rgba8: rgba.into_raw(),
         });
-        self.by_path.insert(full, textures.len() - 1);
+        self.by_path
+            .insert(same_file_key(&full), textures.len() - 1);
         Ok(textures.len() - 1)
     }
 }
@@ -379,6 +560,78 @@ mod tests {
             s.warnings.messages[0].contains("nowhere.mtl"),
             "{:?}",
             s.warnings
+        );
+    }
+
+    #[test]
+    fn face_indices_are_checked_with_tobj_rules_before_tobj_sees_them() {
+        let dir = tempfile::tempdir().unwrap();
+        let tri = "v 0 0 0\nv 1 0 0\nv 0 1 0\n";
+        // Relative texture-coordinate/normal indices before the first one overflowed tobj.
+        for (body, needle) in [
+            (
+                "vt 0 0\nf 1/-5 2/-5 3/-5\n",
+                "line 5: face texture coordinate index -5",
+            ),
+            (
+                "vn 0 0 1\nf 1//-9 2//1 3//1\n",
+                "line 5: face normal index -9",
+            ),
+            (
+                "vn 0 0 1\nf 1//9223372036854775807 2//1 3//1\n",
+                "normal index 9223372036854775807",
+            ),
+            ("f -4 1 2\n", "vertex index -4 out of range"),
+            ("f 1 2 4\n", "vertex index 4 out of range"),
+            ("f 1 2 x\n", "'x' is not an integer"),
+        ] {
+            let obj = write(dir.path(), "i.obj", &format!("{tri}{body}"));
+            let e = load(&obj).unwrap_err().to_string();
+            assert!(e.contains(needle) && e.contains("i.obj"), "{body}: {e}");
+        }
+        // What tobj accepts still loads: a face before its vertices (exported at the end), `vt`
+        // indices in a file without texture coordinates (ignored), points and lines (skipped).
+        for body in [
+            "f 1 2 4\nv 1 1 0\n",
+            "f 1/7 2/7 3/7\n",
+            "f 1/0 2/0 3/0\n",
+            "p 99\nl 1 99\nf -3 -2 -1\n",
+        ] {
+            let obj = write(dir.path(), "ok.obj", &format!("{tri}{body}"));
+            let s = load(&obj).unwrap_or_else(|e| panic!("{body}: {e}"));
+            assert_eq!(s.unique_triangle_count(), 1, "{body}");
+        }
+    }
+
+    #[test]
+    fn colours_with_one_number_are_grey_and_with_two_an_error() {
+        let dir = tempfile::tempdir().unwrap();
+        let tri = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
+        let obj = write(dir.path(), "c.obj", &format!("mtllib c.mtl\n{tri}"));
+        write(
+            dir.path(),
+            "c.mtl",
+            "newmtl g\r\nKd 0.5\r\nKs 1 1 1\r\nKa 0.25\n",
+        );
+        let s = load(&obj).unwrap();
+        assert_eq!(s.materials[0].diffuse, Vec3::splat(0.5));
+        assert_eq!(s.materials[0].specular, Vec3::ONE);
+        assert_eq!(s.materials[0].ambient, Vec3::splat(0.25));
+        // tobj unwraps a three-element array: two numbers, or none, panicked it.
+        for colour in ["Kd 0.78 0.7878", "Ke", "Ka\t1 2"] {
+            write(dir.path(), "c.mtl", &format!("newmtl g\n{colour}\n"));
+            let e = load(&obj).unwrap_err().to_string();
+            assert!(
+                e.contains("material library c.mtl") && e.contains("line 2"),
+                "{colour}: {e}"
+            );
+        }
+        // A word where the third number should be is tobj's parse error (no panic either).
+        write(dir.path(), "c.mtl", "newmtl g\nKa 1 2 # three?\n");
+        let e = load(&obj).unwrap_err().to_string();
+        assert!(
+            e.contains("material library c.mtl: material parse error"),
+            "{e}"
         );
     }
 

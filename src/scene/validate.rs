@@ -1,13 +1,15 @@
 //! The checks every loaded scene passes before it reaches an acceleration structure.
 //!
 //! Loaders report what the file says; this pass guarantees what the later stages rely on:
-//! indices in range, finite positions and transforms, unit normals, no zero-area triangles,
-//! and at least one triangle. Errors name the file; skipped triangles and repaired normals are
-//! counted in [`Warnings`](super::Warnings).
+//! indices in range, finite positions and transforms, finite material, light and camera
+//! parameters, unit normals, no zero-area triangles, and at least one triangle. Errors name the
+//! file; skipped triangles and repaired normals are counted in [`Warnings`](super::Warnings).
 
 use std::path::Path;
 
-use super::{LoadError, Scene};
+use glam::Vec3;
+
+use super::{LightKind, LoadError, Projection, Scene};
 
 /// Validates and repairs `scene` in place. `path` is only used in messages.
 pub fn clean(scene: &mut Scene, path: &Path) -> Result<(), LoadError> {
@@ -112,12 +114,103 @@ pub fn clean(scene: &mut Scene, path: &Path) -> Result<(), LoadError> {
             ));
         }
     }
+    check_parameters(scene, path)?;
     // An instance whose transform collapses space (zero scale) has no visible surface.
     scene
         .instances
         .retain(|i| i.transform.determinant().abs() > 0.0);
     if scene.rendered_triangle_count() == 0 {
         return Err(LoadError::Empty(path.to_path_buf()));
+    }
+    Ok(())
+}
+
+/// Material, light and camera parameters must be finite: a colour of `nan` in an MTL or a glTF
+/// factor of `1e39` (infinite as `f32`) would make NaN and Inf pixels. The first bad value is
+/// named by the file's own key.
+fn check_parameters(scene: &Scene, path: &Path) -> Result<(), LoadError> {
+    let bad = |what: String, key: &str, values: &[f32]| {
+        LoadError::invalid(path, format!("{what}: {key} {values:?} is not finite"))
+    };
+    let first_bad = |fields: &[(&'static str, &[f32])]| {
+        fields
+            .iter()
+            .find(|(_, v)| v.iter().any(|x| !x.is_finite()))
+            .map(|(k, v)| (*k, v.to_vec()))
+    };
+    for m in &scene.materials {
+        let what = format!("material '{}'", m.name);
+        // glTF parameters first: the Phong fields are derived from them.
+        if let Some(p) = &m.pbr {
+            let fields: [(&str, &[f32]); 12] = [
+                ("baseColorFactor", &p.base_color.to_array()),
+                ("metallicFactor", &[p.metallic]),
+                ("roughnessFactor", &[p.roughness]),
+                ("emissiveFactor", &p.emissive.to_array()),
+                ("emissiveStrength", &[p.emissive_strength]),
+                ("transmissionFactor", &[p.transmission]),
+                ("ior", &[p.ior]),
+                ("thicknessFactor", &[p.thickness]),
+                ("attenuationColor", &p.attenuation_color.to_array()),
+                ("specularFactor", &[p.specular_factor]),
+                ("specularColorFactor", &p.specular_color.to_array()),
+                ("alphaCutoff", &[p.alpha_cutoff]),
+            ];
+            if let Some((k, v)) = first_bad(&fields) {
+                return Err(bad(what, k, &v));
+            }
+        }
+        let fields: [(&str, &[f32]); 8] = [
+            ("Ka", &m.ambient.to_array()),
+            ("Kd", &m.diffuse.to_array()),
+            ("Ks", &m.specular.to_array()),
+            ("Ns", &[m.shininess]),
+            ("Ni", &[m.ior]),
+            ("d", &[m.dissolve]),
+            ("Tf", &m.transmission_filter.to_array()),
+            ("Ke", &m.emission.to_array()),
+        ];
+        if let Some((k, v)) = first_bad(&fields) {
+            return Err(bad(what, k, &v));
+        }
+    }
+    for l in &scene.lights {
+        let what = format!("light '{}'", l.name);
+        let (position, direction, cones) = match l.kind {
+            LightKind::Point { position } => (position, Vec3::ZERO, [0.0; 2]),
+            LightKind::Directional { direction } => (Vec3::ZERO, direction, [0.0; 2]),
+            LightKind::Spot {
+                position,
+                direction,
+                inner_cone,
+                outer_cone,
+            } => (position, direction, [inner_cone, outer_cone]),
+        };
+        let fields: [(&str, &[f32]); 6] = [
+            ("color", &l.color.to_array()),
+            ("intensity", &[l.intensity]),
+            ("range", &[l.range.unwrap_or(0.0)]),
+            ("position (node transform)", &position.to_array()),
+            ("direction (node transform)", &direction.to_array()),
+            ("spot cone angles", &cones),
+        ];
+        if let Some((k, v)) = first_bad(&fields) {
+            return Err(bad(what, k, &v));
+        }
+    }
+    for c in &scene.cameras {
+        let what = format!("camera '{}'", c.name);
+        let projection = match c.projection {
+            Projection::Perspective { yfov, aspect_ratio } => [yfov, aspect_ratio.unwrap_or(1.0)],
+            Projection::Orthographic { xmag, ymag } => [xmag, ymag],
+        };
+        let fields: [(&str, &[f32]); 2] = [
+            ("projection", &projection),
+            ("node transform", &c.world_from_camera.to_cols_array()),
+        ];
+        if let Some((k, v)) = first_bad(&fields) {
+            return Err(bad(what, k, &v));
+        }
     }
     Ok(())
 }

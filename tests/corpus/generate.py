@@ -1,9 +1,11 @@
 #!/usr/bin/env python3
 """Writes the hostile-input corpus next to this script (tests/corpus/).
 
-Run from anywhere: `python3 tests/corpus/generate.py`. The output is deterministic and the
-files are committed; `tests/hostile_input.rs` renders each one through the `raytree` binary and
-checks the exit code and message listed in its table (keep the two in step when adding a case).
+Run from anywhere: `python3 tests/corpus/generate.py [OUT_DIR]` (default: this folder). The
+output is deterministic and the files are committed; `tests/hostile_input.rs` renders each one
+through the `raytree` binary and checks the exit code and message listed in its table (keep the
+two in step when adding a case: a test fails when a scene file here has no entry, and another
+when this script's output differs from the committed files).
 
 Every glTF case is a one-triangle scene broken in one way. Binary data goes into base64 data
 URIs (one file per case) unless the case is about external files. Text cases (OBJ, MTL, PNG
@@ -14,8 +16,10 @@ import base64
 import json
 import os
 import struct
+import sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
+OUT = sys.argv[1] if len(sys.argv) > 1 else HERE
 
 POSITIONS = [(0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, 1.0, 0.0)]
 
@@ -70,12 +74,26 @@ def glb(doc, binary):
     return b"glTF" + struct.pack("<II", 2, 12 + len(chunks)) + chunks
 
 
+def png(width, height, raw=b""):
+    """A PNG of the given header size whose pixel data is `raw` (deflated); any size is allowed,
+    so that headers can lie."""
+    import zlib
+
+    def chunk(kind, data):
+        crc = zlib.crc32(kind + data) & 0xFFFFFFFF
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", crc)
+
+    header = struct.pack(">IIBBBBB", width, height, 8, 6, 0, 0, 0)
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"IDAT", zlib.compress(raw))
+            + chunk(b"IEND", b""))
+
+
 def write(name, content):
     if isinstance(content, dict):
         content = json.dumps(content, indent=1).encode() + b"\n"
     elif isinstance(content, str):
         content = content.encode()
-    with open(os.path.join(HERE, name), "wb") as f:
+    with open(os.path.join(OUT, name), "wb") as f:
         f.write(content)
 
 
@@ -157,9 +175,25 @@ def main():
     d, b = triangle(positions=[(0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, -inf, 0.0)])
     write("inf-position.gltf", d)
 
-    # Zero-area triangles only (documented: dropped with a warning; nothing left is an error).
+    # Zero-area triangles are dropped with a warning (documented); with nothing left it is an
+    # error, else the render goes ahead.
     d, _ = triangle(positions=[(0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (2.0, 0.0, 0.0)])
     write("zero-area.gltf", d)
+    d, _ = triangle(positions=POSITIONS + [(2.0, 0.0, 0.0)], indices=(0, 1, 2, 0, 1, 3))
+    write("warn-zero-area.gltf", d)
+
+    # 2^24 zeros without a buffer view (sparse-only accessor) from a 44-byte buffer: refused
+    # before allocating, by the decoding budget (16 x buffer bytes + 1 MiB).
+    d, _ = triangle()
+    del d["accessors"][0]["bufferView"]
+    d["accessors"][0]["count"] = 2**24
+    d["accessors"][0]["sparse"] = {
+        "count": 3,
+        "indices": {"bufferView": 1, "componentType": 5123},
+        "values": {"bufferView": 0},
+    }
+    del d["meshes"][0]["primitives"][0]["indices"]
+    write("viewless-2e24.gltf", d)
 
     # An image that is not an image.
     write("not-an-image.png", "This is text, not a PNG.\n")
@@ -169,6 +203,39 @@ def main():
     d["materials"] = [{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}}]
     d["meshes"][0]["primitives"][0]["material"] = 0
     write("not-an-image.gltf", d)
+
+    # Material, light and camera numbers too large for f32 (1e39 reads as infinity).
+    d, _ = triangle()
+    d["materials"] = [{"name": "hot", "pbrMetallicRoughness": {"baseColorFactor": [1e39, 1, 1, 1]}}]
+    d["meshes"][0]["primitives"][0]["material"] = 0
+    write("inf-material.gltf", d)
+    d, _ = triangle()
+    d["extensionsUsed"] = ["KHR_lights_punctual"]
+    d["extensions"] = {"KHR_lights_punctual": {"lights": [{"type": "point", "intensity": 1e39,
+                                                           "name": "sun"}]}}
+    d["nodes"].append({"extensions": {"KHR_lights_punctual": {"light": 0}}})
+    d["scenes"][0]["nodes"].append(1)
+    write("inf-light.gltf", d)
+    d, _ = triangle()
+    d["cameras"] = [{"type": "perspective", "name": "eye",
+                     "perspective": {"yfov": 1e39, "znear": 0.1}}]
+    d["nodes"].append({"camera": 0})
+    d["scenes"][0]["nodes"].append(1)
+    write("inf-camera.gltf", d)
+
+    # Images whose header lies: no pixels, and 100000 x 100000 (40 GB of RGBA) from 100 bytes.
+    write("zero-size.png", png(0, 0))
+    write("huge-size.png", png(100000, 100000, b"\0" * 100))
+    for image in ["zero-size", "huge-size"]:
+        d, _ = triangle()
+        d["images"] = [{"uri": image + ".png"}]
+        d["textures"] = [{"source": 0}]
+        d["materials"] = [{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}}]
+        d["meshes"][0]["primitives"][0]["material"] = 0
+        write(image + "-image.gltf", d)
+        write(image + "-image.mtl", "newmtl t\nmap_Kd %s.png\n" % image)
+        write(image + "-image.obj",
+              "mtllib %s-image.mtl\nusemtl t\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n" % image)
 
     # OBJ: negative and huge indices, an index past isize, NaN/Inf text, a bad texcoord index.
     tri = "v 0 0 0\nv 1 0 0\nv 0 1 0\n"
@@ -183,8 +250,20 @@ def main():
     write("negative-normal-index.obj", tri + "vn 0 0 1\nf 1//-9 2//-9 3//-9\n")
     write("huge-normal-index.obj", tri + "vn 0 0 1\nf 1//7000000000000000000 2//1 3//1\n")
     write("zero-area.obj", "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n")
+    write("warn-zero-area.obj", tri + "v 2 0 0\nf 1 2 3\nf 1 2 4\nf 1 1 2\n")
+    # Colours with too few numbers (tobj unwraps a 3-array: found by the fuzzer).
+    write("colour-two-numbers.mtl", "newmtl m\nKd 0.78 0.7878\n")
+    write("colour-two-numbers.obj", "mtllib colour-two-numbers.mtl\nusemtl m\n" + tri + "f 1 2 3\n")
+    write("colour-missing.mtl", "newmtl m\nKs\n")
+    write("colour-missing.obj", "mtllib colour-missing.mtl\nusemtl m\n" + tri + "f 1 2 3\n")
+    # One number is grey (the MTL format's rule): loads.
+    write("warn-colour-one-number.mtl", "newmtl m\nKd 0.5\n")
+    write("warn-colour-one-number.obj",
+          "mtllib warn-colour-one-number.mtl\nusemtl m\nusemtl undeclared\n" + tri + "f 1 2 3\n")
     write("not-an-image.mtl", "newmtl t\nKd 1 1 1\nmap_Kd not-an-image.png\n")
     write("not-an-image.obj", "mtllib not-an-image.mtl\nusemtl t\n" + tri + "f 1 2 3\n")
+    write("nan-colour.mtl", "newmtl m\nKd nan nan nan\n")
+    write("nan-colour.obj", "mtllib nan-colour.mtl\nusemtl m\n" + tri + "f 1 2 3\n")
     write("bad-mtl.mtl", "newmtl m\nKd one two three\n")
     write("bad-mtl.obj", "mtllib bad-mtl.mtl\nusemtl m\n" + tri + "f 1 2 3\n")
 

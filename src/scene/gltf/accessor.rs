@@ -6,18 +6,61 @@
 //! accessor with too few values make it panic (or trip debug assertions). Scene files are
 //! untrusted, so accessors are read here, with every range checked and every failure an error.
 
+use std::cell::Cell;
+
 use gltf::accessor::{DataType, Dimensions};
 use gltf::Accessor;
 
-/// Accessors without a buffer view (all zeros plus sparse values) allocate `count` elements from
-/// a number in the JSON alone; above this many bytes the file is taken to be hostile.
-const MAX_VIEWLESS_BYTES: usize = 1 << 28;
+/// How much accessor data one file may decode in all, as a multiple of the bytes of its buffers.
+/// Every accessor is checked against the data it reads, but an accessor may be read many times
+/// (a thousand primitives sharing one POSITION accessor) and one without a buffer view is zeros
+/// sized by a number in the JSON alone; the budget bounds both by the data the file has.
+const BUDGET_PER_BUFFER_BYTE: usize = 16;
+/// Budget every file has on top of that (small files, accessors without buffer views).
+const BUDGET_SLACK_BYTES: usize = 1 << 20;
+
+/// What is left of a file's decoding budget (see [`BUDGET_PER_BUFFER_BYTE`]).
+pub(super) struct Budget {
+    total: usize,
+    left: Cell<usize>,
+}
+
+impl Budget {
+    /// The budget of a file whose buffers are `buffers`.
+    pub(super) fn for_buffers(buffers: &[Vec<u8>]) -> Budget {
+        let present: usize = buffers.iter().map(Vec::len).sum();
+        let total = present
+            .saturating_mul(BUDGET_PER_BUFFER_BYTE)
+            .saturating_add(BUDGET_SLACK_BYTES);
+        Budget {
+            total,
+            left: Cell::new(total),
+        }
+    }
+
+    /// Takes `bytes` from the budget, or says why not (before anything is allocated).
+    fn take(&self, bytes: usize) -> Result<(), String> {
+        match self.left.get().checked_sub(bytes) {
+            Some(left) => {
+                self.left.set(left);
+                Ok(())
+            }
+            None => Err(format!(
+                "decoding {bytes} more bytes would exceed the file's budget of {} bytes \
+                 ({BUDGET_PER_BUFFER_BYTE} × its buffer bytes + {BUDGET_SLACK_BYTES}): too many \
+                 elements without a buffer view, or accessors read too many times",
+                self.total
+            )),
+        }
+    }
+}
 
 /// Reads an accessor of `N` components per element (SCALAR = 1 ... VEC4 = 4) as floats,
 /// normalising integer components when the accessor says `normalized`.
 pub(super) fn read_floats<const N: usize>(
     accessor: &Accessor<'_>,
     buffers: &[Vec<u8>],
+    budget: &Budget,
 ) -> Result<Vec<[f32; N]>, String> {
     let dims = accessor.dimensions();
     if dims.multiplicity() != N || matches!(dims, Dimensions::Mat2) {
@@ -28,8 +71,8 @@ pub(super) fn read_floats<const N: usize>(
     }
     let ty = accessor.data_type();
     let normalized = accessor.normalized();
-    let bytes =
-        packed(accessor, buffers).map_err(|e| format!("accessor {}: {e}", accessor.index()))?;
+    let bytes = packed(accessor, buffers, budget)
+        .map_err(|e| format!("accessor {}: {e}", accessor.index()))?;
     let size = ty.size();
     Ok(bytes
         .chunks_exact(size * N)
@@ -41,6 +84,7 @@ pub(super) fn read_floats<const N: usize>(
 pub(super) fn read_indices(
     accessor: &Accessor<'_>,
     buffers: &[Vec<u8>],
+    budget: &Budget,
 ) -> Result<Vec<u32>, String> {
     let ty = accessor.data_type();
     if accessor.dimensions() != Dimensions::Scalar
@@ -52,8 +96,8 @@ pub(super) fn read_indices(
             accessor.dimensions()
         ));
     }
-    let bytes =
-        packed(accessor, buffers).map_err(|e| format!("accessor {}: {e}", accessor.index()))?;
+    let bytes = packed(accessor, buffers, budget)
+        .map_err(|e| format!("accessor {}: {e}", accessor.index()))?;
     Ok(bytes
         .chunks_exact(ty.size())
         .map(|c| decode_u32(c, ty))
@@ -61,21 +105,31 @@ pub(super) fn read_indices(
 }
 
 /// The accessor's elements tightly packed (`count × element size` bytes), sparse substitution
-/// applied.
-fn packed(accessor: &Accessor<'_>, buffers: &[Vec<u8>]) -> Result<Vec<u8>, String> {
+/// applied. The bytes are taken from `budget` before they are allocated.
+fn packed(
+    accessor: &Accessor<'_>,
+    buffers: &[Vec<u8>],
+    budget: &Budget,
+) -> Result<Vec<u8>, String> {
     let elem_size = accessor.size();
     let count = accessor.count();
+    let len = count
+        .checked_mul(elem_size)
+        .ok_or_else(|| format!("{count} elements of {elem_size} bytes overflow"))?;
     let mut out = match accessor.view() {
         Some(view) => {
             let data = view_slice(&view, buffers)?;
             let stride = view.stride().unwrap_or(elem_size);
+            // Checked against the view first, so that a count the view cannot hold is reported
+            // as such rather than as a budget overrun.
+            check_fits(data.len(), accessor.offset(), stride, elem_size, count)?;
+            budget.take(len)?;
             gather(data, accessor.offset(), stride, elem_size, count)?
         }
         None => {
-            let len = count
-                .checked_mul(elem_size)
-                .filter(|&n| n <= MAX_VIEWLESS_BYTES)
-                .ok_or_else(|| format!("{count} elements without a buffer view is too many"))?;
+            budget
+                .take(len)
+                .map_err(|e| format!("{count} elements without a buffer view: {e}"))?;
             vec![0; len]
         }
     };
@@ -123,6 +177,27 @@ fn gather(
     if count == 0 {
         return Ok(Vec::new());
     }
+    check_fits(data.len(), offset, stride, elem_size, count)?;
+    let mut out = Vec::with_capacity(count * elem_size);
+    for i in 0..count {
+        let start = offset + i * stride;
+        out.extend_from_slice(&data[start..start + elem_size]);
+    }
+    Ok(out)
+}
+
+/// Checks that `count` elements of `elem_size` bytes, `stride` apart from `offset`, lie within
+/// `len` bytes.
+fn check_fits(
+    len: usize,
+    offset: usize,
+    stride: usize,
+    elem_size: usize,
+    count: usize,
+) -> Result<(), String> {
+    if count == 0 {
+        return Ok(());
+    }
     if stride < elem_size {
         return Err(format!(
             "byteStride {stride} is smaller than the element ({elem_size} bytes)"
@@ -133,21 +208,12 @@ fn gather(
         .and_then(|n| n.checked_add(offset))
         .and_then(|n| n.checked_add(elem_size));
     match end {
-        Some(end) if end <= data.len() => {}
-        _ => {
-            return Err(format!(
+        Some(end) if end <= len => Ok(()),
+        _ => Err(format!(
             "{count} elements of {elem_size} bytes (stride {stride}, offset {offset}) do not fit \
-                 in the buffer view's {} bytes",
-            data.len()
-        ))
-        }
+             in the buffer view's {len} bytes"
+        )),
     }
-    let mut out = Vec::with_capacity(count * elem_size);
-    for i in 0..count {
-        let start = offset + i * stride;
-        out.extend_from_slice(&data[start..start + elem_size]);
-    }
-    Ok(out)
 }
 
 /// Overwrites the elements that a sparse accessor lists with its values.
@@ -240,6 +306,18 @@ fn decode_u32(b: &[u8], ty: DataType) -> u32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_budget_is_sixteen_times_the_buffers_plus_a_mebibyte() {
+        let budget = Budget::for_buffers(&[vec![0; 1000], vec![0; 24]]);
+        assert_eq!(budget.total, 16 * 1024 + (1 << 20));
+        budget.take(1 << 20).unwrap();
+        budget.take(16 * 1024).unwrap();
+        let e = budget.take(1).unwrap_err();
+        assert!(e.contains("budget of 1064960 bytes"), "{e}");
+        // Nothing is taken by a refused request.
+        budget.take(0).unwrap();
+    }
 
     #[test]
     fn gather_reads_interleaved_elements() {

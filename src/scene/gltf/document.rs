@@ -44,6 +44,9 @@ pub(super) fn open(path: &Path) -> Result<Parsed, LoadError> {
         path: path.to_path_buf(),
         message,
     };
+    if bytes.is_empty() {
+        return Err(gltf_error("the file is empty (0 bytes)".into()));
+    }
     let (json_bytes, blob) = if bytes.starts_with(b"glTF") {
         split_glb(&bytes).map_err(gltf_error)?
     } else {
@@ -56,8 +59,30 @@ pub(super) fn open(path: &Path) -> Result<Parsed, LoadError> {
     check_before_validation(&root).map_err(gltf_error)?;
     root.extensions_required
         .retain(|ext| !HANDLED_HERE.contains(&ext.as_str()));
-    let document = gltf::Document::from_json(root).map_err(|e| gltf_error(e.to_string()))?;
+    let document = gltf::Document::from_json(root).map_err(|e| gltf_error(describe(&e)))?;
     Ok(Parsed { document, blob })
+}
+
+/// Validation errors listed in a message: a file can have one per element (10 000 primitives
+/// without `min`/`max`), which would make a message of megabytes.
+const MAX_LISTED_ERRORS: usize = 5;
+
+/// The `gltf` crate's error, with at most [`MAX_LISTED_ERRORS`] validation errors spelled out.
+fn describe(e: &gltf::Error) -> String {
+    match e {
+        gltf::Error::Validation(errors) if errors.len() > MAX_LISTED_ERRORS => {
+            let mut s = String::from("invalid glTF:");
+            for (path, error) in &errors[..MAX_LISTED_ERRORS] {
+                s.push_str(&format!(" {path}: {error};"));
+            }
+            s.push_str(&format!(
+                " and {} more errors",
+                errors.len() - MAX_LISTED_ERRORS
+            ));
+            s
+        }
+        e => e.to_string(),
+    }
 }
 
 /// The JSON chunk of a GLB (borrowed from the file's bytes) and its binary chunk, if any.

@@ -21,7 +21,7 @@ fn convert_mesh(
 ) -> Result<Mesh, LoadError> {
     let name = mesh
         .name()
-        .map_or_else(|| format!("mesh {}", mesh.index()), str::to_string);
+        .map_or_else(|| format!("mesh {}", mesh.index()), super::bounded_name);
     let mut primitives = Vec::new();
     for prim in mesh.primitives() {
         let Some(kind) = TriangleMode::of(prim.mode()) else {
@@ -51,14 +51,15 @@ fn convert_primitive(
     let positions_accessor = prim
         .get(&gltf::Semantic::Positions)
         .ok_or_else(|| bad("no POSITION attribute".into()))?;
-    let positions: Vec<Vec3> = accessor::read_floats::<3>(&positions_accessor, cx.buffers)
-        .map_err(bad)?
-        .into_iter()
-        .map(Vec3::from)
-        .collect();
+    let positions: Vec<Vec3> =
+        accessor::read_floats::<3>(&positions_accessor, cx.buffers, &cx.budget)
+            .map_err(bad)?
+            .into_iter()
+            .map(Vec3::from)
+            .collect();
     let n = positions.len();
     let normals: Vec<Vec3> = match prim.get(&gltf::Semantic::Normals) {
-        Some(a) => accessor::read_floats::<3>(&a, cx.buffers)
+        Some(a) => accessor::read_floats::<3>(&a, cx.buffers, &cx.budget)
             .map_err(bad)?
             .into_iter()
             .map(Vec3::from)
@@ -66,7 +67,7 @@ fn convert_primitive(
         None => Vec::new(), // validate::clean generates them
     };
     let uvs: Vec<Vec2> = match prim.get(&gltf::Semantic::TexCoords(0)) {
-        Some(a) => accessor::read_floats::<2>(&a, cx.buffers)
+        Some(a) => accessor::read_floats::<2>(&a, cx.buffers, &cx.budget)
             .map_err(bad)?
             .into_iter()
             .map(Vec2::from)
@@ -79,7 +80,7 @@ fn convert_primitive(
         }
     }
     let indices: Vec<u32> = match prim.indices() {
-        Some(a) => accessor::read_indices(&a, cx.buffers).map_err(bad)?,
+        Some(a) => accessor::read_indices(&a, cx.buffers, &cx.budget).map_err(bad)?,
         None => {
             let n =
                 u32::try_from(n).map_err(|_| bad(format!("{n} vertices exceed 32-bit indices")))?;

@@ -25,6 +25,7 @@ pub(super) fn materials(
         cx,
         textures,
         by_image: HashMap::new(),
+        by_source: HashMap::new(),
     };
     cx.document
         .materials()
@@ -126,6 +127,10 @@ struct TextureLoader<'c, 't> {
     textures: &'t mut Vec<Texture>,
     /// glTF image index → index into `textures`.
     by_image: HashMap<usize, usize>,
+    /// Where an image's bytes are (`view N` or the URI) → index into `textures`: images sharing
+    /// their bytes are decoded once (else a thousand images naming one small PNG of 10⁸ pixels
+    /// would each decode it).
+    by_source: HashMap<String, usize>,
 }
 
 impl TextureLoader<'_, '_> {
@@ -154,15 +159,29 @@ impl TextureLoader<'_, '_> {
         let texture = info.texture();
         let sampler = texture.sampler();
         let image = texture.source().index();
-        let index = match self.by_image.get(&image) {
+        let source = self.cx.document.as_json().images.get(image).map(|json| {
+            match (&json.buffer_view, &json.uri) {
+                (Some(view), _) => format!("view {}", view.value()),
+                (None, Some(u)) => format!("uri {u}"),
+                (None, None) => format!("image {image}"),
+            }
+        });
+        let known = self
+            .by_image
+            .get(&image)
+            .or_else(|| source.as_ref().and_then(|s| self.by_source.get(s)));
+        let index = match known {
             Some(&t) => t,
             None => {
                 self.textures.push(decode_image(self.cx, image)?);
                 let t = self.textures.len() - 1;
-                self.by_image.insert(image, t);
+                if let Some(s) = source {
+                    self.by_source.insert(s, t);
+                }
                 t
             }
         };
+        self.by_image.insert(image, index);
         Ok(TextureRef {
             texture: index,
             tex_coord,

@@ -16,7 +16,12 @@
 //!   `asset` (see `settings`).
 //!
 //! Files are untrusted: every offset, length, stride and index is checked, URIs may not leave the
-//! scene's folder, and malformed data gives a [`LoadError`] naming the file, never a panic.
+//! scene's folder (and must name regular files), and malformed data gives a [`LoadError`] naming
+//! the file, never a panic. Memory is bounded by the data the file has: all accessor decoding
+//! together may produce at most 16 × the bytes of its buffers + 1 MiB (so an accessor without a
+//! buffer view, or one read by thousands of primitives, cannot make a small file allocate
+//! gigabytes), names are cut to 200 characters before they are copied into instances, and an
+//! image is decoded once however many images, textures and materials refer to its bytes.
 //! Index ranges, NaNs and normals are checked afterwards by `validate::clean`.
 
 mod accessor;
@@ -31,11 +36,28 @@ use std::path::Path;
 
 use super::{LoadError, Scene};
 
-/// What the conversion steps share: the file (for messages and URIs), the document, its buffers.
+/// What the conversion steps share: the file (for messages and URIs), the document, its buffers
+/// and the decoding budget.
 struct Context<'a> {
     path: &'a Path,
     document: &'a gltf::Document,
     buffers: &'a [Vec<u8>],
+    /// What accessor decoding may still allocate (bounded by the buffers' size).
+    budget: accessor::Budget,
+}
+
+/// Longest name (in characters) kept from the file for a mesh, node, camera or light.
+const MAX_NAME_CHARS: usize = 200;
+
+/// A name from the file as the scene keeps it: cut to [`MAX_NAME_CHARS`]. Names are copied into
+/// every instance, camera and warning that a node or mesh gives (a node reached 8 000 times
+/// through a DAG, 10 000 primitives of one mesh), so an uncut megabyte-long name would multiply
+/// into gigabytes.
+fn bounded_name(name: &str) -> String {
+    match name.char_indices().nth(MAX_NAME_CHARS) {
+        Some((cut, _)) => format!("{}…", &name[..cut]),
+        None => name.to_string(),
+    }
 }
 
 /// Loads a `.gltf` or `.glb` file (format chosen by its magic bytes, not its extension).
@@ -53,6 +75,7 @@ pub fn load(path: &Path) -> Result<Scene, LoadError> {
         path,
         document: &parsed.document,
         buffers: &buffers,
+        budget: accessor::Budget::for_buffers(&buffers),
     };
     let mut scene = Scene::default();
     scene.meshes = geometry::meshes(&cx, &mut scene.warnings)?;
@@ -60,4 +83,18 @@ pub fn load(path: &Path) -> Result<Scene, LoadError> {
     nodes::place(&cx, &mut scene)?;
     scene.settings = settings::settings(&cx, &mut scene.warnings)?;
     Ok(scene)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn long_names_are_cut_at_a_character_boundary() {
+        assert_eq!(bounded_name("Box"), "Box");
+        let long = "é".repeat(1000);
+        let cut = bounded_name(&long);
+        assert_eq!(cut.chars().count(), MAX_NAME_CHARS + 1);
+        assert!(cut.ends_with('…'));
+    }
 }

@@ -73,7 +73,7 @@ fn visit(
     world: Mat4,
     scene: &mut Scene,
 ) -> Result<(), LoadError> {
-    let name = node.name().unwrap_or_default().to_string();
+    let name = super::bounded_name(node.name().unwrap_or_default());
     if let Some(mesh) = node.mesh() {
         if node.skin().is_some() {
             scene.warnings.messages.push(format!(
@@ -144,7 +144,7 @@ fn gpu_instances(cx: &Context<'_>, node: &gltf::Node<'_>) -> Result<Option<Vec<M
     let read3 = |name| -> Result<Option<Vec<Vec3>>, LoadError> {
         accessor_of(name)?
             .map(|a| {
-                accessor::read_floats::<3>(&a, cx.buffers)
+                accessor::read_floats::<3>(&a, cx.buffers, &cx.budget)
                     .map(|v| v.into_iter().map(Vec3::from).collect())
             })
             .transpose()
@@ -153,7 +153,7 @@ fn gpu_instances(cx: &Context<'_>, node: &gltf::Node<'_>) -> Result<Option<Vec<M
     let translations = read3("TRANSLATION")?;
     let scales = read3("SCALE")?;
     let rotations = accessor_of("ROTATION")?
-        .map(|a| accessor::read_floats::<4>(&a, cx.buffers))
+        .map(|a| accessor::read_floats::<4>(&a, cx.buffers, &cx.budget))
         .transpose()
         .map_err(bad)?;
     instance_transforms(
@@ -248,7 +248,10 @@ fn convert_camera(
         Checked::Invalid => return Err(bad("unknown type")),
     };
     Ok(Camera {
-        name: json.name.clone().unwrap_or_else(|| node_name.to_string()),
+        name: json
+            .name
+            .as_deref()
+            .map_or_else(|| node_name.to_string(), super::bounded_name),
         projection,
         world_from_camera: world,
     })
@@ -280,7 +283,9 @@ fn convert_light(
         },
     };
     Some(Light {
-        name: light.name().unwrap_or(node_name).to_string(),
+        name: light
+            .name()
+            .map_or_else(|| node_name.to_string(), super::bounded_name),
         kind,
         color: Vec3::from(light.color()),
         intensity: light.intensity(),

@@ -5,7 +5,6 @@
 //! (or below it): absolute paths, other schemes (`file:`, `http:`, drive letters) and `..` steps
 //! that climb above the folder are refused before the file system is touched.
 
-use std::fs;
 use std::path::{Path, PathBuf};
 
 use base64::engine::general_purpose::{GeneralPurpose, GeneralPurposeConfig};
@@ -36,7 +35,7 @@ pub(super) fn read(base: &Path, uri: &str) -> Result<Vec<u8>, UriError> {
         return data;
     }
     let relative = relative_path(uri)?;
-    fs::read(base.join(relative)).map_err(UriError::Unreadable)
+    crate::scene::read_referenced_file(&base.join(relative)).map_err(UriError::Unreadable)
 }
 
 /// True for `data:` URIs (which carry their bytes inline and name no file).

@@ -1,0 +1,682 @@
+//! `raytree bench`: BVH build times, raw query throughput on fixed ray sets, a full render and
+//! the renderer's efficiency, for Embree and obvhs on the same scene and the same rays.
+//!
+//! Order of work: load the scene and build its Embree BVH (`load_and_build`), resolve the
+//! frame as `render` does (camera, lights, default settings), generate the ray sets
+//! ([`crate::bench::RaySets`], primary hits from Embree), then per backend: builds at the three
+//! qualities, the queries on the ray sets (one untimed warm-up pass each), and full renders.
+//! Every figure is the median of `--repeat` runs.
+//!
+//! Efficiency: the render's rays per second divided by the rate raw queries reach on the same
+//! ray mix, `total / Σ(rays of kind / raw rate of kind)` with the render's own counts
+//! (`RenderStats::rays`): primary rays at the primary rate, reflection and refraction rays at
+//! the incoherent (cosine bounce) rate, shadow rays at the shadow rate. The headline uses the
+//! faster of single rays and packets for primary and shadow rays (the ceiling a renderer that
+//! uses packets where they are faster would meet); a second figure uses the queries the
+//! renderer actually calls (`intersect8` for camera rays when packets are on, `occluded` for
+//! shadow rays).
+
+use std::io::Write;
+use std::sync::Arc;
+
+use serde::Serialize;
+
+use super::args::{BenchArgs, FrameArgs, SceneArgs};
+use super::frame::frame;
+use super::{load_and_build, Built, CliError};
+use crate::accel::embree::{Device, EmbreeScene};
+use crate::accel::obvhs::{ObvhsPreset, ObvhsScene, OBVHS_VERSION};
+use crate::accel::{Accelerator, Backend, BuildOptions, BuildQuality};
+use crate::bench::{self, QueryKind, RaySets};
+use crate::film::MAX_PIXELS;
+use crate::render::{render, RayCounts, RenderCamera, RenderLight, RenderSettings};
+use crate::scene::Scene;
+
+const QUALITIES: [BuildQuality; 3] = [BuildQuality::Low, BuildQuality::Medium, BuildQuality::High];
+
+#[derive(Debug, Serialize)]
+struct Report {
+    scene: String,
+    triangles: usize,
+    /// Loading the scene file.
+    load_seconds: f64,
+    /// The Embree build at `quality` right after loading (once, not a median).
+    first_build_seconds: f64,
+    width: u32,
+    height: u32,
+    threads: usize,
+    repeat: u32,
+    quality: BuildQuality,
+    machine: Machine,
+    embree_version: String,
+    embree_native_packets8: bool,
+    obvhs_version: &'static str,
+    lights: usize,
+    ray_sets: RaySetInfo,
+    backends: Vec<BackendReport>,
+    /// Embree's speed over obvhs's per row (rates: Embree ÷ obvhs; times: obvhs ÷ Embree).
+    ratios: Vec<Ratio>,
+    /// VmHWM at the end (over the whole run).
+    peak_memory_bytes: Option<u64>,
+}
+
+#[derive(Debug, Serialize)]
+struct Machine {
+    cpu: String,
+    logical_cores: usize,
+}
+
+#[derive(Debug, Serialize)]
+struct RaySetInfo {
+    primary: u64,
+    primary_hits: u64,
+    primary_packets: usize,
+    incoherent: u64,
+    shadow: u64,
+    shadow_packets: usize,
+    bytes: usize,
+}
+
+#[derive(Debug, Serialize)]
+struct BackendReport {
+    backend: Backend,
+    version: String,
+    builds: Vec<BuildRow>,
+    queries: Vec<QueryRow>,
+    render: RenderRow,
+    /// Raw query rate on the render's ray mix, faster of single and packets per kind.
+    raw_mix_mrays_per_s: Option<f64>,
+    /// Render rate ÷ `raw_mix_mrays_per_s`.
+    efficiency: Option<f64>,
+    /// Raw query rate on the render's ray mix with the queries the renderer calls.
+    raw_mix_as_traced_mrays_per_s: Option<f64>,
+    /// Render rate ÷ `raw_mix_as_traced_mrays_per_s`.
+    efficiency_as_traced: Option<f64>,
+    /// VmHWM over this backend's phase (after resetting it), when the reset works.
+    phase_peak_memory_bytes: Option<u64>,
+}
+
+#[derive(Debug, Serialize)]
+struct BuildRow {
+    quality: BuildQuality,
+    /// obvhs's preset for obvhs, Embree's quality name for Embree.
+    preset: &'static str,
+    seconds: f64,
+}
+
+#[derive(Debug, Serialize)]
+struct QueryRow {
+    kind: QueryKind,
+    query: &'static str,
+    rays: u64,
+    /// Rays that hit (closest-hit queries) or are occluded (shadow queries).
+    hits: u64,
+    seconds: f64,
+    mrays_per_s: Option<f64>,
+}
+
+#[derive(Debug, Serialize)]
+struct RenderRow {
+    /// Tracing and shading wall time (the renderer's `RenderStats::seconds`).
+    seconds: f64,
+    rays: RayCounts,
+    total_rays: u64,
+    mrays_per_s: f64,
+    threads: usize,
+    packets: bool,
+    max_depth: u32,
+}
+
+#[derive(Debug, Serialize)]
+struct Ratio {
+    row: String,
+    embree_over_obvhs: f64,
+}
+
+pub(super) fn run(a: &BenchArgs) -> Result<(), CliError> {
+    let pixels = a.width as u64 * a.height as u64;
+    if pixels > MAX_PIXELS {
+        return Err(CliError::Usage(format!(
+            "{}×{} is {pixels} pixels; at most {MAX_PIXELS} are supported",
+            a.width, a.height
+        )));
+    }
+    let scene_args = SceneArgs {
+        scene: a.scene.clone(),
+        quality: a.quality,
+        robust: false,
+        backend: Backend::Embree,
+    };
+    let options = scene_args.build_options();
+    let loaded = load_and_build(a.scene.as_deref(), options, Backend::Embree, a.json)?;
+    let frame_args = FrameArgs {
+        scene: scene_args,
+        width: a.width,
+        height: a.height,
+        spp: 1,
+        threads: a.threads,
+        no_packets: false,
+        camera: a.camera.clone(),
+        tree: a.tree.clone(),
+    };
+    let fr = frame(&frame_args, &loaded, false)?;
+    let super::Loaded {
+        scene,
+        name,
+        accel,
+        load_seconds,
+        build_seconds,
+    } = loaded;
+    let Built::Embree(embree) = accel else {
+        return Err(CliError::Usage("internal: expected an Embree BVH".into()));
+    };
+    let embree_version = embree.device().version();
+    let embree_native_packets8 = embree.device().native_packets8();
+    let pool = bench::pool(a.threads as usize).map_err(|e| {
+        CliError::Render(crate::render::RenderError::Threads {
+            threads: a.threads as usize,
+            message: e.to_string(),
+        })
+    })?;
+    let sets = pool
+        .install(|| RaySets::generate(&scene, &embree, &fr.camera, &fr.lights, a.width, a.height));
+    let ctx = Ctx {
+        scene: &scene,
+        sets: &sets,
+        pool: &pool,
+        camera: &fr.camera,
+        lights: &fr.lights,
+        settings: &fr.settings,
+        repeat: a.repeat,
+    };
+
+    let mut process_peak = bench::peak_memory_bytes();
+    let mut embree = Some(embree);
+    let mut backends = Vec::new();
+    for &backend in a.backend.backends() {
+        let reset = bench::reset_peak_memory();
+        let report = match backend {
+            Backend::Embree => {
+                let accel = embree.take().expect("the Embree BVH is measured once");
+                let builds = embree_builds(&scene, a.repeat)?;
+                ctx.measure(backend, format!("embree {embree_version}"), builds, &accel)?
+            }
+            Backend::Obvhs => {
+                // The Embree BVH is done with (ray sets generated, its rows measured).
+                embree = None;
+                let builds = obvhs_builds(&scene, a.repeat)?;
+                let accel =
+                    ObvhsScene::build(&scene, options).map_err(|e| obvhs_error(&name, e))?;
+                ctx.measure(backend, format!("obvhs {OBVHS_VERSION}"), builds, &accel)?
+            }
+        };
+        let peak = bench::peak_memory_bytes();
+        process_peak = process_peak.max(peak);
+        backends.push(BackendReport {
+            phase_peak_memory_bytes: if reset { peak } else { None },
+            ..report
+        });
+    }
+    drop(embree);
+    process_peak = process_peak.max(bench::peak_memory_bytes());
+
+    let report = Report {
+        triangles: scene.rendered_triangle_count(),
+        scene: name,
+        load_seconds,
+        first_build_seconds: build_seconds,
+        width: a.width,
+        height: a.height,
+        threads: pool.current_num_threads(),
+        repeat: a.repeat,
+        quality: a.quality,
+        machine: Machine {
+            cpu: bench::cpu_model().unwrap_or_else(|| "unknown".into()),
+            logical_cores: bench::logical_cores(),
+        },
+        embree_version,
+        embree_native_packets8,
+        obvhs_version: OBVHS_VERSION,
+        lights: fr.lights.len(),
+        ray_sets: RaySetInfo {
+            primary: sets.primary_rays,
+            primary_hits: sets.primary_hits,
+            primary_packets: sets.primary.len(),
+            incoherent: sets.incoherent.len() as u64,
+            shadow: sets.shadow_rays,
+            shadow_packets: sets.shadow.len(),
+            bytes: sets.bytes(),
+        },
+        ratios: ratios(&backends),
+        backends,
+        peak_memory_bytes: process_peak,
+    };
+    let mut out = std::io::stdout().lock();
+    if a.json {
+        let text = serde_json::to_string_pretty(&report).map_err(std::io::Error::other)?;
+        writeln!(out, "{text}")?;
+    } else {
+        write_text(&mut out, &report)?;
+    }
+    Ok(())
+}
+
+fn obvhs_error(name: &str, e: crate::accel::obvhs::ObvhsError) -> CliError {
+    CliError::Usage(format!("{name}: {e}"))
+}
+
+fn embree_builds(scene: &Scene, repeat: u32) -> Result<Vec<BuildRow>, CliError> {
+    let device = Arc::new(Device::new()?);
+    let mut rows = Vec::new();
+    for quality in QUALITIES {
+        let options = BuildOptions {
+            quality,
+            robust: false,
+        };
+        let (seconds, built) = bench::timed(repeat, || {
+            EmbreeScene::build(device.clone(), scene, options)
+        });
+        built?;
+        rows.push(BuildRow {
+            quality,
+            preset: match quality {
+                BuildQuality::Low => "low",
+                BuildQuality::Medium => "medium",
+                BuildQuality::High => "high",
+            },
+            seconds,
+        });
+    }
+    Ok(rows)
+}
+
+fn obvhs_builds(scene: &Scene, repeat: u32) -> Result<Vec<BuildRow>, CliError> {
+    let mut rows = Vec::new();
+    for quality in QUALITIES {
+        let preset = ObvhsPreset::from(quality);
+        let (seconds, built) =
+            bench::timed(repeat, || ObvhsScene::build_with_preset(scene, preset));
+        built.map_err(|e| obvhs_error("scene", e))?;
+        rows.push(BuildRow {
+            quality,
+            preset: preset.name(),
+            seconds,
+        });
+    }
+    Ok(rows)
+}
+
+/// What every backend is measured on.
+struct Ctx<'a> {
+    scene: &'a Scene,
+    sets: &'a RaySets,
+    pool: &'a rayon::ThreadPool,
+    camera: &'a RenderCamera,
+    lights: &'a [RenderLight],
+    settings: &'a RenderSettings,
+    repeat: u32,
+}
+
+impl Ctx<'_> {
+    fn measure<A: Accelerator>(
+        &self,
+        backend: Backend,
+        version: String,
+        builds: Vec<BuildRow>,
+        accel: &A,
+    ) -> Result<BackendReport, CliError> {
+        let queries: Vec<QueryRow> = QueryKind::ALL
+            .iter()
+            .map(|&kind| {
+                let rays = self.sets.rays(kind);
+                let (seconds, hits) = self.pool.install(|| {
+                    bench::trace(accel, self.sets, kind);
+                    bench::timed(self.repeat, || bench::trace(accel, self.sets, kind))
+                });
+                QueryRow {
+                    kind,
+                    query: kind.query(),
+                    rays,
+                    hits,
+                    seconds,
+                    mrays_per_s: (rays > 0 && seconds > 0.0).then(|| rays as f64 / seconds / 1e6),
+                }
+            })
+            .collect();
+        let mut seconds = Vec::new();
+        let mut last = None;
+        for _ in 0..self.repeat.max(1) {
+            let (_film, stats) =
+                render(self.scene, accel, self.camera, self.lights, self.settings)?;
+            seconds.push(stats.seconds);
+            last = Some(stats);
+        }
+        let stats = last.expect("rendered at least once");
+        let secs = bench::median(&seconds);
+        let total = stats.rays.total();
+        let render_rate = total as f64 / secs.max(1e-12) / 1e6;
+        let rate = |k: QueryKind| {
+            queries
+                .iter()
+                .find(|q| q.kind == k)
+                .and_then(|q| q.mrays_per_s)
+        };
+        let best = |a: QueryKind, b: QueryKind| match (rate(a), rate(b)) {
+            (Some(x), Some(y)) => Some(x.max(y)),
+            (x, y) => x.or(y),
+        };
+        let raw_best = mix_rate(
+            &stats.rays,
+            best(QueryKind::PrimarySingle, QueryKind::PrimaryPacket8),
+            rate(QueryKind::Incoherent),
+            best(QueryKind::ShadowSingle, QueryKind::ShadowPacket8),
+        );
+        let raw_traced = mix_rate(
+            &stats.rays,
+            rate(if self.settings.packets {
+                QueryKind::PrimaryPacket8
+            } else {
+                QueryKind::PrimarySingle
+            }),
+            rate(QueryKind::Incoherent),
+            rate(QueryKind::ShadowSingle),
+        );
+        Ok(BackendReport {
+            backend,
+            version,
+            builds,
+            queries,
+            render: RenderRow {
+                seconds: secs,
+                rays: stats.rays,
+                total_rays: total,
+                mrays_per_s: render_rate,
+                threads: stats.threads,
+                packets: self.settings.packets,
+                max_depth: self.settings.trace.max_depth,
+            },
+            raw_mix_mrays_per_s: raw_best,
+            efficiency: raw_best.map(|r| render_rate / r),
+            raw_mix_as_traced_mrays_per_s: raw_traced,
+            efficiency_as_traced: raw_traced.map(|r| render_rate / r),
+            phase_peak_memory_bytes: None,
+        })
+    }
+}
+
+/// Mrays/s that raw queries reach on the mix `counts`: total ÷ Σ(count ÷ rate); `None` when a
+/// kind the render traced has no measured rate, or the render traced nothing.
+fn mix_rate(
+    counts: &RayCounts,
+    primary: Option<f64>,
+    incoherent: Option<f64>,
+    shadow: Option<f64>,
+) -> Option<f64> {
+    let mut micros = 0.0;
+    for (n, rate) in [
+        (counts.primary, primary),
+        (counts.reflection + counts.refraction, incoherent),
+        (counts.shadow, shadow),
+    ] {
+        if n > 0 {
+            micros += n as f64 / rate?;
+        }
+    }
+    (micros > 0.0).then(|| counts.total() as f64 / micros)
+}
+
+fn ratios(backends: &[BackendReport]) -> Vec<Ratio> {
+    let (Some(e), Some(o)) = (
+        backends.iter().find(|b| b.backend == Backend::Embree),
+        backends.iter().find(|b| b.backend == Backend::Obvhs),
+    ) else {
+        return Vec::new();
+    };
+    let mut out = Vec::new();
+    for (be, bo) in e.builds.iter().zip(&o.builds) {
+        if be.seconds > 0.0 {
+            out.push(Ratio {
+                row: format!("build_{}", format!("{:?}", be.quality).to_lowercase()),
+                embree_over_obvhs: bo.seconds / be.seconds,
+            });
+        }
+    }
+    for (qe, qo) in e.queries.iter().zip(&o.queries) {
+        if let (Some(re), Some(ro)) = (qe.mrays_per_s, qo.mrays_per_s) {
+            out.push(Ratio {
+                row: qe.kind.id().to_string(),
+                embree_over_obvhs: re / ro,
+            });
+        }
+    }
+    if e.render.seconds > 0.0 {
+        out.push(Ratio {
+            row: "render".into(),
+            embree_over_obvhs: o.render.seconds / e.render.seconds,
+        });
+    }
+    out
+}
+
+fn query_label(kind: QueryKind) -> &'static str {
+    match kind {
+        QueryKind::PrimarySingle => "primary, intersect",
+        QueryKind::PrimaryPacket8 => "primary, intersect8 (4×2 px)",
+        QueryKind::Incoherent => "incoherent, intersect (bounces)",
+        QueryKind::ShadowSingle => "shadow, occluded",
+        QueryKind::ShadowPacket8 => "shadow, occluded8 (per light)",
+    }
+}
+
+fn mb(bytes: u64) -> String {
+    format!("{:.0} MB", bytes as f64 / (1024.0 * 1024.0))
+}
+
+fn write_text(out: &mut impl Write, r: &Report) -> std::io::Result<()> {
+    let s = &r.ray_sets;
+    writeln!(out, "raytree bench: {}", r.scene)?;
+    writeln!(
+        out,
+        "scene: {} triangles; load {:.3} s + Embree build ({:?}) {:.3} s; {}×{}, {} light(s)",
+        r.triangles, r.load_seconds, r.quality, r.first_build_seconds, r.width, r.height, r.lights
+    )?;
+    writeln!(
+        out,
+        "machine: {}, {} logical cores; {} threads; medians of {} run(s)",
+        r.machine.cpu, r.machine.logical_cores, r.threads, r.repeat
+    )?;
+    writeln!(
+        out,
+        "libraries: Embree {} (native 8-wide packets: {}), obvhs {} (CWBVH)",
+        r.embree_version,
+        if r.embree_native_packets8 {
+            "yes"
+        } else {
+            "no"
+        },
+        r.obvhs_version
+    )?;
+    writeln!(
+        out,
+        "ray sets: {} primary ({} hit), {} incoherent, {} shadow in {} packets; {}",
+        s.primary,
+        s.primary_hits,
+        s.incoherent,
+        s.shadow,
+        s.shadow_packets,
+        mb(s.bytes as u64)
+    )?;
+    writeln!(out)?;
+
+    let names: Vec<String> = r
+        .backends
+        .iter()
+        .map(|b| format!("{:?}", b.backend).to_lowercase())
+        .collect();
+    let both = r.backends.len() == 2;
+    let ratio = |row: &str| -> String {
+        r.ratios
+            .iter()
+            .find(|x| x.row == row)
+            .map_or_else(|| "—".into(), |x| format!("{:.2}×", x.embree_over_obvhs))
+    };
+    let mut rows: Vec<(String, Vec<String>, String)> = Vec::new();
+    for (i, quality) in QUALITIES.iter().enumerate() {
+        let presets: Vec<&str> = r.backends.iter().map(|b| b.builds[i].preset).collect();
+        let label = if both {
+            format!("BVH build {}", presets.join(" / "))
+        } else {
+            format!("BVH build {}", presets[0])
+        };
+        rows.push((
+            label,
+            r.backends
+                .iter()
+                .map(|b| format!("{:.1} ms", b.builds[i].seconds * 1e3))
+                .collect(),
+            ratio(&format!("build_{}", format!("{quality:?}").to_lowercase())),
+        ));
+    }
+    for (i, kind) in QueryKind::ALL.iter().enumerate() {
+        rows.push((
+            query_label(*kind).to_string(),
+            r.backends
+                .iter()
+                .map(|b| {
+                    let q = &b.queries[i];
+                    let mark = if kind.is_packet() && b.backend == Backend::Obvhs {
+                        "*"
+                    } else {
+                        ""
+                    };
+                    q.mrays_per_s
+                        .map_or_else(|| "—".into(), |v| format!("{v:.2} Mrays/s{mark}"))
+                })
+                .collect(),
+            ratio(kind.id()),
+        ));
+    }
+    rows.push((
+        format!("render {}×{}, time", r.width, r.height),
+        r.backends
+            .iter()
+            .map(|b| format!("{:.4} s", b.render.seconds))
+            .collect(),
+        ratio("render"),
+    ));
+    let per_backend = |f: &dyn Fn(&BackendReport) -> String| -> Vec<String> {
+        r.backends.iter().map(f).collect()
+    };
+    let opt_rate = |v: Option<f64>| v.map_or_else(|| "—".into(), |v| format!("{v:.2} Mrays/s"));
+    let opt_pct = |v: Option<f64>| v.map_or_else(|| "—".into(), |v| format!("{:.1} %", v * 100.0));
+    rows.push((
+        "render, rays/s".into(),
+        per_backend(&|b| format!("{:.2} Mrays/s", b.render.mrays_per_s)),
+        String::new(),
+    ));
+    rows.push((
+        "raw queries on the render's mix".into(),
+        per_backend(&|b| opt_rate(b.raw_mix_mrays_per_s)),
+        String::new(),
+    ));
+    rows.push((
+        "efficiency".into(),
+        per_backend(&|b| opt_pct(b.efficiency)),
+        String::new(),
+    ));
+    rows.push((
+        "raw mix, queries as traced".into(),
+        per_backend(&|b| opt_rate(b.raw_mix_as_traced_mrays_per_s)),
+        String::new(),
+    ));
+    rows.push((
+        "efficiency, queries as traced".into(),
+        per_backend(&|b| opt_pct(b.efficiency_as_traced)),
+        String::new(),
+    ));
+    rows.push((
+        "peak memory of the phase".into(),
+        per_backend(&|b| b.phase_peak_memory_bytes.map_or_else(|| "—".into(), mb)),
+        String::new(),
+    ));
+
+    let w0 = rows.iter().map(|r| r.0.chars().count()).max().unwrap_or(0);
+    let wc = rows
+        .iter()
+        .flat_map(|r| r.1.iter().map(|c| c.chars().count()))
+        .chain(names.iter().map(|n| n.len()))
+        .max()
+        .unwrap_or(0);
+    let pad = |s: &str, w: usize| format!("{}{s}", " ".repeat(w.saturating_sub(s.chars().count())));
+    let mut header = " ".repeat(w0);
+    for n in &names {
+        header.push_str("  ");
+        header.push_str(&pad(n, wc));
+    }
+    if both {
+        header.push_str("  ");
+        header.push_str(&pad("embree/obvhs", 12));
+    }
+    writeln!(out, "{}", header.trim_end())?;
+    for (label, cells, ratio) in &rows {
+        let mut line = format!("{label}{}", " ".repeat(w0 - label.chars().count()));
+        for c in cells {
+            line.push_str("  ");
+            line.push_str(&pad(c, wc));
+        }
+        if both {
+            line.push_str("  ");
+            line.push_str(&pad(ratio, 12));
+        }
+        writeln!(out, "{}", line.trim_end())?;
+    }
+    writeln!(out)?;
+    if r.backends.iter().any(|b| b.backend == Backend::Obvhs) {
+        writeln!(
+            out,
+            "* obvhs has no packet traversal: intersect8/occluded8 are the trait's per-lane loops."
+        )?;
+    }
+    if both {
+        writeln!(
+            out,
+            "embree/obvhs: ratio of speeds (rates Embree ÷ obvhs, times obvhs ÷ Embree)."
+        )?;
+    }
+    writeln!(
+        out,
+        "Embree builds on its own threads (all cores); obvhs builds on one thread."
+    )?;
+    for b in &r.backends {
+        let q = |k: QueryKind| b.queries.iter().find(|q| q.kind == k).map_or(0, |q| q.hits);
+        writeln!(
+            out,
+            "{}: hits: primary {}, incoherent {}, shadow occluded {}; render rays: {} primary, {} reflection, {} refraction, {} shadow ({} threads)",
+            format!("{:?}", b.backend).to_lowercase(),
+            q(QueryKind::PrimarySingle),
+            q(QueryKind::Incoherent),
+            q(QueryKind::ShadowSingle),
+            b.render.rays.primary,
+            b.render.rays.reflection,
+            b.render.rays.refraction,
+            b.render.rays.shadow,
+            b.render.threads,
+        )?;
+    }
+    if let Some(p) = r.peak_memory_bytes {
+        writeln!(out, "peak memory (VmHWM): {}", mb(p))?;
+    }
+    let eff: Vec<String> = r
+        .backends
+        .iter()
+        .map(|b| {
+            format!(
+                "{} ({})",
+                opt_pct(b.efficiency),
+                format!("{:?}", b.backend).to_lowercase()
+            )
+        })
+        .collect();
+    writeln!(out, "efficiency = {}", eff.join(", "))?;
+    Ok(())
+}
