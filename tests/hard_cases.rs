@@ -5,48 +5,20 @@ mod common;
 
 use std::sync::Arc;
 
-use common::{cuboid, floor, material_scene, mtl};
+use common::{accel, cuboid, floor, glass, material_scene, mtl, settings};
 use glam::{Mat4, Vec3};
 use raytree::accel::embree::{Device, EmbreeScene};
 use raytree::accel::BuildOptions;
-use raytree::render::lights::LightSource;
 use raytree::render::whitted::RayKind;
 use raytree::render::{
     explain, render, Attenuation, CameraOverrides, CameraProjection, RenderCamera, RenderLight,
-    RenderSettings, TraceSettings,
+    TraceSettings,
 };
-use raytree::scene::{Material, Scene};
+use raytree::scene::Scene;
 
-fn accel(scene: &Scene) -> EmbreeScene {
-    EmbreeScene::build(
-        Arc::new(Device::new().unwrap()),
-        scene,
-        BuildOptions::default(),
-    )
-    .unwrap()
-}
-
-fn settings(width: u32, height: u32, trace: TraceSettings) -> RenderSettings {
-    RenderSettings {
-        width,
-        height,
-        threads: 2,
-        trace,
-        ..Default::default()
-    }
-}
-
-fn point_light(p: Vec3) -> RenderLight {
-    RenderLight {
-        name: "light".into(),
-        source: LightSource::CommandLine,
-        position: Some(p),
-        direction: Vec3::NEG_Z,
-        intensity: Vec3::ONE,
-        attenuation: Attenuation::NONE,
-        range: None,
-        cone: None,
-    }
+/// A white point light of intensity 1 without attenuation.
+fn white_light(p: Vec3) -> RenderLight {
+    common::point_light(p, Vec3::ONE, Attenuation::NONE)
 }
 
 /// Places every instance of `scene` scaled by `s` and translated by `o`.
@@ -98,7 +70,7 @@ fn a_lit_plane_has_no_acne_at_any_scale_or_distance() {
             &scene,
             &accel(&scene),
             &cam,
-            &[point_light(light)],
+            &[white_light(light)],
             &settings(w, h, trace),
         )
         .unwrap();
@@ -247,8 +219,8 @@ fn a_closed_box_leaks_no_light_at_any_scale() {
         )
         .unwrap();
         let lights = [
-            point_light(o + Vec3::new(0.5, 3.0, 0.4) * size),
-            point_light(o + Vec3::new(-1.5, 0.1, 0.0) * size),
+            white_light(o + Vec3::new(0.5, 3.0, 0.4) * size),
+            white_light(o + Vec3::new(-1.5, 0.1, 0.0) * size),
         ];
         let trace = TraceSettings {
             ambient: ia,
@@ -275,20 +247,6 @@ fn a_closed_box_leaks_no_light_at_any_scale() {
             lit, 0,
             "size {size} offset {offset}: lit pixels inside the box"
         );
-    }
-}
-
-fn glass(eta: f32, kr: f32, kt: f32) -> Material {
-    Material {
-        name: "glass".into(),
-        ambient: Vec3::ZERO,
-        diffuse: Vec3::ZERO,
-        specular: Vec3::splat(kr),
-        shininess: 100.0,
-        ior: eta,
-        transmission_filter: Vec3::splat(kt),
-        illum: Some(6),
-        ..Default::default()
     }
 }
 
@@ -508,7 +466,7 @@ fn a_thin_glass_sheet_seen_edge_on_stays_finite() {
         &scene,
         &a,
         &cam,
-        &[point_light(Vec3::new(0.0, 3.0, 0.5))],
+        &[white_light(Vec3::new(0.0, 3.0, 0.5))],
         &settings(16, 16, trace),
     )
     .unwrap();
@@ -639,7 +597,7 @@ f 1//4 2//1 3//2\nf 1//4 5//3 4//4\nf 6//4 7//4 8//4\nf 2//4 2//4 3//4\n";
         ambient: Vec3::ZERO,
         ..Default::default()
     };
-    let lights = [point_light(Vec3::new(0.0, 0.0, 2.0))];
+    let lights = [white_light(Vec3::new(0.0, 0.0, 2.0))];
     let a = accel(&scene);
     let (film, _) = render(&scene, &a, &cam, &lights, &settings(24, 24, trace)).unwrap();
     for (i, c) in film.color().iter().enumerate() {
@@ -664,7 +622,7 @@ fn coincident_faces_give_a_deterministic_image() {
         CameraProjection::Perspective { tan_half_fov: 0.5 },
     )
     .unwrap();
-    let lights = [point_light(Vec3::new(0.0, 3.0, 0.0))];
+    let lights = [white_light(Vec3::new(0.0, 3.0, 0.0))];
     let mut s = settings(32, 32, TraceSettings::default());
     let (first, _) = render(&scene, &a, &cam, &lights, &s).unwrap();
     s.threads = 1;

@@ -4,51 +4,15 @@
 
 mod common;
 
-use std::sync::Arc;
-
-use common::{cuboid, floor, material_scene, mtl, quad};
+use common::{accel, cuboid, floor, glass, material_scene, mtl, point_light, quad, settings};
 use glam::Vec3;
-use raytree::accel::embree::{Device, EmbreeScene};
-use raytree::accel::BuildOptions;
 use raytree::render::lights::LightSource;
 use raytree::render::whitted::RayKind;
 use raytree::render::{
-    explain, render, Attenuation, CameraProjection, RenderCamera, RenderLight, RenderSettings,
-    ShadowMode, TraceSettings,
+    explain, render, Attenuation, CameraProjection, RenderCamera, RenderLight, ShadowMode,
+    TraceSettings,
 };
 use raytree::scene::{Material, Scene};
-
-fn accel(scene: &Scene) -> EmbreeScene {
-    EmbreeScene::build(
-        Arc::new(Device::new().unwrap()),
-        scene,
-        BuildOptions::default(),
-    )
-    .unwrap()
-}
-
-fn settings(width: u32, height: u32, trace: TraceSettings) -> RenderSettings {
-    RenderSettings {
-        width,
-        height,
-        threads: 2,
-        trace,
-        ..Default::default()
-    }
-}
-
-fn point_light(p: Vec3, il: Vec3, attenuation: Attenuation) -> RenderLight {
-    RenderLight {
-        name: "test point".into(),
-        source: LightSource::CommandLine,
-        position: Some(p),
-        direction: Vec3::NEG_Z,
-        intensity: il,
-        attenuation,
-        range: None,
-        cone: None,
-    }
-}
 
 fn directional(dir: Vec3, il: Vec3) -> RenderLight {
     RenderLight {
@@ -310,20 +274,6 @@ fn a_mirror_returns_the_background_times_kr_and_an_emitter_times_kr_f_d() {
     assert!(saw_bg > 50 && saw_emitter > 50, "{saw_bg} {saw_emitter}");
     assert_eq!(stats.rays.refraction, 0);
     assert_eq!(stats.rays.shadow, 0);
-}
-
-fn glass(eta: f32, kr: f32, kt: f32) -> Material {
-    Material {
-        name: "glass".into(),
-        ambient: Vec3::ZERO,
-        diffuse: Vec3::ZERO,
-        specular: Vec3::splat(kr),
-        shininess: 100.0,
-        ior: eta,
-        transmission_filter: Vec3::splat(kt),
-        illum: Some(6),
-        ..Default::default()
-    }
 }
 
 #[test]

@@ -159,18 +159,7 @@ pub fn render<A: Accelerator>(
         indicatif::ProgressBar::hidden()
     };
     let start = Instant::now();
-    let tracer = Tracer {
-        integrator: Integrator {
-            prepared: &prepared,
-            accel,
-            lights,
-            settings: &settings.trace,
-            plan: &plan,
-        },
-        camera,
-        settings,
-        default_material_id: scene.materials.len() as u32 + 1,
-    };
+    let tracer = Tracer::new(&prepared, accel, camera, lights, settings, &plan);
     let results: Vec<(FilmTile, RayCounts)> = pool.install(|| {
         tiles
             .par_iter()
@@ -221,18 +210,7 @@ pub fn explain<A: Accelerator>(
     enable_flush_to_zero();
     let prepared = PreparedScene::new(scene);
     let plan = plan_prepared(&prepared, lights.len(), &settings.trace);
-    let tracer = Tracer {
-        integrator: Integrator {
-            prepared: &prepared,
-            accel,
-            lights,
-            settings: &settings.trace,
-            plan: &plan,
-        },
-        camera,
-        settings,
-        default_material_id: scene.materials.len() as u32 + 1,
-    };
+    let tracer = Tracer::new(&prepared, accel, camera, lights, settings, &plan);
     let ray = tracer.camera_ray(x, y, 0);
     let mut recorder = TreeRecorder::default();
     let mut counts = RayCounts::default();
@@ -286,7 +264,30 @@ fn sample_offset(k: u32, n: u32, x: u32, y: u32) -> (f32, f32) {
     }
 }
 
-impl<A: Accelerator> Tracer<'_, A> {
+impl<'a, A: Accelerator> Tracer<'a, A> {
+    /// The tracer `render` and `explain` share, so both evaluate the same trees.
+    fn new(
+        prepared: &'a PreparedScene<'a>,
+        accel: &'a A,
+        camera: &'a RenderCamera,
+        lights: &'a [RenderLight],
+        settings: &'a RenderSettings,
+        plan: &'a EffectsPlan,
+    ) -> Self {
+        Tracer {
+            integrator: Integrator {
+                prepared,
+                accel,
+                lights,
+                settings: &settings.trace,
+                plan,
+            },
+            camera,
+            settings,
+            default_material_id: prepared.scene.materials.len() as u32 + 1,
+        }
+    }
+
     fn camera_ray(&self, x: u32, y: u32, k: u32) -> Ray {
         let (ox, oy) = sample_offset(k, self.settings.spp, x, y);
         self.camera.ray(

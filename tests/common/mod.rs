@@ -155,3 +155,61 @@ pub fn mtl(illum: u8, ka: f32, kd: Vec3, ks: f32, ns: f32) -> raytree::scene::Ma
         ..Default::default()
     }
 }
+
+/// The scene built into Embree with default options.
+pub fn accel(scene: &Scene) -> raytree::accel::embree::EmbreeScene {
+    raytree::accel::embree::EmbreeScene::build(
+        std::sync::Arc::new(raytree::accel::embree::Device::new().expect("Embree device")),
+        scene,
+        raytree::accel::BuildOptions::default(),
+    )
+    .expect("BVH build")
+}
+
+/// Render settings of a `width`×`height` image on two threads with the tree settings `trace`.
+pub fn settings(
+    width: u32,
+    height: u32,
+    trace: raytree::render::TraceSettings,
+) -> raytree::render::RenderSettings {
+    raytree::render::RenderSettings {
+        width,
+        height,
+        threads: 2,
+        trace,
+        ..Default::default()
+    }
+}
+
+/// A point light at `p` with intensity `il` and attenuation `attenuation`.
+pub fn point_light(
+    p: Vec3,
+    il: Vec3,
+    attenuation: raytree::render::Attenuation,
+) -> raytree::render::RenderLight {
+    raytree::render::RenderLight {
+        name: "test point".into(),
+        source: raytree::render::lights::LightSource::CommandLine,
+        position: Some(p),
+        direction: Vec3::NEG_Z,
+        intensity: il,
+        attenuation,
+        range: None,
+        cone: None,
+    }
+}
+
+/// An MTL glass (illum 6: reflects Ks = `kr`, refracts Tf = `kt` with η = `eta`), no local terms.
+pub fn glass(eta: f32, kr: f32, kt: f32) -> raytree::scene::Material {
+    raytree::scene::Material {
+        name: "glass".into(),
+        ambient: Vec3::ZERO,
+        diffuse: Vec3::ZERO,
+        specular: Vec3::splat(kr),
+        shininess: 100.0,
+        ior: eta,
+        transmission_filter: Vec3::splat(kt),
+        illum: Some(6),
+        ..Default::default()
+    }
+}
