@@ -352,18 +352,24 @@ fn total_internal_reflection_switches_exactly_at_the_critical_angle() {
 
 #[test]
 fn every_shipped_scene_renders_without_nan_inf_or_negative_values() {
+    // The built-in scene and every scene file under scenes/.
     let mut scenes = vec![raytree::scene::builtin::default_scene().unwrap()];
-    for rel in [
-        "obj/stanford-bunny/stanford-bunny.obj",
-        "obj/cornell-box/CornellBox-Sphere.obj",
-        "obj/cornell-box/CornellBox-Glossy.obj",
-        "obj/utah-teapot/teapot.obj",
-        "glass-bunny/glass-bunny.glb",
-        "gltf/SimpleInstancing/glTF/SimpleInstancing.gltf",
-        "gltf/Cameras/glTF/Cameras.gltf",
-        "gltf/OrientationTest/glTF/OrientationTest.gltf",
-    ] {
-        scenes.push(Scene::load(&common::scene_path(rel)).unwrap());
+    let mut stack = vec![common::scene_path("")];
+    let mut files = Vec::new();
+    while let Some(dir) = stack.pop() {
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let p = entry.unwrap().path();
+            match p.extension().and_then(|e| e.to_str()) {
+                _ if p.is_dir() => stack.push(p),
+                Some("obj" | "gltf" | "glb") => files.push(p),
+                _ => {}
+            }
+        }
+    }
+    files.sort();
+    assert!(files.len() >= 20, "{files:?}");
+    for f in &files {
+        scenes.push(Scene::load(f).unwrap_or_else(|e| panic!("{e}")));
     }
     for scene in scenes {
         let bounds = scene.bounds();

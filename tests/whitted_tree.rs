@@ -337,39 +337,46 @@ fn single_ray_camera(eye: Vec3, dir: Vec3) -> RenderCamera {
 #[test]
 fn a_glass_slab_shifts_a_ray_by_the_lateral_offset_of_snells_law() {
     let h = 0.5;
-    let eta = 1.5;
-    let scene = material_scene(vec![(
-        cuboid(Vec3::new(-50.0, -50.0, -h), Vec3::new(50.0, 50.0, 0.0)),
-        glass(eta, 0.0, 1.0),
-    )]);
-    let a = accel(&scene);
-    for theta_deg in [10.0f32, 30.0, 60.0, 80.0] {
-        let theta = theta_deg.to_radians();
-        let u = Vec3::new(theta.sin(), 0.0, -theta.cos());
-        let cam = single_ray_camera(Vec3::new(0.0, 0.0, 2.0), u);
-        let trace = TraceSettings {
-            cutoff: 0.0,
-            edge_attenuation: Attenuation::NONE,
-            ..Default::default()
-        };
-        let (nodes, _, _) = explain(&scene, &a, &cam, &[], &settings(1, 1, trace), 0, 0).unwrap();
-        let kinds: Vec<RayKind> = nodes.iter().map(|n| n.kind).collect();
-        assert_eq!(
-            kinds,
-            [RayKind::Primary, RayKind::Refraction, RayKind::Refraction],
-            "θ = {theta_deg}°"
-        );
-        let p1 = nodes[0].hit.as_ref().unwrap().position;
-        let p2 = nodes[1].hit.as_ref().unwrap().position;
-        let theta_t = (theta.sin() / eta).asin();
-        let expected = h * (theta - theta_t).sin() / theta_t.cos();
-        let offset = (p2 - p1).cross(u).length();
-        assert!(
-            (offset - expected).abs() < 1e-4 * expected.max(1.0),
-            "θ = {theta_deg}°: offset {offset}, Snell {expected}"
-        );
-        // The ray leaves parallel to how it came in.
-        assert!((nodes[2].direction - u).length() < 1e-5, "θ = {theta_deg}°");
+    for eta in [1.0f32, 1.33, 1.5, 2.4, 4.0] {
+        let scene = material_scene(vec![(
+            cuboid(Vec3::new(-50.0, -50.0, -h), Vec3::new(50.0, 50.0, 0.0)),
+            glass(eta, 0.0, 1.0),
+        )]);
+        let a = accel(&scene);
+        for theta_deg in [10.0f32, 30.0, 60.0, 80.0] {
+            let theta = theta_deg.to_radians();
+            let u = Vec3::new(theta.sin(), 0.0, -theta.cos());
+            let cam = single_ray_camera(Vec3::new(0.0, 0.0, 2.0), u);
+            let trace = TraceSettings {
+                cutoff: 0.0,
+                edge_attenuation: Attenuation::NONE,
+                ..Default::default()
+            };
+            let (nodes, _, _) =
+                explain(&scene, &a, &cam, &[], &settings(1, 1, trace), 0, 0).unwrap();
+            let kinds: Vec<RayKind> = nodes.iter().map(|n| n.kind).collect();
+            assert_eq!(
+                kinds,
+                [RayKind::Primary, RayKind::Refraction, RayKind::Refraction],
+                "θ = {theta_deg}°"
+            );
+            let p1 = nodes[0].hit.as_ref().unwrap().position;
+            let p2 = nodes[1].hit.as_ref().unwrap().position;
+            let theta_t = (theta.sin() / eta).asin();
+            let expected = h * (theta - theta_t).sin() / theta_t.cos();
+            // η = 1: no bend, no offset (the absolute tolerance below covers it).
+            let offset = (p2 - p1).cross(u).length();
+            // Each spawned ray starts off its surface by the scale-aware offset (near a zero
+            // coordinate 2⁻¹⁶ of the point's largest coordinate), which shifts it sideways by at
+            // most that much per interface: part of what is measured, so part of the bound.
+            let spawn_shift = 2.0 * p2.abs().max(p1.abs()).max_element() / 65536.0;
+            assert!(
+                (offset - expected).abs() < 1e-4 * expected.max(1.0) + spawn_shift,
+                "η = {eta}, θ = {theta_deg}°: offset {offset}, Snell {expected}"
+            );
+            // The ray leaves parallel to how it came in.
+            assert!((nodes[2].direction - u).length() < 1e-5, "θ = {theta_deg}°");
+        }
     }
 }
 
