@@ -334,6 +334,17 @@ pub struct Integrator<'a, A> {
     pub plan: &'a EffectsPlan,
 }
 
+/// A child edge of a node: its ray's kind, coefficient (kr or kt), the parent's weight and id,
+/// and the media the child ray travels in.
+#[derive(Clone, Copy)]
+struct Child {
+    kind: RayKind,
+    k: Vec3,
+    weight: Vec3,
+    parent: usize,
+    media: Media,
+}
+
 /// What a child sends up its edge.
 struct Up {
     value: Vec3,
@@ -683,51 +694,29 @@ impl<A: Accelerator> Integrator<'_, A> {
                 if dir.dot(ng) <= 0.0 {
                     dir = reflect(u, ng);
                 }
-                let child = Ray {
-                    origin: self.spawn(s.position, ng, ray.origin),
-                    dir,
-                    tmin: 0.0,
-                    tmax: f32::INFINITY,
-                };
-                let hit = self.trace(&child, RayKind::Reflection, counts);
-                let up = self.node(
-                    &child,
-                    hit,
-                    depth + 1,
-                    RayKind::Reflection,
-                    kr,
+                let origin = self.spawn(s.position, ng, ray.origin);
+                let child = Child {
+                    kind: RayKind::Reflection,
+                    k: kr,
                     weight,
-                    Some(id),
+                    parent: id,
                     media,
-                    counts,
-                    obs,
-                    None,
-                );
+                };
+                let up = self.child(origin, dir, depth + 1, child, counts, obs);
                 total += up.value;
                 deepest = deepest.max(up.depth);
             }
             if let Some(dir) = refracted {
                 if self.pass_cutoff(weight.max_element() * kt.max_element()) {
-                    let child = Ray {
-                        origin: self.spawn(s.position, -ng, ray.origin),
-                        dir,
-                        tmin: 0.0,
-                        tmax: f32::INFINITY,
-                    };
-                    let hit = self.trace(&child, RayKind::Refraction, counts);
-                    let up = self.node(
-                        &child,
-                        hit,
-                        depth + 1,
-                        RayKind::Refraction,
-                        kt,
+                    let origin = self.spawn(s.position, -ng, ray.origin);
+                    let child = Child {
+                        kind: RayKind::Refraction,
+                        k: kt,
                         weight,
-                        Some(id),
-                        inner,
-                        counts,
-                        obs,
-                        None,
-                    );
+                        parent: id,
+                        media: inner,
+                    };
+                    let up = self.child(origin, dir, depth + 1, child, counts, obs);
                     total += up.value;
                     deepest = deepest.max(up.depth);
                 }
@@ -742,6 +731,39 @@ impl<A: Accelerator> Integrator<'_, A> {
             value: coefficient * f_edge * total,
             depth: deepest,
         }
+    }
+
+    /// Traces a child ray (reflection or refraction) from `origin` along `dir` and evaluates
+    /// its node: what it sends up the edge to its parent.
+    fn child<O: Observer>(
+        &self,
+        origin: Vec3,
+        dir: Vec3,
+        depth: u32,
+        c: Child,
+        counts: &mut RayCounts,
+        obs: &mut O,
+    ) -> Up {
+        let ray = Ray {
+            origin,
+            dir,
+            tmin: 0.0,
+            tmax: f32::INFINITY,
+        };
+        let hit = self.trace(&ray, c.kind, counts);
+        self.node(
+            &ray,
+            hit,
+            depth,
+            c.kind,
+            c.k,
+            c.weight,
+            Some(c.parent),
+            c.media,
+            counts,
+            obs,
+            None,
+        )
     }
 
     #[inline]
