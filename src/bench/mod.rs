@@ -85,18 +85,8 @@ const PACKETS_PER_CHUNK: usize = 128;
 /// Single rays per parallel work item.
 const RAYS_PER_CHUNK: usize = 1024;
 
-/// A 32-bit hash (PCG's output permutation).
-#[inline]
-fn hash(mut v: u32) -> u32 {
-    v = v.wrapping_mul(747_796_405).wrapping_add(2_891_336_453);
-    let w = ((v >> ((v >> 28) + 4)) ^ v).wrapping_mul(277_803_737);
-    (w >> 22) ^ w
-}
-
-#[inline]
-fn unit(v: u32) -> f32 {
-    (v >> 8) as f32 * (1.0 / 16_777_216.0)
-}
+// The renderer's deterministic hash, so the bench's ray sets are seeded the same way.
+use crate::render::{hash, unit};
 
 /// The renderer's spawn rule: offset `p` into the side `n` points to, scaled by the magnitudes
 /// of the coordinates that computed it (the hit point's and the incoming ray's origin).

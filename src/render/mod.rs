@@ -230,14 +230,15 @@ struct Tracer<'a, A> {
 
 /// A 32-bit hash (PCG's output permutation) for deterministic per-pixel jitter.
 #[inline]
-fn hash(mut v: u32) -> u32 {
+pub(crate) fn hash(mut v: u32) -> u32 {
     v = v.wrapping_mul(747_796_405).wrapping_add(2_891_336_453);
     let w = ((v >> ((v >> 28) + 4)) ^ v).wrapping_mul(277_803_737);
     (w >> 22) ^ w
 }
 
+/// The top 24 bits of `v` as a number in [0, 1).
 #[inline]
-fn unit(v: u32) -> f32 {
+pub(crate) fn unit(v: u32) -> f32 {
     (v >> 8) as f32 * (1.0 / 16_777_216.0)
 }
 
