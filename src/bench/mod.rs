@@ -20,7 +20,6 @@ use rayon::prelude::*;
 
 use crate::accel::embree::enable_flush_to_zero;
 use crate::accel::{Accelerator, Hit, LaneMask, Ray};
-use crate::render::optics::offset_ray_origin;
 use crate::render::surface::PreparedScene;
 use crate::render::{RenderCamera, RenderLight, TILE_SIZE};
 use crate::scene::Scene;
@@ -86,15 +85,8 @@ const PACKETS_PER_CHUNK: usize = 128;
 const RAYS_PER_CHUNK: usize = 1024;
 
 // The renderer's deterministic hash, so the bench's ray sets are seeded the same way.
+use crate::render::whitted::spawn;
 use crate::render::{hash, unit};
-
-/// The renderer's spawn rule: offset `p` into the side `n` points to, scaled by the magnitudes
-/// of the coordinates that computed it (the hit point's and the incoming ray's origin).
-#[inline]
-fn spawn(p: glam::Vec3, n: glam::Vec3, from: glam::Vec3) -> glam::Vec3 {
-    let scale = p.abs().max(from.abs()).max_element().max(f32::MIN_POSITIVE);
-    offset_ray_origin(p, n, scale)
-}
 
 impl RaySets {
     /// The ray sets of a `width`×`height` frame of `scene` seen by `camera` and lit by

@@ -249,7 +249,7 @@ impl Media {
 /// to. The rounding error of `p` grows with the magnitudes of the coordinates that computed it,
 /// the hit point's and the incoming ray's origin, so they set the offset's scale.
 #[inline]
-fn spawn(p: Vec3, n: Vec3, from: Vec3) -> Vec3 {
+pub(crate) fn spawn(p: Vec3, n: Vec3, from: Vec3) -> Vec3 {
     let scale = p.abs().max(from.abs()).max_element().max(f32::MIN_POSITIVE);
     offset_ray_origin(p, n, scale)
 }
