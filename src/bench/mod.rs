@@ -84,7 +84,7 @@ const PACKETS_PER_CHUNK: usize = 128;
 /// Single rays per parallel work item.
 const RAYS_PER_CHUNK: usize = 1024;
 
-// The renderer's deterministic hash, so the bench's ray sets are seeded the same way.
+// The renderer's hash and spawn rule, so the bench's ray sets are the renderer's.
 use crate::render::whitted::spawn;
 use crate::render::{hash, unit};
 
