@@ -592,14 +592,54 @@ fn threads_do_not_change_a_single_bit() {
         Vec3::ONE,
         Attenuation::NONE,
     )];
-    let mut s = settings(45, 30, TraceSettings::default());
-    s.spp = 4;
-    s.threads = 1;
-    let (one, _) = render(&scene, &a, &cam, &lights, &s).unwrap();
-    s.threads = 2;
-    let (two, _) = render(&scene, &a, &cam, &lights, &s).unwrap();
-    assert_eq!(one.color(), two.color());
-    assert_eq!(one.albedo(), two.albedo());
+    // 45×200 at one sample: the film is split into bands of 6 rows on one thread and of 2
+    // on two, so this also shows the bands do not change the packets.
+    for (spp, height) in [(4, 30), (1, 200)] {
+        let mut s = settings(45, height, TraceSettings::default());
+        s.spp = spp;
+        s.threads = 1;
+        let (one, one_stats) = render(&scene, &a, &cam, &lights, &s).unwrap();
+        s.threads = 2;
+        let (two, two_stats) = render(&scene, &a, &cam, &lights, &s).unwrap();
+        assert!(
+            one == two,
+            "spp {spp}: every buffer of the film is the same"
+        );
+        assert_eq!(one_stats.rays, two_stats.rays);
+    }
+}
+
+#[test]
+fn shadow_packets_trace_the_same_rays_as_single_shadow_rays() {
+    // Camera rays and the camera hits' shadow rays go in 8-wide packets by default; without
+    // packets every ray is a single query. The trees, and so the ray counts, must be the same,
+    // and the pixels equal up to the last bits Embree's packet and single-ray kernels may
+    // round differently.
+    let scene = raytree::scene::builtin::default_scene().unwrap();
+    let a = accel(&scene);
+    let cam =
+        RenderCamera::resolve(&scene.cameras, &scene.bounds(), 1.5, &Default::default()).unwrap();
+    let lights = [
+        point_light(Vec3::new(-5.0, 9.0, 7.0), Vec3::ONE, Attenuation::NONE),
+        point_light(
+            Vec3::new(4.0, 6.0, -3.0),
+            Vec3::splat(0.5),
+            Attenuation::NONE,
+        ),
+    ];
+    let mut s = settings(160, 90, TraceSettings::default());
+    let (packets, with) = render(&scene, &a, &cam, &lights, &s).unwrap();
+    s.packets = false;
+    let (singles, without) = render(&scene, &a, &cam, &lights, &s).unwrap();
+    assert_eq!(with.rays, without.rays);
+    assert!(with.rays.shadow > 10_000, "{:?}", with.rays);
+    let differ = packets
+        .color()
+        .iter()
+        .zip(singles.color())
+        .filter(|(p, q)| p.iter().zip(q.iter()).any(|(a, b)| (a - b).abs() > 1e-5))
+        .count();
+    assert_eq!(differ, 0, "pixels that differ by more than 1e-5");
 }
 
 #[test]

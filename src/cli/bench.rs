@@ -13,8 +13,8 @@
 //! the incoherent (cosine bounce) rate, shadow rays at the shadow rate. The headline uses the
 //! faster of single rays and packets for primary and shadow rays (the ceiling a renderer that
 //! uses packets where they are faster would meet); a second figure uses the queries the
-//! renderer actually calls (`intersect8` for camera rays when packets are on, `occluded` for
-//! shadow rays).
+//! renderer actually calls (`intersect8` for camera rays and `occluded8` for the camera hits'
+//! shadow rays when packets are on, `intersect` and `occluded` otherwise).
 
 use std::io::Write;
 use std::sync::Arc;
@@ -125,6 +125,11 @@ struct RenderRow {
     threads: usize,
     packets: bool,
     max_depth: u32,
+    /// The same render on one thread (median, interleaved with the others); only when
+    /// `threads` > 1.
+    one_thread_seconds: Option<f64>,
+    /// `one_thread_seconds ÷ seconds`.
+    thread_scaling: Option<f64>,
 }
 
 #[derive(Debug, Serialize)]
@@ -343,16 +348,30 @@ impl Ctx<'_> {
                 }
             })
             .collect();
+        // With several threads, one-thread renders alternate with them, so both see the
+        // same machine and their ratio is the thread scaling.
+        let one_thread = RenderSettings {
+            threads: 1,
+            ..*self.settings
+        };
+        let several = self.pool.current_num_threads() > 1;
         let mut seconds = Vec::new();
+        let mut seconds_one = Vec::new();
         let mut last = None;
         for _ in 0..self.repeat.max(1) {
             let (_film, stats) =
                 render(self.scene, accel, self.camera, self.lights, self.settings)?;
             seconds.push(stats.seconds);
             last = Some(stats);
+            if several {
+                let (_film, one) =
+                    render(self.scene, accel, self.camera, self.lights, &one_thread)?;
+                seconds_one.push(one.seconds);
+            }
         }
         let stats = last.expect("rendered at least once");
         let secs = bench::median(&seconds);
+        let one_thread_seconds = several.then(|| bench::median(&seconds_one));
         let total = stats.rays.total();
         let render_rate = total as f64 / secs.max(1e-12) / 1e6;
         let rate = |k: QueryKind| {
@@ -379,7 +398,13 @@ impl Ctx<'_> {
                 QueryKind::PrimarySingle
             }),
             rate(QueryKind::Incoherent),
-            rate(QueryKind::ShadowSingle),
+            // The roots' shadow rays go in packets (one per light), deeper nodes' one by one;
+            // at one sample and depth 0 nearly all are the roots'.
+            rate(if self.settings.packets {
+                QueryKind::ShadowPacket8
+            } else {
+                QueryKind::ShadowSingle
+            }),
         );
         Ok(BackendReport {
             backend,
@@ -394,6 +419,8 @@ impl Ctx<'_> {
                 threads: stats.threads,
                 packets: self.settings.packets,
                 max_depth: self.settings.trace.max_depth,
+                one_thread_seconds,
+                thread_scaling: one_thread_seconds.map(|one| one / secs.max(1e-12)),
             },
             raw_mix_mrays_per_s: raw_best,
             efficiency: raw_best.map(|r| render_rate / r),
@@ -569,6 +596,26 @@ fn write_text(out: &mut impl Write, r: &Report) -> std::io::Result<()> {
     };
     let opt_rate = |v: Option<f64>| v.map_or_else(|| "—".into(), |v| format!("{v:.2} Mrays/s"));
     let opt_pct = |v: Option<f64>| v.map_or_else(|| "—".into(), |v| format!("{:.1} %", v * 100.0));
+    if r.backends.iter().any(|b| b.render.thread_scaling.is_some()) {
+        rows.push((
+            "render on 1 thread, time".into(),
+            per_backend(&|b| {
+                b.render
+                    .one_thread_seconds
+                    .map_or_else(|| "—".into(), |v| format!("{v:.4} s"))
+            }),
+            String::new(),
+        ));
+        rows.push((
+            format!("thread scaling ({} ÷ 1)", r.threads),
+            per_backend(&|b| {
+                b.render
+                    .thread_scaling
+                    .map_or_else(|| "—".into(), |v| format!("{v:.2}×"))
+            }),
+            String::new(),
+        ));
+    }
     rows.push((
         "render, rays/s".into(),
         per_backend(&|b| format!("{:.2} Mrays/s", b.render.mrays_per_s)),

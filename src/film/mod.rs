@@ -21,7 +21,11 @@
 //!
 //! # Filling a film from many threads
 //!
-//! Split the film into [`Tile`]s with [`Film::tiles`], let each worker render a tile into its
+//! [`Film::rows_mut`] lends the film out as bands of rows, each borrowing disjoint slices of
+//! every buffer ([`FilmRows`]): each thread writes its band's pixels in place. This is what the
+//! renderer does — no copies, no merge, no locking.
+//!
+//! When work is not split by rows, split the film into [`Tile`]s with [`Film::tiles`], let each worker render a tile into its
 //! own [`FilmTile`] buffer (no sharing, so no locking per pixel), and merge the finished
 //! buffers with [`Film::write_tile`] on one thread — the merge is a few row copies per tile:
 //!
@@ -68,11 +72,13 @@ mod atomic;
 mod error;
 mod exr;
 mod preview;
+mod rows;
 
 pub use self::atomic::{check_writable, write_atomic};
 pub use self::error::FilmError;
 pub use self::exr::{write_exr, ExrCompression, ExrMetadata, ExrOptions, SOFTWARE};
 pub use self::preview::{linear_to_srgb, linear_to_srgb8, write_preview_png};
+pub use self::rows::FilmRows;
 
 /// Largest accepted width or height, in pixels.
 pub const MAX_DIMENSION: u32 = 65_536;
@@ -244,6 +250,43 @@ impl PixelAccumulator {
             object_id: self.nearest_object_id,
             material_id: self.nearest_material_id,
             tree_depth: self.max_tree_depth,
+        }
+    }
+}
+
+impl PixelSample {
+    /// The pixel of exactly one sample, a hit: what [`PixelAccumulator`] gives for it alone,
+    /// without the accumulator (the renderer's path at one sample per pixel).
+    #[inline]
+    pub fn of_hit(hit: &HitSample) -> PixelSample {
+        // As in the accumulator, only a depth below +∞ is a nearest hit (never a NaN).
+        if hit.depth.is_nan() || hit.depth == f32::INFINITY {
+            return PixelSample {
+                color: hit.color,
+                alpha: 1.0,
+                albedo: hit.albedo,
+                tree_depth: hit.tree_depth,
+                ..PixelSample::EMPTY
+            };
+        }
+        PixelSample {
+            color: hit.color,
+            alpha: 1.0,
+            depth: hit.depth,
+            normal: hit.normal,
+            albedo: hit.albedo,
+            object_id: hit.object_id,
+            material_id: hit.material_id,
+            tree_depth: hit.tree_depth,
+        }
+    }
+
+    /// The pixel of exactly one sample, a miss showing `color`.
+    #[inline]
+    pub fn of_miss(color: [f32; 3]) -> PixelSample {
+        PixelSample {
+            color,
+            ..PixelSample::EMPTY
         }
     }
 }
@@ -509,14 +552,7 @@ impl Film {
 
     /// Sets all buffers at index `i`.
     fn store(&mut self, i: usize, sample: &PixelSample) {
-        self.color[i] = sample.color;
-        self.alpha[i] = sample.alpha;
-        self.depth[i] = sample.depth;
-        self.normal[i] = sample.normal;
-        self.albedo[i] = sample.albedo;
-        self.object_id[i] = sample.object_id;
-        self.material_id[i] = sample.material_id;
-        self.tree_depth[i] = sample.tree_depth;
+        self.all_rows().store(i, sample);
     }
 
     /// Splits the film into tiles of `tile_size × tile_size` pixels (smaller at the right and
@@ -580,6 +616,37 @@ impl Film {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn single_sample_pixels_equal_the_accumulators() {
+        let hit = HitSample {
+            color: [0.1, 0.2, 0.3],
+            depth: 4.5,
+            normal: [0.0, 1.0, 0.0],
+            albedo: [0.5, 0.25, 0.125],
+            object_id: 3,
+            material_id: 7,
+            tree_depth: 2,
+        };
+        for h in [
+            hit,
+            HitSample {
+                depth: f32::NAN,
+                ..hit
+            },
+            HitSample {
+                depth: f32::INFINITY,
+                ..hit
+            },
+        ] {
+            let mut acc = PixelAccumulator::new();
+            acc.add_hit(&h);
+            assert_eq!(PixelSample::of_hit(&h), acc.finish(), "{h:?}");
+        }
+        let mut acc = PixelAccumulator::new();
+        acc.add_miss([0.5, 0.0, 2.0]);
+        assert_eq!(PixelSample::of_miss([0.5, 0.0, 2.0]), acc.finish());
+    }
 
     #[test]
     fn new_rejects_zero_and_absurd_sizes() {

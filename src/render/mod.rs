@@ -1,11 +1,14 @@
-//! The renderer: camera rays over tiles in parallel, the Whitted ray tree of each sample
-//! ([`whitted`]), and the pixels they give.
+//! The renderer: camera rays over bands of the film in parallel, the Whitted ray tree of each
+//! sample ([`whitted`]), and the pixels they give.
 //!
-//! Tiles are rendered on a rayon pool whose threads all set flush-to-zero (Embree asks for
-//! it); each thread fills its own tile buffer and ray counters, merged at the end, so no
-//! locking happens per ray. Camera rays go to Embree in 8-wide packets of 4×2 pixels; the
-//! trees below them use single rays. Sample positions are a deterministic function of the
-//! pixel and sample index, so a render is the same for any number of threads.
+//! The film is split into bands of rows ([`Film::rows_mut`]) rendered on a rayon pool whose
+//! threads all set flush-to-zero (Embree asks for it); each thread writes its band's pixels
+//! straight into the film and keeps its own ray counters, so nothing is locked, copied or
+//! allocated per ray. A band is swept in columns of [`TILE_SIZE`] pixels, each in 4×2-pixel
+//! packets: camera rays go to the accelerator as one 8-wide packet, the camera hits' shadow
+//! rays as one packet per light, and the trees below them use single rays. Sample positions
+//! are a deterministic function of the pixel and sample index and the packets do not depend
+//! on the bands, so a render is the same for any number of threads.
 
 pub mod camera;
 pub mod lights;
@@ -23,14 +26,14 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 use crate::accel::embree::enable_flush_to_zero;
-use crate::accel::{Accelerator, Hit, Ray};
-use crate::film::{Film, FilmError, FilmTile, HitSample, PixelAccumulator, Tile};
+use crate::accel::{Accelerator, Hit, LaneMask, Ray};
+use crate::film::{Film, FilmError, FilmRows, HitSample, PixelAccumulator, PixelSample};
 use crate::scene::Scene;
 pub use camera::{CameraError, CameraOverrides, CameraProjection, RenderCamera};
 pub use lights::{Attenuation, RenderLight};
 pub use plan::{EffectsPlan, ShadowMode};
 use surface::PreparedScene;
-use whitted::{Integrator, NoObserver, SampleResult};
+use whitted::{Integrator, NoObserver, Observer, SampleResult};
 pub use whitted::{NodeRecord, RayCounts, TraceSettings, TreeRecorder};
 
 /// Why a render could not run.
@@ -144,7 +147,6 @@ pub fn render<A: Accelerator>(
     let mut film = Film::new(settings.width, settings.height)?;
     let prepared = PreparedScene::new(scene);
     let plan = plan_prepared(&prepared, lights.len(), &settings.trace);
-    let tiles = film.tiles(TILE_SIZE);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(settings.threads)
         .start_handler(|_| enable_flush_to_zero())
@@ -153,36 +155,36 @@ pub fn render<A: Accelerator>(
             threads: settings.threads,
             message: e.to_string(),
         })?;
+    let threads = pool.current_num_threads();
+    let bands = film.rows_mut(band_rows(settings.height, threads));
     let bar = if settings.progress {
-        indicatif::ProgressBar::new(tiles.len() as u64)
+        indicatif::ProgressBar::new(bands.len() as u64)
     } else {
         indicatif::ProgressBar::hidden()
     };
     let start = Instant::now();
     let tracer = Tracer::new(&prepared, accel, camera, lights, settings, &plan);
-    let results: Vec<(FilmTile, RayCounts)> = pool.install(|| {
-        tiles
-            .par_iter()
-            .map(|tile| {
-                let r = tracer.tile(*tile);
+    let rays = pool.install(|| {
+        bands
+            .into_par_iter()
+            .map(|band| {
+                let counts = tracer.band(band);
                 bar.inc(1);
-                r
+                counts
             })
-            .collect()
+            .reduce(RayCounts::default, |mut a, b| {
+                a.add(&b);
+                a
+            })
     });
     bar.finish_and_clear();
     let seconds = start.elapsed().as_secs_f64();
-    let mut rays = RayCounts::default();
-    for (buffer, counts) in &results {
-        film.write_tile(buffer)?;
-        rays.add(counts);
-    }
     Ok((
         film,
         RenderStats {
             seconds,
             rays,
-            threads: pool.current_num_threads(),
+            threads,
             plan,
         },
     ))
@@ -211,13 +213,20 @@ pub fn explain<A: Accelerator>(
     let prepared = PreparedScene::new(scene);
     let plan = plan_prepared(&prepared, lights.len(), &settings.trace);
     let tracer = Tracer::new(&prepared, accel, camera, lights, settings, &plan);
-    let ray = tracer.camera_ray(x, y, 0);
     let mut recorder = TreeRecorder::default();
     let mut counts = RayCounts::default();
-    let hit = accel.intersect(&ray);
-    tracer
-        .integrator
-        .sample(&ray, hit, &mut counts, &mut recorder);
+    // The pixel's lane of the packet the render traces it in, alone.
+    let (bx, by) = (x & !3, y & !1);
+    let lane = (x - bx) + 4 * (y - by);
+    tracer.trace_packet(
+        bx,
+        by,
+        1 << lane,
+        0,
+        &mut counts,
+        &mut recorder,
+        |_, _, _| {},
+    );
     Ok((recorder.nodes, counts, plan))
 }
 
@@ -299,61 +308,120 @@ impl<'a, A: Accelerator> Tracer<'a, A> {
         )
     }
 
-    /// Every sample of the tile: camera rays in 4×2-pixel packets (one sample index per
-    /// packet), then each lane's tree.
-    fn tile(&self, tile: Tile) -> (FilmTile, RayCounts) {
+    /// Every pixel of a band of rows, written into the film: the band is swept in columns
+    /// of [`TILE_SIZE`] (so consecutive packets stay coherent) and each column in 4×2-pixel
+    /// packets. Never inlined, so profilers can attribute the render loop to it.
+    #[inline(never)]
+    fn band(&self, mut rows: FilmRows<'_>) -> RayCounts {
         let mut counts = RayCounts::default();
-        let w = tile.width as usize;
-        let mut acc = vec![PixelAccumulator::new(); tile.pixel_count()];
-        let mut rays = [self.camera_ray(tile.x0, tile.y0, 0); 8];
-        let mut hits: [Option<Hit>; 8] = [None; 8];
-        for by in (tile.y0..tile.y0 + tile.height).step_by(2) {
-            for bx in (tile.x0..tile.x0 + tile.width).step_by(4) {
-                for k in 0..self.settings.spp {
-                    let mut active = 0u8;
-                    for lane in 0..8u32 {
-                        let (x, y) = (bx + lane % 4, by + lane / 4);
-                        if tile.contains(x, y) {
-                            rays[lane as usize] = self.camera_ray(x, y, k);
-                            active |= 1 << lane;
-                        }
-                    }
-                    if self.settings.packets {
-                        self.integrator.accel.intersect8(&rays, active, &mut hits);
-                    } else {
-                        for lane in 0..8 {
-                            if active & (1 << lane) != 0 {
-                                hits[lane] = self.integrator.accel.intersect(&rays[lane]);
-                            }
-                        }
-                    }
-                    for lane in 0..8u32 {
-                        if active & (1 << lane) == 0 {
-                            continue;
-                        }
-                        let (x, y) = (bx + lane % 4, by + lane / 4);
-                        let l = lane as usize;
-                        let r =
-                            self.integrator
-                                .sample(&rays[l], hits[l], &mut counts, &mut NoObserver);
-                        let i = (y - tile.y0) as usize * w + (x - tile.x0) as usize;
-                        self.accumulate(&mut acc[i], &rays[l], &r);
-                    }
+        let (y0, y1, width) = (rows.y0(), rows.y0() + rows.height(), rows.width());
+        for x0 in (0..width).step_by(TILE_SIZE as usize) {
+            let x1 = (x0 + TILE_SIZE).min(width);
+            for by in (y0..y1).step_by(2) {
+                for bx in (x0..x1).step_by(4) {
+                    self.block(bx, by, x1, y1, &mut rows, &mut counts);
                 }
             }
         }
-        let mut buffer = FilmTile::new(tile);
-        for (x, y, px) in buffer.pixels_mut() {
-            let i = (y - tile.y0) as usize * w + (x - tile.x0) as usize;
-            *px = acc[i].finish();
-        }
-        (buffer, counts)
+        counts
     }
 
-    fn accumulate(&self, acc: &mut PixelAccumulator, ray: &Ray, r: &SampleResult) {
+    /// The 4×2 pixels from (`bx`, `by`) that lie left of `x1` and above `y1`: every sample
+    /// (camera rays as one packet per sample index, then each lane's tree), stored in `rows`.
+    fn block(
+        &self,
+        bx: u32,
+        by: u32,
+        x1: u32,
+        y1: u32,
+        rows: &mut FilmRows<'_>,
+        counts: &mut RayCounts,
+    ) {
+        let lane_pixel = |lane: u32| (bx + lane % 4, by + lane / 4);
+        let mut active: LaneMask = 0;
+        for lane in 0..8u32 {
+            let (x, y) = lane_pixel(lane);
+            if x < x1 && y < y1 {
+                active |= 1 << lane;
+            }
+        }
+        let spp = self.settings.spp;
+        let mut acc = [PixelAccumulator::new(); 8];
+        for k in 0..spp {
+            let each = |lane: usize, ray: &Ray, r: SampleResult| {
+                let sample = self.film_sample(ray, &r);
+                if spp > 1 {
+                    match sample {
+                        Ok(hit) => acc[lane].add_hit(&hit),
+                        Err(color) => acc[lane].add_miss(color),
+                    }
+                    return;
+                }
+                // One sample is the pixel: no accumulator. The film starts out as
+                // `PixelSample::EMPTY`, which a black miss already is.
+                let (x, y) = lane_pixel(lane as u32);
+                match sample {
+                    Ok(hit) => rows.set(x, y, &PixelSample::of_hit(&hit)),
+                    Err(color) if color != [0.0; 3] => rows.set(x, y, &PixelSample::of_miss(color)),
+                    Err(_) => {}
+                }
+            };
+            self.trace_packet(bx, by, active, k, counts, &mut NoObserver, each);
+        }
+        if spp == 1 {
+            return;
+        }
+        for lane in lanes(active) {
+            let (x, y) = lane_pixel(lane as u32);
+            rows.set(x, y, &acc[lane].finish());
+        }
+    }
+
+    /// Sample `k` of the lanes `active` of the 4×2 pixels from (`bx`, `by`): their camera
+    /// rays as one packet (or one by one without packets) and their trees, handed to `each`
+    /// as (lane, camera ray, result). `render` and `explain` both come here.
+    #[allow(clippy::too_many_arguments)]
+    fn trace_packet<O: Observer>(
+        &self,
+        bx: u32,
+        by: u32,
+        active: LaneMask,
+        k: u32,
+        counts: &mut RayCounts,
+        obs: &mut O,
+        mut each: impl FnMut(usize, &Ray, SampleResult),
+    ) {
+        // Inactive lanes hold an empty segment, which the queries ignore anyway.
+        let mut rays = [Ray {
+            origin: Vec3::ZERO,
+            dir: Vec3::Z,
+            tmin: 0.0,
+            tmax: 0.0,
+        }; 8];
+        for lane in lanes(active) {
+            rays[lane] = self.camera_ray(bx + lane as u32 % 4, by + lane as u32 / 4, k);
+        }
+        let mut hits: [Option<Hit>; 8] = [None; 8];
+        let packets = self.settings.packets;
+        if packets {
+            self.integrator.accel.intersect8(&rays, active, &mut hits);
+        } else {
+            for lane in lanes(active) {
+                hits[lane] = self.integrator.accel.intersect(&rays[lane]);
+            }
+        }
+        self.integrator
+            .sample_packet(&rays, &hits, active, packets, counts, obs, |lane, r| {
+                each(lane, &rays[lane], r)
+            });
+    }
+
+    /// What the film records of a sample: its camera ray's hit, or the colour of a miss.
+    #[inline]
+    fn film_sample(&self, ray: &Ray, r: &SampleResult) -> Result<HitSample, [f32; 3]> {
         let color = sanitize(r.intensity).to_array();
         match &r.primary {
-            Some(p) => acc.add_hit(&HitSample {
+            Some(p) => Ok(HitSample {
                 color,
                 depth: p.distance * ray.dir.dot(self.camera.forward),
                 normal: p.normal.to_array(),
@@ -364,9 +432,24 @@ impl<'a, A: Accelerator> Tracer<'a, A> {
                     .map_or(self.default_material_id, |m| m as u32 + 1),
                 tree_depth: r.tree_depth,
             }),
-            None => acc.add_miss(color),
+            None => Err(color),
         }
     }
+}
+
+/// The lanes set in `mask`, lowest first.
+#[inline]
+fn lanes(mask: LaneMask) -> impl Iterator<Item = usize> {
+    (0..8).filter(move |lane| mask & (1 << lane) != 0)
+}
+
+/// Rows per band of a `height`-pixel image on `threads` threads: about 32 bands per thread
+/// so work stealing evens out bands of unequal cost, at most [`TILE_SIZE`], and even so that
+/// every band starts on an even row and the 4×2 packets are the same for any thread count
+/// (which keeps renders identical across thread counts).
+fn band_rows(height: u32, threads: usize) -> u32 {
+    let per_band = height / (threads.max(1) as u32).saturating_mul(32).max(1);
+    (per_band.clamp(2, TILE_SIZE)) & !1
 }
 
 /// No NaN, infinite or negative value reaches the film: a NaN (which a correct tree never
@@ -408,6 +491,21 @@ mod tests {
             }
         }
         assert_eq!(sample_offset(0, 1, 5, 5), (0.5, 0.5));
+    }
+
+    #[test]
+    fn bands_are_even_and_at_most_a_tile_high() {
+        assert_eq!(band_rows(1080, 2), 16);
+        assert_eq!(band_rows(1080, 1), 32);
+        assert_eq!(band_rows(200, 2), 2);
+        assert_eq!(band_rows(1, 1), 2);
+        assert_eq!(band_rows(100_000, 0), 32);
+        for h in [1, 7, 64, 333, 4096] {
+            for t in [1, 2, 3, 64] {
+                let r = band_rows(h, t);
+                assert!(r % 2 == 0 && (2..=TILE_SIZE).contains(&r), "{h} {t}: {r}");
+            }
+        }
     }
 
     #[test]

@@ -16,11 +16,11 @@
 
 use glam::Vec3;
 
-use super::lights::{Attenuation, RenderLight};
+use super::lights::{Attenuation, LightSample, RenderLight};
 use super::optics::{offset_ray_origin, reflect, refract, schlick, schlick_r0};
 use super::plan::{EffectsPlan, ShadowMode};
 use super::surface::{PreparedScene, SurfaceHit};
-use crate::accel::{Accelerator, Hit, Ray};
+use crate::accel::{Accelerator, Hit, LaneMask, Ray};
 
 /// Settings of the ray tree.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -351,36 +351,218 @@ struct Up {
     depth: u32,
 }
 
+/// A surface hit and the frame its node shades in, computed once per node.
+#[derive(Clone, Copy)]
+struct Shading<'s> {
+    hit: Hit,
+    surface: SurfaceHit<'s>,
+    /// Whether the ray hit the surface's front side.
+    entering: bool,
+    /// The geometric normal on the side the ray came from.
+    ng: Vec3,
+    /// The shading normal, turned to `ng`'s side.
+    ns: Vec3,
+    /// Texture base colour (1 without one).
+    base: Vec3,
+    /// Whether the local term needs shadow rays: shadows are on and the surface is lit, not
+    /// a light source, and has a diffuse or highlight term (without them every light's term
+    /// is zero whatever a shadow ray would say).
+    shadow_rays: bool,
+    /// Where its shadow rays start.
+    shadow_origin: Vec3,
+    /// Shadow rays already traced for this node (the roots of a packet): bit i of `traced`
+    /// for light i, and of `occluded` when that ray was blocked.
+    traced: u32,
+    occluded: u32,
+}
+
+/// Lights whose root shadow rays can be traced as packets (one bit each in [`Shading`]).
+const PACKET_LIGHTS: usize = 32;
+
 impl<A: Accelerator> Integrator<'_, A> {
-    /// The tree of a camera ray whose first hit is already known (from a packet query).
-    pub fn sample<O: Observer>(
+    /// The trees of up to eight camera rays (the lanes in `active`) whose first hits are
+    /// already known (from a packet query), handed to `each` lane by lane. With
+    /// `shadow_packets`, the root nodes' shadow rays are traced as one 8-wide packet per light
+    /// (they start close together and go to the same light, so they are coherent); the
+    /// trees below the roots use single rays.
+    #[allow(clippy::too_many_arguments)]
+    pub fn sample_packet<O: Observer>(
         &self,
-        ray: &Ray,
-        first: Option<Hit>,
+        rays: &[Ray; 8],
+        hits: &[Option<Hit>; 8],
+        active: LaneMask,
+        shadow_packets: bool,
         counts: &mut RayCounts,
         obs: &mut O,
-    ) -> SampleResult {
-        counts.primary += 1;
-        let mut primary = None;
-        let hit = self.skip_cutouts(ray, first, RayKind::Primary, counts);
-        let up = self.node(
-            ray,
-            hit,
-            0,
-            RayKind::Primary,
-            Vec3::ONE,
-            Vec3::ONE,
-            None,
-            Media::default(),
-            counts,
-            obs,
-            Some(&mut primary),
-        );
-        SampleResult {
-            intensity: up.value,
-            primary,
-            tree_depth: up.depth,
+        mut each: impl FnMut(usize, SampleResult),
+    ) {
+        let lanes = || (0..8).filter(move |lane| active & (1 << lane) != 0);
+        let mut roots: [Option<Shading<'_>>; 8] = [None; 8];
+        for lane in lanes() {
+            counts.primary += 1;
+            // Written only for hits: most lanes of most packets miss.
+            if let Some((h, s)) =
+                self.skip_cutouts(&rays[lane], hits[lane], RayKind::Primary, counts)
+            {
+                roots[lane] = Some(self.shading(&rays[lane], h, s));
+            }
         }
+        if shadow_packets && !self.plan.transmittance_walk {
+            for (li, light) in self.lights.iter().enumerate().take(PACKET_LIGHTS) {
+                self.root_shadow_packet(li, light, rays, &mut roots, counts);
+            }
+        }
+        for lane in lanes() {
+            let mut primary = None;
+            let up = self.node(
+                &rays[lane],
+                roots[lane].as_ref(),
+                0,
+                RayKind::Primary,
+                Vec3::ONE,
+                Vec3::ONE,
+                None,
+                Media::default(),
+                counts,
+                obs,
+                Some(&mut primary),
+            );
+            each(
+                lane,
+                SampleResult {
+                    intensity: up.value,
+                    primary,
+                    tree_depth: up.depth,
+                },
+            );
+        }
+    }
+
+    /// Traces the shadow rays of light `li` from the root nodes `roots` as one packet and
+    /// marks the results in them.
+    fn root_shadow_packet(
+        &self,
+        li: usize,
+        light: &RenderLight,
+        rays: &[Ray; 8],
+        roots: &mut [Option<Shading<'_>>; 8],
+        counts: &mut RayCounts,
+    ) {
+        // Inactive lanes keep a valid ray (the camera's), which the query ignores.
+        let mut shadow_rays = *rays;
+        let mut mask: LaneMask = 0;
+        for (lane, root) in roots.iter().enumerate() {
+            let Some(sh) = root.as_ref().filter(|sh| sh.shadow_rays) else {
+                continue;
+            };
+            if let Some((_, _, Some(ray))) = self.light_ray(light, sh) {
+                shadow_rays[lane] = ray;
+                mask |= 1 << lane;
+            }
+        }
+        if mask == 0 {
+            return;
+        }
+        counts.shadow += u64::from(mask.count_ones());
+        let occluded = if mask.count_ones() == 1 {
+            // A packet of one is slower than the single-ray query.
+            let lane = mask.trailing_zeros() as usize;
+            if self.accel.occluded(&shadow_rays[lane]) {
+                mask
+            } else {
+                0
+            }
+        } else {
+            self.accel.occluded8(&shadow_rays, mask)
+        };
+        for (lane, root) in roots.iter_mut().enumerate() {
+            if mask & (1 << lane) == 0 {
+                continue;
+            }
+            if let Some(sh) = root {
+                sh.traced |= 1 << li;
+                if occluded & (1 << lane) != 0 {
+                    sh.occluded |= 1 << li;
+                }
+            }
+        }
+    }
+
+    /// The frame a node shades `s` in, the surface `ray` hit.
+    #[inline]
+    fn shading<'s>(&self, ray: &Ray, hit: Hit, s: SurfaceHit<'s>) -> Shading<'s> {
+        let p = s.phong;
+        let entering = ray.dir.dot(s.geometric_normal) < 0.0;
+        // The geometric normal on the side the ray came from; shading normals are turned to it.
+        let ng = if entering {
+            s.geometric_normal
+        } else {
+            -s.geometric_normal
+        };
+        let mut ns = if s.shading_normal.dot(ng) < 0.0 {
+            -s.shading_normal
+        } else {
+            s.shading_normal
+        };
+        if !ns.is_finite() || ns == Vec3::ZERO {
+            ns = ng;
+        }
+        let base = if self.plan.textures && p.textured {
+            super::texture_lookup::base_color(self.prepared.scene, &s)
+        } else {
+            Vec3::ONE
+        };
+        let kd = p.kd * base;
+        let shadow_rays = self.plan.shadows
+            && p.lit
+            && !p.emits()
+            && (kd.max_element() > 0.0 || (p.highlight && p.ks.max_element() > 0.0));
+        let shadow_origin = if shadow_rays {
+            self.spawn(s.position, ng, ray.origin)
+        } else {
+            s.position
+        };
+        Shading {
+            hit,
+            surface: s,
+            entering,
+            ng,
+            ns,
+            base,
+            shadow_rays,
+            shadow_origin,
+            traced: 0,
+            occluded: 0,
+        }
+    }
+
+    /// Light `light` at node `sh`: its sample, N·L, and the shadow ray to trace, which is
+    /// `None` when the light is behind the surface (geometrically, or for the shading normal)
+    /// and cannot reach this side. `None` altogether when the light cannot reach the point.
+    #[inline]
+    fn light_ray(
+        &self,
+        light: &RenderLight,
+        sh: &Shading<'_>,
+    ) -> Option<(LightSample, f32, Option<Ray>)> {
+        let ls = light.sample(sh.surface.position)?;
+        let n_dot_l = sh.ns.dot(ls.to_light);
+        if sh.ng.dot(ls.to_light) <= 0.0 || n_dot_l <= 0.0 {
+            return Some((ls, n_dot_l, None));
+        }
+        // Stop short of the light, so the light's own position is never an occluder.
+        let tmax = if ls.distance.is_finite() {
+            ls.distance * (1.0 - 1e-4)
+        } else {
+            f32::INFINITY
+        };
+        let ray = Ray {
+            origin: sh.shadow_origin,
+            dir: ls.to_light,
+            tmin: 0.0,
+            tmax,
+        };
+        Some((ls, n_dot_l, Some(ray)))
     }
 
     /// Closest hit of a secondary ray, counted, past any cut-out holes.
@@ -396,6 +578,7 @@ impl<A: Accelerator> Integrator<'_, A> {
     }
 
     /// Follows a ray through alpha-mask holes: a hit where alpha < cutoff is not a hit.
+    #[inline]
     fn skip_cutouts(
         &self,
         ray: &Ray,
@@ -403,11 +586,16 @@ impl<A: Accelerator> Integrator<'_, A> {
         kind: RayKind,
         counts: &mut RayCounts,
     ) -> Option<(Hit, SurfaceHit<'_>)> {
+        if !self.plan.alpha_mask {
+            // No cut-outs in the scene: the hit is the hit.
+            let h = hit?;
+            return Some((h, self.prepared.surface(&h)?));
+        }
         let mut current = *ray;
         for skipped in 0..MAX_CUTOUT_SKIPS {
             let h = hit?;
             let s = self.prepared.surface(&h)?;
-            if !(self.plan.alpha_mask && self.is_hole(&s)) {
+            if !self.is_hole(&s) {
                 if skipped == 0 {
                     return Some((h, s));
                 }
@@ -454,7 +642,7 @@ impl<A: Accelerator> Integrator<'_, A> {
     fn node<O: Observer>(
         &self,
         ray: &Ray,
-        hit: Option<(Hit, SurfaceHit<'_>)>,
+        hit: Option<&Shading<'_>>,
         depth: u32,
         kind: RayKind,
         coefficient: Vec3,
@@ -465,7 +653,7 @@ impl<A: Accelerator> Integrator<'_, A> {
         obs: &mut O,
         primary: Option<&mut Option<PrimaryHit>>,
     ) -> Up {
-        let Some((h, s)) = hit else {
+        let Some(sh) = hit else {
             // Left the scene: the background, f = 1.
             let value = coefficient * self.settings.background;
             if O::ENABLED {
@@ -484,6 +672,7 @@ impl<A: Accelerator> Integrator<'_, A> {
             }
             return Up { value, depth };
         };
+        let (h, s) = (&sh.hit, &sh.surface);
         let f_edge = if kind == RayKind::Primary {
             1.0
         } else {
@@ -491,26 +680,7 @@ impl<A: Accelerator> Integrator<'_, A> {
         };
         let weight = parent_weight * coefficient * f_edge;
         let p = s.phong;
-        let entering = ray.dir.dot(s.geometric_normal) < 0.0;
-        // The geometric normal on the side the ray came from; shading normals are turned to it.
-        let ng = if entering {
-            s.geometric_normal
-        } else {
-            -s.geometric_normal
-        };
-        let mut ns = if s.shading_normal.dot(ng) < 0.0 {
-            -s.shading_normal
-        } else {
-            s.shading_normal
-        };
-        if !ns.is_finite() || ns == Vec3::ZERO {
-            ns = ng;
-        }
-        let base = if self.plan.textures && p.textured {
-            super::texture_lookup::base_color(self.prepared.scene, &s)
-        } else {
-            Vec3::ONE
-        };
+        let (entering, ng, ns, base) = (sh.entering, sh.ng, sh.ns, sh.base);
         let kd = p.kd * base;
         if let Some(out) = primary {
             *out = Some(PrimaryHit {
@@ -524,11 +694,11 @@ impl<A: Accelerator> Integrator<'_, A> {
         let id = obs.next_id();
         if p.emits() {
             // A light source: a terminal node with the source's intensity.
-            let e = p.emission * super::texture_lookup::emission_scale(self.prepared.scene, &s);
+            let e = p.emission * super::texture_lookup::emission_scale(self.prepared.scene, s);
             if O::ENABLED {
                 let mut r = self.record(
                     ray,
-                    Some((&h, &s, ns, entering)),
+                    Some((h, s, ns, entering)),
                     depth,
                     kind,
                     parent,
@@ -549,7 +719,7 @@ impl<A: Accelerator> Integrator<'_, A> {
         if O::ENABLED {
             obs.push(self.record(
                 ray,
-                Some((&h, &s, ns, entering)),
+                Some((h, s, ns, entering)),
                 depth,
                 kind,
                 parent,
@@ -569,18 +739,13 @@ impl<A: Accelerator> Integrator<'_, A> {
         } else {
             let ambient = p.ka * base * self.settings.ambient;
             let mut local = ambient;
-            // A surface without diffuse or highlight terms needs no shadow rays: every
-            // light's term is zero whatever the shadow ray would say.
-            let shaded = kd.max_element() > 0.0 || (p.highlight && p.ks.max_element() > 0.0);
-            if self.plan.shadows && shaded {
-                let origin = self.spawn(s.position, ng, ray.origin);
+            if sh.shadow_rays {
                 for (li, light) in self.lights.iter().enumerate() {
-                    let Some(ls) = light.sample(s.position) else {
+                    let Some((ls, n_dot_l, shadow_ray)) = self.light_ray(light, sh) else {
                         continue;
                     };
-                    let n_dot_l = ns.dot(ls.to_light);
-                    // A light behind the surface (geometrically) cannot reach this side.
-                    if ng.dot(ls.to_light) <= 0.0 || n_dot_l <= 0.0 {
+                    let Some(shadow_ray) = shadow_ray else {
+                        // The light is behind the surface: it cannot reach this side.
                         if O::ENABLED {
                             terms.push(LightTerm {
                                 light: li,
@@ -595,8 +760,17 @@ impl<A: Accelerator> Integrator<'_, A> {
                             });
                         }
                         continue;
-                    }
-                    let visibility = self.shadow(origin, ls.to_light, ls.distance, counts);
+                    };
+                    let visibility = if li < PACKET_LIGHTS && sh.traced & (1 << li) != 0 {
+                        // Traced with the packet's other roots.
+                        if sh.occluded & (1 << li) != 0 {
+                            Vec3::ZERO
+                        } else {
+                            Vec3::ONE
+                        }
+                    } else {
+                        self.shadow(shadow_ray, counts)
+                    };
                     let diffuse = kd * n_dot_l;
                     let specular = if p.highlight && p.ks.max_element() > 0.0 {
                         // R: the light's direction mirrored about N.
@@ -750,10 +924,12 @@ impl<A: Accelerator> Integrator<'_, A> {
             tmin: 0.0,
             tmax: f32::INFINITY,
         };
-        let hit = self.trace(&ray, c.kind, counts);
+        let hit = self
+            .trace(&ray, c.kind, counts)
+            .map(|(h, s)| self.shading(&ray, h, s));
         self.node(
             &ray,
-            hit,
+            hit.as_ref(),
             depth,
             c.kind,
             c.k,
@@ -773,25 +949,7 @@ impl<A: Accelerator> Integrator<'_, A> {
 
     /// The light that reaches along a shadow ray: 1 (clear) or 0 (blocked); with the
     /// transmittance walk, the product of the kt of the transmitting surfaces crossed.
-    fn shadow(
-        &self,
-        origin: glam::Vec3,
-        to_light: Vec3,
-        distance: f32,
-        counts: &mut RayCounts,
-    ) -> Vec3 {
-        // Stop short of the light, so the light's own position is never an occluder.
-        let tmax = if distance.is_finite() {
-            distance * (1.0 - 1e-4)
-        } else {
-            f32::INFINITY
-        };
-        let ray = Ray {
-            origin,
-            dir: to_light,
-            tmin: 0.0,
-            tmax,
-        };
+    fn shadow(&self, ray: Ray, counts: &mut RayCounts) -> Vec3 {
         if !self.plan.transmittance_walk {
             counts.shadow += 1;
             return if self.accel.occluded(&ray) {
@@ -822,14 +980,14 @@ impl<A: Accelerator> Integrator<'_, A> {
                 }
             }
             let travelled = (s.position - current.origin).length();
-            let n = if to_light.dot(s.geometric_normal) < 0.0 {
+            let n = if ray.dir.dot(s.geometric_normal) < 0.0 {
                 -s.geometric_normal
             } else {
                 s.geometric_normal
             };
             current = Ray {
                 origin: self.spawn(s.position, n, current.origin),
-                dir: to_light,
+                dir: ray.dir,
                 tmin: 0.0,
                 tmax: (current.tmax - travelled).max(0.0),
             };

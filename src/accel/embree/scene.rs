@@ -325,6 +325,7 @@ fn rtc_ray(ray: &Ray) -> sys::RTCRay {
     }
 }
 
+#[inline]
 fn packet(rays: &[Ray; 8], active: LaneMask) -> (api::ValidMask8, sys::RTCRay8) {
     let mut valid = api::ValidMask8([0; 8]);
     let mut p = sys::RTCRay8::default();
