@@ -49,7 +49,13 @@ fn bench_json_has_both_backends_rates_efficiency_and_memory() {
         assert!(b["render"]["rays"]["primary"].as_u64().unwrap() == 64 * 36);
         let e = b["efficiency"].as_f64().unwrap();
         assert!(e > 0.0 && e.is_finite(), "{e}");
-        assert!(b["efficiency_as_traced"].as_f64().unwrap() > 0.0);
+        assert!(b["efficiency_vs_ray_sets"].as_f64().unwrap() > 0.0);
+        // The replay holds exactly the render's rays.
+        assert_eq!(b["replay"]["matches_render"], true, "{}", b["replay"]);
+        assert_eq!(
+            b["replay"]["rays"].as_u64(),
+            b["render"]["total_rays"].as_u64()
+        );
     }
     // Both backends traced the same ray sets and agree on almost every hit.
     let hits = |b: &serde_json::Value, k: usize| b["queries"][k]["hits"].as_u64().unwrap() as i64;

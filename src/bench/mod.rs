@@ -16,6 +16,8 @@
 //! to [`RaySets::generate`] (`raytree bench` always uses Embree), so every backend is then
 //! measured on the same rays.
 
+pub mod replay;
+
 use rayon::prelude::*;
 
 use crate::accel::embree::enable_flush_to_zero;

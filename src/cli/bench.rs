@@ -7,14 +7,15 @@
 //! qualities, the queries on the ray sets (one untimed warm-up pass each), and full renders.
 //! Every figure is the median of `--repeat` runs.
 //!
-//! Efficiency: the render's rays per second divided by the rate raw queries reach on the same
-//! ray mix, `total / Σ(rays of kind / raw rate of kind)` with the render's own counts
-//! (`RenderStats::rays`): primary rays at the primary rate, reflection and refraction rays at
-//! the incoherent (cosine bounce) rate, shadow rays at the shadow rate. The headline uses the
-//! faster of single rays and packets for primary and shadow rays (the ceiling a renderer that
-//! uses packets where they are faster would meet); a second figure uses the queries the
-//! renderer actually calls (`intersect8` for camera rays and `occluded8` for the camera hits'
-//! shadow rays when packets are on, `intersect` and `occluded` otherwise).
+//! Efficiency: one render (one thread, untimed) goes through a [`Recorder`], which keeps every
+//! query it makes — the camera packets, the shadow packets and single rays, every reflection,
+//! refraction and cut-out continuation — and those queries are then replayed bare on the same
+//! pool. Efficiency = replay time ÷ render time: the share of the render that is the
+//! accelerator answering the render's own rays, the rest being the renderer's work. Replay
+//! and renders alternate round by round, so slow phases of a noisy machine hit both.
+//! A second figure estimates the same from the ray sets' rates (`total / Σ(rays of kind /
+//! rate of kind)`, the faster of single rays and packets for primary and shadow rays, the
+//! incoherent rate for reflection and refraction rays).
 
 use std::io::Write;
 use std::sync::Arc;
@@ -27,6 +28,7 @@ use super::{load_and_build, Built, CliError};
 use crate::accel::embree::{Device, EmbreeScene};
 use crate::accel::obvhs::{ObvhsPreset, ObvhsScene, OBVHS_VERSION};
 use crate::accel::{Accelerator, Backend, BuildOptions, BuildQuality};
+use crate::bench::replay::Recorder;
 use crate::bench::{self, QueryKind, RaySets};
 use crate::film::MAX_PIXELS;
 use crate::render::{render, RayCounts, RenderCamera, RenderLight, RenderSettings};
@@ -84,14 +86,16 @@ struct BackendReport {
     builds: Vec<BuildRow>,
     queries: Vec<QueryRow>,
     render: RenderRow,
-    /// Raw query rate on the render's ray mix, faster of single and packets per kind.
+    /// The render's own queries replayed bare.
+    replay: ReplayRow,
+    /// The renderer's efficiency: replay time ÷ render time, the share of the render that
+    /// is ray queries.
+    efficiency: Option<f64>,
+    /// Estimate from the ray sets: their query rates (faster of single and packets per
+    /// kind) on the render's ray mix.
     raw_mix_mrays_per_s: Option<f64>,
     /// Render rate ÷ `raw_mix_mrays_per_s`.
-    efficiency: Option<f64>,
-    /// Raw query rate on the render's ray mix with the queries the renderer calls.
-    raw_mix_as_traced_mrays_per_s: Option<f64>,
-    /// Render rate ÷ `raw_mix_as_traced_mrays_per_s`.
-    efficiency_as_traced: Option<f64>,
+    efficiency_vs_ray_sets: Option<f64>,
     /// VmHWM over this backend's phase (after resetting it), when the reset works.
     phase_peak_memory_bytes: Option<u64>,
 }
@@ -130,6 +134,22 @@ struct RenderRow {
     one_thread_seconds: Option<f64>,
     /// `one_thread_seconds ÷ seconds`.
     thread_scaling: Option<f64>,
+}
+
+/// The render's queries (recorded from one render on one thread) replayed bare on the pool.
+#[derive(Debug, Serialize)]
+struct ReplayRow {
+    /// Accelerator calls (a packet is one call).
+    calls: usize,
+    /// Rays in them.
+    rays: u64,
+    /// Whether they are exactly the rays the render counted.
+    matches_render: bool,
+    /// Memory the recording takes.
+    bytes: usize,
+    /// Median time of the replay.
+    seconds: f64,
+    mrays_per_s: f64,
 }
 
 #[derive(Debug, Serialize)]
@@ -348,17 +368,28 @@ impl Ctx<'_> {
                 }
             })
             .collect();
-        // With several threads, one-thread renders alternate with them, so both see the
-        // same machine and their ratio is the thread scaling.
+        // One untimed render on one thread through a recorder: its queries, in the order a
+        // thread makes them, are the replay that measures the efficiency.
         let one_thread = RenderSettings {
             threads: 1,
             ..*self.settings
         };
+        let recorder = Recorder::new(accel);
+        let (_film, recorded) =
+            render(self.scene, &recorder, self.camera, self.lights, &one_thread)?;
+        let replay = recorder.finish();
+        self.pool.install(|| replay.run(accel));
+        // Each round: the replay, the render, and (with several threads) the render on one
+        // thread, so all three see the same machine and their ratios are fair.
         let several = self.pool.current_num_threads() > 1;
         let mut seconds = Vec::new();
         let mut seconds_one = Vec::new();
+        let mut seconds_replay = Vec::new();
         let mut last = None;
         for _ in 0..self.repeat.max(1) {
+            let start = std::time::Instant::now();
+            self.pool.install(|| replay.run(accel));
+            seconds_replay.push(start.elapsed().as_secs_f64());
             let (_film, stats) =
                 render(self.scene, accel, self.camera, self.lights, self.settings)?;
             seconds.push(stats.seconds);
@@ -372,6 +403,7 @@ impl Ctx<'_> {
         let stats = last.expect("rendered at least once");
         let secs = bench::median(&seconds);
         let one_thread_seconds = several.then(|| bench::median(&seconds_one));
+        let replay_seconds = bench::median(&seconds_replay);
         let total = stats.rays.total();
         let render_rate = total as f64 / secs.max(1e-12) / 1e6;
         let rate = |k: QueryKind| {
@@ -390,22 +422,6 @@ impl Ctx<'_> {
             rate(QueryKind::Incoherent),
             best(QueryKind::ShadowSingle, QueryKind::ShadowPacket8),
         );
-        let raw_traced = mix_rate(
-            &stats.rays,
-            rate(if self.settings.packets {
-                QueryKind::PrimaryPacket8
-            } else {
-                QueryKind::PrimarySingle
-            }),
-            rate(QueryKind::Incoherent),
-            // The roots' shadow rays go in packets (one per light), deeper nodes' one by one;
-            // at one sample and depth 0 nearly all are the roots'.
-            rate(if self.settings.packets {
-                QueryKind::ShadowPacket8
-            } else {
-                QueryKind::ShadowSingle
-            }),
-        );
         Ok(BackendReport {
             backend,
             version,
@@ -422,10 +438,17 @@ impl Ctx<'_> {
                 one_thread_seconds,
                 thread_scaling: one_thread_seconds.map(|one| one / secs.max(1e-12)),
             },
+            replay: ReplayRow {
+                calls: replay.calls(),
+                rays: replay.rays(),
+                matches_render: bench::replay::matches(&replay, &recorded.rays),
+                bytes: replay.bytes(),
+                seconds: replay_seconds,
+                mrays_per_s: replay.rays() as f64 / replay_seconds.max(1e-12) / 1e6,
+            },
+            efficiency: (replay_seconds > 0.0).then(|| replay_seconds / secs.max(1e-12)),
             raw_mix_mrays_per_s: raw_best,
-            efficiency: raw_best.map(|r| render_rate / r),
-            raw_mix_as_traced_mrays_per_s: raw_traced,
-            efficiency_as_traced: raw_traced.map(|r| render_rate / r),
+            efficiency_vs_ray_sets: raw_best.map(|r| render_rate / r),
             phase_peak_memory_bytes: None,
         })
     }
@@ -622,23 +645,28 @@ fn write_text(out: &mut impl Write, r: &Report) -> std::io::Result<()> {
         String::new(),
     ));
     rows.push((
-        "raw queries on the render's mix".into(),
-        per_backend(&|b| opt_rate(b.raw_mix_mrays_per_s)),
+        "render's queries replayed bare, time".into(),
+        per_backend(&|b| format!("{:.4} s", b.replay.seconds)),
         String::new(),
     ));
     rows.push((
-        "efficiency".into(),
+        "render's queries replayed, rays/s".into(),
+        per_backend(&|b| format!("{:.2} Mrays/s", b.replay.mrays_per_s)),
+        String::new(),
+    ));
+    rows.push((
+        "efficiency (replay ÷ render)".into(),
         per_backend(&|b| opt_pct(b.efficiency)),
         String::new(),
     ));
     rows.push((
-        "raw mix, queries as traced".into(),
-        per_backend(&|b| opt_rate(b.raw_mix_as_traced_mrays_per_s)),
+        "ray-set rates on the render's mix".into(),
+        per_backend(&|b| opt_rate(b.raw_mix_mrays_per_s)),
         String::new(),
     ));
     rows.push((
-        "efficiency, queries as traced".into(),
-        per_backend(&|b| opt_pct(b.efficiency_as_traced)),
+        "efficiency vs ray-set rates".into(),
+        per_backend(&|b| opt_pct(b.efficiency_vs_ray_sets)),
         String::new(),
     ));
     rows.push((

@@ -46,6 +46,46 @@ pub struct RenderCamera {
     pub projection: CameraProjection,
 }
 
+/// A camera's rays for one image size: [`RenderCamera::raster`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Raster {
+    /// The image plane's top-left corner: at unit distance in front of the eye (perspective),
+    /// or relative to the view centre (orthographic).
+    corner: Vec3,
+    /// One pixel to the right.
+    dx: Vec3,
+    /// One pixel down.
+    dy: Vec3,
+    eye: Vec3,
+    forward: Vec3,
+    perspective: bool,
+}
+
+impl Raster {
+    /// The ray through film position (`px`, `py`), pixels from the top left (pixel centres at
+    /// +0.5): from the eye through the image plane (unit direction) for a perspective camera,
+    /// along the view direction from the image plane for an orthographic one.
+    #[inline]
+    pub fn ray(&self, px: f32, py: f32) -> Ray {
+        let p = self.corner + self.dx * px + self.dy * py;
+        if self.perspective {
+            Ray {
+                origin: self.eye,
+                dir: p.normalize(),
+                tmin: 0.0,
+                tmax: f32::INFINITY,
+            }
+        } else {
+            Ray {
+                origin: self.eye + p,
+                dir: self.forward,
+                tmin: 0.0,
+                tmax: f32::INFINITY,
+            }
+        }
+    }
+}
+
 /// What the command line can say about the camera. Every field overrides the base camera.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct CameraOverrides {
@@ -149,33 +189,33 @@ impl RenderCamera {
         }
     }
 
-    /// The primary ray through continuous pixel position (`px`, `py`) of a `width`×`height`
-    /// image. Directions are unit length, so `t` is the distance from the eye.
-    #[inline]
+    /// The ray through film position (`px`, `py`) (pixels from the top left; pixel centres
+    /// at +0.5) of a `width × height` image; see [`Raster::ray`].
     pub fn ray(&self, px: f32, py: f32, width: u32, height: u32) -> Ray {
+        self.raster(width, height).ray(px, py)
+    }
+
+    /// The camera's rays for a `width × height` image, with the per-image terms worked out
+    /// once (the renderer makes millions of rays from one).
+    pub fn raster(&self, width: u32, height: u32) -> Raster {
         let aspect = width as f32 / height as f32;
-        let sx = 2.0 * px / width as f32 - 1.0;
-        let sy = 1.0 - 2.0 * py / height as f32;
-        match self.projection {
+        // Film x ↦ sx = 2x/width − 1 and y ↦ sy = 1 − 2y/height, so a point of the image plane
+        // at unit distance is corner + x·dx + y·dy.
+        let (half_width, half_height, plane) = match self.projection {
             CameraProjection::Perspective { tan_half_fov } => {
-                let d = self.forward
-                    + self.right * (sx * tan_half_fov * aspect)
-                    + self.up * (sy * tan_half_fov);
-                Ray {
-                    origin: self.eye,
-                    dir: d.normalize(),
-                    tmin: 0.0,
-                    tmax: f32::INFINITY,
-                }
+                (tan_half_fov * aspect, tan_half_fov, self.forward)
             }
-            CameraProjection::Orthographic { half_height } => Ray {
-                origin: self.eye
-                    + self.right * (sx * half_height * aspect)
-                    + self.up * (sy * half_height),
-                dir: self.forward,
-                tmin: 0.0,
-                tmax: f32::INFINITY,
-            },
+            CameraProjection::Orthographic { half_height } => {
+                (half_height * aspect, half_height, Vec3::ZERO)
+            }
+        };
+        Raster {
+            corner: plane - self.right * half_width + self.up * half_height,
+            dx: self.right * (2.0 * half_width / width as f32),
+            dy: -self.up * (2.0 * half_height / height as f32),
+            eye: self.eye,
+            forward: self.forward,
+            perspective: matches!(self.projection, CameraProjection::Perspective { .. }),
         }
     }
 

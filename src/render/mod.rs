@@ -29,7 +29,7 @@ use crate::accel::embree::enable_flush_to_zero;
 use crate::accel::{Accelerator, Hit, LaneMask, Ray};
 use crate::film::{Film, FilmError, FilmRows, HitSample, PixelAccumulator, PixelSample};
 use crate::scene::Scene;
-pub use camera::{CameraError, CameraOverrides, CameraProjection, RenderCamera};
+pub use camera::{CameraError, CameraOverrides, CameraProjection, Raster, RenderCamera};
 pub use lights::{Attenuation, RenderLight};
 pub use plan::{EffectsPlan, ShadowMode};
 use surface::PreparedScene;
@@ -233,6 +233,7 @@ pub fn explain<A: Accelerator>(
 struct Tracer<'a, A> {
     integrator: Integrator<'a, A>,
     camera: &'a RenderCamera,
+    raster: Raster,
     settings: &'a RenderSettings,
     default_material_id: u32,
 }
@@ -293,6 +294,7 @@ impl<'a, A: Accelerator> Tracer<'a, A> {
                 plan,
             },
             camera,
+            raster: camera.raster(settings.width, settings.height),
             settings,
             default_material_id: prepared.scene.materials.len() as u32 + 1,
         }
@@ -300,12 +302,7 @@ impl<'a, A: Accelerator> Tracer<'a, A> {
 
     fn camera_ray(&self, x: u32, y: u32, k: u32) -> Ray {
         let (ox, oy) = sample_offset(k, self.settings.spp, x, y);
-        self.camera.ray(
-            x as f32 + ox,
-            y as f32 + oy,
-            self.settings.width,
-            self.settings.height,
-        )
+        self.raster.ray(x as f32 + ox, y as f32 + oy)
     }
 
     /// Every pixel of a band of rows, written into the film: the band is swept in columns
@@ -346,12 +343,12 @@ impl<'a, A: Accelerator> Tracer<'a, A> {
             }
         }
         let spp = self.settings.spp;
-        let mut acc = [PixelAccumulator::new(); 8];
+        // Accumulators only for several samples per pixel.
+        let mut acc = (spp > 1).then(|| [PixelAccumulator::new(); 8]);
         for k in 0..spp {
             let each = |lane: usize, ray: &Ray, r: SampleResult| {
-                let sample = self.film_sample(ray, &r);
-                if spp > 1 {
-                    match sample {
+                if let Some(acc) = acc.as_mut() {
+                    match self.film_sample(ray, &r) {
                         Ok(hit) => acc[lane].add_hit(&hit),
                         Err(color) => acc[lane].add_miss(color),
                     }
@@ -359,6 +356,10 @@ impl<'a, A: Accelerator> Tracer<'a, A> {
                 }
                 // One sample is the pixel: no accumulator. The film starts out as
                 // `PixelSample::EMPTY`, which a black miss already is.
+                if r.primary.is_none() && r.intensity == Vec3::ZERO {
+                    return;
+                }
+                let sample = self.film_sample(ray, &r);
                 let (x, y) = lane_pixel(lane as u32);
                 match sample {
                     Ok(hit) => rows.set(x, y, &PixelSample::of_hit(&hit)),
@@ -368,12 +369,11 @@ impl<'a, A: Accelerator> Tracer<'a, A> {
             };
             self.trace_packet(bx, by, active, k, counts, &mut NoObserver, each);
         }
-        if spp == 1 {
-            return;
-        }
-        for lane in lanes(active) {
-            let (x, y) = lane_pixel(lane as u32);
-            rows.set(x, y, &acc[lane].finish());
+        if let Some(acc) = acc {
+            for lane in lanes(active) {
+                let (x, y) = lane_pixel(lane as u32);
+                rows.set(x, y, &acc[lane].finish());
+            }
         }
     }
 

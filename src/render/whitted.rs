@@ -398,21 +398,36 @@ impl<A: Accelerator> Integrator<'_, A> {
     ) {
         let lanes = || (0..8).filter(move |lane| active & (1 << lane) != 0);
         let mut roots: [Option<Shading<'_>>; 8] = [None; 8];
+        counts.primary += u64::from(active.count_ones());
         for lane in lanes() {
-            counts.primary += 1;
             // Written only for hits: most lanes of most packets miss.
-            if let Some((h, s)) =
-                self.skip_cutouts(&rays[lane], hits[lane], RayKind::Primary, counts)
-            {
-                roots[lane] = Some(self.shading(&rays[lane], h, s));
+            if hits[lane].is_some() {
+                if let Some((h, s)) =
+                    self.skip_cutouts(&rays[lane], hits[lane], RayKind::Primary, counts)
+                {
+                    roots[lane] = Some(self.shading(&rays[lane], h, s));
+                }
             }
         }
-        if shadow_packets && !self.plan.transmittance_walk {
+        let shaded = roots
+            .iter()
+            .any(|r| r.as_ref().is_some_and(|sh| sh.shadow_rays));
+        if shaded && shadow_packets && !self.plan.transmittance_walk {
             for (li, light) in self.lights.iter().enumerate().take(PACKET_LIGHTS) {
                 self.root_shadow_packet(li, light, rays, &mut roots, counts);
             }
         }
         for lane in lanes() {
+            if roots[lane].is_none() && !O::ENABLED {
+                // A miss: the background ends the tree at its root.
+                let background = SampleResult {
+                    intensity: self.settings.background,
+                    primary: None,
+                    tree_depth: 0,
+                };
+                each(lane, background);
+                continue;
+            }
             let mut primary = None;
             let up = self.node(
                 &rays[lane],

@@ -325,10 +325,15 @@ fn rtc_ray(ray: &Ray) -> sys::RTCRay {
     }
 }
 
+/// Fills Embree's 8-wide packet `p` and its valid mask from `rays`, lanes `active`. In place:
+/// the packet is 384 bytes, and a renderer fills one per 8 rays.
 #[inline]
-fn packet(rays: &[Ray; 8], active: LaneMask) -> (api::ValidMask8, sys::RTCRay8) {
-    let mut valid = api::ValidMask8([0; 8]);
-    let mut p = sys::RTCRay8::default();
+fn fill_packet(
+    rays: &[Ray; 8],
+    active: LaneMask,
+    valid: &mut api::ValidMask8,
+    p: &mut sys::RTCRay8,
+) {
     for (i, r) in rays.iter().enumerate() {
         valid.0[i] = if active & (1 << i) != 0 { -1 } else { 0 };
         p.org_x[i] = r.origin.x;
@@ -339,9 +344,7 @@ fn packet(rays: &[Ray; 8], active: LaneMask) -> (api::ValidMask8, sys::RTCRay8) 
         p.dir_y[i] = r.dir.y;
         p.dir_z[i] = r.dir.z;
         p.tfar[i] = r.tmax;
-        p.mask[i] = u32::MAX;
     }
-    (valid, p)
 }
 
 impl Accelerator for EmbreeScene {
@@ -381,15 +384,19 @@ impl Accelerator for EmbreeScene {
     }
 
     fn intersect8(&self, rays: &[Ray; 8], active: LaneMask, hits: &mut [Option<Hit>; 8]) {
-        let (valid, ray) = packet(rays, active);
+        let mut valid = api::ValidMask8([0; 8]);
         let mut rh = sys::RTCRayHit8 {
-            ray,
+            ray: sys::RTCRay8 {
+                mask: [u32::MAX; 8],
+                ..Default::default()
+            },
             hit: sys::RTCHit8 {
                 geomID: [sys::RTC_INVALID_GEOMETRY_ID; 8],
                 instID: [[sys::RTC_INVALID_GEOMETRY_ID; 8]],
                 ..Default::default()
             },
         };
+        fill_packet(rays, active, &mut valid, &mut rh.ray);
         // SAFETY: committed scene; the packet and mask are 32-byte aligned by their types.
         unsafe { api::intersect8(&valid, self.top.0, &mut rh, true) };
         for (i, out) in hits.iter_mut().enumerate() {
@@ -412,7 +419,12 @@ impl Accelerator for EmbreeScene {
     }
 
     fn occluded8(&self, rays: &[Ray; 8], active: LaneMask) -> LaneMask {
-        let (valid, mut ray) = packet(rays, active);
+        let mut valid = api::ValidMask8([0; 8]);
+        let mut ray = sys::RTCRay8 {
+            mask: [u32::MAX; 8],
+            ..Default::default()
+        };
+        fill_packet(rays, active, &mut valid, &mut ray);
         // SAFETY: as for intersect8.
         unsafe { api::occluded8(&valid, self.top.0, &mut ray, true) };
         let mut out = 0;

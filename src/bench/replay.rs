@@ -1,0 +1,225 @@
+//! The renderer's own queries, recorded and replayed bare: the denominator of the renderer's
+//! efficiency.
+//!
+//! [`Recorder`] wraps an accelerator and keeps every query a render makes through it (kind,
+//! lane mask and rays, in the order made); [`Replay::run`] sends the same queries straight to
+//! an accelerator on a thread pool, with nothing else around them. The time of the replay is
+//! what the render's rays cost the accelerator alone, so `replay time ÷ render time` is the
+//! share of the render that is ray queries — the renderer's efficiency.
+
+use std::sync::Mutex;
+
+use rayon::prelude::*;
+
+use crate::accel::embree::enable_flush_to_zero;
+use crate::accel::{Accelerator, Hit, LaneMask, Ray};
+use crate::render::RayCounts;
+
+/// Which query a recorded call was.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Call {
+    Intersect,
+    Occluded,
+    Intersect8(LaneMask),
+    Occluded8(LaneMask),
+}
+
+/// One recorded call: its kind and where its rays start in [`Replay::rays`] (one ray for
+/// single queries, eight for packets).
+#[derive(Debug, Clone, Copy)]
+struct Query {
+    call: Call,
+    first: usize,
+}
+
+/// Every query of a recorded render, in order.
+#[derive(Debug, Default)]
+pub struct Replay {
+    queries: Vec<Query>,
+    rays: Vec<Ray>,
+}
+
+/// Calls per unit of parallel work in a replay: a few thousand rays, about what one band of a
+/// render traces, so neighbouring (coherent) queries stay on one thread.
+const CHUNK: usize = 512;
+
+impl Replay {
+    /// Number of recorded calls.
+    pub fn calls(&self) -> usize {
+        self.queries.len()
+    }
+
+    /// Rays in the recorded calls (active lanes of packets).
+    pub fn rays(&self) -> u64 {
+        self.queries
+            .iter()
+            .map(|q| match q.call {
+                Call::Intersect | Call::Occluded => 1,
+                Call::Intersect8(m) | Call::Occluded8(m) => u64::from(m.count_ones()),
+            })
+            .sum()
+    }
+
+    /// Memory the recording takes.
+    pub fn bytes(&self) -> usize {
+        self.queries.len() * std::mem::size_of::<Query>()
+            + self.rays.len() * std::mem::size_of::<Ray>()
+    }
+
+    /// Sends every recorded query to `accel` on the current rayon pool, in chunks of
+    /// neighbouring calls; returns how many hit or were occluded (so the work is not
+    /// optimised away, and as a check that the replay sees what the render saw).
+    pub fn run<A: Accelerator>(&self, accel: &A) -> u64 {
+        self.queries
+            .par_chunks(CHUNK)
+            .map(|chunk| {
+                enable_flush_to_zero();
+                let mut found = 0u64;
+                let mut hits: [Option<Hit>; 8] = [None; 8];
+                for q in chunk {
+                    let rays = &self.rays[q.first..];
+                    found += match q.call {
+                        Call::Intersect => u64::from(accel.intersect(&rays[0]).is_some()),
+                        Call::Occluded => u64::from(accel.occluded(&rays[0])),
+                        Call::Intersect8(mask) => {
+                            accel.intersect8(packet(rays), mask, &mut hits);
+                            hits.iter().flatten().count() as u64
+                        }
+                        Call::Occluded8(mask) => {
+                            u64::from(accel.occluded8(packet(rays), mask).count_ones())
+                        }
+                    };
+                }
+                found
+            })
+            .sum()
+    }
+}
+
+/// The eight rays of a packet starting at `rays[0]`.
+fn packet(rays: &[Ray]) -> &[Ray; 8] {
+    rays[..8]
+        .try_into()
+        .expect("packets are recorded with eight rays")
+}
+
+/// An accelerator that records every query made through it (see the [module docs](self)).
+/// Recording locks per query: use it for one untimed render, not for measuring.
+pub struct Recorder<'a, A> {
+    inner: &'a A,
+    replay: Mutex<Replay>,
+}
+
+impl<'a, A: Accelerator> Recorder<'a, A> {
+    /// Records the queries answered by `inner`.
+    pub fn new(inner: &'a A) -> Self {
+        Recorder {
+            inner,
+            replay: Mutex::new(Replay::default()),
+        }
+    }
+
+    /// The recorded queries.
+    pub fn finish(self) -> Replay {
+        self.replay
+            .into_inner()
+            .unwrap_or_else(|poisoned| poisoned.into_inner())
+    }
+
+    fn record(&self, call: Call, rays: &[Ray]) {
+        let mut r = self
+            .replay
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner());
+        let first = r.rays.len();
+        r.rays.extend_from_slice(rays);
+        r.queries.push(Query { call, first });
+    }
+}
+
+impl<A: Accelerator> Accelerator for Recorder<'_, A> {
+    fn intersect(&self, ray: &Ray) -> Option<Hit> {
+        self.record(Call::Intersect, std::slice::from_ref(ray));
+        self.inner.intersect(ray)
+    }
+
+    fn occluded(&self, ray: &Ray) -> bool {
+        self.record(Call::Occluded, std::slice::from_ref(ray));
+        self.inner.occluded(ray)
+    }
+
+    fn intersect8(&self, rays: &[Ray; 8], active: LaneMask, hits: &mut [Option<Hit>; 8]) {
+        self.record(Call::Intersect8(active), rays);
+        self.inner.intersect8(rays, active, hits);
+    }
+
+    fn occluded8(&self, rays: &[Ray; 8], active: LaneMask) -> LaneMask {
+        self.record(Call::Occluded8(active), rays);
+        self.inner.occluded8(rays, active)
+    }
+}
+
+/// Whether a replay holds exactly the rays a render counted.
+pub fn matches(replay: &Replay, counts: &RayCounts) -> bool {
+    replay.rays() == counts.total()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::Vec3;
+
+    /// Hits everything at t = 1, and counts its calls.
+    struct Wall(std::sync::atomic::AtomicUsize);
+
+    impl Accelerator for Wall {
+        fn intersect(&self, _: &Ray) -> Option<Hit> {
+            self.0.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            Some(Hit {
+                t: 1.0,
+                u: 0.0,
+                v: 0.0,
+                instance: 0,
+                primitive: 0,
+                triangle: 0,
+            })
+        }
+        fn occluded(&self, _: &Ray) -> bool {
+            self.0.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            true
+        }
+    }
+
+    #[test]
+    fn records_every_call_and_replays_the_same_answers() {
+        let wall = Wall(Default::default());
+        let ray = Ray {
+            origin: Vec3::ZERO,
+            dir: Vec3::Z,
+            tmin: 0.0,
+            tmax: f32::INFINITY,
+        };
+        let recorder = Recorder::new(&wall);
+        let mut hits = [None; 8];
+        recorder.intersect8(&[ray; 8], 0b0000_0111, &mut hits);
+        assert!(recorder.occluded(&ray));
+        assert_eq!(recorder.occluded8(&[ray; 8], 0b1000_0001), 0b1000_0001);
+        assert!(recorder.intersect(&ray).is_some());
+        let replay = recorder.finish();
+        assert_eq!((replay.calls(), replay.rays()), (4, 3 + 1 + 2 + 1));
+        assert!(replay.bytes() >= 18 * std::mem::size_of::<Ray>());
+        let before = wall.0.load(std::sync::atomic::Ordering::Relaxed);
+        assert_eq!(replay.run(&wall), 7);
+        assert_eq!(
+            wall.0.load(std::sync::atomic::Ordering::Relaxed) - before,
+            7
+        );
+        let counts = RayCounts {
+            primary: 3,
+            reflection: 1,
+            refraction: 0,
+            shadow: 3,
+        };
+        assert!(matches(&replay, &counts));
+    }
+}
