@@ -16,6 +16,9 @@ pub struct PreparedScene<'s> {
     /// Per instance: the matrix that takes object-space normals to world space (inverse
     /// transpose of the upper 3×3; correct under non-uniform and negative scale).
     normal_matrices: Vec<Mat3>,
+    /// Per instance: whether its transform is the identity (meshes placed once are baked into
+    /// world space), so hits skip both matrix products.
+    identity: Vec<bool>,
     /// Shading coefficients per material (index = material), then the default material's.
     phong: Vec<Phong>,
 }
@@ -49,6 +52,11 @@ impl<'s> PreparedScene<'s> {
             .iter()
             .map(|i| Mat3::from_mat4(i.transform).inverse().transpose())
             .collect();
+        let identity = scene
+            .instances
+            .iter()
+            .map(|i| i.transform == glam::Mat4::IDENTITY)
+            .collect();
         let mut phong: Vec<Phong> = scene.materials.iter().map(phong::from_material).collect();
         phong.push(phong::from_material(
             &crate::scene::material::DEFAULT_MATERIAL,
@@ -56,6 +64,7 @@ impl<'s> PreparedScene<'s> {
         PreparedScene {
             scene,
             normal_matrices,
+            identity,
             phong,
         }
     }
@@ -92,18 +101,23 @@ impl<'s> PreparedScene<'s> {
             .triangles
             .get(hit.triangle as usize)?
             .map(|i| i as usize);
-        let nm = self.normal_matrices[hit.instance as usize];
         let (p0, p1, p2) = (prim.positions[a], prim.positions[b], prim.positions[c]);
-        let geometric_normal = (nm * (p1 - p0).cross(p2 - p0)).normalize_or_zero();
         let w = 1.0 - hit.u - hit.v;
         // From the barycentrics rather than origin + t·dir: far more precise far from the
         // ray's origin, which the spawned rays' offset relies on.
-        let position = inst
-            .transform
-            .transform_point3(p0 * w + p1 * hit.u + p2 * hit.v);
+        let local = p0 * w + p1 * hit.u + p2 * hit.v;
+        let face = (p1 - p0).cross(p2 - p0);
         let n = prim.normals[a] * w + prim.normals[b] * hit.u + prim.normals[c] * hit.v;
+        let i = hit.instance as usize;
+        let (position, face, n) = if self.identity[i] {
+            (local, face, n)
+        } else {
+            let nm = self.normal_matrices[i];
+            (inst.transform.transform_point3(local), nm * face, nm * n)
+        };
+        let geometric_normal = face.normalize_or_zero();
         // Interpolated normals can cancel on sharp creases; fall back to the face's.
-        let shading_normal = (nm * n).try_normalize().unwrap_or(geometric_normal);
+        let shading_normal = n.try_normalize().unwrap_or(geometric_normal);
         let uv = if prim.uvs.is_empty() {
             Vec2::ZERO
         } else {

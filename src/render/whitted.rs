@@ -480,7 +480,8 @@ impl<A: Accelerator> Integrator<'_, A> {
         }
         counts.shadow += u64::from(mask.count_ones());
         let occluded = if mask.count_ones() == 1 {
-            // A packet of one is slower than the single-ray query.
+            // A packet of one gains nothing over the single-ray query (callgrind: the same
+            // instruction count), and the single query is what explain's lone lane makes.
             let lane = mask.trailing_zeros() as usize;
             if self.accel.occluded(&shadow_rays[lane]) {
                 mask
