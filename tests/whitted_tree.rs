@@ -761,3 +761,50 @@ fn alpha_mask_cut_outs_let_rays_through() {
     );
     assert!(film.alpha().iter().all(|a| *a == 0.0));
 }
+
+#[test]
+fn camera_rays_that_miss_take_the_background_and_nothing_else() {
+    // A camera looking away from the built-in scene: every pixel is a miss. At one sample with
+    // a black background the renderer skips whole packets; coloured backgrounds and several
+    // samples go through the trees. All must give the background colour and an empty pixel.
+    let scene = raytree::scene::builtin::default_scene().unwrap();
+    let a = accel(&scene);
+    let bounds = scene.bounds();
+    let away = raytree::render::CameraOverrides {
+        look_from: Some(bounds.max + Vec3::splat(1.0)),
+        look_at: Some(bounds.max + Vec3::splat(2.0)),
+        ..Default::default()
+    };
+    let cam = RenderCamera::resolve(&scene.cameras, &bounds, 1.5, &away).unwrap();
+    let lights = [point_light(
+        Vec3::new(-5.0, 9.0, 7.0),
+        Vec3::ONE,
+        Attenuation::NONE,
+    )];
+    for background in [Vec3::ZERO, Vec3::new(0.2, 0.4, 0.8)] {
+        for spp in [1, 4] {
+            let trace = TraceSettings {
+                background,
+                ..Default::default()
+            };
+            let mut s = settings(30, 20, trace);
+            s.spp = spp;
+            let (film, stats) = render(&scene, &a, &cam, &lights, &s).unwrap();
+            assert_eq!(stats.rays.primary, 30 * 20 * u64::from(spp));
+            assert_eq!(stats.rays.total(), stats.rays.primary, "nothing was hit");
+            for y in 0..20 {
+                for x in 0..30 {
+                    let p = film.pixel(x, y);
+                    assert_eq!(
+                        p,
+                        raytree::film::PixelSample {
+                            color: background.to_array(),
+                            ..raytree::film::PixelSample::EMPTY
+                        },
+                        "{background} spp {spp} pixel {x},{y}"
+                    );
+                }
+            }
+        }
+    }
+}

@@ -234,6 +234,9 @@ struct Tracer<'a, A> {
     integrator: Integrator<'a, A>,
     camera: &'a RenderCamera,
     raster: Raster,
+    /// One sample per pixel and a black background: a packet that misses entirely leaves its
+    /// pixels as the film's initial `PixelSample::EMPTY`.
+    skips_black_misses: bool,
     settings: &'a RenderSettings,
     default_material_id: u32,
 }
@@ -295,6 +298,7 @@ impl<'a, A: Accelerator> Tracer<'a, A> {
             },
             camera,
             raster: camera.raster(settings.width, settings.height),
+            skips_black_misses: settings.spp == 1 && settings.trace.background == Vec3::ZERO,
             settings,
             default_material_id: prepared.scene.materials.len() as u32 + 1,
         }
@@ -409,6 +413,13 @@ impl<'a, A: Accelerator> Tracer<'a, A> {
             for lane in lanes(active) {
                 hits[lane] = self.integrator.accel.intersect(&rays[lane]);
             }
+        }
+        if !O::ENABLED && self.skips_black_misses && hits.iter().all(Option::is_none) {
+            // Every lane left the scene into a black background at one sample: nothing to
+            // shade and nothing to write (the film starts empty). Most packets of a frame
+            // whose object covers part of it are such.
+            counts.primary += u64::from(active.count_ones());
+            return;
         }
         self.integrator
             .sample_packet(&rays, &hits, active, packets, counts, obs, |lane, r| {
