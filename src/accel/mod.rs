@@ -23,6 +23,59 @@ pub struct Ray {
     pub tmax: f32,
 }
 
+/// Eight rays as a structure of arrays (x, y, z of every lane together): the layout packet
+/// traversal consumes, and the one a camera fills eight rays at a time in without shuffling.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rays8 {
+    /// Origins: x, y and z of the eight lanes.
+    pub origin: [[f32; 8]; 3],
+    /// Directions, likewise.
+    pub dir: [[f32; 8]; 3],
+    /// Nearest accepted distances.
+    pub tmin: [f32; 8],
+    /// Farthest accepted distances.
+    pub tmax: [f32; 8],
+}
+
+impl Rays8 {
+    /// Lane `i` as a [`Ray`].
+    #[inline]
+    pub fn ray(&self, i: usize) -> Ray {
+        Ray {
+            origin: Vec3::new(self.origin[0][i], self.origin[1][i], self.origin[2][i]),
+            dir: Vec3::new(self.dir[0][i], self.dir[1][i], self.dir[2][i]),
+            tmin: self.tmin[i],
+            tmax: self.tmax[i],
+        }
+    }
+
+    /// The eight lanes as [`Ray`]s.
+    #[inline]
+    pub fn to_rays(&self) -> [Ray; 8] {
+        std::array::from_fn(|i| self.ray(i))
+    }
+
+    /// Eight [`Ray`]s as arrays.
+    #[inline]
+    pub fn from_rays(rays: &[Ray; 8]) -> Rays8 {
+        let lanes = |f: &dyn Fn(&Ray) -> f32| std::array::from_fn(|i| f(&rays[i]));
+        Rays8 {
+            origin: [
+                lanes(&|r| r.origin.x),
+                lanes(&|r| r.origin.y),
+                lanes(&|r| r.origin.z),
+            ],
+            dir: [
+                lanes(&|r| r.dir.x),
+                lanes(&|r| r.dir.y),
+                lanes(&|r| r.dir.z),
+            ],
+            tmin: lanes(&|r| r.tmin),
+            tmax: lanes(&|r| r.tmax),
+        }
+    }
+}
+
 /// Where a ray first met the scene.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Hit {
@@ -61,6 +114,11 @@ pub trait Accelerator: Send + Sync {
                 None
             };
         }
+    }
+
+    /// [`Accelerator::intersect8`] of rays given as arrays; the default unpacks them.
+    fn intersect8_soa(&self, rays: &Rays8, active: LaneMask, hits: &mut [Option<Hit>; 8]) {
+        self.intersect8(&rays.to_rays(), active, hits);
     }
 
     /// Occlusion of up to eight rays: the returned mask has a bit set for each occluded lane.

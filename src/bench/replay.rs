@@ -12,7 +12,7 @@ use std::sync::Mutex;
 use rayon::prelude::*;
 
 use crate::accel::embree::enable_flush_to_zero;
-use crate::accel::{Accelerator, Hit, LaneMask, Ray};
+use crate::accel::{Accelerator, Hit, LaneMask, Ray, Rays8};
 use crate::render::RayCounts;
 
 /// Which query a recorded call was.
@@ -24,12 +24,13 @@ enum Call {
     Occluded8(LaneMask),
 }
 
-/// One recorded call: its kind and where its rays start in [`Replay::rays`] (one ray for
-/// single queries, eight for packets).
+/// One recorded call: its kind and where its rays are — `Replay::packets[at]` for closest-hit
+/// packets (kept as arrays, as the renderer hands them over), else from `Replay::rays[at]` (one
+/// ray, or eight for occlusion packets).
 #[derive(Debug, Clone, Copy)]
 struct Query {
     call: Call,
-    first: usize,
+    at: usize,
 }
 
 /// Every query of a recorded render, in order.
@@ -37,6 +38,7 @@ struct Query {
 pub struct Replay {
     queries: Vec<Query>,
     rays: Vec<Ray>,
+    packets: Vec<Rays8>,
 }
 
 /// Calls per unit of parallel work in a replay: a few thousand rays, about what one band of a
@@ -64,6 +66,7 @@ impl Replay {
     pub fn bytes(&self) -> usize {
         self.queries.len() * std::mem::size_of::<Query>()
             + self.rays.len() * std::mem::size_of::<Ray>()
+            + self.packets.len() * std::mem::size_of::<Rays8>()
     }
 
     /// Sends every recorded query to `accel` on the current rayon pool, in chunks of
@@ -77,17 +80,18 @@ impl Replay {
                 let mut found = 0u64;
                 let mut hits: [Option<Hit>; 8] = [None; 8];
                 for q in chunk {
-                    let rays = &self.rays[q.first..];
                     found += match q.call {
-                        Call::Intersect => u64::from(accel.intersect(&rays[0]).is_some()),
-                        Call::Occluded => u64::from(accel.occluded(&rays[0])),
+                        Call::Intersect => u64::from(accel.intersect(&self.rays[q.at]).is_some()),
+                        Call::Occluded => u64::from(accel.occluded(&self.rays[q.at])),
                         Call::Intersect8(mask) => {
-                            accel.intersect8(packet(rays), mask, &mut hits);
+                            accel.intersect8_soa(&self.packets[q.at], mask, &mut hits);
                             hits.iter().flatten().count() as u64
                         }
-                        Call::Occluded8(mask) => {
-                            u64::from(accel.occluded8(packet(rays), mask).count_ones())
-                        }
+                        Call::Occluded8(mask) => u64::from(
+                            accel
+                                .occluded8(packet(&self.rays[q.at..]), mask)
+                                .count_ones(),
+                        ),
                     };
                 }
                 found
@@ -126,14 +130,27 @@ impl<'a, A: Accelerator> Recorder<'a, A> {
             .unwrap_or_else(|poisoned| poisoned.into_inner())
     }
 
-    fn record(&self, call: Call, rays: &[Ray]) {
-        let mut r = self
-            .replay
+    fn lock(&self) -> std::sync::MutexGuard<'_, Replay> {
+        self.replay
             .lock()
-            .unwrap_or_else(|poisoned| poisoned.into_inner());
-        let first = r.rays.len();
+            .unwrap_or_else(|poisoned| poisoned.into_inner())
+    }
+
+    fn record(&self, call: Call, rays: &[Ray]) {
+        let mut r = self.lock();
+        let at = r.rays.len();
         r.rays.extend_from_slice(rays);
-        r.queries.push(Query { call, first });
+        r.queries.push(Query { call, at });
+    }
+
+    fn record_packet(&self, mask: LaneMask, rays: Rays8) {
+        let mut r = self.lock();
+        let at = r.packets.len();
+        r.packets.push(rays);
+        r.queries.push(Query {
+            call: Call::Intersect8(mask),
+            at,
+        });
     }
 }
 
@@ -149,8 +166,13 @@ impl<A: Accelerator> Accelerator for Recorder<'_, A> {
     }
 
     fn intersect8(&self, rays: &[Ray; 8], active: LaneMask, hits: &mut [Option<Hit>; 8]) {
-        self.record(Call::Intersect8(active), rays);
+        self.record_packet(active, Rays8::from_rays(rays));
         self.inner.intersect8(rays, active, hits);
+    }
+
+    fn intersect8_soa(&self, rays: &Rays8, active: LaneMask, hits: &mut [Option<Hit>; 8]) {
+        self.record_packet(active, *rays);
+        self.inner.intersect8_soa(rays, active, hits);
     }
 
     fn occluded8(&self, rays: &[Ray; 8], active: LaneMask) -> LaneMask {
@@ -207,7 +229,7 @@ mod tests {
         assert!(recorder.intersect(&ray).is_some());
         let replay = recorder.finish();
         assert_eq!((replay.calls(), replay.rays()), (4, 3 + 1 + 2 + 1));
-        assert!(replay.bytes() >= 18 * std::mem::size_of::<Ray>());
+        assert!(replay.bytes() >= 10 * std::mem::size_of::<Ray>());
         let before = wall.0.load(std::sync::atomic::Ordering::Relaxed);
         assert_eq!(replay.run(&wall), 7);
         assert_eq!(

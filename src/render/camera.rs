@@ -8,7 +8,7 @@
 
 use glam::{Mat4, Vec3};
 
-use crate::accel::Ray;
+use crate::accel::{Ray, Rays8};
 use crate::scene::{self, Bounds, Projection};
 
 /// Why a camera could not be set up.
@@ -81,6 +81,49 @@ impl Raster {
                 dir: self.forward,
                 tmin: 0.0,
                 tmax: f32::INFINITY,
+            }
+        }
+    }
+}
+
+impl Raster {
+    /// The rays through film positions (`px[i]`, `py[i]`) of eight lanes, as arrays: the same
+    /// rays as [`Raster::ray`] gives lane by lane (same operations in the same order), written
+    /// so the compiler can compute the lanes together.
+    #[inline]
+    pub fn rays8(&self, px: &[f32; 8], py: &[f32; 8]) -> Rays8 {
+        let plane = |axis: usize| -> [f32; 8] {
+            let (c, dx, dy) = (self.corner[axis], self.dx[axis], self.dy[axis]);
+            std::array::from_fn(|i| c + dx * px[i] + dy * py[i])
+        };
+        let p = [plane(0), plane(1), plane(2)];
+        let eye = |axis: usize| [self.eye[axis]; 8];
+        if self.perspective {
+            let mut dir = p;
+            for i in 0..8 {
+                // As glam's `normalize`: multiply by the reciprocal of the length.
+                let inv = 1.0 / (p[0][i] * p[0][i] + p[1][i] * p[1][i] + p[2][i] * p[2][i]).sqrt();
+                for d in dir.iter_mut() {
+                    d[i] *= inv;
+                }
+            }
+            Rays8 {
+                origin: [eye(0), eye(1), eye(2)],
+                dir,
+                tmin: [0.0; 8],
+                tmax: [f32::INFINITY; 8],
+            }
+        } else {
+            let moved = |axis: usize| std::array::from_fn(|i| self.eye[axis] + p[axis][i]);
+            Rays8 {
+                origin: [moved(0), moved(1), moved(2)],
+                dir: [
+                    [self.forward.x; 8],
+                    [self.forward.y; 8],
+                    [self.forward.z; 8],
+                ],
+                tmin: [0.0; 8],
+                tmax: [f32::INFINITY; 8],
             }
         }
     }
@@ -332,6 +375,24 @@ mod tests {
         // 90° vertical fov: the top edge is 45° up.
         let top = c.ray(1.0, 0.0, 2, 2).dir;
         assert!((top.y - std::f32::consts::FRAC_1_SQRT_2).abs() < 1e-6);
+    }
+
+    #[test]
+    fn eight_lanes_at_once_are_the_single_rays_to_the_bit() {
+        let ortho = RenderCamera {
+            projection: CameraProjection::Orthographic { half_height: 2.5 },
+            ..cam()
+        };
+        for c in [cam(), ortho] {
+            let raster = c.raster(1917, 1079);
+            let px: [f32; 8] = std::array::from_fn(|i| 1800.5 + i as f32 * 13.25);
+            let py: [f32; 8] = std::array::from_fn(|i| 0.5 + i as f32 * 101.75);
+            let rays = raster.rays8(&px, &py);
+            for i in 0..8 {
+                assert_eq!(rays.ray(i), raster.ray(px[i], py[i]), "lane {i}");
+                assert_eq!(rays.ray(i), c.ray(px[i], py[i], 1917, 1079), "lane {i}");
+            }
+        }
     }
 
     #[test]

@@ -304,11 +304,6 @@ impl<'a, A: Accelerator> Tracer<'a, A> {
         }
     }
 
-    fn camera_ray(&self, x: u32, y: u32, k: u32) -> Ray {
-        let (ox, oy) = sample_offset(k, self.settings.spp, x, y);
-        self.raster.ray(x as f32 + ox, y as f32 + oy)
-    }
-
     /// Every pixel of a band of rows, written into the film: the band is swept in columns
     /// of [`TILE_SIZE`] (so consecutive packets stay coherent) and each column in 4×2-pixel
     /// packets. Never inlined, so profilers can attribute the render loop to it.
@@ -395,23 +390,25 @@ impl<'a, A: Accelerator> Tracer<'a, A> {
         obs: &mut O,
         mut each: impl FnMut(usize, &Ray, SampleResult),
     ) {
-        // Inactive lanes hold an empty segment, which the queries ignore anyway.
-        let mut rays = [Ray {
-            origin: Vec3::ZERO,
-            dir: Vec3::Z,
-            tmin: 0.0,
-            tmax: 0.0,
-        }; 8];
-        for lane in lanes(active) {
-            rays[lane] = self.camera_ray(bx + lane as u32 % 4, by + lane as u32 / 4, k);
+        // Inactive lanes get the rays of pixels outside the band, which the queries ignore.
+        let mut px = [0.0f32; 8];
+        let mut py = [0.0f32; 8];
+        for lane in 0..8 {
+            let (x, y) = (bx + lane as u32 % 4, by + lane as u32 / 4);
+            let (ox, oy) = sample_offset(k, self.settings.spp, x, y);
+            px[lane] = x as f32 + ox;
+            py[lane] = y as f32 + oy;
         }
+        let rays8 = self.raster.rays8(&px, &py);
         let mut hits: [Option<Hit>; 8] = [None; 8];
         let packets = self.settings.packets;
         if packets {
-            self.integrator.accel.intersect8(&rays, active, &mut hits);
+            self.integrator
+                .accel
+                .intersect8_soa(&rays8, active, &mut hits);
         } else {
             for lane in lanes(active) {
-                hits[lane] = self.integrator.accel.intersect(&rays[lane]);
+                hits[lane] = self.integrator.accel.intersect(&rays8.ray(lane));
             }
         }
         if !O::ENABLED && self.skips_black_misses && hits.iter().all(Option::is_none) {
@@ -421,6 +418,7 @@ impl<'a, A: Accelerator> Tracer<'a, A> {
             counts.primary += u64::from(active.count_ones());
             return;
         }
+        let rays = rays8.to_rays();
         self.integrator
             .sample_packet(&rays, &hits, active, packets, counts, obs, |lane, r| {
                 each(lane, &rays[lane], r)

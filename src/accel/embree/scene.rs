@@ -12,7 +12,7 @@ use glam::Mat4;
 
 use super::device::{Device, EmbreeError};
 use super::sys::{self, api};
-use crate::accel::{Accelerator, BuildOptions, BuildQuality, Hit, LaneMask, Ray};
+use crate::accel::{Accelerator, BuildOptions, BuildQuality, Hit, LaneMask, Ray, Rays8};
 use crate::scene::{Primitive, Scene};
 
 /// What a top-level geometry id stands for.
@@ -325,26 +325,31 @@ fn rtc_ray(ray: &Ray) -> sys::RTCRay {
     }
 }
 
-/// Fills Embree's 8-wide packet `p` and its valid mask from `rays`, lanes `active`. In place:
-/// the packet is 384 bytes, and a renderer fills one per 8 rays.
+/// Embree's 8-wide packet of `rays` and its valid mask for lanes `active`.
 #[inline]
-fn fill_packet(
-    rays: &[Ray; 8],
-    active: LaneMask,
-    valid: &mut api::ValidMask8,
-    p: &mut sys::RTCRay8,
-) {
-    for (i, r) in rays.iter().enumerate() {
-        valid.0[i] = if active & (1 << i) != 0 { -1 } else { 0 };
-        p.org_x[i] = r.origin.x;
-        p.org_y[i] = r.origin.y;
-        p.org_z[i] = r.origin.z;
-        p.tnear[i] = r.tmin;
-        p.dir_x[i] = r.dir.x;
-        p.dir_y[i] = r.dir.y;
-        p.dir_z[i] = r.dir.z;
-        p.tfar[i] = r.tmax;
-    }
+fn packet(rays: &Rays8, active: LaneMask) -> (api::ValidMask8, sys::RTCRay8) {
+    let valid = api::ValidMask8(std::array::from_fn(|i| {
+        if active & (1 << i) != 0 {
+            -1
+        } else {
+            0
+        }
+    }));
+    let ray = sys::RTCRay8 {
+        org_x: rays.origin[0],
+        org_y: rays.origin[1],
+        org_z: rays.origin[2],
+        tnear: rays.tmin,
+        dir_x: rays.dir[0],
+        dir_y: rays.dir[1],
+        dir_z: rays.dir[2],
+        time: [0.0; 8],
+        tfar: rays.tmax,
+        mask: [u32::MAX; 8],
+        id: [0; 8],
+        flags: [0; 8],
+    };
+    (valid, ray)
 }
 
 impl Accelerator for EmbreeScene {
@@ -384,19 +389,19 @@ impl Accelerator for EmbreeScene {
     }
 
     fn intersect8(&self, rays: &[Ray; 8], active: LaneMask, hits: &mut [Option<Hit>; 8]) {
-        let mut valid = api::ValidMask8([0; 8]);
+        self.intersect8_soa(&Rays8::from_rays(rays), active, hits);
+    }
+
+    fn intersect8_soa(&self, rays: &Rays8, active: LaneMask, hits: &mut [Option<Hit>; 8]) {
+        let (valid, ray) = packet(rays, active);
         let mut rh = sys::RTCRayHit8 {
-            ray: sys::RTCRay8 {
-                mask: [u32::MAX; 8],
-                ..Default::default()
-            },
+            ray,
             hit: sys::RTCHit8 {
                 geomID: [sys::RTC_INVALID_GEOMETRY_ID; 8],
                 instID: [[sys::RTC_INVALID_GEOMETRY_ID; 8]],
                 ..Default::default()
             },
         };
-        fill_packet(rays, active, &mut valid, &mut rh.ray);
         // SAFETY: committed scene; the packet and mask are 32-byte aligned by their types.
         unsafe { api::intersect8(&valid, self.top.0, &mut rh, true) };
         for (i, out) in hits.iter_mut().enumerate() {
@@ -419,12 +424,7 @@ impl Accelerator for EmbreeScene {
     }
 
     fn occluded8(&self, rays: &[Ray; 8], active: LaneMask) -> LaneMask {
-        let mut valid = api::ValidMask8([0; 8]);
-        let mut ray = sys::RTCRay8 {
-            mask: [u32::MAX; 8],
-            ..Default::default()
-        };
-        fill_packet(rays, active, &mut valid, &mut ray);
+        let (valid, mut ray) = packet(&Rays8::from_rays(rays), active);
         // SAFETY: as for intersect8.
         unsafe { api::occluded8(&valid, self.top.0, &mut ray, true) };
         let mut out = 0;
