@@ -592,9 +592,9 @@ fn threads_do_not_change_a_single_bit() {
         Vec3::ONE,
         Attenuation::NONE,
     )];
-    // 45×200 at one sample: the film is split into bands of 6 rows on one thread and of 2
-    // on two, so this also shows the bands do not change the packets.
-    for (spp, height) in [(4, 30), (1, 200)] {
+    // 45×512 at one sample: the film is split into bands of 8 rows on one thread and of 4 on
+    // two, so this also shows the bands do not change the packets.
+    for (spp, height) in [(4, 30), (1, 512)] {
         let mut s = settings(45, height, TraceSettings::default());
         s.spp = spp;
         s.threads = 1;

@@ -150,6 +150,10 @@ struct ReplayRow {
     /// Median time of the replay.
     seconds: f64,
     mrays_per_s: f64,
+    /// The replay on one thread (only when the pool has several).
+    one_thread_seconds: Option<f64>,
+    /// `one_thread_seconds ÷ seconds`: how the accelerator's own queries scale.
+    thread_scaling: Option<f64>,
 }
 
 #[derive(Debug, Serialize)]
@@ -382,9 +386,22 @@ impl Ctx<'_> {
         // Each round: the replay, the render, and (with several threads) the render on one
         // thread, so all three see the same machine and their ratios are fair.
         let several = self.pool.current_num_threads() > 1;
+        // The replay on one thread too: how well the accelerator's own queries scale here,
+        // the ceiling for the render's scaling.
+        let single = if several {
+            Some(bench::pool(1).map_err(|e| {
+                CliError::Render(crate::render::RenderError::Threads {
+                    threads: 1,
+                    message: e.to_string(),
+                })
+            })?)
+        } else {
+            None
+        };
         let mut seconds = Vec::new();
         let mut seconds_one = Vec::new();
         let mut seconds_replay = Vec::new();
+        let mut seconds_replay_one = Vec::new();
         let mut last = None;
         for _ in 0..self.repeat.max(1) {
             let start = std::time::Instant::now();
@@ -394,16 +411,20 @@ impl Ctx<'_> {
                 render(self.scene, accel, self.camera, self.lights, self.settings)?;
             seconds.push(stats.seconds);
             last = Some(stats);
-            if several {
+            if let Some(single) = &single {
                 let (_film, one) =
                     render(self.scene, accel, self.camera, self.lights, &one_thread)?;
                 seconds_one.push(one.seconds);
+                let start = std::time::Instant::now();
+                single.install(|| replay.run(accel));
+                seconds_replay_one.push(start.elapsed().as_secs_f64());
             }
         }
         let stats = last.expect("rendered at least once");
         let secs = bench::median(&seconds);
         let one_thread_seconds = several.then(|| bench::median(&seconds_one));
         let replay_seconds = bench::median(&seconds_replay);
+        let replay_one_thread_seconds = several.then(|| bench::median(&seconds_replay_one));
         let total = stats.rays.total();
         let render_rate = total as f64 / secs.max(1e-12) / 1e6;
         let rate = |k: QueryKind| {
@@ -445,6 +466,9 @@ impl Ctx<'_> {
                 bytes: replay.bytes(),
                 seconds: replay_seconds,
                 mrays_per_s: replay.rays() as f64 / replay_seconds.max(1e-12) / 1e6,
+                one_thread_seconds: replay_one_thread_seconds,
+                thread_scaling: replay_one_thread_seconds
+                    .map(|one| one / replay_seconds.max(1e-12)),
             },
             efficiency: (replay_seconds > 0.0).then(|| replay_seconds / secs.max(1e-12)),
             raw_mix_mrays_per_s: raw_best,
@@ -649,6 +673,17 @@ fn write_text(out: &mut impl Write, r: &Report) -> std::io::Result<()> {
         per_backend(&|b| format!("{:.4} s", b.replay.seconds)),
         String::new(),
     ));
+    if r.backends.iter().any(|b| b.replay.thread_scaling.is_some()) {
+        rows.push((
+            format!("replay's thread scaling ({} ÷ 1)", r.threads),
+            per_backend(&|b| {
+                b.replay
+                    .thread_scaling
+                    .map_or_else(|| "—".into(), |v| format!("{v:.2}×"))
+            }),
+            String::new(),
+        ));
+    }
     rows.push((
         "render's queries replayed, rays/s".into(),
         per_backend(&|b| format!("{:.2} Mrays/s", b.replay.mrays_per_s)),

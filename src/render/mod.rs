@@ -452,12 +452,12 @@ fn lanes(mask: LaneMask) -> impl Iterator<Item = usize> {
     (0..8).filter(move |lane| mask & (1 << lane) != 0)
 }
 
-/// Rows per band of a `height`-pixel image on `threads` threads: about 32 bands per thread
+/// Rows per band of a `height`-pixel image on `threads` threads: about 64 bands per thread
 /// so work stealing evens out bands of unequal cost, at most [`TILE_SIZE`], and even so that
 /// every band starts on an even row and the 4×2 packets are the same for any thread count
 /// (which keeps renders identical across thread counts).
 fn band_rows(height: u32, threads: usize) -> u32 {
-    let per_band = height / (threads.max(1) as u32).saturating_mul(32).max(1);
+    let per_band = height / (threads.max(1) as u32).saturating_mul(64).max(1);
     (per_band.clamp(2, TILE_SIZE)) & !1
 }
 
@@ -504,9 +504,10 @@ mod tests {
 
     #[test]
     fn bands_are_even_and_at_most_a_tile_high() {
-        assert_eq!(band_rows(1080, 2), 16);
-        assert_eq!(band_rows(1080, 1), 32);
+        assert_eq!(band_rows(1080, 2), 8);
+        assert_eq!(band_rows(1080, 1), 16);
         assert_eq!(band_rows(200, 2), 2);
+        assert_eq!((band_rows(512, 1), band_rows(512, 2)), (8, 4));
         assert_eq!(band_rows(1, 1), 2);
         assert_eq!(band_rows(100_000, 0), 32);
         for h in [1, 7, 64, 333, 4096] {
