@@ -41,7 +41,8 @@ pub enum Command {
     Explain(ExplainArgs),
     /// Benchmark the BVH backends on a scene: build times, raw query throughput (primary rays
     /// single and in packets, incoherent bounces, shadow rays) on the same ray sets, a full
-    /// render, and the renderer's efficiency against the raw queries.
+    /// render and its thread scaling, and the renderer's efficiency: the render's own queries
+    /// replayed bare against the render.
     #[command(after_help = BENCH_EXAMPLES)]
     Bench(BenchArgs),
     /// Show what accuracy costs in time: render the scene under sweeps of max depth, spp,
@@ -55,8 +56,9 @@ const BENCH_EXAMPLES: &str = "Examples:
   raytree bench scenes/obj/stanford-bunny/stanford-bunny.obj --threads 2
   raytree bench scene.glb --backend embree --width 1280 --height 720 --repeat 5 --json
 
-Rates are medians of --repeat runs, in millions of rays per second. efficiency = rays the
-full render traced per second / what the raw queries reach on the render's own ray mix.";
+Rates are medians of --repeat runs, in millions of rays per second. efficiency = time of the
+render's own queries (recorded from one render, replayed bare on the same threads) / time of
+the render: the share of the render that is the accelerator answering its rays.";
 
 const EXPLAIN_EXAMPLES: &str = "Examples:
   raytree explain --pixel 640,300                       a pixel of the built-in scene
