@@ -13,6 +13,9 @@
 //!
 //! The same code evaluates every pixel of a render and the one pixel `explain` prints: an
 //! [`Observer`] receives each node, and the renderer's observer does nothing (compiled out).
+//! Trees start eight at a time ([`Integrator::sample_packet`]): the roots of a camera packet
+//! are shaded first so their shadow rays can go to the accelerator as one packet per light;
+//! everything below a root is traced ray by ray.
 
 use glam::Vec3;
 
