@@ -13,7 +13,7 @@
 //!   (the same edge vectors `e1 = v0 − v1`, `e2 = v2 − v0`, `Ng = e2 × e1` and sign handling as
 //!   Embree's `triangle_intersector_moeller.h`), which gives `u`, `v` in Embree's convention:
 //!   point = (1 − u − v)·v0 + u·v1 + v·v2 of the triangle's vertices in their stored order.
-//! - At build time the per-triangle data ([`TriData`] and the id table) is laid out in the BVH's
+//! - At build time the per-triangle data (`TriData` and the id table) is laid out in the BVH's
 //!   order, so a callback's index reads them directly with no `primitive_indices` indirection.
 //!
 //! ## Instancing and memory
@@ -21,7 +21,7 @@
 //! transforms), so every instance's triangles are transformed to world space and stored
 //! separately: a mesh of `T` triangles placed by `N` instances costs `N·T` triangles here,
 //! where Embree stores `T` once plus `N` small instance records. Per stored triangle this
-//! backend keeps 48 bytes of intersection data ([`TriData`]: v0, e1, e2, Ng) + 8 bytes of ids
+//! backend keeps 48 bytes of intersection data (`TriData`: v0, e1, e2, Ng) + 8 bytes of ids
 //! (`TriId`), plus the CWBVH's 80-byte nodes (about one per 4–8 triangles with obvhs's leaves
 //! of up to 3 primitives), so roughly 70–80 bytes per flattened triangle; building needs about
 //! twice that again transiently (obvhs's input triangles, AABBs and BVH2). Spatial pre-splits

@@ -2,7 +2,7 @@
 //!
 //! Data flows one way: files → [`Scene`] → acceleration structure → renderer → film → files.
 //! This module knows nothing of Embree or of rendering; the loaders ([`obj`], [`gltf`]) fill it,
-//! [`Scene::validate`] checks it, and later stages only read it.
+//! [`validate::clean`] checks it, and later stages only read it.
 
 pub mod bounds;
 pub mod builtin;
