@@ -113,7 +113,7 @@ fn rays<A: Accelerator>(
 }
 
 fn benches(c: &mut Criterion) {
-    let pool = raytree::bench::pool(THREADS).expect("thread pool");
+    let pool = raytree::render::thread_pool(THREADS).expect("thread pool");
     for (name, rel) in MESHES {
         let f = fixture(rel, &pool);
 

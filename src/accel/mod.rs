@@ -96,6 +96,12 @@ pub struct Hit {
 /// Lanes of an 8-wide packet, bit `i` for lane `i`.
 pub type LaneMask = u8;
 
+/// The lanes set in `mask`, lowest first.
+#[inline]
+pub fn lanes(mask: LaneMask) -> impl Iterator<Item = usize> {
+    (0..8).filter(move |lane| mask & (1 << lane) != 0)
+}
+
 /// Closest-hit and occlusion queries over a built scene. Implementations are safe to query
 /// from many threads at once.
 pub trait Accelerator: Send + Sync {

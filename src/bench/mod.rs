@@ -20,7 +20,6 @@ pub mod replay;
 
 use rayon::prelude::*;
 
-use crate::accel::embree::enable_flush_to_zero;
 use crate::accel::{Accelerator, Hit, LaneMask, Ray};
 use crate::render::surface::PreparedScene;
 use crate::render::{RenderCamera, RenderLight, TILE_SIZE};
@@ -381,15 +380,6 @@ fn trace_singles<A: Accelerator>(accel: &A, packets: &[Packet], occlusion: bool)
             n
         })
         .sum()
-}
-
-/// A rayon pool of `threads` threads (0 = one per core) whose threads all set flush-to-zero,
-/// as the renderer's.
-pub fn pool(threads: usize) -> Result<rayon::ThreadPool, rayon::ThreadPoolBuildError> {
-    rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .start_handler(|_| enable_flush_to_zero())
-        .build()
 }
 
 /// The median of `values` (the mean of the middle two for an even count); NaN when empty.

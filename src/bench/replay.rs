@@ -24,9 +24,9 @@ enum Call {
     Occluded8(LaneMask),
 }
 
-/// One recorded call: its kind and where its rays are — `Replay::packets[at]` for closest-hit
-/// packets (kept as arrays, as the renderer hands them over), else from `Replay::rays[at]` (one
-/// ray, or eight for occlusion packets).
+/// One recorded call: its kind and where its rays are — `Replay::rays[at]` for single rays,
+/// `Replay::packets[at]` for closest-hit packets (kept as arrays, as the renderer hands them
+/// over), `Replay::occlusion_packets[at]` for occlusion packets.
 #[derive(Debug, Clone, Copy)]
 struct Query {
     call: Call,
@@ -39,6 +39,7 @@ pub struct Replay {
     queries: Vec<Query>,
     rays: Vec<Ray>,
     packets: Vec<Rays8>,
+    occlusion_packets: Vec<[Ray; 8]>,
 }
 
 /// Calls per unit of parallel work in a replay: a few thousand rays, about what one band of a
@@ -67,6 +68,7 @@ impl Replay {
         self.queries.len() * std::mem::size_of::<Query>()
             + self.rays.len() * std::mem::size_of::<Ray>()
             + self.packets.len() * std::mem::size_of::<Rays8>()
+            + self.occlusion_packets.len() * std::mem::size_of::<[Ray; 8]>()
     }
 
     /// Sends every recorded query to `accel` on the current rayon pool, in chunks of
@@ -89,7 +91,7 @@ impl Replay {
                         }
                         Call::Occluded8(mask) => u64::from(
                             accel
-                                .occluded8(packet(&self.rays[q.at..]), mask)
+                                .occluded8(&self.occlusion_packets[q.at], mask)
                                 .count_ones(),
                         ),
                     };
@@ -98,13 +100,6 @@ impl Replay {
             })
             .sum()
     }
-}
-
-/// The eight rays of a packet starting at `rays[0]`.
-fn packet(rays: &[Ray]) -> &[Ray; 8] {
-    rays[..8]
-        .try_into()
-        .expect("packets are recorded with eight rays")
 }
 
 /// An accelerator that records every query made through it (see the [module docs](self)).
@@ -136,49 +131,49 @@ impl<'a, A: Accelerator> Recorder<'a, A> {
             .unwrap_or_else(|poisoned| poisoned.into_inner())
     }
 
-    fn record(&self, call: Call, rays: &[Ray]) {
+    /// Keeps a call: `store` puts its rays in the recording and says where.
+    fn record(&self, call: Call, store: impl FnOnce(&mut Replay) -> usize) {
         let mut r = self.lock();
-        let at = r.rays.len();
-        r.rays.extend_from_slice(rays);
+        let at = store(&mut r);
         r.queries.push(Query { call, at });
-    }
-
-    fn record_packet(&self, mask: LaneMask, rays: Rays8) {
-        let mut r = self.lock();
-        let at = r.packets.len();
-        r.packets.push(rays);
-        r.queries.push(Query {
-            call: Call::Intersect8(mask),
-            at,
-        });
     }
 }
 
 impl<A: Accelerator> Accelerator for Recorder<'_, A> {
     fn intersect(&self, ray: &Ray) -> Option<Hit> {
-        self.record(Call::Intersect, std::slice::from_ref(ray));
+        self.record(Call::Intersect, |r| push(&mut r.rays, *ray));
         self.inner.intersect(ray)
     }
 
     fn occluded(&self, ray: &Ray) -> bool {
-        self.record(Call::Occluded, std::slice::from_ref(ray));
+        self.record(Call::Occluded, |r| push(&mut r.rays, *ray));
         self.inner.occluded(ray)
     }
 
     fn intersect8(&self, rays: &[Ray; 8], active: LaneMask, hits: &mut [Option<Hit>; 8]) {
-        self.record_packet(active, Rays8::from_rays(rays));
+        self.record(Call::Intersect8(active), |r| {
+            push(&mut r.packets, Rays8::from_rays(rays))
+        });
         self.inner.intersect8(rays, active, hits);
     }
 
     fn intersect8_soa(&self, rays: &Rays8, active: LaneMask, hits: &mut [Option<Hit>; 8]) {
-        self.record_packet(active, *rays);
+        self.record(Call::Intersect8(active), |r| push(&mut r.packets, *rays));
         self.inner.intersect8_soa(rays, active, hits);
     }
 
     fn occluded8(&self, rays: &[Ray; 8], active: LaneMask) -> LaneMask {
-        self.record(Call::Occluded8(active), rays);
+        self.record(Call::Occluded8(active), |r| {
+            push(&mut r.occlusion_packets, *rays)
+        });
         self.inner.occluded8(rays, active)
     }
+}
+
+/// Appends `item` to `v`, returning its index.
+fn push<T>(v: &mut Vec<T>, item: T) -> usize {
+    v.push(item);
+    v.len() - 1
 }
 
 /// Whether a replay holds exactly the rays a render counted.

@@ -31,7 +31,7 @@ use crate::accel::{Accelerator, Backend, BuildOptions, BuildQuality};
 use crate::bench::replay::Recorder;
 use crate::bench::{self, QueryKind, RaySets};
 use crate::film::MAX_PIXELS;
-use crate::render::{render, RayCounts, RenderCamera, RenderLight, RenderSettings};
+use crate::render::{render, thread_pool, RayCounts, RenderCamera, RenderLight, RenderSettings};
 use crate::scene::Scene;
 
 const QUALITIES: [BuildQuality; 3] = [BuildQuality::Low, BuildQuality::Medium, BuildQuality::High];
@@ -201,12 +201,7 @@ pub(super) fn run(a: &BenchArgs) -> Result<(), CliError> {
     };
     let embree_version = embree.device().version();
     let embree_native_packets8 = embree.device().native_packets8();
-    let pool = bench::pool(a.threads as usize).map_err(|e| {
-        CliError::Render(crate::render::RenderError::Threads {
-            threads: a.threads as usize,
-            message: e.to_string(),
-        })
-    })?;
+    let pool = thread_pool(a.threads as usize)?;
     let sets = pool
         .install(|| RaySets::generate(&scene, &embree, &fr.camera, &fr.lights, a.width, a.height));
     let ctx = Ctx {
@@ -388,16 +383,7 @@ impl Ctx<'_> {
         let several = self.pool.current_num_threads() > 1;
         // The replay on one thread too: how well the accelerator's own queries scale here,
         // the ceiling for the render's scaling.
-        let single = if several {
-            Some(bench::pool(1).map_err(|e| {
-                CliError::Render(crate::render::RenderError::Threads {
-                    threads: 1,
-                    message: e.to_string(),
-                })
-            })?)
-        } else {
-            None
-        };
+        let single = if several { Some(thread_pool(1)?) } else { None };
         let mut seconds = Vec::new();
         let mut seconds_one = Vec::new();
         let mut seconds_replay = Vec::new();

@@ -229,7 +229,8 @@ impl Lab<'_> {
         }
         let mut times = Vec::new();
         let mut built = None;
-        for _ in 0..self.repeat {
+        // `--repeat` is at least 1 (clap checks it); `max` keeps a build even if not.
+        for _ in 0..self.repeat.max(1) {
             let start = Instant::now();
             let b = match key.backend {
                 Backend::Embree => {
@@ -719,12 +720,15 @@ pub(super) fn run(a: &StudyArgs) -> Result<(), CliError> {
                 basis_rmse(r)
             }
         };
-        let (worst, mi) = rows
+        // The family has rows (`fr` is not empty), so there is a worst one.
+        let Some((worst, mi)) = rows
             .iter()
             .zip(&row_measured)
             .filter(|(r, _)| r.knob == family.knob)
             .max_by(|x, y| badness(x.0).total_cmp(&badness(y.0)))
-            .expect("rows");
+        else {
+            continue;
+        };
         if basis_rmse(worst) == 0.0 {
             remove_stale(&dir.join(&diff_name))?;
             continue;

@@ -26,7 +26,7 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 use crate::accel::embree::enable_flush_to_zero;
-use crate::accel::{Accelerator, Hit, LaneMask, Ray};
+use crate::accel::{lanes, Accelerator, Hit, LaneMask, Ray};
 use crate::film::{Film, FilmError, FilmRows, HitSample, PixelAccumulator, PixelSample};
 use crate::scene::Scene;
 pub use camera::{CameraError, CameraOverrides, CameraProjection, Raster, RenderCamera};
@@ -136,6 +136,19 @@ fn plan_prepared(
     )
 }
 
+/// A rayon pool of `threads` threads (0 = one per core) whose threads all set flush-to-zero
+/// (Embree asks for it): the pool renders run on, and what benchmarks trace on to compare.
+pub fn thread_pool(threads: usize) -> Result<rayon::ThreadPool, RenderError> {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .start_handler(|_| enable_flush_to_zero())
+        .build()
+        .map_err(|e| RenderError::Threads {
+            threads,
+            message: e.to_string(),
+        })
+}
+
 /// Renders `scene` (already built into `accel`) as seen by `camera`, lit by `lights`.
 pub fn render<A: Accelerator>(
     scene: &Scene,
@@ -147,14 +160,7 @@ pub fn render<A: Accelerator>(
     let mut film = Film::new(settings.width, settings.height)?;
     let prepared = PreparedScene::new(scene);
     let plan = plan_prepared(&prepared, lights.len(), &settings.trace);
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(settings.threads)
-        .start_handler(|_| enable_flush_to_zero())
-        .build()
-        .map_err(|e| RenderError::Threads {
-            threads: settings.threads,
-            message: e.to_string(),
-        })?;
+    let pool = thread_pool(settings.threads)?;
     let threads = pool.current_num_threads();
     let bands = film.rows_mut(band_rows(settings.height, threads));
     let bar = if settings.progress {
@@ -355,12 +361,8 @@ impl<'a, A: Accelerator> Tracer<'a, A> {
                 }
                 // One sample is the pixel: no accumulator. The film starts out as
                 // `PixelSample::EMPTY`, which a black miss already is.
-                if r.primary.is_none() && r.intensity == Vec3::ZERO {
-                    return;
-                }
-                let sample = self.film_sample(ray, &r);
                 let (x, y) = lane_pixel(lane as u32);
-                match sample {
+                match self.film_sample(ray, &r) {
                     Ok(hit) => rows.set(x, y, &PixelSample::of_hit(&hit)),
                     Err(color) if color != [0.0; 3] => rows.set(x, y, &PixelSample::of_miss(color)),
                     Err(_) => {}
@@ -444,12 +446,6 @@ impl<'a, A: Accelerator> Tracer<'a, A> {
             None => Err(color),
         }
     }
-}
-
-/// The lanes set in `mask`, lowest first.
-#[inline]
-fn lanes(mask: LaneMask) -> impl Iterator<Item = usize> {
-    (0..8).filter(move |lane| mask & (1 << lane) != 0)
 }
 
 /// Rows per band of a `height`-pixel image on `threads` threads: about 64 bands per thread

@@ -23,7 +23,7 @@ use super::lights::{Attenuation, LightSample, RenderLight};
 use super::optics::{offset_ray_origin, reflect, refract, schlick, schlick_r0};
 use super::plan::{EffectsPlan, ShadowMode};
 use super::surface::{PreparedScene, SurfaceHit};
-use crate::accel::{Accelerator, Hit, LaneMask, Ray};
+use crate::accel::{lanes, Accelerator, Hit, LaneMask, Ray};
 
 /// Settings of the ray tree.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -399,10 +399,9 @@ impl<A: Accelerator> Integrator<'_, A> {
         obs: &mut O,
         mut each: impl FnMut(usize, SampleResult),
     ) {
-        let lanes = || (0..8).filter(move |lane| active & (1 << lane) != 0);
         let mut roots: [Option<Shading<'_>>; 8] = [None; 8];
         counts.primary += u64::from(active.count_ones());
-        for lane in lanes() {
+        for lane in lanes(active) {
             // Written only for hits: most lanes of most packets miss.
             if hits[lane].is_some() {
                 if let Some((h, s)) =
@@ -420,9 +419,11 @@ impl<A: Accelerator> Integrator<'_, A> {
                 self.root_shadow_packet(li, light, rays, &mut roots, counts);
             }
         }
-        for lane in lanes() {
+        for lane in lanes(active) {
             if roots[lane].is_none() && !O::ENABLED {
-                // A miss: the background ends the tree at its root.
+                // A miss: the background ends the tree at its root, as `node` would say;
+                // answered here because calling `node` for it costs ~2 % of a render's
+                // instructions (callgrind, bunny at 960×540).
                 let background = SampleResult {
                     intensity: self.settings.background,
                     primary: None,
@@ -606,7 +607,8 @@ impl<A: Accelerator> Integrator<'_, A> {
         counts: &mut RayCounts,
     ) -> Option<(Hit, SurfaceHit<'_>)> {
         if !self.plan.alpha_mask {
-            // No cut-outs in the scene: the hit is the hit.
+            // No cut-outs in the scene: the hit is the hit (the loop below would say the same
+            // in its first round; this way is ~1.5 % fewer instructions per render).
             let h = hit?;
             return Some((h, self.prepared.surface(&h)?));
         }
@@ -622,21 +624,29 @@ impl<A: Accelerator> Integrator<'_, A> {
                 let t = (s.position - ray.origin).length() / ray.dir.length();
                 return Some((Hit { t, ..h }, s));
             }
-            let n = if current.dir.dot(s.geometric_normal) < 0.0 {
-                -s.geometric_normal
-            } else {
-                s.geometric_normal
-            };
-            current = Ray {
-                origin: self.spawn(s.position, n, current.origin),
-                dir: current.dir,
-                tmin: 0.0,
-                tmax: f32::INFINITY,
-            };
+            current = self.pass_through(&s, &current, f32::INFINITY);
             counts.bump(kind);
             hit = self.accel.intersect(&current);
         }
         None
+    }
+
+    /// `ray` continued past surface `s` (a cut-out hole, or a caster a shadow ray crosses):
+    /// the same direction from just beyond the surface, up to `tmax`.
+    #[inline]
+    fn pass_through(&self, s: &SurfaceHit<'_>, ray: &Ray, tmax: f32) -> Ray {
+        // The geometric normal on the side the ray goes on to.
+        let n = if ray.dir.dot(s.geometric_normal) < 0.0 {
+            -s.geometric_normal
+        } else {
+            s.geometric_normal
+        };
+        Ray {
+            origin: self.spawn(s.position, n, ray.origin),
+            dir: ray.dir,
+            tmin: 0.0,
+            tmax,
+        }
     }
 
     /// The origin of a spawned ray: [`spawn`], or p + ε n with `naive_epsilon`.
@@ -999,17 +1009,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                 }
             }
             let travelled = (s.position - current.origin).length();
-            let n = if ray.dir.dot(s.geometric_normal) < 0.0 {
-                -s.geometric_normal
-            } else {
-                s.geometric_normal
-            };
-            current = Ray {
-                origin: self.spawn(s.position, n, current.origin),
-                dir: ray.dir,
-                tmin: 0.0,
-                tmax: (current.tmax - travelled).max(0.0),
-            };
+            current = self.pass_through(&s, &current, (current.tmax - travelled).max(0.0));
         }
         t
     }
