@@ -30,7 +30,6 @@ use crate::accel::obvhs::{ObvhsPreset, ObvhsScene, OBVHS_VERSION};
 use crate::accel::{Accelerator, Backend, BuildOptions, BuildQuality};
 use crate::bench::replay::Recorder;
 use crate::bench::{self, QueryKind, RaySets};
-use crate::film::MAX_PIXELS;
 use crate::render::{render, thread_pool, RayCounts, RenderCamera, RenderLight, RenderSettings};
 use crate::scene::Scene;
 
@@ -163,13 +162,7 @@ struct Ratio {
 }
 
 pub(super) fn run(a: &BenchArgs) -> Result<(), CliError> {
-    let pixels = a.width as u64 * a.height as u64;
-    if pixels > MAX_PIXELS {
-        return Err(CliError::Usage(format!(
-            "{}×{} is {pixels} pixels; at most {MAX_PIXELS} are supported",
-            a.width, a.height
-        )));
-    }
+    super::check_pixels(a.width, a.height)?;
     let scene_args = SceneArgs {
         scene: a.scene.clone(),
         quality: a.quality,
@@ -275,14 +268,7 @@ pub(super) fn run(a: &BenchArgs) -> Result<(), CliError> {
         backends,
         peak_memory_bytes: process_peak,
     };
-    let mut out = std::io::stdout().lock();
-    if a.json {
-        let text = serde_json::to_string_pretty(&report).map_err(std::io::Error::other)?;
-        writeln!(out, "{text}")?;
-    } else {
-        write_text(&mut out, &report)?;
-    }
-    Ok(())
+    super::print_report(a.json, &report, write_text)
 }
 
 fn obvhs_error(name: &str, e: crate::accel::obvhs::ObvhsError) -> CliError {

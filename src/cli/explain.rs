@@ -61,14 +61,7 @@ pub(super) fn run(a: &ExplainArgs) -> Result<(), CliError> {
         sum_of_shares,
         nodes: &nodes,
     };
-    let mut out = std::io::stdout().lock();
-    if a.json {
-        let text = serde_json::to_string_pretty(&report).map_err(std::io::Error::other)?;
-        writeln!(out, "{text}")?;
-    } else {
-        write_text(&mut out, &report)?;
-    }
-    Ok(())
+    super::print_report(a.json, &report, write_text)
 }
 
 fn v(c: Vec3) -> String {

@@ -172,14 +172,7 @@ pub(super) fn run(a: &InfoArgs) -> Result<(), CliError> {
         l.accel.backend_text(),
         dev,
     );
-    let mut out = std::io::stdout().lock();
-    if a.json {
-        let text = serde_json::to_string_pretty(&r).map_err(std::io::Error::other)?;
-        writeln!(out, "{text}")?;
-    } else {
-        write_text(&mut out, &r)?;
-    }
-    Ok(())
+    super::print_report(a.json, &r, write_text)
 }
 
 fn write_text(out: &mut impl Write, r: &Report) -> std::io::Result<()> {

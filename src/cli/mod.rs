@@ -136,6 +136,36 @@ pub(crate) fn load_and_build(
     })
 }
 
+/// A usage error when a `width × height` image has more pixels than the film supports (checked
+/// before anything is loaded or allocated).
+pub(crate) fn check_pixels(width: u32, height: u32) -> Result<(), CliError> {
+    let pixels = u64::from(width) * u64::from(height);
+    if pixels > crate::film::MAX_PIXELS {
+        return Err(CliError::Usage(format!(
+            "{width}×{height} is {pixels} pixels; at most {} are supported",
+            crate::film::MAX_PIXELS
+        )));
+    }
+    Ok(())
+}
+
+/// Prints a command's report on stdout: pretty JSON with `--json`, else its text form.
+pub(crate) fn print_report<R: serde::Serialize>(
+    json: bool,
+    report: &R,
+    text: impl FnOnce(&mut std::io::StdoutLock<'static>, &R) -> std::io::Result<()>,
+) -> Result<(), CliError> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    if json {
+        let json = serde_json::to_string_pretty(report).map_err(std::io::Error::other)?;
+        writeln!(out, "{json}")?;
+    } else {
+        text(&mut out, report)?;
+    }
+    Ok(())
+}
+
 fn print_warnings(scene: &Scene, name: &str) {
     let w = &scene.warnings;
     for m in &w.messages {

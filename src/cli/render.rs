@@ -5,19 +5,13 @@ use std::time::Instant;
 use super::args::RenderArgs;
 use super::frame::frame;
 use super::{load_and_build, CliError};
-use crate::film::{self, ExrMetadata, ExrOptions, MAX_PIXELS};
+use crate::film::{self, ExrMetadata, ExrOptions};
 use crate::render::{render, CameraProjection};
 
 pub(super) fn run(a: &RenderArgs) -> Result<(), CliError> {
     let total = Instant::now();
     let f = &a.frame;
-    let pixels = f.width as u64 * f.height as u64;
-    if pixels > MAX_PIXELS {
-        return Err(CliError::Usage(format!(
-            "{}×{} is {pixels} pixels; at most {MAX_PIXELS} are supported",
-            f.width, f.height
-        )));
-    }
+    super::check_pixels(f.width, f.height)?;
     // Fail on an unwritable output before spending time on loading and rendering.
     film::check_writable(&a.output)?;
     if let Some(p) = &a.preview {

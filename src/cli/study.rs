@@ -20,7 +20,7 @@ use super::{load_and_build, Built, CliError};
 use crate::accel::embree::{Device, EmbreeScene};
 use crate::accel::obvhs::ObvhsScene;
 use crate::accel::{Backend, BuildOptions, BuildQuality};
-use crate::film::{self, FilmError, MAX_PIXELS};
+use crate::film::{self, FilmError};
 use crate::render::{render, RayCounts, RenderCamera, RenderLight, RenderSettings, ShadowMode};
 use crate::scene::Scene;
 use crate::study::report::{self, DiffBasis, Metric, Row, StudyInfo, FAMILIES, REFERENCE_KNOB};
@@ -464,13 +464,7 @@ fn describe(key: BuildKey, s: &RenderSettings) -> String {
 }
 
 pub(super) fn run(a: &StudyArgs) -> Result<(), CliError> {
-    let pixels = a.width as u64 * a.height as u64;
-    if pixels > MAX_PIXELS {
-        return Err(CliError::Usage(format!(
-            "{}×{} is {pixels} pixels; at most {MAX_PIXELS} are supported",
-            a.width, a.height
-        )));
-    }
+    super::check_pixels(a.width, a.height)?;
     let sweeps = Sweeps::new(a)?;
     // Fail on an unwritable directory before any rendering.
     prepare_dir(&a.out)?;
