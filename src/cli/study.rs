@@ -268,14 +268,7 @@ impl Lab<'_> {
             return Ok(i);
         }
         let bi = self.build(key)?;
-        let built = &self.builds[bi].1;
-        let (film, stats) = with_accel!(built, |accel| render(
-            self.scene,
-            accel,
-            self.camera,
-            self.lights,
-            &settings
-        ))?;
+        let (film, stats) = self.render(bi, &settings)?;
         self.threads = stats.threads;
         let batch = (MIN_RUN_SECONDS / stats.seconds.max(1e-6)).ceil() as usize;
         self.measured.push(Measured {
@@ -290,21 +283,30 @@ impl Lab<'_> {
         Ok(self.measured.len() - 1)
     }
 
+    /// A render of the study's frame with build `bi` and `settings`.
+    fn render(
+        &self,
+        bi: usize,
+        settings: &RenderSettings,
+    ) -> Result<(crate::film::Film, crate::render::RenderStats), CliError> {
+        let built = &self.builds[bi].1;
+        Ok(with_accel!(built, |accel| render(
+            self.scene,
+            accel,
+            self.camera,
+            self.lights,
+            settings
+        ))?)
+    }
+
     /// One more timed run of measurement `mi`: `batch` renders, their mean time.
     fn time_again(&mut self, mi: usize) -> Result<(), CliError> {
         let (key, settings) = (self.measured[mi].key, self.measured[mi].settings);
         let bi = self.build(key)?;
-        let built = &self.builds[bi].1;
         let batch = self.measured[mi].batch;
         let mut total = 0.0;
         for _ in 0..batch {
-            let (film, stats) = with_accel!(built, |accel| render(
-                self.scene,
-                accel,
-                self.camera,
-                self.lights,
-                &settings
-            ))?;
+            let (film, stats) = self.render(bi, &settings)?;
             if film.color() != self.measured[mi].colors.as_slice() && !self.quiet {
                 eprintln!(
                     "warning: two renders of one setting differ (the renderer should be deterministic)"
