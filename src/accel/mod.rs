@@ -58,21 +58,21 @@ impl Rays8 {
     /// Eight [`Ray`]s as arrays.
     #[inline]
     pub fn from_rays(rays: &[Ray; 8]) -> Rays8 {
-        let lanes = |f: &dyn Fn(&Ray) -> f32| std::array::from_fn(|i| f(&rays[i]));
-        Rays8 {
-            origin: [
-                lanes(&|r| r.origin.x),
-                lanes(&|r| r.origin.y),
-                lanes(&|r| r.origin.z),
-            ],
-            dir: [
-                lanes(&|r| r.dir.x),
-                lanes(&|r| r.dir.y),
-                lanes(&|r| r.dir.z),
-            ],
-            tmin: lanes(&|r| r.tmin),
-            tmax: lanes(&|r| r.tmax),
+        let mut p = Rays8 {
+            origin: [[0.0; 8]; 3],
+            dir: [[0.0; 8]; 3],
+            tmin: [0.0; 8],
+            tmax: [0.0; 8],
+        };
+        for (i, r) in rays.iter().enumerate() {
+            for axis in 0..3 {
+                p.origin[axis][i] = r.origin[axis];
+                p.dir[axis][i] = r.dir[axis];
+            }
+            p.tmin[i] = r.tmin;
+            p.tmax[i] = r.tmax;
         }
+        p
     }
 }
 
