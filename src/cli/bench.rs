@@ -376,9 +376,7 @@ impl Ctx<'_> {
         let mut seconds_replay_one = Vec::new();
         let mut last = None;
         for _ in 0..self.repeat.max(1) {
-            let start = std::time::Instant::now();
-            self.pool.install(|| replay.run(accel));
-            seconds_replay.push(start.elapsed().as_secs_f64());
+            seconds_replay.push(bench::timed(1, || self.pool.install(|| replay.run(accel))).0);
             let (_film, stats) =
                 render(self.scene, accel, self.camera, self.lights, self.settings)?;
             seconds.push(stats.seconds);
@@ -387,9 +385,7 @@ impl Ctx<'_> {
                 let (_film, one) =
                     render(self.scene, accel, self.camera, self.lights, &one_thread)?;
                 seconds_one.push(one.seconds);
-                let start = std::time::Instant::now();
-                single.install(|| replay.run(accel));
-                seconds_replay_one.push(start.elapsed().as_secs_f64());
+                seconds_replay_one.push(bench::timed(1, || single.install(|| replay.run(accel))).0);
             }
         }
         let stats = last.expect("rendered at least once");
