@@ -4,8 +4,9 @@
 //!
 //! The ray sets are what a Whitted render of the frame traces first, regenerated outside the
 //! renderer so both backends (and the renderer's own replay) see exactly the same rays:
-//! - **primary**: one camera ray through each pixel centre, grouped in 4×2-pixel packets in the
-//!   renderer's order (32×32 tiles row by row, 4×2 blocks row by row inside a tile);
+//! - **primary**: one camera ray through each pixel centre, grouped in the renderer's 4×2-pixel
+//!   packets, 32×32 tiles row by row and the packets row by row inside a tile (the renderer
+//!   sweeps bands of rows in 32-pixel columns: the same packets in a similar order);
 //! - **shadow**: from each primary hit towards each light that faces it, spawned as the renderer
 //!   spawns them (the same origin offset, `tmax` just short of the light); a packet holds the
 //!   lanes of one primary packet towards one light;
@@ -85,8 +86,9 @@ const PACKETS_PER_CHUNK: usize = 128;
 /// Single rays per parallel work item.
 const RAYS_PER_CHUNK: usize = 1024;
 
-// The renderer's hash and spawn rule, so the bench's ray sets are the renderer's.
-use crate::render::whitted::spawn;
+// The renderer's hash, facing normals, spawn and shadow-ray rules, so the bench's ray sets
+// are the renderer's.
+use crate::render::whitted::{facing_normals, shadow_ray, spawn};
 use crate::render::{hash, unit};
 
 impl RaySets {
@@ -210,21 +212,9 @@ fn secondary(
         };
         *hits_n += 1;
         let ray = &packet.rays[lane];
-        let ng = if ray.dir.dot(s.geometric_normal) < 0.0 {
-            s.geometric_normal
-        } else {
-            -s.geometric_normal
-        };
+        let (_, ng, ns) = facing_normals(ray.dir, &s);
         if ng == glam::Vec3::ZERO {
             continue;
-        }
-        let mut ns = if s.shading_normal.dot(ng) < 0.0 {
-            -s.shading_normal
-        } else {
-            s.shading_normal
-        };
-        if !ns.is_finite() || ns == glam::Vec3::ZERO {
-            ns = ng;
         }
         let origin = spawn(s.position, ng, ray.origin);
         surf[lane] = Some((origin, ng, ns, s.position));
@@ -249,17 +239,7 @@ fn secondary(
             if ng.dot(ls.to_light) <= 0.0 || ns.dot(ls.to_light) <= 0.0 {
                 return None;
             }
-            let tmax = if ls.distance.is_finite() {
-                ls.distance * (1.0 - 1e-4)
-            } else {
-                f32::INFINITY
-            };
-            Some(Ray {
-                origin,
-                dir: ls.to_light,
-                tmin: 0.0,
-                tmax,
-            })
+            Some(shadow_ray(origin, &ls))
         });
         shadow.extend(Packet::from_lanes(&lanes));
     }

@@ -257,6 +257,45 @@ pub(crate) fn spawn(p: Vec3, n: Vec3, from: Vec3) -> Vec3 {
     offset_ray_origin(p, n, scale)
 }
 
+/// Which side of `s` a ray along `dir` hit (true: the front), the geometric normal on the side
+/// it came from, and the shading normal turned to that side (the geometric normal where the
+/// shading normal is unusable).
+#[inline]
+pub(crate) fn facing_normals(dir: Vec3, s: &SurfaceHit<'_>) -> (bool, Vec3, Vec3) {
+    let entering = dir.dot(s.geometric_normal) < 0.0;
+    let ng = if entering {
+        s.geometric_normal
+    } else {
+        -s.geometric_normal
+    };
+    let mut ns = if s.shading_normal.dot(ng) < 0.0 {
+        -s.shading_normal
+    } else {
+        s.shading_normal
+    };
+    if !ns.is_finite() || ns == Vec3::ZERO {
+        ns = ng;
+    }
+    (entering, ng, ns)
+}
+
+/// The shadow ray from `origin` towards the light of sample `ls`, stopping short of the light
+/// so its own position is never an occluder.
+#[inline]
+pub(crate) fn shadow_ray(origin: Vec3, ls: &LightSample) -> Ray {
+    let tmax = if ls.distance.is_finite() {
+        ls.distance * (1.0 - 1e-4)
+    } else {
+        f32::INFINITY
+    };
+    Ray {
+        origin,
+        dir: ls.to_light,
+        tmin: 0.0,
+        tmax,
+    }
+}
+
 /// Receives the nodes of a tree. The renderer's [`NoObserver`] is compiled out.
 pub trait Observer {
     /// Whether records are built at all.
@@ -512,21 +551,7 @@ impl<A: Accelerator> Integrator<'_, A> {
     #[inline]
     fn shading<'s>(&self, ray: &Ray, hit: Hit, s: SurfaceHit<'s>) -> Shading<'s> {
         let p = s.phong;
-        let entering = ray.dir.dot(s.geometric_normal) < 0.0;
-        // The geometric normal on the side the ray came from; shading normals are turned to it.
-        let ng = if entering {
-            s.geometric_normal
-        } else {
-            -s.geometric_normal
-        };
-        let mut ns = if s.shading_normal.dot(ng) < 0.0 {
-            -s.shading_normal
-        } else {
-            s.shading_normal
-        };
-        if !ns.is_finite() || ns == Vec3::ZERO {
-            ns = ng;
-        }
+        let (entering, ng, ns) = facing_normals(ray.dir, &s);
         let base = if self.plan.textures && p.textured {
             super::texture_lookup::base_color(self.prepared.scene, &s)
         } else {
@@ -570,18 +595,7 @@ impl<A: Accelerator> Integrator<'_, A> {
         if sh.ng.dot(ls.to_light) <= 0.0 || n_dot_l <= 0.0 {
             return Some((ls, n_dot_l, None));
         }
-        // Stop short of the light, so the light's own position is never an occluder.
-        let tmax = if ls.distance.is_finite() {
-            ls.distance * (1.0 - 1e-4)
-        } else {
-            f32::INFINITY
-        };
-        let ray = Ray {
-            origin: sh.shadow_origin,
-            dir: ls.to_light,
-            tmin: 0.0,
-            tmax,
-        };
+        let ray = shadow_ray(sh.shadow_origin, &ls);
         Some((ls, n_dot_l, Some(ray)))
     }
 
