@@ -25,6 +25,9 @@ use super::plan::{EffectsPlan, ShadowMode};
 use super::surface::{PreparedScene, SurfaceHit};
 use crate::accel::{lanes, Accelerator, Hit, LaneMask, Ray};
 
+mod local;
+use local::Local;
+
 /// Settings of the ray tree.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct TraceSettings {
@@ -412,14 +415,7 @@ struct Shading<'s> {
     shadow_rays: bool,
     /// Where its shadow rays start.
     shadow_origin: Vec3,
-    /// Shadow rays already traced for this node (the roots of a packet): bit i of `traced`
-    /// for light i, and of `occluded` when that ray was blocked.
-    traced: u32,
-    occluded: u32,
 }
-
-/// Lights whose root shadow rays can be traced as packets (one bit each in [`Shading`]).
-const PACKET_LIGHTS: usize = 32;
 
 impl<A: Accelerator> Integrator<'_, A> {
     /// The trees of up to eight camera rays (the lanes in `active`) whose first hits are
@@ -450,15 +446,14 @@ impl<A: Accelerator> Integrator<'_, A> {
                 }
             }
         }
-        let shaded = roots
-            .iter()
-            .any(|r| r.as_ref().is_some_and(|sh| sh.shadow_rays));
-        if shaded && shadow_packets && !self.plan.transmittance_walk {
-            for (li, light) in self.lights.iter().enumerate().take(PACKET_LIGHTS) {
-                self.root_shadow_packet(li, light, rays, &mut roots, counts);
+        let mut locals = self
+            .local(rays, &roots, shadow_packets, O::ENABLED, counts)
+            .into_iter();
+        for lane in 0..8 {
+            let local = locals.next().unwrap_or_default();
+            if active & (1 << lane) == 0 {
+                continue;
             }
-        }
-        for lane in lanes(active) {
             if roots[lane].is_none() && !O::ENABLED {
                 // A miss: the background ends the tree at its root, as `node` would say;
                 // answered here because calling `node` for it costs ~2 % of a render's
@@ -475,6 +470,7 @@ impl<A: Accelerator> Integrator<'_, A> {
             let up = self.node(
                 &rays[lane],
                 roots[lane].as_ref(),
+                local,
                 0,
                 RayKind::Primary,
                 Vec3::ONE,
@@ -493,57 +489,6 @@ impl<A: Accelerator> Integrator<'_, A> {
                     tree_depth: up.depth,
                 },
             );
-        }
-    }
-
-    /// Traces the shadow rays of light `li` from the root nodes `roots` as one packet and
-    /// marks the results in them.
-    fn root_shadow_packet(
-        &self,
-        li: usize,
-        light: &RenderLight,
-        rays: &[Ray; 8],
-        roots: &mut [Option<Shading<'_>>; 8],
-        counts: &mut RayCounts,
-    ) {
-        // Inactive lanes keep a valid ray (the camera's), which the query ignores.
-        let mut shadow_rays = *rays;
-        let mut mask: LaneMask = 0;
-        for (lane, root) in roots.iter().enumerate() {
-            let Some(sh) = root.as_ref().filter(|sh| sh.shadow_rays) else {
-                continue;
-            };
-            if let Some((_, _, Some(ray))) = self.light_ray(light, sh) {
-                shadow_rays[lane] = ray;
-                mask |= 1 << lane;
-            }
-        }
-        if mask == 0 {
-            return;
-        }
-        counts.shadow += u64::from(mask.count_ones());
-        let occluded = if mask.count_ones() == 1 {
-            // A packet of one gains nothing over the single-ray query (callgrind: the same
-            // instruction count), and the single query is what explain's lone lane makes.
-            let lane = mask.trailing_zeros() as usize;
-            if self.accel.occluded(&shadow_rays[lane]) {
-                mask
-            } else {
-                0
-            }
-        } else {
-            self.accel.occluded8(&shadow_rays, mask)
-        };
-        for (lane, root) in roots.iter_mut().enumerate() {
-            if mask & (1 << lane) == 0 {
-                continue;
-            }
-            if let Some(sh) = root {
-                sh.traced |= 1 << li;
-                if occluded & (1 << lane) != 0 {
-                    sh.occluded |= 1 << li;
-                }
-            }
         }
     }
 
@@ -576,8 +521,6 @@ impl<A: Accelerator> Integrator<'_, A> {
             base,
             shadow_rays,
             shadow_origin,
-            traced: 0,
-            occluded: 0,
         }
     }
 
@@ -686,6 +629,7 @@ impl<A: Accelerator> Integrator<'_, A> {
         &self,
         ray: &Ray,
         hit: Option<&Shading<'_>>,
+        local: Local,
         depth: u32,
         kind: RayKind,
         coefficient: Vec3,
@@ -774,74 +718,12 @@ impl<A: Accelerator> Integrator<'_, A> {
             ));
         }
 
-        // Local intensity.
-        let view = -ray.dir.normalize();
-        let mut terms = Vec::new();
-        let (ambient, local) = if !p.lit {
-            (Vec3::ZERO, kd)
-        } else {
-            let ambient = p.ka * base * self.settings.ambient;
-            let mut local = ambient;
-            if sh.shadow_rays {
-                for (li, light) in self.lights.iter().enumerate() {
-                    let Some((ls, n_dot_l, shadow_ray)) = self.light_ray(light, sh) else {
-                        continue;
-                    };
-                    let Some(shadow_ray) = shadow_ray else {
-                        // The light is behind the surface: it cannot reach this side.
-                        if O::ENABLED {
-                            terms.push(LightTerm {
-                                light: li,
-                                distance: ls.distance,
-                                attenuation: ls.attenuation,
-                                n_dot_l,
-                                visibility: Vec3::ZERO,
-                                shadow_ray: false,
-                                diffuse: Vec3::ZERO,
-                                specular: Vec3::ZERO,
-                                contribution: Vec3::ZERO,
-                            });
-                        }
-                        continue;
-                    };
-                    let visibility = if li < PACKET_LIGHTS && sh.traced & (1 << li) != 0 {
-                        // Traced with the packet's other roots.
-                        if sh.occluded & (1 << li) != 0 {
-                            Vec3::ZERO
-                        } else {
-                            Vec3::ONE
-                        }
-                    } else {
-                        self.shadow(shadow_ray, counts)
-                    };
-                    let diffuse = kd * n_dot_l;
-                    let specular = if p.highlight && p.ks.max_element() > 0.0 {
-                        // R: the light's direction mirrored about N.
-                        let r = 2.0 * n_dot_l * ns - ls.to_light;
-                        p.ks * view.dot(r).max(0.0).powf(p.ns)
-                    } else {
-                        Vec3::ZERO
-                    };
-                    let contribution =
-                        ls.attenuation * light.intensity * visibility * (diffuse + specular);
-                    local += contribution;
-                    if O::ENABLED {
-                        terms.push(LightTerm {
-                            light: li,
-                            distance: ls.distance,
-                            attenuation: ls.attenuation,
-                            n_dot_l,
-                            visibility,
-                            shadow_ray: true,
-                            diffuse,
-                            specular,
-                            contribution,
-                        });
-                    }
-                }
-            }
-            (ambient, local)
-        };
+        // Local intensity (the caller's, so a packet's nodes share their shadow queries).
+        let Local {
+            ambient,
+            value: local,
+            lights: terms,
+        } = local;
         if O::ENABLED {
             if let Some(r) = obs.get_mut(id) {
                 r.ambient = ambient;
@@ -967,12 +849,14 @@ impl<A: Accelerator> Integrator<'_, A> {
             tmin: 0.0,
             tmax: f32::INFINITY,
         };
-        let hit = self
+        let hit = [self
             .trace(&ray, c.kind, counts)
-            .map(|(h, s)| self.shading(&ray, h, s));
+            .map(|(h, s)| self.shading(&ray, h, s))];
+        let [local] = self.local(&[ray], &hit, false, O::ENABLED, counts);
         self.node(
             &ray,
-            hit.as_ref(),
+            hit[0].as_ref(),
+            local,
             depth,
             c.kind,
             c.k,
