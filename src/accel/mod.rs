@@ -137,6 +137,11 @@ pub trait Accelerator: Send + Sync {
         }
         out
     }
+
+    /// [`Accelerator::occluded8`] of rays given as arrays; the default unpacks them.
+    fn occluded8_soa(&self, rays: &Rays8, active: LaneMask) -> LaneMask {
+        self.occluded8(&rays.to_rays(), active)
+    }
 }
 
 /// BVH build quality (Embree's low / medium / high).

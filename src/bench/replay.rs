@@ -26,7 +26,7 @@ enum Call {
 
 /// One recorded call: its kind and where its rays are — `Replay::rays[at]` for single rays,
 /// `Replay::packets[at]` for closest-hit packets (kept as arrays, as the renderer hands them
-/// over), `Replay::occlusion_packets[at]` for occlusion packets.
+/// over), `Replay::occlusion_packets[at]` for occlusion packets (likewise).
 #[derive(Debug, Clone, Copy)]
 struct Query {
     call: Call,
@@ -39,7 +39,7 @@ pub struct Replay {
     queries: Vec<Query>,
     rays: Vec<Ray>,
     packets: Vec<Rays8>,
-    occlusion_packets: Vec<[Ray; 8]>,
+    occlusion_packets: Vec<Rays8>,
 }
 
 /// Calls per unit of parallel work in a replay: a few thousand rays, about what one band of a
@@ -68,7 +68,7 @@ impl Replay {
         self.queries.len() * std::mem::size_of::<Query>()
             + self.rays.len() * std::mem::size_of::<Ray>()
             + self.packets.len() * std::mem::size_of::<Rays8>()
-            + self.occlusion_packets.len() * std::mem::size_of::<[Ray; 8]>()
+            + self.occlusion_packets.len() * std::mem::size_of::<Rays8>()
     }
 
     /// Sends every recorded query to `accel` on the current rayon pool, in chunks of
@@ -91,7 +91,7 @@ impl Replay {
                         }
                         Call::Occluded8(mask) => u64::from(
                             accel
-                                .occluded8(&self.occlusion_packets[q.at], mask)
+                                .occluded8_soa(&self.occlusion_packets[q.at], mask)
                                 .count_ones(),
                         ),
                     };
@@ -164,9 +164,16 @@ impl<A: Accelerator> Accelerator for Recorder<'_, A> {
 
     fn occluded8(&self, rays: &[Ray; 8], active: LaneMask) -> LaneMask {
         self.record(Call::Occluded8(active), |r| {
-            push(&mut r.occlusion_packets, *rays)
+            push(&mut r.occlusion_packets, Rays8::from_rays(rays))
         });
         self.inner.occluded8(rays, active)
+    }
+
+    fn occluded8_soa(&self, rays: &Rays8, active: LaneMask) -> LaneMask {
+        self.record(Call::Occluded8(active), |r| {
+            push(&mut r.occlusion_packets, *rays)
+        });
+        self.inner.occluded8_soa(rays, active)
     }
 }
 

@@ -524,24 +524,6 @@ impl<A: Accelerator> Integrator<'_, A> {
         }
     }
 
-    /// Light `light` at node `sh`: its sample, N·L, and the shadow ray to trace, which is
-    /// `None` when the light is behind the surface (geometrically, or for the shading normal)
-    /// and cannot reach this side. `None` altogether when the light cannot reach the point.
-    #[inline]
-    fn light_ray(
-        &self,
-        light: &RenderLight,
-        sh: &Shading<'_>,
-    ) -> Option<(LightSample, f32, Option<Ray>)> {
-        let ls = light.sample(sh.surface.position)?;
-        let n_dot_l = sh.ns.dot(ls.to_light);
-        if sh.ng.dot(ls.to_light) <= 0.0 || n_dot_l <= 0.0 {
-            return Some((ls, n_dot_l, None));
-        }
-        let ray = shadow_ray(sh.shadow_origin, &ls);
-        Some((ls, n_dot_l, Some(ray)))
-    }
-
     /// Closest hit of a secondary ray, counted, past any cut-out holes.
     fn trace(
         &self,

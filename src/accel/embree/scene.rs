@@ -424,7 +424,11 @@ impl Accelerator for EmbreeScene {
     }
 
     fn occluded8(&self, rays: &[Ray; 8], active: LaneMask) -> LaneMask {
-        let (valid, mut ray) = packet(&Rays8::from_rays(rays), active);
+        self.occluded8_soa(&Rays8::from_rays(rays), active)
+    }
+
+    fn occluded8_soa(&self, rays: &Rays8, active: LaneMask) -> LaneMask {
+        let (valid, mut ray) = packet(rays, active);
         // SAFETY: as for intersect8.
         unsafe { api::occluded8(&valid, self.top.0, &mut ray, true) };
         let mut out = 0;

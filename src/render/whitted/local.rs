@@ -7,10 +7,14 @@
 //! terms. Each lane's arithmetic is the same whatever the number of lanes, so a pixel traced
 //! alone (`explain`) gets the bits of the same pixel traced in its packet.
 
+// Lane loops index several arrays in step: the shape the compiler vectorises.
+#![allow(clippy::needless_range_loop)]
+
 use glam::Vec3;
 
 use super::{Integrator, LightTerm, RayCounts, Shading};
-use crate::accel::{lanes, Accelerator, LaneMask, Ray};
+use crate::accel::{lanes, Accelerator, LaneMask, Ray, Rays8};
+use crate::render::lights::RenderLight;
 
 /// A node's local intensity, and for an observer its parts.
 #[derive(Debug, Default)]
@@ -23,10 +27,40 @@ pub(super) struct Local {
     pub lights: Vec<LightTerm>,
 }
 
+/// What the light terms of up to eight nodes need, as arrays (x, y, z of every lane
+/// together) so each light's arithmetic runs over the lanes side by side.
+struct Lanes {
+    /// The hit points.
+    p: [[f32; 8]; 3],
+    /// Shading and geometric normals on the side the rays came from.
+    ns: [[f32; 8]; 3],
+    ng: [[f32; 8]; 3],
+    /// Where the shadow rays start.
+    origin: [[f32; 8]; 3],
+    /// V, towards the ray's origin (highlight lanes only).
+    view: [[f32; 8]; 3],
+    /// kd times the texture's base colour, and ks.
+    kd: [[f32; 8]; 3],
+    ks: [[f32; 8]; 3],
+    /// The Phong exponent ns.
+    shininess: [f32; 8],
+    /// Lanes with a highlight term.
+    highlight: LaneMask,
+}
+
+/// One light as seen from every lane: unit direction to it, distance, f(d) (with the range
+/// and cone factors), and which lanes it reaches at all.
+struct LightLanes {
+    to_light: [[f32; 8]; 3],
+    distance: [f32; 8],
+    attenuation: [f32; 8],
+    reaches: LaneMask,
+}
+
 impl<A: Accelerator> Integrator<'_, A> {
     /// The local intensity of each node in `nodes` (`None`: a ray that hit nothing, whose
-    /// local term is zero) reached along `rays`. `packets` sends a light's shadow rays from
-    /// several nodes as one packet; `record` fills [`Local::lights`].
+    /// local term is zero) reached along `rays`; at most eight nodes. `packets` sends a
+    /// light's shadow rays from several nodes as one packet; `record` fills [`Local::lights`].
     pub(super) fn local<const N: usize>(
         &self,
         rays: &[Ray; N],
@@ -35,48 +69,84 @@ impl<A: Accelerator> Integrator<'_, A> {
         record: bool,
         counts: &mut RayCounts,
     ) -> [Local; N] {
+        const { assert!(N <= 8) };
         let mut out: [Local; N] = std::array::from_fn(|_| Local::default());
-        // The lanes whose light terms need shadow rays.
+        // The lanes whose light terms need shadow rays, and their data side by side.
         let mut lit: LaneMask = 0;
+        let mut v = Lanes {
+            p: [[0.0; 8]; 3],
+            ns: [[0.0; 8]; 3],
+            ng: [[0.0; 8]; 3],
+            origin: [[0.0; 8]; 3],
+            view: [[0.0; 8]; 3],
+            kd: [[0.0; 8]; 3],
+            ks: [[0.0; 8]; 3],
+            shininess: [0.0; 8],
+            highlight: 0,
+        };
+        let mut value = [[0.0f32; 8]; 3];
         for (lane, sh) in nodes.iter().enumerate() {
             let Some(sh) = sh else { continue };
             let p = sh.surface.phong;
+            let kd = p.kd * sh.base;
             if !p.lit {
                 // Colour only: I = kd.
-                out[lane].value = p.kd * sh.base;
+                out[lane].value = kd;
                 continue;
             }
             let ambient = p.ka * sh.base * self.settings.ambient;
             out[lane].ambient = ambient;
-            out[lane].value = ambient;
-            if sh.shadow_rays {
-                lit |= 1 << lane;
+            if !sh.shadow_rays {
+                out[lane].value = ambient;
+                continue;
             }
+            lit |= 1 << lane;
+            let highlight = p.highlight && p.ks.max_element() > 0.0;
+            let view = if highlight {
+                v.highlight |= 1 << lane;
+                -rays[lane].dir.normalize()
+            } else {
+                Vec3::ZERO
+            };
+            for axis in 0..3 {
+                value[axis][lane] = ambient[axis];
+                v.p[axis][lane] = sh.surface.position[axis];
+                v.ns[axis][lane] = sh.ns[axis];
+                v.ng[axis][lane] = sh.ng[axis];
+                v.origin[axis][lane] = sh.shadow_origin[axis];
+                v.view[axis][lane] = view[axis];
+                v.kd[axis][lane] = kd[axis];
+                v.ks[axis][lane] = p.ks[axis];
+            }
+            v.shininess[lane] = p.ns;
         }
         if lit == 0 {
             return out;
         }
         for (li, light) in self.lights.iter().enumerate() {
-            // Lanes without a shadow ray keep their own ray, which the query ignores.
-            let mut shadow = *rays;
-            let mut samples = [(0.0f32, 0.0f32, 0.0f32); N];
+            let l = light_lanes(light, &v.p, lit);
+            // N·L and Ng·L; the shadow ray goes only where the light is in front of both
+            // (otherwise it cannot reach this side).
+            let mut n_dot_l = [0.0f32; 8];
+            let mut ng_dot_l = [0.0f32; 8];
+            for i in 0..8 {
+                let (x, y, z) = (l.to_light[0][i], l.to_light[1][i], l.to_light[2][i]);
+                n_dot_l[i] = v.ns[0][i] * x + v.ns[1][i] * y + v.ns[2][i] * z;
+                ng_dot_l[i] = v.ng[0][i] * x + v.ng[1][i] * y + v.ng[2][i] * z;
+            }
             let mut traced: LaneMask = 0;
-            for lane in lanes(lit) {
-                let Some(sh) = &nodes[lane] else { continue };
-                let Some((ls, n_dot_l, ray)) = self.light_ray(light, sh) else {
-                    continue;
-                };
-                if let Some(ray) = ray {
-                    shadow[lane] = ray;
-                    samples[lane] = (ls.distance, ls.attenuation, n_dot_l);
-                    traced |= 1 << lane;
-                } else if record {
-                    // The light is behind the surface: it cannot reach this side.
+            for i in 0..8 {
+                let front = !(ng_dot_l[i] <= 0.0 || n_dot_l[i] <= 0.0);
+                traced |= LaneMask::from(front) << i;
+            }
+            traced &= l.reaches;
+            if record {
+                for lane in lanes(l.reaches & !traced) {
                     out[lane].lights.push(LightTerm {
                         light: li,
-                        distance: ls.distance,
-                        attenuation: ls.attenuation,
-                        n_dot_l,
+                        distance: l.distance[lane],
+                        attenuation: l.attenuation[lane],
+                        n_dot_l: n_dot_l[lane],
                         visibility: Vec3::ZERO,
                         shadow_ray: false,
                         diffuse: Vec3::ZERO,
@@ -88,70 +158,255 @@ impl<A: Accelerator> Integrator<'_, A> {
             if traced == 0 {
                 continue;
             }
+            let shadow = shadow_rays(&v.origin, &l);
             let visibility = self.visibility(&shadow, traced, packets, counts);
-            for lane in lanes(traced) {
-                let Some(sh) = &nodes[lane] else { continue };
-                let p = sh.surface.phong;
-                let (distance, attenuation, n_dot_l) = samples[lane];
-                let to_light = shadow[lane].dir;
-                let diffuse = p.kd * sh.base * n_dot_l;
-                let specular = if p.highlight && p.ks.max_element() > 0.0 {
-                    // R: the light's direction mirrored about N.
-                    let view = -rays[lane].dir.normalize();
-                    let r = 2.0 * n_dot_l * sh.ns - to_light;
-                    p.ks * view.dot(r).max(0.0).powf(p.ns)
-                } else {
-                    Vec3::ZERO
-                };
-                let contribution =
-                    attenuation * light.intensity * visibility[lane] * (diffuse + specular);
-                out[lane].value += contribution;
-                if record {
+            // R·V for the highlight: R is the light's direction mirrored about N.
+            let mut specular = [[0.0f32; 8]; 3];
+            let highlight = traced & v.highlight;
+            if highlight != 0 {
+                let mut r_dot_v = [0.0f32; 8];
+                for i in 0..8 {
+                    let k = 2.0 * n_dot_l[i];
+                    let r = [
+                        k * v.ns[0][i] - l.to_light[0][i],
+                        k * v.ns[1][i] - l.to_light[1][i],
+                        k * v.ns[2][i] - l.to_light[2][i],
+                    ];
+                    r_dot_v[i] =
+                        (v.view[0][i] * r[0] + v.view[1][i] * r[1] + v.view[2][i] * r[2]).max(0.0);
+                }
+                for i in lanes(highlight) {
+                    let power = r_dot_v[i].powf(v.shininess[i]);
+                    for axis in 0..3 {
+                        specular[axis][i] = v.ks[axis][i] * power;
+                    }
+                }
+            }
+            let mut contribution = [[0.0f32; 8]; 3];
+            for axis in 0..3 {
+                let intensity = light.intensity[axis];
+                for i in 0..8 {
+                    let diffuse = v.kd[axis][i] * n_dot_l[i];
+                    contribution[axis][i] = l.attenuation[i]
+                        * intensity
+                        * visibility[axis][i]
+                        * (diffuse + specular[axis][i]);
+                    if traced & (1 << i) != 0 {
+                        value[axis][i] += contribution[axis][i];
+                    }
+                }
+            }
+            if record {
+                for lane in lanes(traced) {
+                    let at = |a: &[[f32; 8]; 3]| Vec3::new(a[0][lane], a[1][lane], a[2][lane]);
                     out[lane].lights.push(LightTerm {
                         light: li,
-                        distance,
-                        attenuation,
-                        n_dot_l,
-                        visibility: visibility[lane],
+                        distance: l.distance[lane],
+                        attenuation: l.attenuation[lane],
+                        n_dot_l: n_dot_l[lane],
+                        visibility: at(&visibility),
                         shadow_ray: true,
-                        diffuse,
-                        specular,
-                        contribution,
+                        diffuse: at(&v.kd) * n_dot_l[lane],
+                        specular: at(&specular),
+                        contribution: at(&contribution),
                     });
                 }
             }
+        }
+        for lane in lanes(lit) {
+            out[lane].value = Vec3::new(value[0][lane], value[1][lane], value[2][lane]);
         }
         out
     }
 
     /// What reaches along each shadow ray of the lanes `traced`: 1 (clear) or 0 (blocked),
-    /// or with the transmittance walk the product of the kt crossed. With `packets`, several
-    /// rays go as one 8-wide occlusion query.
-    fn visibility<const N: usize>(
+    /// or with the transmittance walk the product of the kt crossed, as r, g, b arrays.
+    /// With `packets`, several rays go as one 8-wide occlusion query.
+    fn visibility(
         &self,
-        shadow: &[Ray; N],
+        shadow: &Rays8,
         traced: LaneMask,
         packets: bool,
         counts: &mut RayCounts,
-    ) -> [Vec3; N] {
-        let mut out = [Vec3::ZERO; N];
+    ) -> [[f32; 8]; 3] {
+        let mut out = [[0.0f32; 8]; 3];
         if !self.plan.transmittance_walk && packets && traced.count_ones() > 1 {
-            if let Ok(rays8) = <&[Ray; 8]>::try_from(&shadow[..]) {
-                // A packet of one gains nothing over the single-ray query (callgrind: the
-                // same instruction count), which is what a lone node makes.
-                counts.shadow += u64::from(traced.count_ones());
-                let occluded = self.accel.occluded8(rays8, traced);
-                for lane in lanes(traced) {
-                    if occluded & (1 << lane) == 0 {
-                        out[lane] = Vec3::ONE;
-                    }
+            // (A packet of one gains nothing over the single-ray query, callgrind: the same
+            // instruction count; a lone node makes the single query.)
+            counts.shadow += u64::from(traced.count_ones());
+            let occluded = self.accel.occluded8_soa(shadow, traced);
+            for lane in lanes(traced & !occluded) {
+                for axis in out.iter_mut() {
+                    axis[lane] = 1.0;
                 }
-                return out;
             }
+            return out;
         }
         for lane in lanes(traced) {
-            out[lane] = self.shadow(shadow[lane], counts);
+            let t = self.shadow(shadow.ray(lane), counts);
+            for axis in 0..3 {
+                out[axis][lane] = t[axis];
+            }
         }
         out
+    }
+}
+
+/// Light `light` from the points `p` of the lanes `lit`: what [`RenderLight::sample`] says
+/// for each, with the arithmetic of plain point and directional lights over all lanes at once.
+#[inline]
+fn light_lanes(light: &RenderLight, p: &[[f32; 8]; 3], lit: LaneMask) -> LightLanes {
+    let mut l = LightLanes {
+        to_light: [[0.0; 8]; 3],
+        distance: [0.0; 8],
+        attenuation: [0.0; 8],
+        reaches: 0,
+    };
+    match (light.position, light.range, light.cone) {
+        (Some(pos), None, None) => {
+            // RenderLight::sample's formulas, operation for operation (the same bits).
+            for i in 0..8 {
+                let v = [pos.x - p[0][i], pos.y - p[1][i], pos.z - p[2][i]];
+                let d = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+                for axis in 0..3 {
+                    l.to_light[axis][i] = v[axis] / d;
+                }
+                l.distance[i] = d;
+                l.attenuation[i] = light.attenuation.at(d);
+            }
+            for i in 0..8 {
+                let reaches =
+                    !(l.distance[i].is_nan() || l.distance[i] <= 0.0) && l.attenuation[i] > 0.0;
+                l.reaches |= LaneMask::from(reaches) << i;
+            }
+            l.reaches &= lit;
+        }
+        _ => {
+            for lane in lanes(lit) {
+                let point = Vec3::new(p[0][lane], p[1][lane], p[2][lane]);
+                let Some(s) = light.sample(point) else {
+                    continue;
+                };
+                for axis in 0..3 {
+                    l.to_light[axis][lane] = s.to_light[axis];
+                }
+                l.distance[lane] = s.distance;
+                l.attenuation[lane] = s.attenuation;
+                l.reaches |= 1 << lane;
+            }
+        }
+    }
+    l
+}
+
+/// The shadow rays towards light `l` from `origin`, lane by lane: [`super::shadow_ray`]'s
+/// rule (stop short of the light so it never occludes itself).
+#[inline]
+fn shadow_rays(origin: &[[f32; 8]; 3], l: &LightLanes) -> Rays8 {
+    let mut tmax = [0.0f32; 8];
+    for (t, d) in tmax.iter_mut().zip(l.distance) {
+        *t = if d.is_finite() {
+            d * (1.0 - 1e-4)
+        } else {
+            f32::INFINITY
+        };
+    }
+    Rays8 {
+        origin: *origin,
+        dir: l.to_light,
+        tmin: [0.0; 8],
+        tmax,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::render::lights::{Attenuation, LightSource};
+
+    fn light(position: Option<Vec3>, range: Option<f32>, cone: Option<(f32, f32)>) -> RenderLight {
+        RenderLight {
+            name: String::new(),
+            source: LightSource::CommandLine,
+            position,
+            direction: Vec3::new(0.3, -1.0, 0.2).normalize(),
+            intensity: Vec3::ONE,
+            attenuation: Attenuation::new(0.5, 0.1, 0.02).unwrap(),
+            range,
+            cone,
+        }
+    }
+
+    /// The lanes' light arithmetic is `RenderLight::sample`, bit for bit, for every kind of
+    /// light, and leaves out the lanes it cannot reach and those not asked for.
+    #[test]
+    fn light_lanes_are_the_light_sample_of_each_lane() {
+        let points = [
+            Vec3::new(0.0, 0.0, 0.0),
+            Vec3::new(1.5, -2.0, 0.25),
+            Vec3::new(-3.0, 1.0, 7.0),
+            Vec3::new(2.0, 5.0, 1.0), // the point light's own position
+            Vec3::new(1e-3, 4.9, 1.0),
+            Vec3::new(40.0, -30.0, 20.0),
+            Vec3::new(-0.5, 0.5, -0.5),
+            Vec3::new(f32::NAN, 0.0, 0.0),
+        ];
+        let mut p = [[0.0f32; 8]; 3];
+        for (i, q) in points.iter().enumerate() {
+            for axis in 0..3 {
+                p[axis][i] = q[axis];
+            }
+        }
+        let at = Some(Vec3::new(2.0, 5.0, 1.0));
+        let lights = [
+            light(at, None, None),
+            light(at, Some(12.0), None),
+            light(at, None, Some((0.7, 0.9))),
+            light(None, None, None),
+        ];
+        for (k, l) in lights.iter().enumerate() {
+            let lit: LaneMask = 0b1111_1101;
+            let got = light_lanes(l, &p, lit);
+            for (i, q) in points.iter().enumerate() {
+                let want = l.sample(*q).filter(|_| lit & (1 << i) != 0);
+                assert_eq!(
+                    got.reaches & (1 << i) != 0,
+                    want.is_some(),
+                    "light {k} lane {i}"
+                );
+                let Some(s) = want else { continue };
+                let to_light =
+                    Vec3::new(got.to_light[0][i], got.to_light[1][i], got.to_light[2][i]);
+                assert_eq!(to_light, s.to_light, "light {k} lane {i}");
+                assert_eq!(got.distance[i], s.distance, "light {k} lane {i}");
+                assert_eq!(got.attenuation[i], s.attenuation, "light {k} lane {i}");
+            }
+        }
+    }
+
+    /// Shadow rays stop short of a light at a distance and run on to infinity for a light
+    /// at infinity, as `shadow_ray` says.
+    #[test]
+    fn shadow_rays_follow_the_single_ray_rule() {
+        let origin = [[1.0; 8], [2.0; 8], [3.0; 8]];
+        let mut l = LightLanes {
+            to_light: [[0.0; 8], [1.0; 8], [0.0; 8]],
+            distance: [10.0; 8],
+            attenuation: [1.0; 8],
+            reaches: 0xff,
+        };
+        l.distance[3] = f32::INFINITY;
+        let rays = shadow_rays(&origin, &l);
+        for i in 0..8 {
+            let ls = crate::render::lights::LightSample {
+                to_light: Vec3::Y,
+                distance: l.distance[i],
+                attenuation: 1.0,
+            };
+            assert_eq!(
+                rays.ray(i),
+                super::super::shadow_ray(Vec3::new(1.0, 2.0, 3.0), &ls)
+            );
+        }
     }
 }
