@@ -493,7 +493,7 @@ impl<A: Accelerator> Integrator<'_, A> {
     }
 
     /// The frame a node shades `s` in, the surface `ray` hit.
-    #[inline]
+    #[inline(always)]
     fn shading<'s>(&self, ray: &Ray, hit: Hit, s: SurfaceHit<'s>) -> Shading<'s> {
         let p = s.phong;
         let (entering, ng, ns) = facing_normals(ray.dir, &s);

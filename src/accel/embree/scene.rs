@@ -325,31 +325,32 @@ fn rtc_ray(ray: &Ray) -> sys::RTCRay {
     }
 }
 
-/// Embree's 8-wide packet of `rays` and its valid mask for lanes `active`.
+/// The valid mask of an 8-wide query over lanes `active`.
 #[inline]
-fn packet(rays: &Rays8, active: LaneMask) -> (api::ValidMask8, sys::RTCRay8) {
-    let valid = api::ValidMask8(std::array::from_fn(|i| {
+fn valid8(active: LaneMask) -> api::ValidMask8 {
+    api::ValidMask8(std::array::from_fn(|i| {
         if active & (1 << i) != 0 {
             -1
         } else {
             0
         }
-    }));
-    let ray = sys::RTCRay8 {
-        org_x: rays.origin[0],
-        org_y: rays.origin[1],
-        org_z: rays.origin[2],
-        tnear: rays.tmin,
-        dir_x: rays.dir[0],
-        dir_y: rays.dir[1],
-        dir_z: rays.dir[2],
-        time: [0.0; 8],
-        tfar: rays.tmax,
-        mask: [u32::MAX; 8],
-        id: [0; 8],
-        flags: [0; 8],
-    };
-    (valid, ray)
+    }))
+}
+
+/// Writes `rays` into Embree's 8-wide packet `out`, array by array: built whole and moved
+/// into place, the packet was copied through two `memcpy` calls per query (callgrind).
+#[inline]
+fn fill_ray8(out: &mut sys::RTCRay8, rays: &Rays8) {
+    out.org_x = rays.origin[0];
+    out.org_y = rays.origin[1];
+    out.org_z = rays.origin[2];
+    out.tnear = rays.tmin;
+    out.dir_x = rays.dir[0];
+    out.dir_y = rays.dir[1];
+    out.dir_z = rays.dir[2];
+    out.tfar = rays.tmax;
+    // Masks are compiled into Debian's build: all bits on, or rays miss everything.
+    out.mask = [u32::MAX; 8];
 }
 
 impl Accelerator for EmbreeScene {
@@ -393,17 +394,18 @@ impl Accelerator for EmbreeScene {
     }
 
     fn intersect8_soa(&self, rays: &Rays8, active: LaneMask, hits: &mut [Option<Hit>; 8]) {
-        let (valid, ray) = packet(rays, active);
-        let mut rh = sys::RTCRayHit8 {
-            ray,
-            hit: sys::RTCHit8 {
-                geomID: [sys::RTC_INVALID_GEOMETRY_ID; 8],
-                instID: [[sys::RTC_INVALID_GEOMETRY_ID; 8]],
-                ..Default::default()
-            },
-        };
+        let valid = valid8(active);
+        let mut rh = sys::RTCRayHit8::default();
+        fill_ray8(&mut rh.ray, rays);
+        rh.hit.geomID = [sys::RTC_INVALID_GEOMETRY_ID; 8];
+        rh.hit.instID = [[sys::RTC_INVALID_GEOMETRY_ID; 8]];
         // SAFETY: committed scene; the packet and mask are 32-byte aligned by their types.
         unsafe { api::intersect8(&valid, self.top.0, &mut rh, true) };
+        if rh.hit.geomID == [sys::RTC_INVALID_GEOMETRY_ID; 8] {
+            // Nothing hit (most packets of a frame with sky around the object).
+            *hits = [None; 8];
+            return;
+        }
         for (i, out) in hits.iter_mut().enumerate() {
             let g = rh.hit.geomID[i];
             *out = if active & (1 << i) == 0 || g == sys::RTC_INVALID_GEOMETRY_ID {
@@ -428,7 +430,9 @@ impl Accelerator for EmbreeScene {
     }
 
     fn occluded8_soa(&self, rays: &Rays8, active: LaneMask) -> LaneMask {
-        let (valid, mut ray) = packet(rays, active);
+        let valid = valid8(active);
+        let mut ray = sys::RTCRay8::default();
+        fill_ray8(&mut ray, rays);
         // SAFETY: as for intersect8.
         unsafe { api::occluded8(&valid, self.top.0, &mut ray, true) };
         let mut out = 0;
