@@ -247,6 +247,10 @@ struct Tracer<'a, A> {
     default_material_id: u32,
 }
 
+/// Offsets of the pixel centres of a 4×2 packet's lanes from its corner pixel.
+const LANE_CENTRE_X: [f32; 8] = [0.5, 1.5, 2.5, 3.5, 0.5, 1.5, 2.5, 3.5];
+const LANE_CENTRE_Y: [f32; 8] = [0.5, 0.5, 0.5, 0.5, 1.5, 1.5, 1.5, 1.5];
+
 /// A 32-bit hash (PCG's output permutation) for deterministic per-pixel jitter.
 #[inline]
 pub(crate) fn hash(mut v: u32) -> u32 {
@@ -393,13 +397,23 @@ impl<'a, A: Accelerator> Tracer<'a, A> {
         mut each: impl FnMut(usize, &Ray, SampleResult),
     ) {
         // Inactive lanes get the rays of pixels outside the band, which the queries ignore.
-        let mut px = [0.0f32; 8];
-        let mut py = [0.0f32; 8];
-        for lane in 0..8 {
-            let (x, y) = (bx + lane as u32 % 4, by + lane as u32 / 4);
-            let (ox, oy) = sample_offset(k, self.settings.spp, x, y);
-            px[lane] = x as f32 + ox;
-            py[lane] = y as f32 + oy;
+        let (mut px, mut py) = ([0.0f32; 8], [0.0f32; 8]);
+        if self.settings.spp <= 1 {
+            // The pixel centres, side by side: x + ½ with x = bx + lane % 4 is the same
+            // number as bx + (lane % 4 + ½) below 2²³ (both exact), and saves a conversion
+            // per lane (~40 instructions a packet).
+            let (fx, fy) = (bx as f32, by as f32);
+            for lane in 0..8 {
+                px[lane] = fx + LANE_CENTRE_X[lane];
+                py[lane] = fy + LANE_CENTRE_Y[lane];
+            }
+        } else {
+            for lane in 0..8 {
+                let (x, y) = (bx + lane as u32 % 4, by + lane as u32 / 4);
+                let (ox, oy) = sample_offset(k, self.settings.spp, x, y);
+                px[lane] = x as f32 + ox;
+                py[lane] = y as f32 + oy;
+            }
         }
         let rays8 = self.raster.rays8(&px, &py);
         let mut hits: [Option<Hit>; 8] = [None; 8];
@@ -474,6 +488,19 @@ fn sanitize(c: Vec3) -> Vec3 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn lane_centres_are_the_pixel_centres() {
+        // The one-sample packets' positions are the sample_offset(…) = (½, ½) positions.
+        for corner in [0u32, 4, 1918, 1 << 20, (1 << 23) - 4] {
+            for lane in 0..8 {
+                let (x, y) = (corner + lane as u32 % 4, corner + lane as u32 / 4);
+                let (ox, oy) = sample_offset(0, 1, x, y);
+                assert_eq!(corner as f32 + LANE_CENTRE_X[lane], x as f32 + ox);
+                assert_eq!(corner as f32 + LANE_CENTRE_Y[lane], y as f32 + oy);
+            }
+        }
+    }
 
     #[test]
     fn sample_offsets_are_stratified() {

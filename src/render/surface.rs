@@ -88,7 +88,7 @@ impl<'s> PreparedScene<'s> {
 
     /// Evaluates the surface at `hit`. `None` only if the accelerator returned ids
     /// that do not exist in the scene (it never should).
-    #[inline]
+    #[inline(always)]
     pub fn surface<'p>(&'p self, hit: &Hit) -> Option<SurfaceHit<'p>> {
         let inst = self.scene.instances.get(hit.instance as usize)?;
         let prim = self
