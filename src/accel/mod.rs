@@ -99,7 +99,16 @@ pub type LaneMask = u8;
 /// The lanes set in `mask`, lowest first.
 #[inline]
 pub fn lanes(mask: LaneMask) -> impl Iterator<Item = usize> {
-    (0..8).filter(move |lane| mask & (1 << lane) != 0)
+    // Bit by bit (lowest first), so a mask of one lane costs one step, not eight.
+    let mut rest = mask;
+    std::iter::from_fn(move || {
+        if rest == 0 {
+            return None;
+        }
+        let lane = rest.trailing_zeros() as usize;
+        rest &= rest - 1;
+        Some(lane)
+    })
 }
 
 /// Closest-hit and occlusion queries over a built scene. Implementations are safe to query
@@ -176,4 +185,17 @@ pub enum Backend {
     /// The pure-Rust compressed wide BVH of the obvhs crate (instances flattened to world
     /// space; no robust mode, no packet traversal).
     Obvhs,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lanes_are_the_set_bits_lowest_first() {
+        for mask in 0..=LaneMask::MAX {
+            let want: Vec<usize> = (0..8).filter(|i| mask & (1 << i) != 0).collect();
+            assert_eq!(lanes(mask).collect::<Vec<_>>(), want, "mask {mask:#010b}");
+        }
+    }
 }

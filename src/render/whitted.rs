@@ -286,16 +286,22 @@ pub(crate) fn facing_normals(dir: Vec3, s: &SurfaceHit<'_>) -> (bool, Vec3, Vec3
 /// so its own position is never an occluder.
 #[inline]
 pub(crate) fn shadow_ray(origin: Vec3, ls: &LightSample) -> Ray {
-    let tmax = if ls.distance.is_finite() {
-        ls.distance * (1.0 - 1e-4)
-    } else {
-        f32::INFINITY
-    };
     Ray {
         origin,
         dir: ls.to_light,
         tmin: 0.0,
-        tmax,
+        tmax: shadow_tmax(ls.distance),
+    }
+}
+
+/// Where a shadow ray towards a light at `distance` stops: just short of it (infinity for a
+/// light at infinity).
+#[inline]
+pub(crate) fn shadow_tmax(distance: f32) -> f32 {
+    if distance.is_finite() {
+        distance * (1.0 - 1e-4)
+    } else {
+        f32::INFINITY
     }
 }
 

@@ -12,7 +12,7 @@
 
 use glam::Vec3;
 
-use super::{Integrator, LightTerm, RayCounts, Shading};
+use super::{shadow_tmax, Integrator, LightTerm, RayCounts, Shading};
 use crate::accel::{lanes, Accelerator, LaneMask, Ray, Rays8};
 use crate::render::lights::RenderLight;
 
@@ -29,31 +29,31 @@ pub(super) struct Local {
 
 /// What the light terms of up to eight nodes need, as arrays (x, y, z of every lane
 /// together) so each light's arithmetic runs over the lanes side by side.
-struct Lanes {
+struct Lanes<const N: usize> {
     /// The hit points.
-    p: [[f32; 8]; 3],
+    p: [[f32; N]; 3],
     /// Shading and geometric normals on the side the rays came from.
-    ns: [[f32; 8]; 3],
-    ng: [[f32; 8]; 3],
+    ns: [[f32; N]; 3],
+    ng: [[f32; N]; 3],
     /// Where the shadow rays start.
-    origin: [[f32; 8]; 3],
+    origin: [[f32; N]; 3],
     /// V, towards the ray's origin (highlight lanes only).
-    view: [[f32; 8]; 3],
+    view: [[f32; N]; 3],
     /// kd times the texture's base colour, and ks.
-    kd: [[f32; 8]; 3],
-    ks: [[f32; 8]; 3],
+    kd: [[f32; N]; 3],
+    ks: [[f32; N]; 3],
     /// The Phong exponent ns.
-    shininess: [f32; 8],
+    shininess: [f32; N],
     /// Lanes with a highlight term.
     highlight: LaneMask,
 }
 
 /// One light as seen from every lane: unit direction to it, distance, f(d) (with the range
 /// and cone factors), and which lanes it reaches at all.
-struct LightLanes {
-    to_light: [[f32; 8]; 3],
-    distance: [f32; 8],
-    attenuation: [f32; 8],
+struct LightLanes<const N: usize> {
+    to_light: [[f32; N]; 3],
+    distance: [f32; N],
+    attenuation: [f32; N],
     reaches: LaneMask,
 }
 
@@ -74,17 +74,17 @@ impl<A: Accelerator> Integrator<'_, A> {
         // The lanes whose light terms need shadow rays, and their data side by side.
         let mut lit: LaneMask = 0;
         let mut v = Lanes {
-            p: [[0.0; 8]; 3],
-            ns: [[0.0; 8]; 3],
-            ng: [[0.0; 8]; 3],
-            origin: [[0.0; 8]; 3],
-            view: [[0.0; 8]; 3],
-            kd: [[0.0; 8]; 3],
-            ks: [[0.0; 8]; 3],
-            shininess: [0.0; 8],
+            p: [[0.0; N]; 3],
+            ns: [[0.0; N]; 3],
+            ng: [[0.0; N]; 3],
+            origin: [[0.0; N]; 3],
+            view: [[0.0; N]; 3],
+            kd: [[0.0; N]; 3],
+            ks: [[0.0; N]; 3],
+            shininess: [0.0; N],
             highlight: 0,
         };
-        let mut value = [[0.0f32; 8]; 3];
+        let mut value = [[0.0f32; N]; 3];
         for (lane, sh) in nodes.iter().enumerate() {
             let Some(sh) = sh else { continue };
             let p = sh.surface.phong;
@@ -127,15 +127,15 @@ impl<A: Accelerator> Integrator<'_, A> {
             let l = light_lanes(light, &v.p, lit);
             // N·L and Ng·L; the shadow ray goes only where the light is in front of both
             // (otherwise it cannot reach this side).
-            let mut n_dot_l = [0.0f32; 8];
-            let mut ng_dot_l = [0.0f32; 8];
-            for i in 0..8 {
+            let mut n_dot_l = [0.0f32; N];
+            let mut ng_dot_l = [0.0f32; N];
+            for i in 0..N {
                 let (x, y, z) = (l.to_light[0][i], l.to_light[1][i], l.to_light[2][i]);
                 n_dot_l[i] = v.ns[0][i] * x + v.ns[1][i] * y + v.ns[2][i] * z;
                 ng_dot_l[i] = v.ng[0][i] * x + v.ng[1][i] * y + v.ng[2][i] * z;
             }
             let mut traced: LaneMask = 0;
-            for i in 0..8 {
+            for i in 0..N {
                 let front = !(ng_dot_l[i] <= 0.0 || n_dot_l[i] <= 0.0);
                 traced |= LaneMask::from(front) << i;
             }
@@ -158,14 +158,13 @@ impl<A: Accelerator> Integrator<'_, A> {
             if traced == 0 {
                 continue;
             }
-            let shadow = shadow_rays(&v.origin, &l);
-            let visibility = self.visibility(&shadow, traced, packets, counts);
+            let visibility = self.visibility(&v.origin, &l, traced, packets, counts);
             // R·V for the highlight: R is the light's direction mirrored about N.
-            let mut specular = [[0.0f32; 8]; 3];
+            let mut specular = [[0.0f32; N]; 3];
             let highlight = traced & v.highlight;
             if highlight != 0 {
-                let mut r_dot_v = [0.0f32; 8];
-                for i in 0..8 {
+                let mut r_dot_v = [0.0f32; N];
+                for i in 0..N {
                     let k = 2.0 * n_dot_l[i];
                     let r = [
                         k * v.ns[0][i] - l.to_light[0][i],
@@ -182,10 +181,10 @@ impl<A: Accelerator> Integrator<'_, A> {
                     }
                 }
             }
-            let mut contribution = [[0.0f32; 8]; 3];
+            let mut contribution = [[0.0f32; N]; 3];
             for axis in 0..3 {
                 let intensity = light.intensity[axis];
-                for i in 0..8 {
+                for i in 0..N {
                     let diffuse = v.kd[axis][i] * n_dot_l[i];
                     contribution[axis][i] = l.attenuation[i]
                         * intensity
@@ -198,7 +197,7 @@ impl<A: Accelerator> Integrator<'_, A> {
             }
             if record {
                 for lane in lanes(traced) {
-                    let at = |a: &[[f32; 8]; 3]| Vec3::new(a[0][lane], a[1][lane], a[2][lane]);
+                    let at = |a: &[[f32; N]; 3]| Vec3::new(a[0][lane], a[1][lane], a[2][lane]);
                     out[lane].lights.push(LightTerm {
                         light: li,
                         distance: l.distance[lane],
@@ -219,22 +218,24 @@ impl<A: Accelerator> Integrator<'_, A> {
         out
     }
 
-    /// What reaches along each shadow ray of the lanes `traced`: 1 (clear) or 0 (blocked),
-    /// or with the transmittance walk the product of the kt crossed, as r, g, b arrays.
-    /// With `packets`, several rays go as one 8-wide occlusion query.
-    fn visibility(
+    /// What reaches along the shadow ray of each lane in `traced` (from `origin` towards
+    /// light `l`): 1 (clear) or 0 (blocked), or with the transmittance walk the product of the
+    /// kt crossed, as r, g, b arrays. With `packets`, several rays go as one 8-wide occlusion
+    /// query.
+    fn visibility<const N: usize>(
         &self,
-        shadow: &Rays8,
+        origin: &[[f32; N]; 3],
+        l: &LightLanes<N>,
         traced: LaneMask,
         packets: bool,
         counts: &mut RayCounts,
-    ) -> [[f32; 8]; 3] {
-        let mut out = [[0.0f32; 8]; 3];
+    ) -> [[f32; N]; 3] {
+        let mut out = [[0.0f32; N]; 3];
         if !self.plan.transmittance_walk && packets && traced.count_ones() > 1 {
             // (A packet of one gains nothing over the single-ray query, callgrind: the same
             // instruction count; a lone node makes the single query.)
             counts.shadow += u64::from(traced.count_ones());
-            let occluded = self.accel.occluded8_soa(shadow, traced);
+            let occluded = self.accel.occluded8_soa(&shadow_packet(origin, l), traced);
             for lane in lanes(traced & !occluded) {
                 for axis in out.iter_mut() {
                     axis[lane] = 1.0;
@@ -243,7 +244,7 @@ impl<A: Accelerator> Integrator<'_, A> {
             return out;
         }
         for lane in lanes(traced) {
-            let t = self.shadow(shadow.ray(lane), counts);
+            let t = self.shadow(shadow_ray(origin, l, lane), counts);
             for axis in 0..3 {
                 out[axis][lane] = t[axis];
             }
@@ -255,17 +256,21 @@ impl<A: Accelerator> Integrator<'_, A> {
 /// Light `light` from the points `p` of the lanes `lit`: what [`RenderLight::sample`] says
 /// for each, with the arithmetic of plain point and directional lights over all lanes at once.
 #[inline]
-fn light_lanes(light: &RenderLight, p: &[[f32; 8]; 3], lit: LaneMask) -> LightLanes {
+fn light_lanes<const N: usize>(
+    light: &RenderLight,
+    p: &[[f32; N]; 3],
+    lit: LaneMask,
+) -> LightLanes<N> {
     let mut l = LightLanes {
-        to_light: [[0.0; 8]; 3],
-        distance: [0.0; 8],
-        attenuation: [0.0; 8],
+        to_light: [[0.0; N]; 3],
+        distance: [0.0; N],
+        attenuation: [0.0; N],
         reaches: 0,
     };
     match (light.position, light.range, light.cone) {
         (Some(pos), None, None) => {
             // RenderLight::sample's formulas, operation for operation (the same bits).
-            for i in 0..8 {
+            for i in 0..N {
                 let v = [pos.x - p[0][i], pos.y - p[1][i], pos.z - p[2][i]];
                 let d = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
                 for axis in 0..3 {
@@ -274,7 +279,7 @@ fn light_lanes(light: &RenderLight, p: &[[f32; 8]; 3], lit: LaneMask) -> LightLa
                 l.distance[i] = d;
                 l.attenuation[i] = light.attenuation.at(d);
             }
-            for i in 0..8 {
+            for i in 0..N {
                 let reaches =
                     !(l.distance[i].is_nan() || l.distance[i] <= 0.0) && l.attenuation[i] > 0.0;
                 l.reaches |= LaneMask::from(reaches) << i;
@@ -299,26 +304,37 @@ fn light_lanes(light: &RenderLight, p: &[[f32; 8]; 3], lit: LaneMask) -> LightLa
     l
 }
 
-/// The shadow rays towards light `l` from `origin`, lane by lane: [`super::shadow_ray`]'s
-/// rule (stop short of the light so it never occludes itself).
+/// The shadow ray of lane `lane` towards light `l` from `origin`: [`super::shadow_ray`]'s rule
+/// (stop short of the light so it never occludes itself).
 #[inline]
-fn shadow_rays(origin: &[[f32; 8]; 3], l: &LightLanes) -> Rays8 {
-    let mut tmax = [0.0f32; 8];
-    for (t, d) in tmax.iter_mut().zip(l.distance) {
-        *t = if d.is_finite() {
-            d * (1.0 - 1e-4)
-        } else {
-            f32::INFINITY
-        };
-    }
-    Rays8 {
-        origin: *origin,
-        dir: l.to_light,
-        tmin: [0.0; 8],
-        tmax,
+fn shadow_ray<const N: usize>(origin: &[[f32; N]; 3], l: &LightLanes<N>, lane: usize) -> Ray {
+    let at = |a: &[[f32; N]; 3]| Vec3::new(a[0][lane], a[1][lane], a[2][lane]);
+    Ray {
+        origin: at(origin),
+        dir: at(&l.to_light),
+        tmin: 0.0,
+        tmax: shadow_tmax(l.distance[lane]),
     }
 }
 
+/// The shadow rays of every lane as one packet (lanes past `N` are never active).
+#[inline]
+fn shadow_packet<const N: usize>(origin: &[[f32; N]; 3], l: &LightLanes<N>) -> Rays8 {
+    let mut rays = Rays8 {
+        origin: [[0.0; 8]; 3],
+        dir: [[0.0; 8]; 3],
+        tmin: [0.0; 8],
+        tmax: [0.0; 8],
+    };
+    for i in 0..N.min(8) {
+        for axis in 0..3 {
+            rays.origin[axis][i] = origin[axis][i];
+            rays.dir[axis][i] = l.to_light[axis][i];
+        }
+        rays.tmax[i] = shadow_tmax(l.distance[i]);
+    }
+    rays
+}
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -385,7 +401,7 @@ mod tests {
     }
 
     /// Shadow rays stop short of a light at a distance and run on to infinity for a light
-    /// at infinity, as `shadow_ray` says.
+    /// at infinity, as the single-ray rule says, in packets and alone.
     #[test]
     fn shadow_rays_follow_the_single_ray_rule() {
         let origin = [[1.0; 8], [2.0; 8], [3.0; 8]];
@@ -396,8 +412,9 @@ mod tests {
             reaches: 0xff,
         };
         l.distance[3] = f32::INFINITY;
-        let rays = shadow_rays(&origin, &l);
+        let rays = shadow_packet(&origin, &l);
         for i in 0..8 {
+            assert_eq!(rays.ray(i), shadow_ray(&origin, &l, i));
             let ls = crate::render::lights::LightSample {
                 to_light: Vec3::Y,
                 distance: l.distance[i],
