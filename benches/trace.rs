@@ -5,7 +5,9 @@
 //!   ([`raytree::bench::RaySets`]: camera rays single and in 4×2 packets (Embree only; obvhs
 //!   has no packet traversal), cosine bounces from the primary hits, shadow rays to the default
 //!   light rig), traced on two threads; throughput is in rays;
-//! - `MESH/render_480x270`: the full Whitted render with default settings on two threads.
+//! - `MESH/render_480x270`: the full Whitted render with default settings on two threads;
+//! - `glass-bunny/render_480x270_depth8`: a tree-heavy render (a refracting, reflecting bunny,
+//!   `--max-depth 8`), where the nodes below the camera hits dominate, with Embree.
 //!
 //! Run: `cargo bench --bench trace` (about two minutes), or a subset, e.g.
 //! `cargo bench --bench trace -- dragon/rays`. `raytree bench SCENE` measures the same at any
@@ -165,5 +167,46 @@ fn benches(c: &mut Criterion) {
     }
 }
 
-criterion_group!(trace, benches);
+/// The glass bunny at depth 8: most of its rays are reflection, refraction and their shadow
+/// rays, so this is the bench that sees the cost of the tree's deeper nodes.
+fn glass(c: &mut Criterion) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/glass-bunny/glass-bunny.glb");
+    let scene = Scene::load(&path).expect("the glass bunny loads");
+    let bounds = scene.bounds();
+    let camera = RenderCamera::resolve(
+        &scene.cameras,
+        &bounds,
+        WIDTH as f32 / HEIGHT as f32,
+        &Default::default(),
+    )
+    .expect("camera");
+    let attenuation = Attenuation::scene_default(&bounds);
+    let lights = build_lights(
+        &scene.lights,
+        &[],
+        None,
+        attenuation,
+        &camera,
+        &bounds,
+        true,
+    );
+    let mut settings = RenderSettings {
+        width: WIDTH,
+        height: HEIGHT,
+        threads: THREADS,
+        ..Default::default()
+    };
+    settings.trace.edge_attenuation = attenuation;
+    settings.trace.max_depth = 8;
+    let device = Arc::new(Device::new().expect("Embree device"));
+    let embree = EmbreeScene::build(device, &scene, BuildOptions::default()).expect("Embree BVH");
+    let mut g = c.benchmark_group(format!("glass-bunny/render_{WIDTH}x{HEIGHT}_depth8"));
+    short(&mut g);
+    g.bench_function("embree", |b| {
+        b.iter(|| render(&scene, &embree, &camera, &lights, &settings).expect("render"))
+    });
+    g.finish();
+}
+
+criterion_group!(trace, benches, glass);
 criterion_main!(trace);
