@@ -256,8 +256,13 @@ impl Media {
 /// the hit point's and the incoming ray's origin, so they set the offset's scale.
 #[inline]
 pub(crate) fn spawn(p: Vec3, n: Vec3, from: Vec3) -> Vec3 {
-    let scale = p.abs().max(from.abs()).max_element().max(f32::MIN_POSITIVE);
-    offset_ray_origin(p, n, scale)
+    // The largest magnitude by plain comparisons: `f32::max` also orders NaNs, at several
+    // instructions each (callgrind). With a NaN coordinate (no real hit has one) the scale is
+    // still a number, at least the floor.
+    let larger = |a: f32, b: f32| if a > b { a } else { b };
+    let (m, f) = (p.abs(), from.abs());
+    let scale = [m.y, m.z, f.x, f.y, f.z].into_iter().fold(m.x, larger);
+    offset_ray_origin(p, n, larger(scale, f32::MIN_POSITIVE))
 }
 
 /// Which side of `s` a ray along `dir` hit (true: the front), the geometric normal on the side
@@ -954,5 +959,39 @@ impl<A: Accelerator> Integrator<'_, A> {
             total: local,
             contribution: weight * local,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The offset's scale is the largest coordinate magnitude of the point and of the ray's
+    /// origin — what `f32::max` gives for finite coordinates, bit for bit — and a NaN
+    /// coordinate leaves the others usable.
+    #[test]
+    fn spawn_scales_by_the_largest_magnitude() {
+        let n = Vec3::new(0.0, 0.6, -0.8);
+        let mut v = 0x1234_5678u32;
+        let mut next = || {
+            v = super::super::hash(v);
+            (super::super::unit(v) - 0.5) * 10f32.powi((v % 9) as i32 - 4)
+        };
+        for _ in 0..2000 {
+            let p = Vec3::new(next(), next(), next());
+            let from = Vec3::new(next(), next(), next());
+            let scale = p.abs().max(from.abs()).max_element().max(f32::MIN_POSITIVE);
+            assert_eq!(
+                spawn(p, n, from),
+                offset_ray_origin(p, n, scale),
+                "{p} from {from}"
+            );
+        }
+        assert_eq!(
+            spawn(Vec3::ZERO, n, Vec3::ZERO),
+            offset_ray_origin(Vec3::ZERO, n, f32::MIN_POSITIVE)
+        );
+        let q = spawn(Vec3::new(f32::NAN, 1.0, 2.0), n, Vec3::ZERO);
+        assert!(q.y.is_finite() && q.z.is_finite() && q.z < 2.0, "{q}");
     }
 }
