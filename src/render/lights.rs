@@ -74,7 +74,12 @@ impl Attenuation {
     pub fn at(&self, d: f32) -> f32 {
         let denom = self.a0 + d * (self.a1 + d * self.a2);
         // d = 0 with a0 = 0 would divide by zero; hit points never sit exactly on a light.
-        1.0 / denom.max(f32::MIN_POSITIVE)
+        // (A comparison, not f32::max: the same floor, NaN included, in fewer instructions.)
+        1.0 / if denom > f32::MIN_POSITIVE {
+            denom
+        } else {
+            f32::MIN_POSITIVE
+        }
     }
 }
 
@@ -257,6 +262,16 @@ pub fn rig(camera: &RenderCamera, bounds: &Bounds) -> Vec<Light> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn attenuation_floors_its_denominator_like_max() {
+        let a = Attenuation::INVERSE_SQUARE;
+        for d in [0.0, -0.0, 1e-30, 0.5, 3.0, f32::NAN, f32::INFINITY] {
+            let denom = a.a0 + d * (a.a1 + d * a.a2);
+            let want = 1.0 / denom.max(f32::MIN_POSITIVE);
+            assert_eq!(a.at(d).to_bits(), want.to_bits(), "d = {d}");
+        }
+    }
 
     #[test]
     fn attenuation_formula() {

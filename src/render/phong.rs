@@ -61,20 +61,27 @@ pub struct Phong {
     pub textured: bool,
 }
 
+/// Whether some component of `v` is above zero: `v.max_element() > 0.0` without `f32::max`'s
+/// ordering of NaNs (several instructions a component, on every hit's path).
+#[inline]
+pub(crate) fn any_positive(v: Vec3) -> bool {
+    v.x > 0.0 || v.y > 0.0 || v.z > 0.0
+}
+
 impl Phong {
     /// Whether it spawns reflection rays.
     pub fn reflects(&self) -> bool {
-        self.kr.max_element() > 0.0
+        any_positive(self.kr)
     }
 
     /// Whether it spawns refraction (transmission) rays.
     pub fn transmits(&self) -> bool {
-        self.kt.max_element() > 0.0
+        any_positive(self.kt)
     }
 
     /// Whether it is a light source.
     pub fn emits(&self) -> bool {
-        self.emission.max_element() > 0.0
+        any_positive(self.emission)
     }
 }
 
@@ -181,6 +188,28 @@ fn from_gltf(m: &Material) -> Phong {
 mod tests {
     use super::*;
     use crate::scene::PbrMaterial;
+
+    #[test]
+    fn any_positive_is_max_element_above_zero() {
+        let values = [
+            0.0,
+            -0.0,
+            1e-30,
+            -1.0,
+            2.0,
+            f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+        ];
+        for &x in &values {
+            for &y in &values {
+                for &z in &values {
+                    let v = Vec3::new(x, y, z);
+                    assert_eq!(any_positive(v), v.max_element() > 0.0, "{v}");
+                }
+            }
+        }
+    }
 
     fn mtl(illum: u8) -> Material {
         Material {

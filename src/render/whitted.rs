@@ -21,6 +21,7 @@ use glam::Vec3;
 
 use super::lights::{Attenuation, LightSample, RenderLight};
 use super::optics::{offset_ray_origin, reflect, refract, schlick, schlick_r0};
+use super::phong::any_positive;
 use super::plan::{EffectsPlan, ShadowMode};
 use super::surface::{PreparedScene, SurfaceHit};
 use crate::accel::{lanes, Accelerator, Hit, LaneMask, Ray};
@@ -523,7 +524,7 @@ impl<A: Accelerator> Integrator<'_, A> {
         let shadow_rays = self.plan.shadows
             && p.lit
             && !p.emits()
-            && (kd.max_element() > 0.0 || (p.highlight && p.ks.max_element() > 0.0));
+            && (any_positive(kd) || (p.highlight && any_positive(p.ks)));
         let shadow_origin = if shadow_rays {
             self.spawn(s.position, ng, ray.origin)
         } else {
@@ -758,7 +759,7 @@ impl<A: Accelerator> Integrator<'_, A> {
             };
             let eta_ratio = ei / er;
             let mut refracted = None;
-            if kt.max_element() > 0.0 {
+            if any_positive(kt) {
                 refracted = refract(u, ns, eta_ratio)
                     .filter(|t| t.dot(ng) < 0.0)
                     .or_else(|| refract(u, ng, eta_ratio));
@@ -768,9 +769,9 @@ impl<A: Accelerator> Integrator<'_, A> {
                     kt = Vec3::ZERO;
                 }
             }
-            if self.settings.fresnel && (kr.max_element() > 0.0 || kt.max_element() > 0.0) {
+            if self.settings.fresnel && (any_positive(kr) || any_positive(kt)) {
                 let cos_i = (-u.dot(ns)).clamp(0.0, 1.0);
-                if kt.max_element() > 0.0 {
+                if any_positive(kt) {
                     // Schlick on the thinner side's angle.
                     let cos = match refracted {
                         Some(t) if ei > er => (-t.dot(ns)).abs(),
@@ -787,7 +788,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                     );
                 }
             }
-            if kr.max_element() > 0.0 && self.pass_cutoff(weight.max_element() * kr.max_element()) {
+            if any_positive(kr) && self.pass_cutoff(weight.max_element() * kr.max_element()) {
                 let mut dir = reflect(u, ns);
                 if dir.dot(ng) <= 0.0 {
                     dir = reflect(u, ng);

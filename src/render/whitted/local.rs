@@ -12,6 +12,7 @@
 
 use glam::Vec3;
 
+use super::super::phong::any_positive;
 use super::{shadow_tmax, Integrator, LightTerm, RayCounts, Shading};
 use crate::accel::{lanes, Accelerator, LaneMask, Ray, Rays8};
 use crate::render::lights::RenderLight;
@@ -101,7 +102,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                 continue;
             }
             lit |= 1 << lane;
-            let highlight = p.highlight && p.ks.max_element() > 0.0;
+            let highlight = p.highlight && any_positive(p.ks);
             let view = if highlight {
                 v.highlight |= 1 << lane;
                 -rays[lane].dir.normalize()
