@@ -247,6 +247,18 @@ struct Tracer<'a, A> {
     default_material_id: u32,
 }
 
+/// The lanes of a 4×2 packet whose pixels lie within `columns` columns and `rows` rows of its
+/// corner (lane = column + 4 × row).
+#[inline]
+fn packet_lanes(columns: u32, rows: u32) -> LaneMask {
+    let row: LaneMask = !(0xFFu8 << columns.min(4)) & 0x0F;
+    match rows {
+        0 => 0,
+        1 => row,
+        _ => row | row << 4,
+    }
+}
+
 /// Offsets of the pixel centres of a 4×2 packet's lanes from its corner pixel.
 const LANE_CENTRE_X: [f32; 8] = [0.5, 1.5, 2.5, 3.5, 0.5, 1.5, 2.5, 3.5];
 const LANE_CENTRE_Y: [f32; 8] = [0.5, 0.5, 0.5, 0.5, 1.5, 1.5, 1.5, 1.5];
@@ -344,13 +356,7 @@ impl<'a, A: Accelerator> Tracer<'a, A> {
         counts: &mut RayCounts,
     ) {
         let lane_pixel = |lane: u32| (bx + lane % 4, by + lane / 4);
-        let mut active: LaneMask = 0;
-        for lane in 0..8u32 {
-            let (x, y) = lane_pixel(lane);
-            if x < x1 && y < y1 {
-                active |= 1 << lane;
-            }
-        }
+        let active = packet_lanes(x1.saturating_sub(bx), y1.saturating_sub(by));
         let spp = self.settings.spp;
         // Accumulators only for several samples per pixel.
         let mut acc = (spp > 1).then(|| [PixelAccumulator::new(); 8]);
@@ -488,6 +494,18 @@ fn sanitize(c: Vec3) -> Vec3 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn packet_lanes_are_the_pixels_inside() {
+        for columns in 0..6 {
+            for rows in 0..4 {
+                let want = (0..8u32)
+                    .filter(|lane| lane % 4 < columns && lane / 4 < rows)
+                    .fold(0, |m, lane| m | 1 << lane);
+                assert_eq!(packet_lanes(columns, rows), want, "{columns}×{rows}");
+            }
+        }
+    }
 
     #[test]
     fn lane_centres_are_the_pixel_centres() {
