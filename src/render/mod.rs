@@ -333,13 +333,20 @@ impl<'a, A: Accelerator> Tracer<'a, A> {
     fn band(&self, mut rows: FilmRows<'_>) -> RayCounts {
         let mut counts = RayCounts::default();
         let (y0, y1, width) = (rows.y0(), rows.y0() + rows.height(), rows.width());
-        for x0 in (0..width).step_by(TILE_SIZE as usize) {
+        // Plain counting loops: `step_by` ranges cost ~15 instructions a packet more.
+        let mut x0 = 0;
+        while x0 < width {
             let x1 = (x0 + TILE_SIZE).min(width);
-            for by in (y0..y1).step_by(2) {
-                for bx in (x0..x1).step_by(4) {
+            let mut by = y0;
+            while by < y1 {
+                let mut bx = x0;
+                while bx < x1 {
                     self.block(bx, by, x1, y1, &mut rows, &mut counts);
+                    bx += 4;
                 }
+                by += 2;
             }
+            x0 += TILE_SIZE;
         }
         counts
     }
