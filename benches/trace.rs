@@ -47,9 +47,11 @@ struct Fixture {
     sets: RaySets,
 }
 
-fn fixture(rel: &str, pool: &rayon::ThreadPool) -> Fixture {
+/// `rel` (from the crate's root) loaded, with the frame the CLI would render of it at the
+/// benches' size: its camera, its lights or the default rig, the default settings.
+fn load(rel: &str) -> (Scene, RenderCamera, Vec<RenderLight>, RenderSettings) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(rel);
-    let scene = Scene::load(&path).expect("the mesh loads");
+    let scene = Scene::load(&path).expect("the scene loads");
     let bounds = scene.bounds();
     let camera = RenderCamera::resolve(
         &scene.cameras,
@@ -75,6 +77,11 @@ fn fixture(rel: &str, pool: &rayon::ThreadPool) -> Fixture {
         ..Default::default()
     };
     settings.trace.edge_attenuation = attenuation;
+    (scene, camera, lights, settings)
+}
+
+fn fixture(rel: &str, pool: &rayon::ThreadPool) -> Fixture {
+    let (scene, camera, lights, settings) = load(rel);
     let device = Arc::new(Device::new().expect("Embree device"));
     let embree =
         EmbreeScene::build(device.clone(), &scene, BuildOptions::default()).expect("Embree BVH");
@@ -170,33 +177,7 @@ fn benches(c: &mut Criterion) {
 /// The glass bunny at depth 8: most of its rays are reflection, refraction and their shadow
 /// rays, so this is the bench that sees the cost of the tree's deeper nodes.
 fn glass(c: &mut Criterion) {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/glass-bunny/glass-bunny.glb");
-    let scene = Scene::load(&path).expect("the glass bunny loads");
-    let bounds = scene.bounds();
-    let camera = RenderCamera::resolve(
-        &scene.cameras,
-        &bounds,
-        WIDTH as f32 / HEIGHT as f32,
-        &Default::default(),
-    )
-    .expect("camera");
-    let attenuation = Attenuation::scene_default(&bounds);
-    let lights = build_lights(
-        &scene.lights,
-        &[],
-        None,
-        attenuation,
-        &camera,
-        &bounds,
-        true,
-    );
-    let mut settings = RenderSettings {
-        width: WIDTH,
-        height: HEIGHT,
-        threads: THREADS,
-        ..Default::default()
-    };
-    settings.trace.edge_attenuation = attenuation;
+    let (scene, camera, lights, mut settings) = load("scenes/glass-bunny/glass-bunny.glb");
     settings.trace.max_depth = 8;
     let device = Arc::new(Device::new().expect("Embree device"));
     let embree = EmbreeScene::build(device, &scene, BuildOptions::default()).expect("Embree BVH");

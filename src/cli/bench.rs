@@ -611,23 +611,17 @@ fn write_text(out: &mut impl Write, r: &Report) -> std::io::Result<()> {
     };
     let opt_rate = |v: Option<f64>| v.map_or_else(|| "—".into(), |v| format!("{v:.2} Mrays/s"));
     let opt_pct = |v: Option<f64>| v.map_or_else(|| "—".into(), |v| format!("{:.1} %", v * 100.0));
+    let opt_secs = |v: Option<f64>| v.map_or_else(|| "—".into(), |v| format!("{v:.4} s"));
+    let opt_times = |v: Option<f64>| v.map_or_else(|| "—".into(), |v| format!("{v:.2}×"));
     if r.backends.iter().any(|b| b.render.thread_scaling.is_some()) {
         rows.push((
             "render on 1 thread, time".into(),
-            per_backend(&|b| {
-                b.render
-                    .one_thread_seconds
-                    .map_or_else(|| "—".into(), |v| format!("{v:.4} s"))
-            }),
+            per_backend(&|b| opt_secs(b.render.one_thread_seconds)),
             String::new(),
         ));
         rows.push((
             format!("thread scaling ({} ÷ 1)", r.threads),
-            per_backend(&|b| {
-                b.render
-                    .thread_scaling
-                    .map_or_else(|| "—".into(), |v| format!("{v:.2}×"))
-            }),
+            per_backend(&|b| opt_times(b.render.thread_scaling)),
             String::new(),
         ));
     }
@@ -644,11 +638,7 @@ fn write_text(out: &mut impl Write, r: &Report) -> std::io::Result<()> {
     if r.backends.iter().any(|b| b.replay.thread_scaling.is_some()) {
         rows.push((
             format!("replay's thread scaling ({} ÷ 1)", r.threads),
-            per_backend(&|b| {
-                b.replay
-                    .thread_scaling
-                    .map_or_else(|| "—".into(), |v| format!("{v:.2}×"))
-            }),
+            per_backend(&|b| opt_times(b.replay.thread_scaling)),
             String::new(),
         ));
     }

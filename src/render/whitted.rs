@@ -425,8 +425,9 @@ struct Shading<'s> {
     /// a light source, and has a diffuse or highlight term (without them every light's term
     /// is zero whatever a shadow ray would say).
     shadow_rays: bool,
-    /// Where its shadow rays start.
-    shadow_origin: Vec3,
+    /// The hit point moved just off the surface on the side the ray came from ([`spawn`]):
+    /// where its shadow rays and its reflection ray start.
+    outside: Vec3,
 }
 
 impl<A: Accelerator> Integrator<'_, A> {
@@ -451,15 +452,7 @@ impl<A: Accelerator> Integrator<'_, A> {
         for lane in lanes(active) {
             // Written only for hits: most lanes of most packets miss.
             let Some(h) = hits[lane] else { continue };
-            if !self.plan.alpha_mask {
-                // No cut-outs: the hit is the surface (what skip_cutouts would say; built
-                // here in the root's slot, the frame is not copied through its return value:
-                // ~1.6 % fewer render-loop instructions, callgrind).
-                if let Some(s) = self.prepared.surface(&h) {
-                    roots[lane] = Some(self.shading(&rays[lane], h, s));
-                }
-            } else if let Some((h, s)) =
-                self.skip_cutouts(&rays[lane], hits[lane], RayKind::Primary, counts)
+            if let Some((h, s)) = self.skip_cutouts(&rays[lane], Some(h), RayKind::Primary, counts)
             {
                 roots[lane] = Some(self.shading(&rays[lane], h, s));
             }
@@ -525,11 +518,7 @@ impl<A: Accelerator> Integrator<'_, A> {
             && p.lit
             && !p.emits()
             && (any_positive(kd) || (p.highlight && any_positive(p.ks)));
-        let shadow_origin = if shadow_rays {
-            self.spawn(s.position, ng, ray.origin)
-        } else {
-            s.position
-        };
+        let outside = self.spawn(s.position, ng, ray.origin);
         Shading {
             hit,
             surface: s,
@@ -538,7 +527,7 @@ impl<A: Accelerator> Integrator<'_, A> {
             ns,
             base,
             shadow_rays,
-            shadow_origin,
+            outside,
         }
     }
 
@@ -555,20 +544,34 @@ impl<A: Accelerator> Integrator<'_, A> {
     }
 
     /// Follows a ray through alpha-mask holes: a hit where alpha < cutoff is not a hit.
-    #[inline]
+    /// Always inlined: without cut-outs in the scene the hit is the surface, built where the
+    /// caller keeps it (through a return value, a root's frame was copied: ~3 % more
+    /// render-loop instructions, callgrind); the walk past holes is [`Self::skip_holes`].
+    #[inline(always)]
     fn skip_cutouts(
+        &self,
+        ray: &Ray,
+        hit: Option<Hit>,
+        kind: RayKind,
+        counts: &mut RayCounts,
+    ) -> Option<(Hit, SurfaceHit<'_>)> {
+        if !self.plan.alpha_mask {
+            let h = hit?;
+            return Some((h, self.prepared.surface(&h)?));
+        }
+        self.skip_holes(ray, hit, kind, counts)
+    }
+
+    /// [`Self::skip_cutouts`] in a scene with alpha masks (kept out of line: most scenes have
+    /// none, and the renderer's hot loop stays small).
+    #[inline(never)]
+    fn skip_holes(
         &self,
         ray: &Ray,
         mut hit: Option<Hit>,
         kind: RayKind,
         counts: &mut RayCounts,
     ) -> Option<(Hit, SurfaceHit<'_>)> {
-        if !self.plan.alpha_mask {
-            // No cut-outs in the scene: the hit is the hit (the loop below would say the same
-            // in its first round; this way is ~1.5 % fewer instructions per render).
-            let h = hit?;
-            return Some((h, self.prepared.surface(&h)?));
-        }
         let mut current = *ray;
         for skipped in 0..MAX_CUTOUT_SKIPS {
             let h = hit?;
@@ -793,7 +796,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                 if dir.dot(ng) <= 0.0 {
                     dir = reflect(u, ng);
                 }
-                let origin = self.spawn(s.position, ng, ray.origin);
+                let origin = sh.outside;
                 let child = Child {
                     kind: RayKind::Reflection,
                     k: kr,

@@ -114,7 +114,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                 v.p[axis][lane] = sh.surface.position[axis];
                 v.ns[axis][lane] = sh.ns[axis];
                 v.ng[axis][lane] = sh.ng[axis];
-                v.origin[axis][lane] = sh.shadow_origin[axis];
+                v.origin[axis][lane] = sh.outside[axis];
                 v.view[axis][lane] = view[axis];
                 v.kd[axis][lane] = kd[axis];
                 v.ks[axis][lane] = p.ks[axis];
