@@ -202,7 +202,7 @@ fn compare_films(a: &Film, b: &Film) -> PixelDiff {
     d.alpha = a
         .alpha()
         .iter()
-        .zip(b.alpha())
+        .zip(&b.alpha())
         .filter(|(x, y)| x != y)
         .count();
     d

@@ -176,7 +176,7 @@ fn the_bunny_renders_the_same_at_every_scale() {
         let differing = reference
             .color()
             .iter()
-            .zip(f.color())
+            .zip(&f.color())
             .filter(|(a, b)| {
                 (Vec3::from_array(**a) - Vec3::from_array(**b))
                     .abs()
@@ -285,7 +285,7 @@ fn grazing_rays_make_no_nan_no_hits_behind_the_eye_and_no_energy() {
             let s = settings(4, 4, trace);
             let (film, _) = render(&scene, &a, &cam, &[], &s).unwrap();
             for c in film.color() {
-                let c = Vec3::from_array(*c);
+                let c = Vec3::from_array(c);
                 assert!(c.is_finite(), "{name} {deg}°: {c}");
                 assert!(
                     c.max_element() <= bg.max_element() * (1.0 + 1e-5),
@@ -392,7 +392,7 @@ fn every_shipped_scene_renders_without_nan_inf_or_negative_values() {
         s.spp = 2;
         let a = accel(&scene);
         let (one, _) = render(&scene, &a, &cam, &lights, &s).unwrap();
-        for c in one.color().iter().chain(one.albedo()) {
+        for c in one.color().iter().chain(&one.albedo()) {
             assert!(c.iter().all(|v| v.is_finite() && *v >= 0.0), "{c:?}");
         }
         s.threads = 1;
@@ -647,7 +647,7 @@ fn coincident_faces_give_a_deterministic_image() {
     let differ = first
         .color()
         .iter()
-        .zip(single.color())
+        .zip(&single.color())
         .filter(|(p, q)| p != q)
         .count();
     eprintln!("coincident faces: {differ} of 1024 pixels differ between packets and single rays");

@@ -308,7 +308,7 @@ fn a_slab_of_index_one_and_full_transmission_changes_nothing() {
         "the slab is in view: {:?}",
         sa.rays
     );
-    for (i, (p, q)) in a.color().iter().zip(b.color()).enumerate() {
+    for (i, (p, q)) in a.color().iter().zip(&b.color()).enumerate() {
         assert_close(
             Vec3::from_array(*p),
             Vec3::from_array(*q),
@@ -636,7 +636,7 @@ fn shadow_packets_trace_the_same_rays_as_single_shadow_rays() {
     let differ = packets
         .color()
         .iter()
-        .zip(singles.color())
+        .zip(&singles.color())
         .filter(|(p, q)| p.iter().zip(q.iter()).any(|(a, b)| (a - b).abs() > 1e-5))
         .count();
     assert_eq!(differ, 0, "pixels that differ by more than 1e-5");
@@ -698,7 +698,7 @@ fn map_kd_multiplies_kd_by_the_srgb_decoded_texture() {
     let (a, st) = render(&textured, &accel(&textured), &cam, &lights, &s).unwrap();
     let (b, _) = render(&plain, &accel(&plain), &cam, &lights, &s).unwrap();
     assert!(st.plan.textures);
-    for (i, (p, q)) in a.color().iter().zip(b.color()).enumerate() {
+    for (i, (p, q)) in a.color().iter().zip(&b.color()).enumerate() {
         assert_close(
             Vec3::from_array(*p),
             Vec3::from_array(*q),

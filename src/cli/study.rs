@@ -274,7 +274,7 @@ impl Lab<'_> {
         self.measured.push(Measured {
             key,
             settings,
-            colors: film.color().to_vec(),
+            colors: film.color(),
             first: stats.seconds,
             batch: batch.clamp(1, MAX_BATCH),
             times: Vec::new(),
@@ -307,7 +307,7 @@ impl Lab<'_> {
         let mut total = 0.0;
         for _ in 0..batch {
             let (film, stats) = self.render(bi, &settings)?;
-            if film.color() != self.measured[mi].colors.as_slice() && !self.quiet {
+            if film.color() != self.measured[mi].colors && !self.quiet {
                 eprintln!(
                     "warning: two renders of one setting differ (the renderer should be deterministic)"
                 );

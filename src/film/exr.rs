@@ -11,7 +11,7 @@ use ::exr::prelude::{
 };
 use glam::{Mat4, Vec3};
 
-use super::{atomic::write_atomic, Film, FilmError};
+use super::{atomic::write_atomic, Film, FilmError, PixelSample};
 
 /// The `software` attribute written into every file.
 pub const SOFTWARE: &str = concat!("raytree ", env!("CARGO_PKG_VERSION"));
@@ -150,13 +150,48 @@ fn layer_attributes(meta: &ExrMetadata) -> LayerAttributes {
     attributes
 }
 
-/// One channel's samples in the requested precision.
-fn samples(values: impl Iterator<Item = f32>, half: bool) -> FlatSamples {
-    if half {
-        FlatSamples::F16(values.map(f16::from_f32).collect())
-    } else {
-        FlatSamples::F32(values.collect())
+/// The float channels but `Z`, in the order [`gather`] fills them.
+const FLOAT_CHANNELS: [&str; 10] = [
+    "R", "G", "B", "A", "N.X", "N.Y", "N.Z", "albedo.R", "albedo.G", "albedo.B",
+];
+
+/// The integer channels, in the order [`gather`] fills them.
+const UINT_CHANNELS: [&str; 3] = ["objectId", "materialId", "treeDepth"];
+
+/// Pixels gathered at a time: a block (229 KB) stays in cache while each channel's values are
+/// copied out of it, so the film is read from memory once however many channels it has.
+const GATHER_PIXELS: usize = 4096;
+
+/// Every pixel's values as one buffer per channel: the [`FLOAT_CHANNELS`] converted by `to`,
+/// the depth, and the [`UINT_CHANNELS`].
+#[allow(clippy::type_complexity)]
+fn gather<F>(
+    pixels: &[PixelSample],
+    to: impl Fn(f32) -> F + Copy,
+) -> ([Vec<F>; 10], Vec<f32>, [Vec<u32>; 3]) {
+    let n = pixels.len();
+    let mut floats: [Vec<F>; 10] = std::array::from_fn(|_| Vec::with_capacity(n));
+    let mut depth = Vec::with_capacity(n);
+    let mut ints: [Vec<u32>; 3] = std::array::from_fn(|_| Vec::with_capacity(n));
+    for block in pixels.chunks(GATHER_PIXELS) {
+        let [r, g, b, a, nx, ny, nz, albedo_r, albedo_g, albedo_b] = &mut floats;
+        r.extend(block.iter().map(|p| to(p.color[0])));
+        g.extend(block.iter().map(|p| to(p.color[1])));
+        b.extend(block.iter().map(|p| to(p.color[2])));
+        a.extend(block.iter().map(|p| to(p.alpha)));
+        nx.extend(block.iter().map(|p| to(p.normal[0])));
+        ny.extend(block.iter().map(|p| to(p.normal[1])));
+        nz.extend(block.iter().map(|p| to(p.normal[2])));
+        albedo_r.extend(block.iter().map(|p| to(p.albedo[0])));
+        albedo_g.extend(block.iter().map(|p| to(p.albedo[1])));
+        albedo_b.extend(block.iter().map(|p| to(p.albedo[2])));
+        depth.extend(block.iter().map(|p| p.depth));
+        let [object, material, tree] = &mut ints;
+        object.extend(block.iter().map(|p| p.object_id));
+        material.extend(block.iter().map(|p| p.material_id));
+        tree.extend(block.iter().map(|p| p.tree_depth));
     }
+    (floats, depth, ints)
 }
 
 /// Writes `film` as an OpenEXR file at `path`, atomically (see
@@ -193,27 +228,25 @@ pub fn write_exr(
     meta: &ExrMetadata,
 ) -> Result<(), FilmError> {
     meta.validate()?;
-    let half = options.half;
-    let component = |buffer: &[[f32; 3]], i: usize| -> FlatSamples {
-        samples(buffer.iter().map(|v| v[i]), half)
+    let pixels = film.pixels();
+    // Z stays f32 (see above); the other floats in the precision asked for.
+    let (floats, depth, ints) = if options.half {
+        let (floats, depth, ints) = gather(pixels, f16::from_f32);
+        (floats.map(FlatSamples::F16), depth, ints)
+    } else {
+        let (floats, depth, ints) = gather(pixels, |v| v);
+        (floats.map(FlatSamples::F32), depth, ints)
     };
     let channel = |name: &str, samples: FlatSamples| AnyChannel::new(utf8_text(name), samples);
-    let channels = vec![
-        channel("R", component(film.color(), 0)),
-        channel("G", component(film.color(), 1)),
-        channel("B", component(film.color(), 2)),
-        channel("A", samples(film.alpha().iter().copied(), half)),
-        channel("Z", FlatSamples::F32(film.depth().to_vec())),
-        channel("N.X", component(film.normal(), 0)),
-        channel("N.Y", component(film.normal(), 1)),
-        channel("N.Z", component(film.normal(), 2)),
-        channel("albedo.R", component(film.albedo(), 0)),
-        channel("albedo.G", component(film.albedo(), 1)),
-        channel("albedo.B", component(film.albedo(), 2)),
-        channel("objectId", FlatSamples::U32(film.object_id().to_vec())),
-        channel("materialId", FlatSamples::U32(film.material_id().to_vec())),
-        channel("treeDepth", FlatSamples::U32(film.tree_depth().to_vec())),
-    ];
+    let mut channels: Vec<_> = FLOAT_CHANNELS
+        .iter()
+        .zip(floats)
+        .map(|(&name, samples)| channel(name, samples))
+        .collect();
+    channels.push(channel("Z", FlatSamples::F32(depth)));
+    for (&name, values) in UINT_CHANNELS.iter().zip(ints) {
+        channels.push(channel(name, FlatSamples::U32(values)));
+    }
 
     let size = Vec2(film.width() as usize, film.height() as usize);
     let encoding = Encoding {
@@ -255,6 +288,58 @@ pub fn write_exr(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn gathered_channels_are_the_films_values_across_blocks() {
+        // More pixels than one gather block, each value distinct.
+        let (w, h) = (70, 64);
+        let mut film = Film::new(w, h).unwrap();
+        for y in 0..h {
+            for x in 0..w {
+                let i = (y * w + x) as f32;
+                film.set_pixel(
+                    x,
+                    y,
+                    &PixelSample {
+                        color: [i, i + 0.25, i + 0.5],
+                        alpha: i + 0.75,
+                        depth: -i,
+                        normal: [i * 2.0, i * 3.0, i * 4.0],
+                        albedo: [i * 5.0, i * 6.0, i * 7.0],
+                        object_id: x,
+                        material_id: y,
+                        tree_depth: x ^ y,
+                    },
+                );
+            }
+        }
+        assert!(film.pixel_count() > GATHER_PIXELS);
+        let (floats, depth, ints) = gather(film.pixels(), |v| v);
+        let part = |c: Vec<[f32; 3]>, k: usize| -> Vec<f32> { c.iter().map(|v| v[k]).collect() };
+        let expected = [
+            part(film.color(), 0),
+            part(film.color(), 1),
+            part(film.color(), 2),
+            film.alpha(),
+            part(film.normal(), 0),
+            part(film.normal(), 1),
+            part(film.normal(), 2),
+            part(film.albedo(), 0),
+            part(film.albedo(), 1),
+            part(film.albedo(), 2),
+        ];
+        for (name, (got, want)) in FLOAT_CHANNELS.iter().zip(floats.iter().zip(&expected)) {
+            assert_eq!(got, want, "{name}");
+        }
+        assert_eq!(depth, film.depth());
+        assert_eq!(
+            ints,
+            [film.object_id(), film.material_id(), film.tree_depth()]
+        );
+        let (halves, half_depth, _) = gather(film.pixels(), f16::from_f32);
+        assert_eq!(halves[0][100], f16::from_f32(100.0));
+        assert_eq!(half_depth, film.depth(), "Z stays f32");
+    }
 
     #[test]
     fn world_to_camera_becomes_plus_z_forward() {

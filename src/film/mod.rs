@@ -1,11 +1,11 @@
 //! The film: per-pixel buffers the renderer fills, and their output as OpenEXR and PNG.
 //!
-//! A [`Film`] holds eight buffers for a `width × height` image, row-major with pixel (0, 0) at
-//! the top left (the same orientation as OpenEXR scan lines and PNG rows). "The nearest hit"
+//! A [`Film`] holds eight values per pixel of a `width × height` image (one [`PixelSample`]
+//! each, the pixels in one row-major buffer with pixel (0, 0) at the top left (the same orientation as OpenEXR scan lines and PNG rows). "The nearest hit"
 //! is the hit nearest to the camera among the camera rays of the pixel's samples;
 //! [`PixelAccumulator`] implements these rules.
 //!
-//! | buffer        | type       | contents                                                  |
+//! | value         | type       | contents                                                  |
 //! |---------------|------------|-----------------------------------------------------------|
 //! | `color`       | `[f32; 3]` | scene-linear RGB (Rec.709/sRGB primaries), the average over the pixel's samples |
 //! | `alpha`       | `f32`      | fraction of the pixel's samples that hit geometry, in `[0, 1]` |
@@ -16,13 +16,16 @@
 //! | `material_id` | `u32`      | id of the material of the nearest hit: 0 = no hit, otherwise the id the renderer gives |
 //! | `tree_depth`  | `u32`      | deepest level of the Whitted ray tree reached over the pixel's samples: 0 = only the camera ray's node (and for misses), 1 = a reflection/refraction ray was shaded, ... |
 //!
-//! The buffers take 56 bytes per pixel ([`FILM_BYTES_PER_PIXEL`]), which is what bounds
-//! [`MAX_PIXELS`].
+//! A pixel's values lie together (56 bytes, [`FILM_BYTES_PER_PIXEL`], which is what bounds
+//! [`MAX_PIXELS`]): the renderer writes a pixel as one contiguous store, and a packet's pixels
+//! as a few neighbouring cache lines. (Eight separate buffers made each pixel a write into
+//! eight distant lines, which cost the bunny at 1080p 14 % of its render time, `raytree
+//! bench`.) The accessors [`Film::color`] and the like copy one value out of every pixel.
 //!
 //! # Filling a film from many threads
 //!
-//! [`Film::rows_mut`] lends the film out as bands of rows, each borrowing disjoint slices of
-//! every buffer ([`FilmRows`]): each thread writes its band's pixels in place. This is what the
+//! [`Film::rows_mut`] lends the film out as bands of rows, each borrowing a disjoint slice of
+//! the pixels ([`FilmRows`]): each thread writes its band's pixels in place. This is what the
 //! renderer does — no copies, no merge, no locking.
 //!
 //! When work is not split by rows, split the film into [`Tile`]s with [`Film::tiles`], let each worker render a tile into its
@@ -62,7 +65,7 @@
 //!
 //! # Output
 //!
-//! [`write_exr`] writes the buffers as channels `R G B A Z N.X N.Y N.Z albedo.R albedo.G
+//! [`write_exr`] writes the values as channels `R G B A Z N.X N.Y N.Z albedo.R albedo.G
 //! albedo.B objectId materialId treeDepth` of a single-part OpenEXR; [`write_preview_png`]
 //! writes an 8-bit sRGB preview of the colour. Both write atomically (see [`write_atomic`]);
 //! call [`check_writable`] before a long render so a bad output path fails in milliseconds, not
@@ -83,18 +86,19 @@ pub use self::rows::FilmRows;
 /// Largest accepted width or height, in pixels.
 pub const MAX_DIMENSION: u32 = 65_536;
 
-/// Memory the film's buffers take per pixel, in bytes: colour, normal and albedo 12 each; alpha,
-/// depth, object id, material id and tree depth 4 each.
+/// Memory the film takes per pixel, in bytes (one [`PixelSample`]): colour, normal and albedo
+/// 12 each; alpha, depth, object id, material id and tree depth 4 each.
 pub const FILM_BYTES_PER_PIXEL: u64 = 56;
 
 /// Largest accepted pixel count: 3 × 2^26 ≈ 201 M pixels (e.g. 16384 × 12288 or 65536 × 3072),
-/// so that the film's buffers stay under 12 GiB (10.5 GiB at [`FILM_BYTES_PER_PIXEL`]).
+/// so that the film stays under 12 GiB (10.5 GiB at [`FILM_BYTES_PER_PIXEL`]).
 /// Writing the EXR and rendering need memory on top of that (channel copies, tile buffers).
 pub const MAX_PIXELS: u64 = 3 << 26;
 
 /// What one pixel of the film holds; see the [module documentation](self) for the meaning of
 /// each field.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C)]
 pub struct PixelSample {
     /// Scene-linear RGB.
     pub color: [f32; 3],
@@ -384,19 +388,13 @@ impl FilmTile {
     }
 }
 
-/// Per-pixel buffers of a rendered image; see the [module documentation](self).
+/// The pixels of a rendered image; see the [module documentation](self).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Film {
     width: u32,
     height: u32,
-    color: Vec<[f32; 3]>,
-    alpha: Vec<f32>,
-    depth: Vec<f32>,
-    normal: Vec<[f32; 3]>,
-    albedo: Vec<[f32; 3]>,
-    object_id: Vec<u32>,
-    material_id: Vec<u32>,
-    tree_depth: Vec<u32>,
+    /// Row-major from the top left.
+    pixels: Vec<PixelSample>,
 }
 
 impl Film {
@@ -404,7 +402,7 @@ impl Film {
     ///
     /// Fails with [`FilmError::InvalidSize`] for a zero dimension, a dimension above
     /// [`MAX_DIMENSION`] or more than [`MAX_PIXELS`] pixels — checked before anything is
-    /// allocated — and with [`FilmError::OutOfMemory`] if the buffers cannot be allocated.
+    /// allocated — and with [`FilmError::OutOfMemory`] if the pixels cannot be allocated.
     pub fn new(width: u32, height: u32) -> Result<Film, FilmError> {
         let invalid = |reason: String| FilmError::InvalidSize {
             width,
@@ -429,24 +427,15 @@ impl Film {
         let n = usize::try_from(pixels).map_err(|_| FilmError::OutOfMemory { width, height })?;
         // `try_reserve` instead of `vec![]` so that a large but allowed size the machine cannot
         // hold becomes an error, not an abort.
-        fn filled<T: Copy>(n: usize, value: T) -> Option<Vec<T>> {
-            let mut v = Vec::new();
-            v.try_reserve_exact(n).ok()?;
-            v.resize(n, value);
-            Some(v)
-        }
-        let oom = || FilmError::OutOfMemory { width, height };
+        let mut pixels = Vec::new();
+        pixels
+            .try_reserve_exact(n)
+            .map_err(|_| FilmError::OutOfMemory { width, height })?;
+        pixels.resize(n, PixelSample::EMPTY);
         Ok(Film {
             width,
             height,
-            color: filled(n, PixelSample::EMPTY.color).ok_or_else(oom)?,
-            alpha: filled(n, PixelSample::EMPTY.alpha).ok_or_else(oom)?,
-            depth: filled(n, PixelSample::EMPTY.depth).ok_or_else(oom)?,
-            normal: filled(n, PixelSample::EMPTY.normal).ok_or_else(oom)?,
-            albedo: filled(n, PixelSample::EMPTY.albedo).ok_or_else(oom)?,
-            object_id: filled(n, PixelSample::EMPTY.object_id).ok_or_else(oom)?,
-            material_id: filled(n, PixelSample::EMPTY.material_id).ok_or_else(oom)?,
-            tree_depth: filled(n, PixelSample::EMPTY.tree_depth).ok_or_else(oom)?,
+            pixels,
         })
     }
 
@@ -462,54 +451,64 @@ impl Film {
 
     /// Number of pixels, `width × height`.
     pub fn pixel_count(&self) -> usize {
-        self.color.len()
+        self.pixels.len()
+    }
+
+    /// Every pixel, row-major from the top left.
+    pub fn pixels(&self) -> &[PixelSample] {
+        &self.pixels
+    }
+
+    /// One value of every pixel, row-major from the top left (a copy).
+    fn channel<T>(&self, value: impl Fn(&PixelSample) -> T) -> Vec<T> {
+        self.pixels.iter().map(value).collect()
     }
 
     /// Scene-linear RGB, row-major from the top left.
-    pub fn color(&self) -> &[[f32; 3]] {
-        &self.color
+    pub fn color(&self) -> Vec<[f32; 3]> {
+        self.channel(|p| p.color)
     }
 
     /// Fraction of each pixel's samples that hit geometry, row-major from the top left.
-    pub fn alpha(&self) -> &[f32] {
-        &self.alpha
+    pub fn alpha(&self) -> Vec<f32> {
+        self.channel(|p| p.alpha)
     }
 
     /// Camera-space depth of each pixel's nearest hit (distance along the viewing axis),
     /// `+∞` for misses; row-major from the top left.
-    pub fn depth(&self) -> &[f32] {
-        &self.depth
+    pub fn depth(&self) -> Vec<f32> {
+        self.channel(|p| p.depth)
     }
 
     /// World-space shading normal of each pixel's nearest hit, zero for misses; row-major from
     /// the top left.
-    pub fn normal(&self) -> &[[f32; 3]] {
-        &self.normal
+    pub fn normal(&self) -> Vec<[f32; 3]> {
+        self.channel(|p| p.normal)
     }
 
     /// Diffuse reflectance averaged over each pixel's samples (misses count as 0); row-major
     /// from the top left.
-    pub fn albedo(&self) -> &[[f32; 3]] {
-        &self.albedo
+    pub fn albedo(&self) -> Vec<[f32; 3]> {
+        self.channel(|p| p.albedo)
     }
 
     /// Object id of each pixel's nearest hit, 0 for misses; row-major from the top left.
-    pub fn object_id(&self) -> &[u32] {
-        &self.object_id
+    pub fn object_id(&self) -> Vec<u32> {
+        self.channel(|p| p.object_id)
     }
 
     /// Material id of each pixel's nearest hit, 0 for misses; row-major from the top left.
-    pub fn material_id(&self) -> &[u32] {
-        &self.material_id
+    pub fn material_id(&self) -> Vec<u32> {
+        self.channel(|p| p.material_id)
     }
 
     /// Deepest ray-tree level reached over each pixel's samples, 0 for misses; row-major from
     /// the top left.
-    pub fn tree_depth(&self) -> &[u32] {
-        &self.tree_depth
+    pub fn tree_depth(&self) -> Vec<u32> {
+        self.channel(|p| p.tree_depth)
     }
 
-    /// Index of pixel (`x`, `y`) in the buffers.
+    /// Index of pixel (`x`, `y`) in `pixels`.
     ///
     /// # Panics
     /// If the pixel is outside the film.
@@ -523,36 +522,21 @@ impl Film {
         y as usize * self.width as usize + x as usize
     }
 
-    /// All buffers' values at pixel (`x`, `y`).
+    /// Pixel (`x`, `y`).
     ///
     /// # Panics
     /// If the pixel is outside the film (like slice indexing).
     pub fn pixel(&self, x: u32, y: u32) -> PixelSample {
-        let i = self.index(x, y);
-        PixelSample {
-            color: self.color[i],
-            alpha: self.alpha[i],
-            depth: self.depth[i],
-            normal: self.normal[i],
-            albedo: self.albedo[i],
-            object_id: self.object_id[i],
-            material_id: self.material_id[i],
-            tree_depth: self.tree_depth[i],
-        }
+        self.pixels[self.index(x, y)]
     }
 
-    /// Sets all buffers at pixel (`x`, `y`).
+    /// Sets pixel (`x`, `y`).
     ///
     /// # Panics
     /// If the pixel is outside the film (like slice indexing).
     pub fn set_pixel(&mut self, x: u32, y: u32, sample: &PixelSample) {
         let i = self.index(x, y);
-        self.store(i, sample);
-    }
-
-    /// Sets all buffers at index `i`.
-    fn store(&mut self, i: usize, sample: &PixelSample) {
-        self.all_rows().store(i, sample);
+        self.pixels[i] = *sample;
     }
 
     /// Splits the film into tiles of `tile_size × tile_size` pixels (smaller at the right and
@@ -605,9 +589,7 @@ impl Film {
         let (w, film_w) = (tile.width as usize, self.width as usize);
         for (dy, row) in buffer.pixels.chunks_exact(w).enumerate() {
             let start = (tile.y0 as usize + dy) * film_w + tile.x0 as usize;
-            for (i, pixel) in (start..start + w).zip(row) {
-                self.store(i, pixel);
-            }
+            self.pixels[start..start + w].copy_from_slice(row);
         }
         Ok(())
     }
@@ -710,7 +692,7 @@ mod tests {
     #[test]
     fn largest_film_stays_under_12_gib() {
         use std::mem::size_of;
-        // One element of every buffer; keep in sync with `Film`'s fields.
+        // One of every value; keep in sync with `PixelSample`'s fields (no padding between).
         let per_pixel = 3 * size_of::<[f32; 3]>() + 2 * size_of::<f32>() + 3 * size_of::<u32>();
         assert_eq!(per_pixel as u64, FILM_BYTES_PER_PIXEL);
         assert_eq!(size_of::<PixelSample>() as u64, FILM_BYTES_PER_PIXEL);

@@ -43,9 +43,9 @@ pub fn linear_to_srgb8(linear: f32) -> u8 {
 /// written. The preview is for a quick look; the EXR is for compositing.
 pub fn write_preview_png(film: &Film, path: &Path) -> Result<(), FilmError> {
     let bytes: Vec<u8> = film
-        .color()
+        .pixels()
         .iter()
-        .flat_map(|rgb| rgb.map(linear_to_srgb8))
+        .flat_map(|p| p.color.map(linear_to_srgb8))
         .collect();
     write_atomic(path, |writer| {
         PngEncoder::new(writer)

@@ -1,25 +1,19 @@
 //! Bands of film rows lent out to render threads.
 //!
-//! [`Film::rows_mut`] splits every buffer of the film at the same row boundaries, so each band
-//! borrows its own disjoint slices: threads write their pixels straight into the film (no
-//! per-tile buffers, no merge, no locking) and the borrow checker proves they cannot overlap.
+//! [`Film::rows_mut`] splits the film's pixels at row boundaries, so each band borrows its own
+//! disjoint slice: threads write their pixels straight into the film (no per-tile buffers, no
+//! merge, no locking) and the borrow checker proves they cannot overlap.
 
 use super::{Film, PixelSample};
 
-/// Rows `y0 .. y0 + height` of a [`Film`], every buffer, for writing by one thread.
+/// Rows `y0 .. y0 + height` of a [`Film`], for writing by one thread.
 #[derive(Debug)]
 pub struct FilmRows<'a> {
     y0: u32,
     height: u32,
     width: u32,
-    color: &'a mut [[f32; 3]],
-    alpha: &'a mut [f32],
-    depth: &'a mut [f32],
-    normal: &'a mut [[f32; 3]],
-    albedo: &'a mut [[f32; 3]],
-    object_id: &'a mut [u32],
-    material_id: &'a mut [u32],
-    tree_depth: &'a mut [u32],
+    /// The rows' pixels, row-major.
+    pixels: &'a mut [PixelSample],
 }
 
 impl<'a> FilmRows<'a> {
@@ -43,7 +37,7 @@ impl<'a> FilmRows<'a> {
         x < self.width && y >= self.y0 && y - self.y0 < self.height
     }
 
-    /// Sets every buffer at film pixel (`x`, `y`).
+    /// Sets film pixel (`x`, `y`).
     ///
     /// # Panics
     /// If the pixel is outside the band (like slice indexing).
@@ -62,57 +56,29 @@ impl<'a> FilmRows<'a> {
         );
     }
 
-    /// Sets every buffer at index `i` of the band.
+    /// Sets pixel `i` of the band.
     #[inline]
-    pub(super) fn store(&mut self, i: usize, sample: &PixelSample) {
-        self.color[i] = sample.color;
-        self.alpha[i] = sample.alpha;
-        self.depth[i] = sample.depth;
-        self.normal[i] = sample.normal;
-        self.albedo[i] = sample.albedo;
-        self.object_id[i] = sample.object_id;
-        self.material_id[i] = sample.material_id;
-        self.tree_depth[i] = sample.tree_depth;
+    fn store(&mut self, i: usize, sample: &PixelSample) {
+        self.pixels[i] = *sample;
     }
 
     /// The band cut after `rows` rows (at most its height): (top, rest).
     fn split(self, rows: u32) -> (FilmRows<'a>, FilmRows<'a>) {
         let rows = rows.min(self.height);
         let n = rows as usize * self.width as usize;
-        let (color, color_rest) = self.color.split_at_mut(n);
-        let (alpha, alpha_rest) = self.alpha.split_at_mut(n);
-        let (depth, depth_rest) = self.depth.split_at_mut(n);
-        let (normal, normal_rest) = self.normal.split_at_mut(n);
-        let (albedo, albedo_rest) = self.albedo.split_at_mut(n);
-        let (object_id, object_id_rest) = self.object_id.split_at_mut(n);
-        let (material_id, material_id_rest) = self.material_id.split_at_mut(n);
-        let (tree_depth, tree_depth_rest) = self.tree_depth.split_at_mut(n);
+        let (pixels, rest) = self.pixels.split_at_mut(n);
         (
             FilmRows {
                 y0: self.y0,
                 height: rows,
                 width: self.width,
-                color,
-                alpha,
-                depth,
-                normal,
-                albedo,
-                object_id,
-                material_id,
-                tree_depth,
+                pixels,
             },
             FilmRows {
                 y0: self.y0 + rows,
                 height: self.height - rows,
                 width: self.width,
-                color: color_rest,
-                alpha: alpha_rest,
-                depth: depth_rest,
-                normal: normal_rest,
-                albedo: albedo_rest,
-                object_id: object_id_rest,
-                material_id: material_id_rest,
-                tree_depth: tree_depth_rest,
+                pixels: rest,
             },
         )
     }
@@ -134,19 +100,12 @@ impl Film {
     }
 
     /// The whole film as one band.
-    pub(super) fn all_rows(&mut self) -> FilmRows<'_> {
+    fn all_rows(&mut self) -> FilmRows<'_> {
         FilmRows {
             y0: 0,
             height: self.height,
             width: self.width,
-            color: &mut self.color,
-            alpha: &mut self.alpha,
-            depth: &mut self.depth,
-            normal: &mut self.normal,
-            albedo: &mut self.albedo,
-            object_id: &mut self.object_id,
-            material_id: &mut self.material_id,
-            tree_depth: &mut self.tree_depth,
+            pixels: &mut self.pixels,
         }
     }
 }
