@@ -1,9 +1,10 @@
-//! The film: per-pixel buffers the renderer fills, and their output as OpenEXR and PNG.
+//! The film: the pixels the renderer fills, and their output as OpenEXR and PNG.
 //!
 //! A [`Film`] holds eight values per pixel of a `width × height` image (one [`PixelSample`]
-//! each, the pixels in one row-major buffer with pixel (0, 0) at the top left (the same orientation as OpenEXR scan lines and PNG rows). "The nearest hit"
-//! is the hit nearest to the camera among the camera rays of the pixel's samples;
-//! [`PixelAccumulator`] implements these rules.
+//! each), the pixels in one row-major buffer with pixel (0, 0) at the top left (the same
+//! orientation as OpenEXR scan lines and PNG rows). "The nearest hit" is the hit nearest to the
+//! camera among the camera rays of the pixel's samples; [`PixelAccumulator`] implements these
+//! rules.
 //!
 //! | value         | type       | contents                                                  |
 //! |---------------|------------|-----------------------------------------------------------|
