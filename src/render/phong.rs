@@ -83,6 +83,13 @@ impl Phong {
     pub fn emits(&self) -> bool {
         any_positive(self.emission)
     }
+
+    /// Whether its local term has a highlight, ks (V·R)^ns: the model has one and ks is not
+    /// zero.
+    #[inline]
+    pub fn shines(&self) -> bool {
+        self.highlight && any_positive(self.ks)
+    }
 }
 
 /// The coefficients of `m`.

@@ -514,10 +514,8 @@ impl<A: Accelerator> Integrator<'_, A> {
             Vec3::ONE
         };
         let kd = p.kd * base;
-        let shadow_rays = self.plan.shadows
-            && p.lit
-            && !p.emits()
-            && (any_positive(kd) || (p.highlight && any_positive(p.ks)));
+        let shadow_rays =
+            self.plan.shadows && p.lit && !p.emits() && (any_positive(kd) || p.shines());
         let outside = self.spawn(s.position, ng, ray.origin);
         Shading {
             hit,

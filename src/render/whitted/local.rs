@@ -12,7 +12,6 @@
 
 use glam::Vec3;
 
-use super::super::phong::any_positive;
 use super::{shadow_tmax, Integrator, LightTerm, RayCounts, Shading};
 use crate::accel::{lanes, Accelerator, LaneMask, Ray, Rays8};
 use crate::render::lights::RenderLight;
@@ -102,7 +101,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                 continue;
             }
             lit |= 1 << lane;
-            let highlight = p.highlight && any_positive(p.ks);
+            let highlight = p.shines();
             let view = if highlight {
                 v.highlight |= 1 << lane;
                 -rays[lane].dir.normalize()
@@ -336,6 +335,7 @@ fn shadow_packet<const N: usize>(origin: &[[f32; N]; 3], l: &LightLanes<N>) -> R
     }
     rays
 }
+
 #[cfg(test)]
 mod tests {
     use super::*;
