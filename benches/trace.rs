@@ -82,7 +82,7 @@ fn load(rel: &str) -> (Scene, RenderCamera, Vec<RenderLight>, RenderSettings) {
 
 fn fixture(rel: &str, pool: &rayon::ThreadPool) -> Fixture {
     let (scene, camera, lights, settings) = load(rel);
-    let device = Arc::new(Device::new().expect("Embree device"));
+    let device = Arc::new(Device::from_env().expect("Embree device (RAYTREE_EMBREE_CONFIG)"));
     let embree =
         EmbreeScene::build(device.clone(), &scene, BuildOptions::default()).expect("Embree BVH");
     let obvhs = ObvhsScene::build(&scene, BuildOptions::default()).expect("obvhs BVH");
@@ -179,7 +179,7 @@ fn benches(c: &mut Criterion) {
 fn glass(c: &mut Criterion) {
     let (scene, camera, lights, mut settings) = load("scenes/glass-bunny/glass-bunny.glb");
     settings.trace.max_depth = 8;
-    let device = Arc::new(Device::new().expect("Embree device"));
+    let device = Arc::new(Device::from_env().expect("Embree device (RAYTREE_EMBREE_CONFIG)"));
     let embree = EmbreeScene::build(device, &scene, BuildOptions::default()).expect("Embree BVH");
     let mut g = c.benchmark_group(format!("glass-bunny/render_{WIDTH}x{HEIGHT}_depth8"));
     short(&mut g);

@@ -12,10 +12,8 @@
 
 mod common;
 
-use std::sync::Arc;
-
 use glam::Vec3;
-use raytree::accel::embree::{Device, EmbreeScene};
+use raytree::accel::embree::EmbreeScene;
 use raytree::accel::obvhs::{ObvhsPreset, ObvhsScene};
 use raytree::accel::{Accelerator, BuildOptions, Hit, Ray};
 use raytree::film::Film;
@@ -39,7 +37,7 @@ struct Backends {
 fn build(rel: &str) -> Backends {
     let scene = Scene::load(&common::scene_path(rel)).unwrap();
     let options = BuildOptions::default();
-    let embree = EmbreeScene::build(Arc::new(Device::new().unwrap()), &scene, options).unwrap();
+    let embree = EmbreeScene::build(common::device(), &scene, options).unwrap();
     let obvhs = ObvhsScene::build(&scene, options).unwrap();
     Backends {
         scene,
@@ -236,13 +234,16 @@ fn assert_primary_agreement(name: &str, a: &Agreement, min_hits: usize) {
         "{name}: the scene fills the frame: {a:?}"
     );
     // Hit/miss disagreements: rays grazing a silhouette (or crossing a crack between two
-    // triangles, neither test being watertight) within float rounding; below 1e-5 of rays.
+    // triangles, neither test being watertight) within float rounding; below 1e-5 of rays,
+    // plus two: which way such a ray goes depends on the rounding of Embree's kernel, which
+    // differs by CPU (0 on the SSE2 … AVX2 kernels measured).
+    let allowed = 1e-5 * a.rays as f64 + 2.0;
     assert!(
-        (a.hit_miss as f64) < 1e-5 * a.rays as f64,
+        (a.hit_miss as f64) <= allowed,
         "{name}: hit/miss disagreement {a:?}"
     );
     assert!(
-        (a.occlusion as f64) < 1e-5 * a.rays as f64,
+        (a.occlusion as f64) <= allowed,
         "{name}: occlusion disagreement {a:?}"
     );
     // Distances: the same surface point up to the rounding of Möller's t = (Ng·c)/(Ng·d),

@@ -1,21 +1,30 @@
-//! Embree through the safe wrapper: exact hits on a known quad, packets agreeing with single
-//! rays, occlusion, instancing ids, and Embree's errors surfacing as Rust errors.
+//! Embree through the safe wrapper: hits on a known quad (within Embree's rounding, which
+//! differs by kernel family), packets agreeing with single rays, occlusion, instancing ids,
+//! the device configuration, and Embree's errors surfacing as Rust errors.
+//!
+//! The suite runs under the kernels `RAYTREE_EMBREE_CONFIG` selects (CI: once per family the
+//! CPU runs). Values Embree computes are compared with exact answers within
+//! [`common::EMBREE_ULPS`]; ids, hit/miss and comparisons of two answers of the same kernel in
+//! the same process are exact.
 
 mod common;
 
-use std::sync::Arc;
-
+use common::assert_embree_close;
 use glam::{Mat4, Vec3};
-use raytree::accel::embree::{Device, EmbreeScene};
-use raytree::accel::{Accelerator, BuildOptions, BuildQuality, Ray};
+use raytree::accel::embree::{Device, EmbreeConfig, EmbreeScene, Isa};
+use raytree::accel::{Accelerator, BuildOptions, BuildQuality, Hit, Ray};
 
 fn build(scene: &raytree::scene::Scene) -> EmbreeScene {
-    EmbreeScene::build(
-        Arc::new(Device::new().unwrap()),
-        scene,
-        BuildOptions::default(),
-    )
-    .unwrap()
+    EmbreeScene::build(common::device(), scene, BuildOptions::default()).unwrap()
+}
+
+/// Asserts a hit's distance and barycentrics against the exact answer, within Embree's
+/// rounding.
+#[track_caller]
+fn assert_hit(h: &Hit, t: f32, u: f32, v: f32, what: &str) {
+    assert_embree_close(h.t, t, &format!("{what}: t"));
+    assert_embree_close(h.u, u, &format!("{what}: u"));
+    assert_embree_close(h.v, v, &format!("{what}: v"));
 }
 
 fn down(x: f32, y: f32, z: f32) -> Ray {
@@ -28,16 +37,20 @@ fn down(x: f32, y: f32, z: f32) -> Ray {
 }
 
 #[test]
-fn a_ray_at_a_known_quad_returns_exact_t_u_v_and_prim_id() {
+fn a_ray_at_a_known_quad_returns_t_u_v_within_rounding_and_its_ids() {
     let scene = common::scene_of(vec![common::unit_quad()], &[(0, Mat4::IDENTITY)]);
     let accel = build(&scene);
     // Point (0.75, 0.25) lies in triangle 0 = (0,0,0) (1,0,0) (1,1,0):
-    // p = v0 + u (v1 − v0) + v (v2 − v0) gives u = 0.5, v = 0.25; all exact in binary.
+    // p = v0 + u (v1 − v0) + v (v2 − v0) gives u = 0.5, v = 0.25; all exact in binary, and
+    // Embree's kernels land within a few ULPs of them (AVX2: t = 4.9999995, u = 0.49999997,
+    // v = 0.24999999, one ULP below each; AVX-512: exact).
     let h = accel.intersect(&down(0.75, 0.25, 5.0)).expect("hit");
-    assert_eq!((h.t, h.u, h.v, h.triangle), (5.0, 0.5, 0.25, 0));
+    assert_hit(&h, 5.0, 0.5, 0.25, "triangle 0");
+    assert_eq!(h.triangle, 0);
     // (0.25, 0.75) lies in triangle 1 = (0,0,0) (1,1,0) (0,1,0): u = 0.25, v = 0.5.
     let h = accel.intersect(&down(0.25, 0.75, 2.0)).expect("hit");
-    assert_eq!((h.t, h.u, h.v, h.triangle), (2.0, 0.25, 0.5, 1));
+    assert_hit(&h, 2.0, 0.25, 0.5, "triangle 1");
+    assert_eq!(h.triangle, 1);
     assert_eq!((h.instance, h.primitive), (0, 0));
     // Outside the quad, behind the origin, beyond tmax: misses.
     assert!(accel.intersect(&down(1.5, 0.5, 5.0)).is_none());
@@ -61,7 +74,18 @@ fn packets_agree_with_single_rays_lane_by_lane() {
         for (i, ray) in rays.iter().enumerate() {
             let on = active & (1 << i) != 0;
             let single = if on { accel.intersect(ray) } else { None };
-            assert_eq!(hits[i], single, "lane {i} active {active:#b}");
+            // Packet and single-ray kernels are different code: the same hit, within rounding.
+            match (hits[i], single) {
+                (Some(p), Some(s)) => {
+                    assert_eq!(
+                        (p.instance, p.primitive, p.triangle),
+                        (s.instance, s.primitive, s.triangle),
+                        "lane {i}"
+                    );
+                    assert_hit(&p, s.t, s.u, s.v, &format!("lane {i} active {active:#b}"));
+                }
+                (p, s) => assert_eq!(p, s, "lane {i} active {active:#b}"),
+            }
             assert_eq!(
                 occluded & (1 << i) != 0,
                 on && accel.occluded(ray),
@@ -91,8 +115,7 @@ fn instances_map_back_to_their_placements() {
             .expect("hit");
         assert_eq!(h.instance, i);
         assert_eq!((h.primitive, h.triangle), (0, 0));
-        assert_eq!(h.t, 5.0 + i as f32);
-        assert_eq!((h.u, h.v), (0.5, 0.25));
+        assert_hit(&h, 5.0 + i as f32, 0.5, 0.25, &format!("instance {i}"));
     }
 }
 
@@ -101,18 +124,12 @@ fn every_build_quality_and_robust_mode_find_the_same_hit() {
     let scene = common::scene_of(vec![common::unit_quad()], &[(0, Mat4::IDENTITY)]);
     for quality in [BuildQuality::Low, BuildQuality::Medium, BuildQuality::High] {
         for robust in [false, true] {
-            let accel = EmbreeScene::build(
-                Arc::new(Device::new().unwrap()),
-                &scene,
-                BuildOptions { quality, robust },
-            )
-            .unwrap();
+            let accel =
+                EmbreeScene::build(common::device(), &scene, BuildOptions { quality, robust })
+                    .unwrap();
             let h = accel.intersect(&down(0.75, 0.25, 5.0)).unwrap();
-            assert_eq!(
-                (h.t, h.u, h.v),
-                (5.0, 0.5, 0.25),
-                "{quality:?} robust={robust}"
-            );
+            assert_hit(&h, 5.0, 0.5, 0.25, &format!("{quality:?} robust={robust}"));
+            assert_eq!((h.instance, h.primitive, h.triangle), (0, 0, 0));
         }
     }
 }
@@ -121,17 +138,74 @@ fn every_build_quality_and_robust_mode_find_the_same_hit() {
 fn queries_from_many_threads_agree() {
     let scene = common::scene_of(vec![common::unit_quad()], &[(0, Mat4::IDENTITY)]);
     let accel = build(&scene);
+    // The same kernel answers every thread: each thread's hits equal the main thread's bit
+    // for bit, and all are within Embree's rounding of the exact distance.
+    let rays: Vec<Ray> = (0..4)
+        .flat_map(|k| (0..1000).map(move |i| down((i as f32 + 0.5) / 1000.0, 0.5, 1.0 + k as f32)))
+        .collect();
+    raytree::accel::embree::enable_flush_to_zero();
+    let here: Vec<Hit> = rays.iter().map(|r| accel.intersect(r).unwrap()).collect();
+    for (r, h) in rays.iter().zip(&here) {
+        assert_embree_close(h.t, r.origin.z, "t");
+    }
     std::thread::scope(|s| {
         for k in 0..4 {
-            let accel = &accel;
+            let (accel, rays, here) = (&accel, &rays, &here);
             s.spawn(move || {
                 raytree::accel::embree::enable_flush_to_zero();
-                for i in 0..1000 {
-                    let x = (i as f32 + 0.5) / 1000.0;
-                    let h = accel.intersect(&down(x, 0.5, 1.0 + k as f32)).unwrap();
-                    assert_eq!(h.t, 1.0 + k as f32);
+                for i in k * 1000..(k + 1) * 1000 {
+                    assert_eq!(accel.intersect(&rays[i]), Some(here[i]), "ray {i}");
                 }
             });
         }
     });
+}
+
+/// The kernels `RAYTREE_EMBREE_CONFIG` asks for are the ones Embree runs: a forced `isa=`
+/// is what [`Device::kernels`] reports, and Embree's own native packet width (4 for SSE, 8 for
+/// AVX and AVX2, 16 for AVX-512) agrees with it. (CI also reads Embree's verbose report,
+/// which tells AVX from AVX2.)
+#[test]
+fn the_configured_kernels_are_the_ones_embree_runs() {
+    let config = EmbreeConfig::from_env().unwrap();
+    let device = Device::with_config(&config).unwrap();
+    let kernels = device.kernels();
+    eprintln!(
+        "Embree {}: config \"{}\", {kernels} kernels, native packets {} wide, CPU up to {}",
+        device.version(),
+        config.text(),
+        device.native_width(),
+        Isa::of_cpu()
+    );
+    assert!(kernels <= Isa::of_cpu());
+    assert_eq!(device.native_width(), kernels.native_width());
+    if let Some(isa) = config.forced_isa() {
+        assert_eq!(kernels, isa, "isa= in {ENV}", ENV = "RAYTREE_EMBREE_CONFIG");
+    }
+}
+
+#[test]
+fn a_configuration_embree_refuses_is_an_error_with_its_reason() {
+    // Embree refuses a malformed value itself.
+    let e = Device::with_config(&EmbreeConfig::parse("threads=abc").unwrap()).unwrap_err();
+    assert!(e.to_string().contains("threads=abc"), "{e}");
+    // An ISA name Embree does not know never reaches it (Embree would run SSE2 silently).
+    let e = EmbreeConfig::parse("isa=avx512skx").unwrap_err();
+    assert!(
+        e.to_string().contains("no instruction set Embree knows"),
+        "{e}"
+    );
+    // An ISA beyond the CPU is Embree's "unsupported CPU".
+    if Isa::of_cpu() < Isa::Avx512 {
+        let e = Device::with_config(&EmbreeConfig::parse("isa=avx512").unwrap()).unwrap_err();
+        assert!(e.to_string().contains("unsupported CPU"), "{e}");
+    }
+    // Every family up to the CPU's is accepted (a library built without some family runs
+    // the next narrower one; Debian's and the PyPI wheel's have all five).
+    for isa in Isa::ALL.into_iter().filter(|i| *i <= Isa::of_cpu()) {
+        let config = EmbreeConfig::parse(&format!("isa={isa}")).unwrap();
+        let d = Device::with_config(&config).unwrap();
+        assert!(d.kernels() <= isa, "{isa}");
+        assert_eq!(d.native_width(), d.kernels().native_width(), "{isa}");
+    }
 }

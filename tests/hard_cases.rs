@@ -3,11 +3,9 @@
 
 mod common;
 
-use std::sync::Arc;
-
 use common::{accel, cuboid, floor, glass, material_scene, mtl, settings};
 use glam::{Mat4, Vec3};
-use raytree::accel::embree::{Device, EmbreeScene};
+use raytree::accel::embree::EmbreeScene;
 use raytree::accel::BuildOptions;
 use raytree::render::whitted::RayKind;
 use raytree::render::{
@@ -555,7 +553,7 @@ fn rays_at_shared_edges_and_vertices_never_pass_through_with_robust_on() {
     let mut misses = [0usize; 2];
     for (i, robust) in [false, true].into_iter().enumerate() {
         let a = EmbreeScene::build(
-            Arc::new(Device::new().unwrap()),
+            common::device(),
             &scene,
             BuildOptions {
                 quality: BuildQuality::Medium,

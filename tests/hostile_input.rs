@@ -186,8 +186,11 @@ const WARNINGS: &[(&str, &str)] = &[
     ),
 ];
 
-/// No case may take longer than this (they are all refused before any real work).
-const QUICK: Duration = Duration::from_secs(10);
+/// A case that takes longer than this is hanging (or quadratic): they are all refused, or
+/// done, in well under a second (0.01 s each measured). Not a speed target — speed is for
+/// benchmarks — but a guard generous enough for a slow, loaded two-core machine running a
+/// debug binary.
+const HANG_GUARD: Duration = Duration::from_secs(60);
 
 fn corpus() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/corpus")
@@ -239,7 +242,7 @@ fn assert_refused(scene: &Path, o: &Output, took: Duration, written: bool, needl
     }
     assert!(!err.contains("panicked"), "{name}: {err}");
     assert!(!written, "{name}: an output file was written");
-    assert!(took < QUICK, "{name}: took {took:?}");
+    assert!(took < HANG_GUARD, "{name}: took {took:?}");
 }
 
 #[test]
@@ -266,7 +269,7 @@ fn warn_cases_render_with_the_warning() {
         assert!(o.status.success(), "{file}: {err}");
         assert!(err.contains(warning), "{file}: lacks '{warning}': {err}");
         assert!(written, "{file}: no output");
-        assert!(took < QUICK, "{file}: took {took:?}");
+        assert!(took < HANG_GUARD, "{file}: took {took:?}");
     }
 }
 
@@ -294,9 +297,13 @@ fn the_generator_reproduces_the_committed_corpus() {
         .arg(corpus().join("generate.py"))
         .arg(dir.path())
         .output();
-    let Ok(run) = run else {
-        eprintln!("python3 not found: generator check skipped");
-        return;
+    let run = match run {
+        // 127: a `python3` shim without an interpreter behind it (pyenv, for one).
+        Ok(r) if r.status.code() != Some(127) => r,
+        _ => {
+            eprintln!("python3 not found: generator check skipped");
+            return;
+        }
     };
     assert!(run.status.success(), "{}", common::stderr(&run));
     let mut generated = 0;
@@ -333,23 +340,51 @@ fn a_directory_given_as_scene_is_refused() {
     }
 }
 
-/// Runs the binary with its address space limited to `mb` MiB (POSIX `ulimit -v`): an
-/// allocation sized from a count in the file would fail and abort (exit code 134, not 3).
+/// Runs the binary with `args` and its address space limited to `mb` MiB (POSIX `ulimit -v`).
+/// Address space grows with the machine's core count (a stack and a glibc malloc arena per
+/// thread), so the run is held to two threads whatever the machine: `MALLOC_ARENA_MAX=2` and
+/// Embree's `threads=2` (after the configuration CI sets in `RAYTREE_EMBREE_CONFIG`); a
+/// render also takes `--threads 2`.
+#[cfg(target_os = "linux")]
+fn limited(mb: u64, args: &[&std::ffi::OsStr]) -> Output {
+    let config = match std::env::var("RAYTREE_EMBREE_CONFIG") {
+        Ok(c) if !c.trim().is_empty() => format!("{c},threads=2"),
+        _ => "threads=2".to_string(),
+    };
+    Command::new("sh")
+        .arg("-c")
+        .arg(format!("ulimit -v {} && exec \"$0\" \"$@\"", mb * 1024))
+        .arg(env!("CARGO_BIN_EXE_raytree"))
+        .args(args)
+        .env("MALLOC_ARENA_MAX", "2")
+        .env("RAYTREE_EMBREE_CONFIG", config)
+        .output()
+        .expect("sh runs")
+}
+
+/// `raytree render` of `scene` at 16×16 on two threads within `mb` MiB of address space
+/// ([`limited`]): an allocation sized from a count in the file would fail and abort (exit
+/// code 134, not 3).
 #[cfg(target_os = "linux")]
 fn render_limited(scene: &Path, out_dir: &Path, mb: u64) -> (Output, Duration, bool) {
     let out = out_dir.join("out.exr");
     let start = Instant::now();
-    let o = Command::new("sh")
-        .arg("-c")
-        .arg(format!(
-            "ulimit -v {} && exec \"$0\" render \"$1\" -o \"$2\" --width 16 --height 16 --quiet",
-            mb * 1024
-        ))
-        .arg(env!("CARGO_BIN_EXE_raytree"))
-        .arg(scene)
-        .arg(&out)
-        .output()
-        .expect("sh runs");
+    let o = limited(
+        mb,
+        &[
+            "render".as_ref(),
+            scene.as_os_str(),
+            "-o".as_ref(),
+            out.as_os_str(),
+            "--width".as_ref(),
+            "16".as_ref(),
+            "--height".as_ref(),
+            "16".as_ref(),
+            "--threads".as_ref(),
+            "2".as_ref(),
+            "--quiet".as_ref(),
+        ],
+    );
     let took = start.elapsed();
     let written = out.exists();
     let _ = std::fs::remove_file(&out);
@@ -448,15 +483,9 @@ fn reuse_of_accessors_and_names_is_bounded() {
     )
     .unwrap();
     let start = Instant::now();
-    let o = Command::new("sh")
-        .arg("-c")
-        .arg("ulimit -v 1048576 && exec \"$0\" info \"$1\"")
-        .arg(env!("CARGO_BIN_EXE_raytree"))
-        .arg(&named)
-        .output()
-        .unwrap();
+    let o = limited(1024, &["info".as_ref(), named.as_os_str()]);
     assert!(o.status.success(), "{}", common::stderr(&o));
-    assert!(start.elapsed() < Duration::from_secs(30));
+    assert!(start.elapsed() < HANG_GUARD);
 }
 
 /// A referenced device or FIFO is not read (`mtllib /dev/zero` would be read until memory runs
@@ -476,7 +505,7 @@ fn references_to_devices_are_refused_without_reading_them() {
         err.contains("material library /dev/zero: not a regular file"),
         "{err}"
     );
-    assert!(written && took < QUICK);
+    assert!(written && took < HANG_GUARD);
 
     std::fs::write(tmp.path().join("zero.mtl"), "newmtl z\nmap_Kd /dev/zero\n").unwrap();
     let tex = tmp.path().join("zero-texture.obj");
@@ -559,13 +588,7 @@ fn images_sharing_one_file_are_decoded_once() {
     );
     let scene = tmp.path().join("shared-image.gltf");
     std::fs::write(&scene, d.to_string()).unwrap();
-    let o = Command::new("sh")
-        .arg("-c")
-        .arg("ulimit -v 1048576 && exec \"$0\" info \"$1\"")
-        .arg(env!("CARGO_BIN_EXE_raytree"))
-        .arg(&scene)
-        .output()
-        .unwrap();
+    let o = limited(1024, &["info".as_ref(), scene.as_os_str()]);
     // The NaN position is refused after the textures are decoded: reaching that error (rather
     // than an allocation failure) means the decoding stayed within the limit.
     let err = common::stderr(&o);
@@ -591,13 +614,10 @@ fn repeated_material_libraries_and_names_stay_cheap() {
     let repeated = tmp.path().join("repeated-mtllib.obj");
     std::fs::write(&repeated, format!("{tri}{lines}usemtl m5\nf 1 2 3\n")).unwrap();
     let start = Instant::now();
-    let o = Command::new("sh")
-        .arg("-c")
-        .arg("ulimit -v 1048576 && exec \"$0\" info --json \"$1\"")
-        .arg(env!("CARGO_BIN_EXE_raytree"))
-        .arg(&repeated)
-        .output()
-        .unwrap();
+    let o = limited(
+        1024,
+        &["info".as_ref(), "--json".as_ref(), repeated.as_os_str()],
+    );
     assert!(o.status.success(), "{}", common::stderr(&o));
     let info: Value = serde_json::from_slice(&o.stdout).unwrap();
     let materials = &info["materials"];
@@ -606,7 +626,7 @@ fn repeated_material_libraries_and_names_stay_cheap() {
         .map(Vec::len)
         .or_else(|| materials.as_u64().map(|n| n as usize));
     assert_eq!(count, Some(1000), "{materials}");
-    assert!(start.elapsed() < QUICK);
+    assert!(start.elapsed() < HANG_GUARD);
 
     let names: String = (0..100_000)
         .map(|i| format!("usemtl undeclared{i}\nf 1 2 3\n"))
@@ -616,5 +636,5 @@ fn repeated_material_libraries_and_names_stay_cheap() {
     let start = Instant::now();
     let o = common::raytree(&["info", many.to_str().unwrap()]);
     assert!(o.status.success(), "{}", common::stderr(&o));
-    assert!(start.elapsed() < QUICK, "{:?}", start.elapsed());
+    assert!(start.elapsed() < HANG_GUARD, "{:?}", start.elapsed());
 }

@@ -3,10 +3,8 @@
 
 mod common;
 
-use std::sync::Arc;
-
 use glam::{Mat4, Vec2, Vec3};
-use raytree::accel::embree::{Device, EmbreeScene};
+use raytree::accel::embree::EmbreeScene;
 use raytree::accel::BuildOptions;
 use raytree::render::{render, CameraOverrides, CameraProjection, RenderCamera, RenderSettings};
 use raytree::scene::Scene;
@@ -21,12 +19,7 @@ fn settings(width: u32, height: u32) -> RenderSettings {
 }
 
 fn accel(scene: &Scene) -> EmbreeScene {
-    EmbreeScene::build(
-        Arc::new(Device::new().unwrap()),
-        scene,
-        BuildOptions::default(),
-    )
-    .unwrap()
+    EmbreeScene::build(common::device(), scene, BuildOptions::default()).unwrap()
 }
 
 #[test]
@@ -144,8 +137,15 @@ fn packets_and_single_rays_give_the_same_image() {
     s.packets = false;
     s.threads = 1;
     let (single, _) = render(&scene, &a, &cam, &[], &s).unwrap();
+    // Embree's packet and single-ray kernels are different code: the same surfaces (ids
+    // exact), distances within Embree's rounding; colours here depend on the surface only.
+    assert_eq!(packets.object_id(), single.object_id());
     assert_eq!(packets.color(), single.color());
-    assert_eq!(packets.depth(), single.depth());
+    for (i, (p, q)) in packets.depth().iter().zip(&single.depth()).enumerate() {
+        if p.is_finite() || q.is_finite() {
+            common::assert_embree_close(*p, *q, &format!("depth of pixel {i}"));
+        }
+    }
 }
 
 #[test]

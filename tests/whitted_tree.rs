@@ -542,9 +542,13 @@ fn the_plan_traces_only_the_rays_a_scene_needs() {
 
 #[test]
 fn explain_equals_the_rendered_pixel() {
+    // Bit for bit, and for every pixel: `explain` sends Embree the render's own packet (the
+    // same lanes active), so even where Embree's packet kernels round a lane differently from
+    // a lone ray, the pixel's tree is the render's. An odd size puts partial packets at the
+    // right and bottom edges.
     let scene = raytree::scene::builtin::default_scene().unwrap();
     let a = accel(&scene);
-    let (w, h) = (64, 36);
+    let (w, h) = (63, 35);
     let cam = RenderCamera::resolve(
         &scene.cameras,
         &scene.bounds(),
@@ -566,19 +570,23 @@ fn explain_equals_the_rendered_pixel() {
         ..Default::default()
     };
     let s = settings(w, h, trace);
-    let (film, _) = render(&scene, &a, &cam, &lights, &s).unwrap();
+    let (film, stats) = render(&scene, &a, &cam, &lights, &s).unwrap();
     let mut deep = 0;
-    for y in (0..h).step_by(5) {
-        for x in (0..w).step_by(7) {
-            let (nodes, _, _) = explain(&scene, &a, &cam, &lights, &s, x, y).unwrap();
+    let mut rays = raytree::render::RayCounts::default();
+    for y in 0..h {
+        for x in 0..w {
+            let (nodes, counts, _) = explain(&scene, &a, &cam, &lights, &s, x, y).unwrap();
             let root = nodes[0].total;
             assert_eq!(root.to_array(), film.pixel(x, y).color, "pixel {x},{y}");
             let shares: Vec3 = nodes.iter().map(|n| n.contribution).sum();
             assert_close(shares, root, 1e-5, "Σ shares = root");
             deep += usize::from(nodes.len() > 3);
+            rays.add(&counts);
         }
     }
-    assert!(deep > 3, "some sampled pixels see the spheres");
+    assert!(deep > 30, "some pixels see the spheres ({deep})");
+    // Each explained pixel counts its own rays only: together they are the render's.
+    assert_eq!(rays, stats.rays);
 }
 
 #[test]
@@ -614,7 +622,9 @@ fn shadow_packets_trace_the_same_rays_as_single_shadow_rays() {
     // Camera rays and the camera hits' shadow rays go in 8-wide packets by default; without
     // packets every ray is a single query. The trees, and so the ray counts, must be the same,
     // and the pixels equal up to the last bits Embree's packet and single-ray kernels may
-    // round differently.
+    // round differently. Those are different kernels: a ray that grazes an edge within their
+    // rounding may hit with one and miss with the other, so a few rays in 10⁴ may differ (none
+    // did on the SSE2 … AVX2 kernels measured; a flipped shadow ray changes its pixel a lot).
     let scene = raytree::scene::builtin::default_scene().unwrap();
     let a = accel(&scene);
     let cam =
@@ -631,15 +641,27 @@ fn shadow_packets_trace_the_same_rays_as_single_shadow_rays() {
     let (packets, with) = render(&scene, &a, &cam, &lights, &s).unwrap();
     s.packets = false;
     let (singles, without) = render(&scene, &a, &cam, &lights, &s).unwrap();
-    assert_eq!(with.rays, without.rays);
     assert!(with.rays.shadow > 10_000, "{:?}", with.rays);
+    let near = |a: u64, b: u64| a.abs_diff(b) <= a / 10_000 + 1;
+    assert!(
+        near(with.rays.primary, without.rays.primary)
+            && near(with.rays.reflection, without.rays.reflection)
+            && near(with.rays.refraction, without.rays.refraction)
+            && near(with.rays.shadow, without.rays.shadow),
+        "{:?} vs {:?}",
+        with.rays,
+        without.rays
+    );
     let differ = packets
         .color()
         .iter()
         .zip(&singles.color())
         .filter(|(p, q)| p.iter().zip(q.iter()).any(|(a, b)| (a - b).abs() > 1e-5))
         .count();
-    assert_eq!(differ, 0, "pixels that differ by more than 1e-5");
+    assert!(
+        differ <= 160 * 90 / 10_000 + 1,
+        "{differ} pixels differ by more than 1e-5"
+    );
 }
 
 #[test]

@@ -5,6 +5,8 @@ use std::path::PathBuf;
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use glam::Vec3;
 
+use super::CliError;
+use crate::accel::embree::{Device, EmbreeConfig};
 use crate::accel::{Backend, BuildOptions, BuildQuality};
 use crate::film::ExrCompression;
 use crate::render::{Attenuation, CameraOverrides, ShadowMode};
@@ -94,6 +96,9 @@ pub struct SceneArgs {
     /// world space; --quality low/medium/high = obvhs's fast/medium/slow_build).
     #[arg(long, value_enum, default_value_t = Backend::Embree)]
     pub backend: Backend,
+
+    #[command(flatten)]
+    pub embree: EmbreeArgs,
 }
 
 impl SceneArgs {
@@ -102,6 +107,43 @@ impl SceneArgs {
         BuildOptions {
             quality: self.quality,
             robust: self.robust,
+        }
+    }
+}
+
+/// Embree's device configuration.
+#[derive(Debug, Clone, Default, Args)]
+pub struct EmbreeArgs {
+    /// Embree's device configuration, handed to rtcNewDevice: e.g. isa=avx2 (force a kernel
+    /// family: sse2, sse4.2, avx, avx2, avx512), threads=N (Embree's build threads),
+    /// verbose=1 (Embree prints its CPU, ISA and kernel targets). An isa= name Embree does not
+    /// know is refused (Embree would silently run SSE2).
+    #[arg(long, value_name = "STRING", env = "RAYTREE_EMBREE_CONFIG")]
+    pub embree_config: Option<String>,
+}
+
+impl EmbreeArgs {
+    /// The configuration, checked; a refused one is a usage error naming where it came from.
+    pub fn config(&self) -> Result<EmbreeConfig, CliError> {
+        let Some(text) = &self.embree_config else {
+            return Ok(EmbreeConfig::default());
+        };
+        EmbreeConfig::parse(text).map_err(|e| CliError::Usage(format!("{}: {e}", self.source())))
+    }
+
+    /// A device with this configuration; Embree's refusal is a usage error.
+    pub fn device(&self) -> Result<Device, CliError> {
+        Device::with_config(&self.config()?)
+            .map_err(|e| CliError::Usage(format!("{}: {e}", self.source())))
+    }
+
+    /// Where the configuration came from, for messages.
+    fn source(&self) -> &'static str {
+        let from_env = std::env::var(crate::accel::embree::config::ENV_VAR).ok();
+        if from_env.is_some() && from_env == self.embree_config {
+            "RAYTREE_EMBREE_CONFIG"
+        } else {
+            "--embree-config"
         }
     }
 }
@@ -332,6 +374,9 @@ pub struct BenchArgs {
     /// BVH quality of the query and render rows (the build rows measure all three).
     #[arg(long, value_enum, default_value_t = BuildQuality::Medium)]
     pub quality: BuildQuality,
+
+    #[command(flatten)]
+    pub embree: EmbreeArgs,
 
     #[command(flatten)]
     pub camera: CameraArgs,

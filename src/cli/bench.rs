@@ -168,9 +168,10 @@ pub(super) fn run(a: &BenchArgs) -> Result<(), CliError> {
         quality: a.quality,
         robust: false,
         backend: Backend::Embree,
+        embree: a.embree.clone(),
     };
     let options = scene_args.build_options();
-    let loaded = load_and_build(a.scene.as_deref(), options, Backend::Embree, a.json)?;
+    let loaded = load_and_build(&scene_args, a.json)?;
     let frame_args = FrameArgs {
         scene: scene_args,
         width: a.width,
@@ -215,7 +216,7 @@ pub(super) fn run(a: &BenchArgs) -> Result<(), CliError> {
         let report = match backend {
             Backend::Embree => {
                 let accel = embree.take().expect("the Embree BVH is measured once");
-                let builds = embree_builds(&scene, a.repeat)?;
+                let builds = embree_builds(&scene, Arc::new(a.embree.device()?), a.repeat)?;
                 ctx.measure(backend, format!("embree {embree_version}"), builds, &accel)?
             }
             Backend::Obvhs => {
@@ -275,8 +276,12 @@ fn obvhs_error(name: &str, e: crate::accel::obvhs::ObvhsError) -> CliError {
     CliError::Usage(format!("{name}: {e}"))
 }
 
-fn embree_builds(scene: &Scene, repeat: u32) -> Result<Vec<BuildRow>, CliError> {
-    let device = Arc::new(Device::new()?);
+/// Embree's build rows, on a device of the render's configuration.
+fn embree_builds(
+    scene: &Scene,
+    device: Arc<Device>,
+    repeat: u32,
+) -> Result<Vec<BuildRow>, CliError> {
     let mut rows = Vec::new();
     for quality in QUALITIES {
         let options = BuildOptions {

@@ -29,12 +29,7 @@ struct Report<'a> {
 
 pub(super) fn run(a: &ExplainArgs) -> Result<(), CliError> {
     let f = &a.frame;
-    let loaded = load_and_build(
-        f.scene.scene.as_deref(),
-        f.scene.build_options(),
-        f.scene.backend,
-        a.json,
-    )?;
+    let loaded = load_and_build(&f.scene, a.json)?;
     let fr = frame(f, &loaded, false)?;
     let (x, y) = a.pixel;
     let (nodes, rays, plan) = with_accel!(&loaded.accel, |accel| explain(

@@ -6,7 +6,7 @@ use serde::Serialize;
 
 use super::args::InfoArgs;
 use super::{load_and_build, CliError};
-use crate::accel::embree::Device;
+use crate::accel::embree::{Device, Isa};
 use crate::render::{EffectsPlan, TraceSettings};
 use crate::scene::{Bounds, LightKind, Projection, Scene, Warnings};
 
@@ -33,6 +33,15 @@ struct Report {
     embree_version: String,
     embree_api: u32,
     embree_native_packets8: bool,
+    /// The device configuration string handed to `rtcNewDevice` (empty: Embree's defaults).
+    embree_config: String,
+    /// The kernel family Embree runs (`sse2`, `sse4.2`, `avx`, `avx2`, `avx512`): the
+    /// configuration's choice on this CPU, checked against Embree's native packet width.
+    embree_kernels: Isa,
+    /// The widest packet Embree traces natively (4, 8 or 16), as Embree reports it.
+    embree_native_packet_width: u32,
+    /// The widest kernel family this CPU runs.
+    cpu_isa: Isa,
     warnings: Warnings,
     /// The effects plan of a default render (default rig when the file has no lights).
     plan: EffectsPlan,
@@ -136,6 +145,10 @@ fn report(
         embree_version: dev.version(),
         embree_api: Device::api_major(),
         embree_native_packets8: dev.native_packets8(),
+        embree_config: dev.config().text().to_string(),
+        embree_kernels: dev.kernels(),
+        embree_native_packet_width: dev.native_width(),
+        cpu_isa: Isa::of_cpu(),
         warnings: scene.warnings.clone(),
         plan,
         plan_lights: if scene.lights.is_empty() {
@@ -147,19 +160,14 @@ fn report(
 }
 
 pub(super) fn run(a: &InfoArgs) -> Result<(), CliError> {
-    let l = load_and_build(
-        a.scene.scene.as_deref(),
-        a.scene.build_options(),
-        a.scene.backend,
-        a.json,
-    )?;
+    let l = load_and_build(&a.scene, a.json)?;
     // `info` reports the linked Embree library whichever backend built the BVH: with obvhs a
     // device is created only to read its version and packet support.
     let own_device;
     let dev = match l.accel.embree_device() {
         Some(d) => d,
         None => {
-            own_device = Device::new()?;
+            own_device = a.scene.embree.device()?;
             &own_device
         }
     };
@@ -234,14 +242,13 @@ fn write_text(out: &mut impl Write, r: &Report) -> std::io::Result<()> {
     writeln!(out, "backend      {}", r.backend)?;
     writeln!(
         out,
-        "Embree       {} (API {}, native 8-wide packets: {})",
+        "Embree       {} (API {}), {} kernels, native packets {} wide; config \"{}\" (CPU runs up to {})",
         r.embree_version,
         r.embree_api,
-        if r.embree_native_packets8 {
-            "yes"
-        } else {
-            "no"
-        }
+        r.embree_kernels,
+        r.embree_native_packet_width,
+        r.embree_config,
+        r.cpu_isa
     )?;
     let p = &r.plan;
     let on = |b: bool| if b { "yes" } else { "no" };

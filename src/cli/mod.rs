@@ -23,19 +23,20 @@ mod info;
 mod render;
 mod study;
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
 
 pub use args::{
-    BenchArgs, BenchBackend, Cli, Command, ExplainArgs, FrameArgs, InfoArgs, RenderArgs, SceneArgs,
+    BenchArgs, BenchBackend, Cli, Command, EmbreeArgs, ExplainArgs, FrameArgs, InfoArgs,
+    RenderArgs, SceneArgs,
 };
 pub use error::CliError;
 pub use study::StudyArgs;
 
 use crate::accel::embree::{Device, EmbreeScene};
 use crate::accel::obvhs::{ObvhsScene, OBVHS_VERSION};
-use crate::accel::{Backend, BuildOptions};
+use crate::accel::Backend;
 use crate::scene::{builtin, Scene};
 
 /// Runs a parsed command line.
@@ -93,14 +94,14 @@ pub(crate) struct Loaded {
     pub build_seconds: f64,
 }
 
-/// Loads the scene file (or the built-in scene) and builds its BVH with `backend`, printing
-/// the loader's warnings to stderr.
-pub(crate) fn load_and_build(
-    path: Option<&Path>,
-    options: BuildOptions,
-    backend: Backend,
-    quiet: bool,
-) -> Result<Loaded, CliError> {
+/// Loads the scene file (or the built-in scene) and builds its BVH with the backend, quality
+/// and Embree configuration `a` selects, printing the loader's warnings to stderr.
+pub(crate) fn load_and_build(a: &SceneArgs, quiet: bool) -> Result<Loaded, CliError> {
+    // raytree's check of the Embree configuration fails before any loading; Embree's own
+    // after it (a device starts Embree's thread pool, which a file refused on loading does not
+    // need).
+    a.embree.config()?;
+    let (path, options) = (a.scene.as_deref(), a.build_options());
     let start = Instant::now();
     let (scene, name) = match path {
         Some(p) => (Scene::load(p)?, p.display().to_string()),
@@ -111,9 +112,9 @@ pub(crate) fn load_and_build(
         print_warnings(&scene, &name);
     }
     let start = Instant::now();
-    let accel = match backend {
+    let accel = match a.backend {
         Backend::Embree => {
-            let device = Arc::new(Device::new()?);
+            let device = Arc::new(a.embree.device()?);
             Built::Embree(EmbreeScene::build(device, &scene, options)?)
         }
         Backend::Obvhs => {

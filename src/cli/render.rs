@@ -17,12 +17,7 @@ pub(super) fn run(a: &RenderArgs) -> Result<(), CliError> {
     if let Some(p) = &a.preview {
         film::check_writable(p)?;
     }
-    let loaded = load_and_build(
-        f.scene.scene.as_deref(),
-        f.scene.build_options(),
-        f.scene.backend,
-        a.quiet,
-    )?;
+    let loaded = load_and_build(&f.scene, a.quiet)?;
     let fr = frame(f, &loaded, !a.quiet)?;
     let (film, stats) = with_accel!(&loaded.accel, |accel| render(
         &loaded.scene,

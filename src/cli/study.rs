@@ -14,7 +14,7 @@ use std::time::Instant;
 
 use clap::Args;
 
-use super::args::{CameraArgs, FrameArgs, SceneArgs, TreeArgs};
+use super::args::{CameraArgs, EmbreeArgs, FrameArgs, SceneArgs, TreeArgs};
 use super::frame::frame;
 use super::{load_and_build, Built, CliError};
 use crate::accel::embree::{Device, EmbreeScene};
@@ -215,6 +215,8 @@ struct Lab<'a> {
     lights: &'a [RenderLight],
     repeat: usize,
     device: Option<Arc<Device>>,
+    /// The Embree configuration of every Embree BVH the study builds.
+    embree: &'a EmbreeArgs,
     builds: Vec<(BuildKey, Built, f64)>,
     measured: Vec<Measured>,
     threads: usize,
@@ -237,7 +239,7 @@ impl Lab<'_> {
                     let device = match &self.device {
                         Some(d) => d.clone(),
                         None => {
-                            let d = Arc::new(Device::new()?);
+                            let d = Arc::new(self.embree.device()?);
                             self.device = Some(d.clone());
                             d
                         }
@@ -470,12 +472,7 @@ pub(super) fn run(a: &StudyArgs) -> Result<(), CliError> {
     let sweeps = Sweeps::new(a)?;
     // Fail on an unwritable directory before any rendering.
     prepare_dir(&a.out)?;
-    let loaded = load_and_build(
-        a.scene.scene.as_deref(),
-        a.scene.build_options(),
-        a.scene.backend,
-        a.quiet,
-    )?;
+    let loaded = load_and_build(&a.scene, a.quiet)?;
     let fa = FrameArgs {
         scene: a.scene.clone(),
         width: a.width,
@@ -501,6 +498,7 @@ pub(super) fn run(a: &StudyArgs) -> Result<(), CliError> {
         lights: &fr.lights,
         repeat: a.repeat as usize,
         device: None,
+        embree: &a.scene.embree,
         builds: Vec::new(),
         measured: Vec::new(),
         threads: 0,

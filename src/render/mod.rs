@@ -219,20 +219,15 @@ pub fn explain<A: Accelerator>(
     let prepared = PreparedScene::new(scene);
     let plan = plan_prepared(&prepared, lights.len(), &settings.trace);
     let tracer = Tracer::new(&prepared, accel, camera, lights, settings, &plan);
-    let mut recorder = TreeRecorder::default();
     let mut counts = RayCounts::default();
-    // The pixel's lane of the packet the render traces it in, alone.
+    // The packet the render traces the pixel in, with the render's active lanes (bands start
+    // on even rows and tile columns on multiples of 4, so packets end only at the image's
+    // edges), so Embree answers exactly the render's queries; the pixel's lane is followed.
     let (bx, by) = (x & !3, y & !1);
     let lane = (x - bx) + 4 * (y - by);
-    tracer.trace_packet(
-        bx,
-        by,
-        1 << lane,
-        0,
-        &mut counts,
-        &mut recorder,
-        |_, _, _| {},
-    );
+    let mut recorder = TreeRecorder::of_lane(lane as usize);
+    let active = packet_lanes(settings.width - bx, settings.height - by);
+    tracer.trace_packet(bx, by, active, 0, &mut counts, &mut recorder, |_, _, _| {});
     Ok((recorder.nodes, counts, plan))
 }
 

@@ -321,6 +321,14 @@ pub trait Observer {
     fn get_mut(&mut self, id: usize) -> Option<&mut NodeRecord>;
     /// The next id `push` will return.
     fn next_id(&self) -> usize;
+    /// The lanes of a camera packet whose trees are evaluated, recorded and counted. `explain`
+    /// traces the render's whole packet (so Embree answers exactly the render's queries: its
+    /// packet kernels may round a lane differently when other lanes are active) and follows one
+    /// lane; the render follows all of them.
+    #[inline(always)]
+    fn lanes(&self) -> LaneMask {
+        0xFF
+    }
 }
 
 /// Records nothing.
@@ -339,11 +347,23 @@ impl Observer for NoObserver {
     }
 }
 
-/// Records every node, for `explain`.
-#[derive(Debug, Default)]
+/// Records every node of one lane's tree, for `explain`.
+#[derive(Debug)]
 pub struct TreeRecorder {
     /// The nodes in the order they were visited (depth first, reflection before refraction).
     pub nodes: Vec<NodeRecord>,
+    /// The lane of the camera packet whose tree is recorded.
+    pub lane: usize,
+}
+
+impl TreeRecorder {
+    /// A recorder of lane `lane`'s tree (0..8).
+    pub fn of_lane(lane: usize) -> TreeRecorder {
+        TreeRecorder {
+            nodes: Vec::new(),
+            lane,
+        }
+    }
 }
 
 impl Observer for TreeRecorder {
@@ -358,6 +378,9 @@ impl Observer for TreeRecorder {
     }
     fn next_id(&self) -> usize {
         self.nodes.len()
+    }
+    fn lanes(&self) -> LaneMask {
+        1 << self.lane
     }
 }
 
@@ -448,21 +471,28 @@ impl<A: Accelerator> Integrator<'_, A> {
         mut each: impl FnMut(usize, SampleResult),
     ) {
         let mut roots: [Option<Shading<'_>>; 8] = [None; 8];
-        counts.primary += u64::from(active.count_ones());
+        // The lanes followed: all of them in a render (a constant there), one in `explain`.
+        let follow = obs.lanes();
+        counts.primary += u64::from((active & follow).count_ones());
+        let mut ignored = RayCounts::default();
         for lane in lanes(active) {
             // Written only for hits: most lanes of most packets miss.
             let Some(h) = hits[lane] else { continue };
-            if let Some((h, s)) = self.skip_cutouts(&rays[lane], Some(h), RayKind::Primary, counts)
-            {
+            let c = if follow & (1 << lane) != 0 {
+                &mut *counts
+            } else {
+                &mut ignored
+            };
+            if let Some((h, s)) = self.skip_cutouts(&rays[lane], Some(h), RayKind::Primary, c) {
                 roots[lane] = Some(self.shading(&rays[lane], h, s));
             }
         }
         let mut locals = self
-            .local(rays, &roots, shadow_packets, O::ENABLED, counts)
+            .local(rays, &roots, shadow_packets, O::ENABLED, follow, counts)
             .into_iter();
         for lane in 0..8 {
             let local = locals.next().unwrap_or_default();
-            if active & (1 << lane) == 0 {
+            if active & follow & (1 << lane) == 0 {
                 continue;
             }
             if roots[lane].is_none() && !O::ENABLED {
@@ -853,7 +883,7 @@ impl<A: Accelerator> Integrator<'_, A> {
         let hit = [self
             .trace(&ray, c.kind, counts)
             .map(|(h, s)| self.shading(&ray, h, s))];
-        let [local] = self.local(&[ray], &hit, false, O::ENABLED, counts);
+        let [local] = self.local(&[ray], &hit, false, O::ENABLED, 1, counts);
         self.node(
             &ray,
             hit[0].as_ref(),

@@ -156,10 +156,55 @@ pub fn mtl(illum: u8, ka: f32, kd: Vec3, ks: f32, ns: f32) -> raytree::scene::Ma
     }
 }
 
+/// An Embree device with the configuration in `RAYTREE_EMBREE_CONFIG` (Embree's defaults when
+/// unset): CI runs the suite once per kernel family by setting it, and the built binary the
+/// tests drive reads the same variable.
+pub fn device() -> std::sync::Arc<raytree::accel::embree::Device> {
+    std::sync::Arc::new(
+        raytree::accel::embree::Device::from_env().expect("Embree device (RAYTREE_EMBREE_CONFIG)"),
+    )
+}
+
+/// How many representable f32 values lie between `a` and `b` (0: the same value; both signs
+/// of zero are one value). Infinite for a NaN.
+pub fn ulps(a: f32, b: f32) -> u64 {
+    if a.is_nan() || b.is_nan() {
+        return u64::MAX;
+    }
+    // Map the floats onto a line of integers that is monotonic across zero.
+    let key = |x: f32| {
+        let bits = x.to_bits() as i64;
+        if bits < 0x8000_0000 {
+            bits
+        } else {
+            0x8000_0000 - bits
+        }
+    };
+    key(a).abs_diff(key(b))
+}
+
+/// The tolerance for values Embree computes (hit distances and barycentrics): Embree's
+/// kernels differ by CPU (SSE2, SSE4.2, AVX, AVX2, AVX-512) and divide by the triangle's
+/// determinant through a reciprocal approximation refined by a Newton step (`rcp`), good to
+/// ~1 ULP, with a rounding of its own in the product; and robust mode uses other formulas.
+/// Measured: 1 ULP apart between the AVX2 and AVX-512 kernels; 4 ULPs leaves room for the
+/// kernels not measured.
+pub const EMBREE_ULPS: u64 = 4;
+
+/// Asserts that `got` is within [`EMBREE_ULPS`] of `want`.
+#[track_caller]
+pub fn assert_embree_close(got: f32, want: f32, what: &str) {
+    assert!(
+        ulps(got, want) <= EMBREE_ULPS,
+        "{what}: {got} vs {want} ({} ULPs apart, at most {EMBREE_ULPS})",
+        ulps(got, want)
+    );
+}
+
 /// The scene built into Embree with default options.
 pub fn accel(scene: &Scene) -> raytree::accel::embree::EmbreeScene {
     raytree::accel::embree::EmbreeScene::build(
-        std::sync::Arc::new(raytree::accel::embree::Device::new().expect("Embree device")),
+        device(),
         scene,
         raytree::accel::BuildOptions::default(),
     )

@@ -83,8 +83,15 @@ def png(width, height, raw=b""):
         crc = zlib.crc32(kind + data) & 0xFFFFFFFF
         return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", crc)
 
+    def stored(data):
+        # A zlib stream of one stored (uncompressed) deflate block, written out byte by byte:
+        # zlib.compress's output depends on the zlib build (zlib-ng differs), this does not.
+        assert len(data) < 65536
+        block = b"\x01" + struct.pack("<HH", len(data), len(data) ^ 0xFFFF) + data
+        return b"\x78\x01" + block + struct.pack(">I", zlib.adler32(data) & 0xFFFFFFFF)
+
     header = struct.pack(">IIBBBBB", width, height, 8, 6, 0, 0, 0)
-    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"IDAT", zlib.compress(raw))
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"IDAT", stored(raw))
             + chunk(b"IEND", b""))
 
 

@@ -26,7 +26,9 @@ pub const RTC_ERROR_CANCELLED: RTCError = 6;
 
 pub type RTCDeviceProperty = c_int;
 pub const RTC_DEVICE_PROPERTY_VERSION: RTCDeviceProperty = 0;
+pub const RTC_DEVICE_PROPERTY_NATIVE_RAY4_SUPPORTED: RTCDeviceProperty = 32;
 pub const RTC_DEVICE_PROPERTY_NATIVE_RAY8_SUPPORTED: RTCDeviceProperty = 33;
+pub const RTC_DEVICE_PROPERTY_NATIVE_RAY16_SUPPORTED: RTCDeviceProperty = 34;
 
 pub type RTCGeometryType = c_int;
 pub const RTC_GEOMETRY_TYPE_TRIANGLE: RTCGeometryType = 0;
@@ -156,6 +158,10 @@ extern "C" {
     pub fn rtcReleaseDevice(device: RTCDevice);
     pub fn rtcGetDeviceProperty(device: RTCDevice, prop: RTCDeviceProperty) -> isize;
     pub fn rtcGetDeviceError(device: RTCDevice) -> RTCError;
+    /// Embree 4.3+: the message of the last error (of the thread's failed `rtcNewDevice` when
+    /// `device` is NULL). Embree 3 has no such call.
+    #[cfg(embree_api = "4")]
+    pub fn rtcGetDeviceLastErrorMessage(device: RTCDevice) -> *const c_char;
     pub fn rtcSetDeviceErrorFunction(
         device: RTCDevice,
         error: RTCErrorFunction,

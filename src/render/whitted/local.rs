@@ -61,12 +61,15 @@ impl<A: Accelerator> Integrator<'_, A> {
     /// The local intensity of each node in `nodes` (`None`: a ray that hit nothing, whose
     /// local term is zero) reached along `rays`; at most eight nodes. `packets` sends a
     /// light's shadow rays from several nodes as one packet; `record` fills [`Local::lights`].
+    /// Only the rays of the nodes in `counted` are counted (`explain` follows one lane of the
+    /// packet it traces).
     pub(super) fn local<const N: usize>(
         &self,
         rays: &[Ray; N],
         nodes: &[Option<Shading<'_>>; N],
         packets: bool,
         record: bool,
+        counted: LaneMask,
         counts: &mut RayCounts,
     ) -> [Local; N] {
         const { assert!(N <= 8) };
@@ -158,7 +161,7 @@ impl<A: Accelerator> Integrator<'_, A> {
             if traced == 0 {
                 continue;
             }
-            let visibility = self.visibility(&v.origin, &l, traced, packets, counts);
+            let visibility = self.visibility(&v.origin, &l, traced, packets, counted, counts);
             // R·V for the highlight: R is the light's direction mirrored about N.
             let mut specular = [[0.0f32; N]; 3];
             let highlight = traced & v.highlight;
@@ -228,13 +231,14 @@ impl<A: Accelerator> Integrator<'_, A> {
         l: &LightLanes<N>,
         traced: LaneMask,
         packets: bool,
+        counted: LaneMask,
         counts: &mut RayCounts,
     ) -> [[f32; N]; 3] {
         let mut out = [[0.0f32; N]; 3];
         if !self.plan.transmittance_walk && packets && traced.count_ones() > 1 {
             // (A packet of one gains nothing over the single-ray query, callgrind: the same
             // instruction count; a lone node makes the single query.)
-            counts.shadow += u64::from(traced.count_ones());
+            counts.shadow += u64::from((traced & counted).count_ones());
             let occluded = self.accel.occluded8_soa(&shadow_packet(origin, l), traced);
             for lane in lanes(traced & !occluded) {
                 for axis in out.iter_mut() {
@@ -243,8 +247,14 @@ impl<A: Accelerator> Integrator<'_, A> {
             }
             return out;
         }
+        let mut ignored = RayCounts::default();
         for lane in lanes(traced) {
-            let t = self.shadow(shadow_ray(origin, l, lane), counts);
+            let c = if counted & (1 << lane) != 0 {
+                &mut *counts
+            } else {
+                &mut ignored
+            };
+            let t = self.shadow(shadow_ray(origin, l, lane), c);
             for axis in 0..3 {
                 out[axis][lane] = t[axis];
             }
