@@ -182,16 +182,102 @@ fn the_bunny_renders_the_same_at_every_scale() {
                     > 1e-3
             })
             .count();
-        // Only pixels at silhouettes and shadow edges may change: far from the origin the
-        // spawned rays' offset of 256 ULPs is larger in world units (at 10⁵ it is 2 units, 1.3 %
-        // of a 150-unit bunny), so contact shadows move slightly. Measured: 0 pixels at 10⁻⁴ and
-        // 10³ at the origin, 42 of 4096 at 10³ from 10⁵, 48 at 10⁵ from 10⁷. Bound: 2 %.
+        // Only pixels at silhouettes may change: far from the origin the vertices themselves
+        // are rounded to 1/128 of a unit (5·10⁻⁵ of a 150-unit bunny at 10⁵). Measured with
+        // the error-bound offset: 0 pixels at 10⁻⁴ and 10³ at the origin, 9 of 4096 at 10³
+        // from 10⁵ and at 10⁵ from 10⁷ (42 and 48 with the 256-ULP offset, whose 2 units at
+        // 10⁵ moved contact shadows). Bound: 0.5 %.
         assert!(
-            differing <= 64 * 64 / 50,
+            differing <= 64 * 64 / 200,
             "scale {s}, offset {o}: {differing} pixels differ"
         );
         eprintln!("scale {s}, offset {o}: {differing} of 4096 pixels differ by > 1e-3");
     }
+}
+
+/// A lit plane with a glass block standing on it (1 % of its height above the plane: exactly
+/// coincident faces z-fight at any scale), rendered at unit size at the origin and scaled by
+/// `s` and moved by `o` with camera and light: the share of pixels off by more than 2·10⁻³.
+fn glass_block_pixels_off(s: f32, o: Vec3, offset: raytree::render::RayOffset) -> f64 {
+    let render_at = |s: f32, o: Vec3| {
+        let scene = transformed(
+            material_scene(vec![
+                (floor(0.0, 1.0), mtl(2, 0.2, Vec3::splat(0.7), 0.3, 20.0)),
+                (
+                    cuboid(Vec3::new(-0.3, 0.01, -0.25), Vec3::new(0.3, 0.51, 0.25)),
+                    glass(1.5, 0.1, 0.9),
+                ),
+            ]),
+            s,
+            o,
+        );
+        let cam = RenderCamera::look_at(
+            o + Vec3::new(0.3, 1.2, 1.8) * s,
+            o + Vec3::new(0.0, 0.2, 0.0) * s,
+            Vec3::Y,
+            CameraProjection::Perspective { tan_half_fov: 0.5 },
+        )
+        .unwrap();
+        let light = white_light(o + Vec3::new(0.9, 1.6, 0.5) * s);
+        let trace = TraceSettings {
+            background: Vec3::new(0.2, 0.3, 0.5),
+            ray_offset: offset,
+            ..Default::default()
+        };
+        let (film, _) = render(
+            &scene,
+            &accel(&scene),
+            &cam,
+            &[light],
+            &settings(160, 120, trace),
+        )
+        .unwrap();
+        film.color()
+    };
+    let (unit, moved) = (render_at(1.0, Vec3::ZERO), render_at(s, o));
+    let off = unit
+        .iter()
+        .zip(&moved)
+        .filter(|(a, b)| a.iter().zip(b.iter()).any(|(x, y)| (x - y).abs() > 2e-3))
+        .count();
+    off as f64 / unit.len() as f64
+}
+
+#[test]
+fn a_glass_block_on_a_plane_renders_the_same_far_from_the_origin() {
+    use raytree::render::RayOffset;
+    // Where o/s = 10³, float32 positions are still good to ~10⁻⁴ of the object, far below a
+    // pixel: what moves is the spawn offset. Measured (160×120, SSE2 … AVX2 kernels): the
+    // error-bound offset 0.026 % of pixels at s = 10², o = 10⁵ and 0.036 % at s = 10⁴, o = 10⁷
+    // (0.005 % at o/s = 10², 0 at s = 10⁻⁴); the 256-ULP offset 4.3 % and 4.7 %, whose
+    // shadow rays start 2 % of the block's size above the plane there.
+    for (s, o) in [
+        (1e-4, 0.0),
+        (1e-2, 10.0),
+        (1.0, 1e3),
+        (1e2, 1e5),
+        (1e3, 1e5),
+        (1e4, 1e7),
+    ] {
+        let o = Vec3::new(o, 0.5 * o, -o);
+        let off = glass_block_pixels_off(s, o, RayOffset::ErrorBound);
+        eprintln!(
+            "glass block at s = {s:e}, o = {o}: {:.3} % of pixels off",
+            off * 100.0
+        );
+        assert!(
+            off <= 0.002,
+            "s = {s}, o = {o}: {:.3} % of pixels off",
+            off * 100.0
+        );
+    }
+    // The 256-ULP offset does not get there (which is why it is not the default).
+    let ulps = glass_block_pixels_off(1e2, Vec3::new(1e5, 5e4, -1e5), RayOffset::Ulps);
+    eprintln!(
+        "glass block, 256-ULP offset, s = 1e2, o = 1e5: {:.3} %",
+        ulps * 100.0
+    );
+    assert!(ulps > 0.01, "{ulps}");
 }
 
 #[test]

@@ -100,7 +100,7 @@ fn quick_study_writes_the_report_and_its_errors_behave() {
 
     // The CSV: header and one row per setting. --quick: 3 references, depth 0-4 and the
     // default 5, spp 1 and 4, 3 cutoffs, Fresnel 2, shadows 2, quality 3, robust 2, offset
-    // (scale-aware and two ε) 3, packets 2, backend 2.
+    // (error bound, integer ULPs and two ε) 4, packets 2, backend 2.
     let (header, rows) = read_csv(&out.join("study.csv"));
     assert_eq!(
         header[..6],
@@ -125,7 +125,7 @@ fn quick_study_writes_the_report_and_its_errors_behave() {
     ] {
         assert!(header.iter().any(|h| h == column), "column {column}");
     }
-    assert_eq!(rows.len(), 3 + 6 + 2 + 3 + 2 + 2 + 3 + 2 + 3 + 2 + 2);
+    assert_eq!(rows.len(), 3 + 6 + 2 + 3 + 2 + 2 + 3 + 2 + 4 + 2 + 2);
     let family = |knob: &str| -> Vec<&HashMap<String, String>> {
         rows.iter().filter(|r| r["knob"] == knob).collect()
     };

@@ -216,7 +216,7 @@ fn secondary(
         if ng == glam::Vec3::ZERO {
             continue;
         }
-        let origin = spawn(s.position, ng, ray.origin);
+        let origin = spawn(&s, ng);
         surf[lane] = Some((origin, ng, ns, s.position));
         // Cosine-distributed bounce about ng.
         let seed = hash(seed_base.wrapping_add(lane as u32) ^ 0x5bd1_e995);

@@ -9,7 +9,7 @@ use super::CliError;
 use crate::accel::embree::{Device, EmbreeConfig};
 use crate::accel::{Backend, BuildOptions, BuildQuality};
 use crate::film::ExrCompression;
-use crate::render::{Attenuation, CameraOverrides, ShadowMode};
+use crate::render::{Attenuation, CameraOverrides, RayOffset, ShadowMode};
 use crate::scene::{Light, LightKind};
 
 /// raytree renders glTF 2.0 and OBJ scenes by Whitted-style ray tracing on Intel Embree and
@@ -268,6 +268,12 @@ pub struct TreeArgs {
     /// instead of using the default light rig.
     #[arg(long)]
     pub no_default_lights: bool,
+
+    /// How far spawned rays start off their surface: error-bound (a bound on the hit point's
+    /// rounding error, a few ULPs), ulps (Wächter & Binder's 256 ULPs of each coordinate), or a
+    /// fixed distance in world units (naive: acne when too small, leaks when too large).
+    #[arg(long, value_name = "error-bound|ulps|EPS", default_value = "error-bound", value_parser = parse_ray_offset)]
+    pub ray_offset: RayOffset,
 }
 
 /// Camera selection and overrides.
@@ -458,6 +464,20 @@ pub fn parse_unit(s: &str) -> Result<f32, String> {
     Ok(v)
 }
 
+/// Parses `error-bound`, `ulps` or a finite ε ≥ 0.
+pub fn parse_ray_offset(s: &str) -> Result<RayOffset, String> {
+    match s.trim() {
+        "error-bound" => Ok(RayOffset::ErrorBound),
+        "ulps" => Ok(RayOffset::Ulps),
+        t => match t.parse::<f32>() {
+            Ok(e) if e.is_finite() && e >= 0.0 => Ok(RayOffset::Fixed(e)),
+            _ => Err(format!(
+                "expected error-bound, ulps or a distance ≥ 0 in world units, got '{s}'"
+            )),
+        },
+    }
+}
+
 /// Parses `A0,A1,A2`.
 pub fn parse_attenuation(s: &str) -> Result<Attenuation, String> {
     let v = parse_vec3(s)?;
@@ -533,5 +553,9 @@ mod tests {
         assert!(parse_pixel("3").is_err());
         assert!(parse_attenuation("0,0,0").is_err());
         assert!(parse_unit("2").is_err());
+        assert_eq!(parse_ray_offset("ulps").unwrap(), RayOffset::Ulps);
+        assert_eq!(parse_ray_offset("1e-4").unwrap(), RayOffset::Fixed(1e-4));
+        assert!(parse_ray_offset("-1").is_err());
+        assert!(parse_ray_offset("inf").is_err());
     }
 }

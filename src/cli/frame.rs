@@ -60,7 +60,7 @@ pub(crate) fn frame(a: &FrameArgs, loaded: &Loaded, progress: bool) -> Result<Fr
             .or(scene.settings.background)
             .unwrap_or(Vec3::ZERO),
         edge_attenuation: chosen.unwrap_or(fallback),
-        naive_epsilon: None,
+        ray_offset: a.tree.ray_offset,
     };
     Ok(Frame {
         camera,

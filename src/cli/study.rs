@@ -21,7 +21,9 @@ use crate::accel::embree::{Device, EmbreeScene};
 use crate::accel::obvhs::ObvhsScene;
 use crate::accel::{Backend, BuildOptions, BuildQuality};
 use crate::film::{self, FilmError};
-use crate::render::{render, RayCounts, RenderCamera, RenderLight, RenderSettings, ShadowMode};
+use crate::render::{
+    render, RayCounts, RayOffset, RenderCamera, RenderLight, RenderSettings, ShadowMode,
+};
 use crate::scene::Scene;
 use crate::study::report::{self, DiffBasis, Metric, Row, StudyInfo, FAMILIES, REFERENCE_KNOB};
 use crate::study::{self, image_errors, pixel_changes};
@@ -352,12 +354,8 @@ fn on_off(b: bool) -> String {
     if b { "on" } else { "off" }.to_string()
 }
 
-fn offset_text(eps: Option<f32>) -> String {
-    match eps {
-        None => "scale-aware".to_string(),
-        Some(0.0) => "0".to_string(),
-        Some(e) => format!("{e:e}"),
-    }
+fn offset_text(offset: RayOffset) -> String {
+    offset.name()
 }
 
 fn shadows_text(s: ShadowMode) -> String {
@@ -396,7 +394,7 @@ fn make_row(
         shadows: shadows_text(s.trace.shadows),
         quality: quality_text(m.key.quality),
         robust: m.key.robust,
-        offset: offset_text(s.trace.naive_epsilon),
+        offset: offset_text(s.trace.ray_offset),
         packets: s.packets,
         backend: backend_text(m.key.backend),
         render_s: study::median(&times),
@@ -462,7 +460,7 @@ fn describe(key: BuildKey, s: &RenderSettings) -> String {
         quality_text(key.quality),
         backend_text(key.backend),
         on_off(key.robust),
-        offset_text(s.trace.naive_epsilon),
+        offset_text(s.trace.ray_offset),
         on_off(s.packets)
     )
 }
@@ -603,10 +601,13 @@ pub(super) fn run(a: &StudyArgs) -> Result<(), CliError> {
     } else {
         notes.push("the robust sweep is skipped: obvhs has no robust mode.".to_string());
     }
-    for eps in std::iter::once(None).chain(sweeps.epsilons.iter().map(|&e| Some(e))) {
+    let offsets = [RayOffset::ErrorBound, RayOffset::Ulps]
+        .into_iter()
+        .chain(sweeps.epsilons.iter().map(|&e| RayOffset::Fixed(e)));
+    for offset in offsets {
         let mut s = base_settings;
-        s.trace.naive_epsilon = eps;
-        plan.push(("offset", offset_text(eps), base_key, s));
+        s.trace.ray_offset = offset;
+        plan.push(("offset", offset_text(offset), base_key, s));
     }
     for p in [true, false] {
         let mut s = base_settings;

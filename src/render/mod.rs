@@ -34,7 +34,7 @@ pub use lights::{Attenuation, RenderLight};
 pub use plan::{EffectsPlan, ShadowMode};
 use surface::PreparedScene;
 use whitted::{Integrator, NoObserver, Observer, SampleResult};
-pub use whitted::{NodeRecord, RayCounts, TraceSettings, TreeRecorder};
+pub use whitted::{NodeRecord, RayCounts, RayOffset, TraceSettings, TreeRecorder};
 
 /// Why a render could not run.
 #[derive(Debug, thiserror::Error)]

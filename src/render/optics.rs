@@ -1,5 +1,6 @@
 //! The geometric optics of the ray tree: mirror reflection, Snell refraction with total internal
-//! reflection, Schlick's Fresnel approximation, and the scale-independent offset of spawned rays.
+//! reflection, Schlick's Fresnel approximation, and the offsets of spawned rays: by a bound on
+//! the hit point's rounding error (the default), or by Wächter & Binder's integer ULPs.
 
 use glam::Vec3;
 
@@ -41,6 +42,56 @@ pub fn schlick(cos_theta: f32, eta_i: f32, eta_r: f32) -> f32 {
 pub fn schlick_r0(cos_theta: f32, r0: f32) -> f32 {
     let m = (1.0 - cos_theta.clamp(0.0, 1.0)).powi(5);
     (r0 + (1.0 - r0) * m).clamp(0.0, 1.0)
+}
+
+/// The bound on the relative error of `n` rounded f32 operations, γ(n) = nε / (1 − nε) with the
+/// unit roundoff ε = 2⁻²⁴ (Higham; pbrt-v4's `gamma`).
+#[inline]
+pub const fn gamma(n: u32) -> f32 {
+    let e = n as f32 * (f32::EPSILON * 0.5);
+    e / (1.0 - e)
+}
+
+/// The next f32 above `v` (towards +∞); `v` itself for +∞ and NaN.
+#[inline]
+pub fn next_float_up(v: f32) -> f32 {
+    if v.is_nan() || v == f32::INFINITY {
+        return v;
+    }
+    let bits = if v == 0.0 { 0 } else { v.to_bits() };
+    f32::from_bits(if v >= 0.0 { bits + 1 } else { bits - 1 })
+}
+
+/// The next f32 below `v` (towards −∞); `v` itself for −∞ and NaN.
+#[inline]
+pub fn next_float_down(v: f32) -> f32 {
+    -next_float_up(-v)
+}
+
+/// Moves `p` by `distance` along the unit normal `n` (the geometric normal on the side the new
+/// ray leaves into), then one more float away in every coordinate the move changes, so the
+/// rounding of the sum never takes back any of it (pbrt-v4's `OffsetRayOrigin`). `distance`
+/// is a bound on how far the computed `p` may lie from the surface as the accelerator
+/// intersects it ([`SurfaceHit::offset`](super::surface::SurfaceHit::offset)): a ray from the
+/// result starts on the right side of the surface, a few ULPs of the coordinates away.
+#[inline]
+pub fn offset_by_error_bound(p: Vec3, n: Vec3, distance: f32) -> Vec3 {
+    let step = n * distance;
+    let moved = p + step;
+    let away = |m: f32, s: f32| {
+        if s > 0.0 {
+            next_float_up(m)
+        } else if s < 0.0 {
+            next_float_down(m)
+        } else {
+            m
+        }
+    };
+    Vec3::new(
+        away(moved.x, step.x),
+        away(moved.y, step.y),
+        away(moved.z, step.z),
+    )
 }
 
 /// Coordinates closer to zero than `ORIGIN × scale` use a fixed offset of `FLOAT_SCALE ×
@@ -120,6 +171,34 @@ mod tests {
         assert!((schlick(1.0, 1.0, 1.5) - 0.04).abs() < 1e-6);
         assert!((schlick(0.0, 1.0, 1.5) - 1.0).abs() < 1e-6);
         assert_eq!(schlick(0.5, 1.0, 1.0), schlick_r0(0.5, 0.0));
+    }
+
+    #[test]
+    fn gamma_and_next_floats() {
+        assert_eq!(gamma(1), f32::EPSILON * 0.5 / (1.0 - f32::EPSILON * 0.5));
+        assert!(gamma(7) > 7.0 * 5.96e-8 && gamma(7) < 7.0 * 5.97e-8);
+        for v in [0.0f32, -0.0, 1.0, -1.0, 1e-30, -3.5e7, f32::MAX] {
+            let up = next_float_up(v);
+            let down = next_float_down(v);
+            assert!(up > v && down < v, "{v}: {down} {up}");
+            assert_eq!(next_float_down(up), if v == 0.0 { 0.0 } else { v });
+        }
+        assert_eq!(next_float_up(f32::MAX), f32::INFINITY);
+    }
+
+    #[test]
+    fn the_error_bound_offset_moves_by_at_least_its_distance() {
+        let n = Vec3::new(0.0, 0.6, -0.8);
+        for p in [Vec3::ZERO, Vec3::splat(1e5), Vec3::new(-3.0, 1e7, 0.25)] {
+            for d in [0.0f32, 1e-9, 1e-3, 2.0] {
+                let q = offset_by_error_bound(p, n, d);
+                let moved = ((q - p).dot(n) as f64).abs();
+                assert!(moved >= d as f64 * 0.999, "{p} {d}: moved {moved}");
+                assert!(q.x == p.x, "no move where n has no component");
+                assert!(q.y > p.y || d == 0.0 && q.y >= p.y);
+                assert!(q.z < p.z || d == 0.0 && q.z <= p.z);
+            }
+        }
     }
 
     #[test]

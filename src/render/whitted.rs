@@ -20,7 +20,9 @@
 use glam::Vec3;
 
 use super::lights::{Attenuation, LightSample, RenderLight};
-use super::optics::{offset_ray_origin, reflect, refract, schlick, schlick_r0};
+use super::optics::{
+    offset_by_error_bound, offset_ray_origin, reflect, refract, schlick, schlick_r0,
+};
 use super::phong::any_positive;
 use super::plan::{EffectsPlan, ShadowMode};
 use super::surface::{PreparedScene, SurfaceHit};
@@ -47,11 +49,39 @@ pub struct TraceSettings {
     pub background: Vec3,
     /// f(d) along the tree's edges.
     pub edge_attenuation: Attenuation,
-    /// Spawned rays start at p + ε n (a naive fixed offset ε in world units) instead of the
-    /// scale-aware offset of [`offset_ray_origin`]; `None` (the default) is the latter. Only
-    /// `raytree study` sets it, to measure the acne and leaks a fixed ε gives.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub naive_epsilon: Option<f32>,
+    /// How far spawned rays (shadow, reflection, refraction, past cut-outs) start from their
+    /// surface.
+    pub ray_offset: RayOffset,
+}
+
+/// How spawned rays start off their surface, always along the geometric normal on the side
+/// they leave into.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RayOffset {
+    /// By a bound on the hit point's rounding error ([`SurfaceHit::offset`]): a few ULPs of
+    /// the coordinates, whatever the scene's scale and distance from the origin.
+    #[default]
+    ErrorBound,
+    /// By 256 integer ULPs of each coordinate (Wächter & Binder, *Ray Tracing Gems* ch. 6),
+    /// with a fixed step near zero scaled by the coordinates' magnitude ([`spawn_ulps`]): safe,
+    /// but ~100× the error bound, which moves contact shadows far from the origin.
+    Ulps,
+    /// p + ε·n with a fixed ε in world units: the naive offset, for `study` to show the acne
+    /// (ε too small) and leaks (too large) it gives.
+    Fixed(f32),
+}
+
+impl RayOffset {
+    /// The name `--ray-offset` takes: `error-bound`, `ulps`, or the number ε.
+    pub fn name(&self) -> String {
+        match self {
+            RayOffset::ErrorBound => "error-bound".into(),
+            RayOffset::Ulps => "ulps".into(),
+            RayOffset::Fixed(e) if *e == 0.0 => "0".into(),
+            RayOffset::Fixed(e) => format!("{e:e}"),
+        }
+    }
 }
 
 impl Default for TraceSettings {
@@ -64,7 +94,7 @@ impl Default for TraceSettings {
             ambient: Vec3::splat(DEFAULT_AMBIENT),
             background: Vec3::ZERO,
             edge_attenuation: Attenuation::NONE,
-            naive_epsilon: None,
+            ray_offset: RayOffset::ErrorBound,
         }
     }
 }
@@ -252,11 +282,19 @@ impl Media {
     }
 }
 
-/// The origin of a ray spawned at `p` (reached by a ray from `from`) into the side `n` points
-/// to. The rounding error of `p` grows with the magnitudes of the coordinates that computed it,
-/// the hit point's and the incoming ray's origin, so they set the offset's scale.
+/// The origin of a ray spawned from surface `s` into the side `n` (its geometric normal, or
+/// the opposite) points to: the default offset, by the bound on the hit point's error.
 #[inline]
-pub(crate) fn spawn(p: Vec3, n: Vec3, from: Vec3) -> Vec3 {
+pub(crate) fn spawn(s: &SurfaceHit<'_>, n: Vec3) -> Vec3 {
+    offset_by_error_bound(s.position, n, s.offset)
+}
+
+/// The origin of a ray spawned at `p` (reached by a ray from `from`) into the side `n` points
+/// to, by Wächter & Binder's integer ULPs ([`RayOffset::Ulps`]). The rounding error of `p`
+/// grows with the magnitudes of the coordinates that computed it, the hit point's and the
+/// incoming ray's origin, so they set the offset's scale.
+#[inline]
+pub(crate) fn spawn_ulps(p: Vec3, n: Vec3, from: Vec3) -> Vec3 {
     // The largest magnitude by plain comparisons: `f32::max` also orders NaNs, at several
     // instructions each (callgrind). With a NaN coordinate (no real hit has one) the scale is
     // still a number, at least the floor.
@@ -546,7 +584,7 @@ impl<A: Accelerator> Integrator<'_, A> {
         let kd = p.kd * base;
         let shadow_rays =
             self.plan.shadows && p.lit && !p.emits() && (any_positive(kd) || p.shines());
-        let outside = self.spawn(s.position, ng, ray.origin);
+        let outside = self.spawn(&s, ng, ray.origin);
         Shading {
             hit,
             surface: s,
@@ -630,19 +668,21 @@ impl<A: Accelerator> Integrator<'_, A> {
             s.geometric_normal
         };
         Ray {
-            origin: self.spawn(s.position, n, ray.origin),
+            origin: self.spawn(s, n, ray.origin),
             dir: ray.dir,
             tmin: 0.0,
             tmax,
         }
     }
 
-    /// The origin of a spawned ray: [`spawn`], or p + ε n with `naive_epsilon`.
+    /// The origin of a ray spawned from `s` (reached by a ray from `from`) into the side of
+    /// `n`, by the settings' [`RayOffset`].
     #[inline]
-    fn spawn(&self, p: Vec3, n: Vec3, from: Vec3) -> Vec3 {
-        match self.settings.naive_epsilon {
-            Some(eps) => p + eps * n,
-            None => spawn(p, n, from),
+    fn spawn(&self, s: &SurfaceHit<'_>, n: Vec3, from: Vec3) -> Vec3 {
+        match self.settings.ray_offset {
+            RayOffset::ErrorBound => spawn(s, n),
+            RayOffset::Ulps => spawn_ulps(s.position, n, from),
+            RayOffset::Fixed(eps) => s.position + eps * n,
         }
     }
 
@@ -838,7 +878,7 @@ impl<A: Accelerator> Integrator<'_, A> {
             }
             if let Some(dir) = refracted {
                 if self.pass_cutoff(weight.max_element() * kt.max_element()) {
-                    let origin = self.spawn(s.position, -ng, ray.origin);
+                    let origin = self.spawn(s, -ng, ray.origin);
                     let child = Child {
                         kind: RayKind::Refraction,
                         k: kt,
@@ -1014,16 +1054,16 @@ mod tests {
             let from = Vec3::new(next(), next(), next());
             let scale = p.abs().max(from.abs()).max_element().max(f32::MIN_POSITIVE);
             assert_eq!(
-                spawn(p, n, from),
+                spawn_ulps(p, n, from),
                 offset_ray_origin(p, n, scale),
                 "{p} from {from}"
             );
         }
         assert_eq!(
-            spawn(Vec3::ZERO, n, Vec3::ZERO),
+            spawn_ulps(Vec3::ZERO, n, Vec3::ZERO),
             offset_ray_origin(Vec3::ZERO, n, f32::MIN_POSITIVE)
         );
-        let q = spawn(Vec3::new(f32::NAN, 1.0, 2.0), n, Vec3::ZERO);
+        let q = spawn_ulps(Vec3::new(f32::NAN, 1.0, 2.0), n, Vec3::ZERO);
         assert!(q.y.is_finite() && q.z.is_finite() && q.z < 2.0, "{q}");
     }
 }
