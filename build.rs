@@ -43,6 +43,7 @@ fn main() {
     println!("cargo::rustc-check-cfg=cfg(embree_inst_prim_id)");
     println!("cargo::rustc-check-cfg=cfg(embree_min_width)");
     println!("cargo::rustc-check-cfg=cfg(embree_header_layout)");
+    println!("cargo::rustc-check-cfg=cfg(embree_last_error_message)");
 
     let found = find_embree().unwrap_or_else(|| {
         panic!(
@@ -65,6 +66,11 @@ fn main() {
     }
     println!("cargo::rustc-link-lib=dylib=embree{}", found.major);
     println!("cargo::rustc-cfg=embree_api=\"{}\"", found.major);
+    // rtcGetDeviceLastErrorMessage (Embree's reason for a refused device) came with Embree 4.3:
+    // declared only when the library exports it, so 4.0–4.2 still link.
+    if found.major >= 4 && exports(&found, "rtcGetDeviceLastErrorMessage") {
+        println!("cargo::rustc-cfg=embree_last_error_message");
+    }
     println!("cargo::rustc-env=RAYTREE_EMBREE_FOUND={}", found.how);
 
     let out = PathBuf::from(env::var("OUT_DIR").expect("cargo sets OUT_DIR"));
@@ -154,6 +160,20 @@ fn find_embree() -> Option<Found> {
         }
     }
     None
+}
+
+/// Whether the library file names `symbol` (its dynamic symbol table holds the names as
+/// plain bytes); false when the file is not found where the linker will look.
+fn exports(found: &Found, symbol: &str) -> bool {
+    let dirs: Vec<PathBuf> = match &found.lib_dir {
+        Some(d) => vec![d.clone()],
+        None => LIB_DIRS.iter().map(PathBuf::from).collect(),
+    };
+    dirs.iter()
+        .map(|d| d.join(format!("libembree{}.so", found.major)))
+        .find(|p| p.exists())
+        .and_then(|p| fs::read(p).ok())
+        .is_some_and(|bytes| bytes.windows(symbol.len()).any(|w| w == symbol.as_bytes()))
 }
 
 fn has_lib(dir: &Path, major: u32) -> bool {

@@ -15,14 +15,26 @@ bin=$2
 shift 2
 [ "$1" = "--" ] && shift
 
-flags=" $(grep -m1 '^flags' /proc/cpuinfo | cut -d: -f2) "
-model=$(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ *//')
+flags=" $(grep -m1 '^flags' /proc/cpuinfo | cut -d: -f2 || true) "
+model=$(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ *//' || true)
+if [ "$flags" = "  " ]; then
+  echo "   [$label] /proc/cpuinfo has no flags line: cannot tell which kernel families this CPU runs"
+  exit 1
+fi
+# The Embree API the binary links (Embree 3's AVX2 family also needs RDRAND).
+api=$("$bin" info --json 2>/dev/null | python3 -c 'import json,sys; print(json.load(sys.stdin)["embree_api"])' || true)
+if [ -z "$api" ]; then
+  echo "   [$label] '$bin info --json' failed: cannot run the per-family tests"
+  "$bin" info 2>&1 | tail -5
+  exit 1
+fi
 # The CPU features of each family, as Embree's sysinfo.h defines them (each includes the one
 # before; lzcnt is /proc/cpuinfo's abm).
 need_sse2="sse2"
 need_sse4_2="$need_sse2 pni ssse3 sse4_1 sse4_2 popcnt"
 need_avx="$need_sse4_2 avx"
 need_avx2="$need_avx f16c avx2 fma bmi1 bmi2 abm"
+[ "$api" = 3 ] && need_avx2="$need_avx2 rdrand"
 need_avx512="$need_avx2 avx512f avx512dq avx512cd avx512bw avx512vl"
 # Embree's target names in its verbose report.
 target_of() {
@@ -47,8 +59,13 @@ for isa in sse2 sse4.2 avx avx2 avx512; do
     echo "$report" | tail -5
     exit 1
   }
-  supported=$(echo "$report" | grep -m1 '(supported)' | sed 's/.*Targets *: *//; s/(supported).*//')
-  compiled=$(echo "$report" | grep -m1 '(compile time enabled)' | sed 's/(compile time enabled).*//')
+  supported=$(grep -m1 '(supported)' <<<"$report" | sed 's/.*Targets *: *//; s/(supported).*//' || true)
+  compiled=$(grep -m1 '(compile time enabled)' <<<"$report" | sed 's/(compile time enabled).*//' || true)
+  if [ -z "$supported" ] || [ -z "$compiled" ]; then
+    echo "   [$label] isa=$isa: Embree's verbose report has no target lists (its format changed?):"
+    head -20 <<<"$report"
+    exit 1
+  fi
   runs=""
   for t in SSE2 SSE4.2 AVX AVX2 AVX512; do
     case " $supported " in *" $t "*) case " $compiled " in *" $t "*) runs=$t ;; esac ;; esac
@@ -65,7 +82,7 @@ for isa in sse2 sse4.2 avx avx2 avx512; do
     echo "   [$label] isa=$isa: Embree would run $runs kernels, not $want (supported: $supported)"
     exit 1
   fi
-  kernels=$(echo "$report" | grep -m1 -E '^Embree +[0-9]' | sed -E 's/^Embree +//; s/; config.*//')
+  kernels=$(grep -m1 -E '^Embree +[0-9]' <<<"$report" | sed -E 's/^Embree +//; s/; config.*//' || true)
   log=$(mktemp)
   start=$SECONDS
   if ! RAYTREE_EMBREE_CONFIG="isa=$isa" "$@" >"$log" 2>&1; then
@@ -75,7 +92,7 @@ for isa in sse2 sse4.2 avx avx2 avx512; do
     rm -f "$log"
     exit 1
   fi
-  passed=$(grep -E '^test result: ok\.' "$log" | awk '{s += $4} END {print s + 0}')
+  passed=$(grep -E '^test result: ok\.' "$log" | awk '{s += $4} END {print s + 0}' || true)
   rm -f "$log"
   echo "   [$label] isa=$isa: ran, $passed tests passed in $((SECONDS - start)) s; Embree's report: runs $runs kernels; raytree info: $kernels"
   ran=$((ran + 1))

@@ -59,8 +59,9 @@ impl Rng {
 }
 
 /// `count` triangles of unit size, random shape and orientation, one per cell of a grid of
-/// spacing 4 (so no two overlap), as one mesh.
-fn triangles(rng: &mut Rng, count: usize) -> Mesh {
+/// spacing 4 (so no two overlap), as one mesh; one in five a sliver whose third vertex lies
+/// within `sliver` of the middle of its first edge.
+fn triangles(rng: &mut Rng, count: usize, sliver: f32) -> Mesh {
     let mut positions = Vec::new();
     let mut tris = Vec::new();
     for i in 0..count {
@@ -69,7 +70,7 @@ fn triangles(rng: &mut Rng, count: usize) -> Mesh {
         // Slivers: one in five has its third vertex close to the first edge.
         let b = rng.unit();
         let c = if rng.next() < 0.2 {
-            (a + b) * 0.5 + rng.unit() * 0.01
+            (a + b) * 0.5 + rng.unit() * sliver
         } else {
             rng.unit()
         };
@@ -195,6 +196,57 @@ fn scene(mesh: Mesh, transforms: &[Mat4]) -> Scene {
     s
 }
 
+/// `count` triangles of size `size` (their vertices on a sphere of that radius) through points
+/// within 1 of the origin: triangles much larger than the coordinates of their hit points.
+fn large_triangles(rng: &mut Rng, count: usize, size: f32) -> Mesh {
+    let mut positions = Vec::new();
+    let mut tris = Vec::new();
+    for _ in 0..count {
+        let centre = rng.unit() * rng.next();
+        let base = positions.len() as u32;
+        let (a, b) = (rng.unit(), rng.unit());
+        let c = if rng.next() < 0.2 {
+            (a + b) * 0.5 + rng.unit() * 0.01
+        } else {
+            rng.unit()
+        };
+        positions.extend([centre + a * size, centre + b * size, centre + c * size]);
+        tris.push([base, base + 1, base + 2]);
+    }
+    common::mesh(positions, tris)
+}
+
+#[test]
+fn spawned_rays_from_extreme_slivers_never_rehit_them() {
+    // Third vertices 10⁻⁵ from the middle of the first edge, in every orientation: Embree's
+    // cross product for the plane cancels, and the bound grows with it.
+    let mut rng = Rng(0x0BAD_F00D);
+    let sc = scene(triangles(&mut rng, 64, 1e-5), &[Mat4::IDENTITY]);
+    let (bad, spawned, (median, widest)) = self_hits(&sc, &mut rng, 1.0, 256);
+    let (quarter, ..) = self_hits(&sc, &mut Rng(7), 0.25, 256);
+    eprintln!(
+        "slivers: {bad} self-hits of {spawned} spawned rays (offset {median:.1} ULPs of the \
+         vertices' largest coordinate, at most {widest:.0}; with 1/4 of it {quarter})"
+    );
+    assert!(spawned > 20_000);
+    assert_eq!(bad, 0);
+}
+
+#[test]
+fn spawned_rays_from_large_triangles_never_rehit_them() {
+    let mut rng = Rng(0x1234_5678);
+    for size in [10.0f32, 100.0, 1e4] {
+        let sc = scene(large_triangles(&mut rng, 64, size), &[Mat4::IDENTITY]);
+        let (bad, spawned, (median, widest)) = self_hits(&sc, &mut rng, 1.0, 64);
+        let (quarter, ..) = self_hits(&sc, &mut Rng(7), 0.25, 64);
+        let (sixteenth, ..) = self_hits(&sc, &mut Rng(7), 1.0 / 16.0, 64);
+        eprintln!(
+            "size {size:e} near the origin: {bad} self-hits of {spawned} spawned rays (offset {median:.1} ULPs of the vertices' largest coordinate, at most {widest:.0}; with 1/4 of it {quarter}, 1/16 {sixteenth})"
+        );
+        assert_eq!(bad, 0);
+    }
+}
+
 #[test]
 fn spawned_rays_never_rehit_their_triangle_at_any_scale_or_distance() {
     let mut rng = Rng(0x9E37_79B9);
@@ -208,7 +260,7 @@ fn spawned_rays_never_rehit_their_triangle_at_any_scale_or_distance() {
         (1e-3, 1e2),
         (1e6, 0.0),
     ] {
-        let mesh = triangles(&mut rng, 64);
+        let mesh = triangles(&mut rng, 64, 0.01);
         let place = |k: f32| {
             Mat4::from_scale_rotation_translation(
                 Vec3::splat(s),
@@ -232,6 +284,10 @@ fn spawned_rays_never_rehit_their_triangle_at_any_scale_or_distance() {
                  (offset {median:.1} ULPs of the vertices' largest coordinate, at most {widest:.0}; with 1/4 of it {quarter}, 1/16 {sixteenth})"
             ));
             assert_eq!(bad, 0, "{}", report.last().unwrap());
+            // A few ULPs for meshes placed once, tens for instances (Embree's transform of
+            // the ray into object space): measured 3–9 and 19–49.
+            let most = if kind == "baked" { 12.0 } else { 64.0 };
+            assert!(median <= most, "{}", report.last().unwrap());
         }
     }
     for line in &report {

@@ -5,7 +5,7 @@
 mod common;
 
 use common::{accel, cuboid, floor, glass, material_scene, mtl, point_light, quad, settings};
-use glam::Vec3;
+use glam::{Mat4, Vec3};
 use raytree::render::lights::LightSource;
 use raytree::render::whitted::RayKind;
 use raytree::render::{
@@ -366,10 +366,12 @@ fn a_glass_slab_shifts_a_ray_by_the_lateral_offset_of_snells_law() {
             let expected = h * (theta - theta_t).sin() / theta_t.cos();
             // η = 1: no bend, no offset (the absolute tolerance below covers it).
             let offset = (p2 - p1).cross(u).length();
-            // Each spawned ray starts off its surface by the scale-aware offset (near a zero
-            // coordinate 2⁻¹⁶ of the point's largest coordinate), which shifts it sideways by at
-            // most that much per interface: part of what is measured, so part of the bound.
-            let spawn_shift = 2.0 * p2.abs().max(p1.abs()).max_element() / 65536.0;
+            // Each spawned ray starts off its surface by its offset (the error bound: for these
+            // 100-unit triangles dominated by Embree's plane test, ~10⁻⁴), which shifts it
+            // sideways by at most that much per interface: part of what is measured, so part of
+            // the bound.
+            let spawn_shift =
+                nodes[0].hit.as_ref().unwrap().offset + nodes[1].hit.as_ref().unwrap().offset;
             assert!(
                 (offset - expected).abs() < 1e-4 * expected.max(1.0) + spawn_shift,
                 "η = {eta}, θ = {theta_deg}°: offset {offset}, Snell {expected}"
@@ -377,6 +379,45 @@ fn a_glass_slab_shifts_a_ray_by_the_lateral_offset_of_snells_law() {
             // The ray leaves parallel to how it came in.
             assert!((nodes[2].direction - u).length() < 1e-5, "θ = {theta_deg}°");
         }
+    }
+}
+
+#[test]
+fn a_mirrored_glass_block_refracts_like_its_unmirrored_twin() {
+    // A transform with a negative determinant reverses the winding of the world-space vertices
+    // but not which side is the front (glTF: normals transform by the inverse transpose).
+    // Mirrored in x, a block symmetric in x is the same block: entering and leaving, and so
+    // every refraction, must be the same; a flipped geometric normal would swap ηi and ηr.
+    let block = || {
+        material_scene(vec![
+            (floor(-0.6, 3.0), mtl(1, 0.0, Vec3::splat(0.8), 0.0, 1.0)),
+            (
+                cuboid(Vec3::new(-0.5, -0.4, -0.5), Vec3::new(0.5, 0.4, 0.5)),
+                glass(1.5, 0.0, 1.0),
+            ),
+        ])
+    };
+    let plain = block();
+    let mut mirrored = block();
+    mirrored.instances[1].transform = Mat4::from_scale(Vec3::new(-1.0, 1.0, 1.0));
+    let cam = perspective(Vec3::new(0.7, 1.5, 2.2), Vec3::new(0.0, -0.3, 0.0), 45.0);
+    let lights = [point_light(
+        Vec3::new(1.0, 3.0, 1.0),
+        Vec3::ONE,
+        Attenuation::NONE,
+    )];
+    let s = settings(48, 36, TraceSettings::default());
+    let (a, sa) = render(&plain, &accel(&plain), &cam, &lights, &s).unwrap();
+    let (b, sb) = render(&mirrored, &accel(&mirrored), &cam, &lights, &s).unwrap();
+    assert!(sa.rays.refraction > 500, "{:?}", sa.rays);
+    assert_eq!(sa.rays.refraction, sb.rays.refraction);
+    for (i, (p, q)) in a.color().iter().zip(&b.color()).enumerate() {
+        assert_close(
+            Vec3::from_array(*p),
+            Vec3::from_array(*q),
+            1e-4,
+            &format!("pixel {i}"),
+        );
     }
 }
 

@@ -6,7 +6,7 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 use glam::Vec3;
 
 use super::CliError;
-use crate::accel::embree::{Device, EmbreeConfig};
+use crate::accel::embree::{Device, EmbreeConfig, EmbreeError};
 use crate::accel::{Backend, BuildOptions, BuildQuality};
 use crate::film::ExrCompression;
 use crate::render::{Attenuation, CameraOverrides, RayOffset, ShadowMode};
@@ -131,10 +131,13 @@ impl EmbreeArgs {
         EmbreeConfig::parse(text).map_err(|e| CliError::Usage(format!("{}: {e}", self.source())))
     }
 
-    /// A device with this configuration; Embree's refusal is a usage error.
+    /// A device with this configuration; a refused configuration is a usage error, any other
+    /// failure of Embree's an Embree error.
     pub fn device(&self) -> Result<Device, CliError> {
-        Device::with_config(&self.config()?)
-            .map_err(|e| CliError::Usage(format!("{}: {e}", self.source())))
+        Device::with_config(&self.config()?).map_err(|e| match e {
+            EmbreeError::Config { .. } => CliError::Usage(format!("{}: {e}", self.source())),
+            other => CliError::Embree(other),
+        })
     }
 
     /// Where the configuration came from, for messages.

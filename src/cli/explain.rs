@@ -118,7 +118,7 @@ fn write_text(out: &mut impl Write, r: &Report<'_>) -> std::io::Result<()> {
             )?,
             Some(h) => writeln!(
                 out,
-                "{indent}#{} {:?} depth {} → {} of mesh '{}' material '{}' at d = {:.6}{}{edge}",
+                "{indent}#{} {:?} depth {} → {} of mesh '{}' material '{}' at d = {:.6}{} (offset bound {:.2e}){edge}",
                 n.id,
                 n.kind,
                 n.depth,
@@ -127,6 +127,7 @@ fn write_text(out: &mut impl Write, r: &Report<'_>) -> std::io::Result<()> {
                 h.material,
                 h.distance,
                 if h.entering { "" } else { " (from inside)" },
+                h.offset,
             )?,
         }
         if n.terminal == "surface" {

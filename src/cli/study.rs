@@ -354,10 +354,6 @@ fn on_off(b: bool) -> String {
     if b { "on" } else { "off" }.to_string()
 }
 
-fn offset_text(offset: RayOffset) -> String {
-    offset.name()
-}
-
 fn shadows_text(s: ShadowMode) -> String {
     format!("{s:?}").to_lowercase()
 }
@@ -394,7 +390,7 @@ fn make_row(
         shadows: shadows_text(s.trace.shadows),
         quality: quality_text(m.key.quality),
         robust: m.key.robust,
-        offset: offset_text(s.trace.ray_offset),
+        offset: s.trace.ray_offset.name(),
         packets: s.packets,
         backend: backend_text(m.key.backend),
         render_s: study::median(&times),
@@ -460,7 +456,7 @@ fn describe(key: BuildKey, s: &RenderSettings) -> String {
         quality_text(key.quality),
         backend_text(key.backend),
         on_off(key.robust),
-        offset_text(s.trace.ray_offset),
+        s.trace.ray_offset.name(),
         on_off(s.packets)
     )
 }
@@ -607,7 +603,7 @@ pub(super) fn run(a: &StudyArgs) -> Result<(), CliError> {
     for offset in offsets {
         let mut s = base_settings;
         s.trace.ray_offset = offset;
-        plan.push(("offset", offset_text(offset), base_key, s));
+        plan.push(("offset", offset.name(), base_key, s));
     }
     for p in [true, false] {
         let mut s = base_settings;

@@ -73,18 +73,34 @@ pub fn next_float_down(v: f32) -> f32 {
 /// rounding of the sum never takes back any of it (pbrt-v4's `OffsetRayOrigin`). `distance`
 /// is a bound on how far the computed `p` may lie from the surface as the accelerator
 /// intersects it ([`SurfaceHit::offset`](super::surface::SurfaceHit::offset)): a ray from the
-/// result starts on the right side of the surface, a few ULPs of the coordinates away.
+/// result starts on the right side of the surface.
+///
+/// The step never ends on a subnormal: the rendering threads (and Embree's) run with
+/// denormals-are-zero, which would read it as 0, so a coordinate stepped off 0 goes to the
+/// smallest normal float instead.
 #[inline]
 pub fn offset_by_error_bound(p: Vec3, n: Vec3, distance: f32) -> Vec3 {
     let step = n * distance;
     let moved = p + step;
+    // One float further in the direction of `s` (`m` finite: the sum of finite numbers),
+    // by the bits: a larger magnitude is the next integer up, a smaller one the next down.
     let away = |m: f32, s: f32| {
-        if s > 0.0 {
-            next_float_up(m)
-        } else if s < 0.0 {
-            next_float_down(m)
+        if s == 0.0 {
+            return m;
+        }
+        if m == 0.0 {
+            return f32::MIN_POSITIVE.copysign(s);
+        }
+        let bits = m.to_bits();
+        let next = f32::from_bits(if (m > 0.0) == (s > 0.0) {
+            bits + 1
         } else {
-            m
+            bits - 1
+        });
+        if next.abs() < f32::MIN_POSITIVE {
+            f32::MIN_POSITIVE.copysign(s)
+        } else {
+            next
         }
     };
     Vec3::new(
@@ -184,6 +200,17 @@ mod tests {
             assert_eq!(next_float_down(up), if v == 0.0 { 0.0 } else { v });
         }
         assert_eq!(next_float_up(f32::MAX), f32::INFINITY);
+    }
+
+    #[test]
+    fn the_error_bound_offset_never_ends_on_a_subnormal() {
+        let q = offset_by_error_bound(Vec3::ZERO, Vec3::new(1.0, -1.0, 0.0).normalize(), 0.0);
+        assert_eq!(q, Vec3::ZERO, "no distance, no move");
+        let q = offset_by_error_bound(Vec3::ZERO, Vec3::new(0.6, -0.8, 0.0), 1e-45);
+        assert_eq!(
+            (q.x, q.y, q.z),
+            (f32::MIN_POSITIVE, -f32::MIN_POSITIVE, 0.0)
+        );
     }
 
     #[test]

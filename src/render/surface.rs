@@ -2,7 +2,7 @@
 //! material, computed from the scene's own data (not from the accelerator's), so every
 //! backend shades the same.
 
-use glam::{Mat3, Vec2, Vec3};
+use glam::{Mat3, Vec2, Vec3, Vec3A, Vec3Swizzles};
 
 use super::optics::gamma;
 use super::phong::{self, Phong};
@@ -14,18 +14,34 @@ use crate::scene::{Material, Scene};
 pub struct PreparedScene<'s> {
     /// The scene.
     pub scene: &'s Scene,
-    /// Per instance: the matrix that takes object-space normals to world space (inverse
-    /// transpose of the upper 3×3; correct under non-uniform and negative scale).
-    normal_matrices: Vec<Mat3>,
-    /// Per instance: whether its transform is the identity, so hits skip the matrix products.
-    identity: Vec<bool>,
-    /// Per instance of a mesh placed several times with a transform other than the identity
-    /// (Embree intersects those in object space, after transforming the ray): how much the
-    /// transforms' rounding adds to the hit point's error ([`InstanceError`]).
-    instance_error: Vec<Option<InstanceError>>,
+    /// Per instance, what a hit on it needs (one lookup per hit).
+    instances: Vec<PreparedInstance>,
     /// Shading coefficients per material (index = material), then the default material's.
     phong: Vec<Phong>,
 }
+
+/// What the renderer derives from an instance's transform.
+#[derive(Debug, Clone)]
+struct PreparedInstance {
+    /// The matrix that takes object-space normals to world space (inverse transpose of the
+    /// upper 3×3; correct under non-uniform and negative scale).
+    normal_matrix: Mat3,
+    /// Whether the transform is the identity, so hits skip the matrix products.
+    identity: bool,
+    /// Whether it mirrors (negative determinant), which reverses the winding of the
+    /// world-space vertices.
+    mirrored: bool,
+    /// For a mesh placed several times with a transform other than the identity (Embree
+    /// intersects those in object space, after transforming the ray): how much the
+    /// transforms' rounding adds to the hit point's error. obvhs flattens every instance into
+    /// world space and needs none of it; the bound is kept for it too (the renderer does not
+    /// know the backend), a few ULPs more than it needs.
+    error: Option<InstanceError>,
+}
+
+/// The largest cancellation of Embree's plane normal the offset bound allows for (see
+/// `PreparedScene::plane_test_error`).
+const MAX_TILT: f32 = 1024.0;
 
 /// What an instance transform adds to the error of a hit point on an instanced mesh, which
 /// Embree intersects in object space: the world point is made of the object's vertices
@@ -70,7 +86,8 @@ impl InstanceError {
     }
 
     /// The bound, per world coordinate, for a hit whose object-space point has magnitudes
-    /// `local_sum` (Σ |bᵢ|·|pᵢ|, componentwise) and whose world point is `world`: the vertices'
+    /// `local_sum` (Σ |bᵢ|·|pᵢ|, componentwise) and whose world point has at most the
+    /// magnitudes `world`: the vertices'
     /// transform γ(4)·(|M|·Σ|bᵢ||pᵢ| + Σ|bᵢ|·|t|), and the spawned origin's way back into object
     /// space, γ(9)·(|M⁻¹|·|p| + |t⁻¹|) (product and inverse) mapped to world by |M| and
     /// scaled by the excess condition.
@@ -112,26 +129,22 @@ pub struct SurfaceHit<'s> {
 impl<'s> PreparedScene<'s> {
     /// Precomputes the normal matrices of every instance.
     pub fn new(scene: &'s Scene) -> PreparedScene<'s> {
-        let normal_matrices = scene
-            .instances
-            .iter()
-            .map(|i| Mat3::from_mat4(i.transform).inverse().transpose())
-            .collect();
-        let identity: Vec<bool> = scene
-            .instances
-            .iter()
-            .map(|i| i.transform == glam::Mat4::IDENTITY)
-            .collect();
         let counts = scene.instance_counts();
-        let instance_error = scene
+        let instances = scene
             .instances
             .iter()
-            .zip(&identity)
-            .map(|(i, &id)| {
+            .map(|i| {
+                let linear = Mat3::from_mat4(i.transform);
+                let identity = i.transform == glam::Mat4::IDENTITY;
                 let shared = counts.get(i.mesh).is_some_and(|&c| c > 1);
-                (shared && !id)
-                    .then(|| InstanceError::of(&i.transform))
-                    .flatten()
+                PreparedInstance {
+                    normal_matrix: linear.inverse().transpose(),
+                    identity,
+                    mirrored: linear.determinant() < 0.0,
+                    error: (shared && !identity)
+                        .then(|| InstanceError::of(&i.transform))
+                        .flatten(),
+                }
             })
             .collect();
         let mut phong: Vec<Phong> = scene.materials.iter().map(phong::from_material).collect();
@@ -140,9 +153,7 @@ impl<'s> PreparedScene<'s> {
         ));
         PreparedScene {
             scene,
-            normal_matrices,
-            identity,
-            instance_error,
+            instances,
             phong,
         }
     }
@@ -164,6 +175,72 @@ impl<'s> PreparedScene<'s> {
         (0..used.len()).filter(|&i| used[i]).collect()
     }
 
+    /// A bound on the distance along the unit geometric `normal` between a point interpolated
+    /// with barycentric `weights` (absolute values) from the world-space vertices `world`
+    /// (object-space `local`) of the instance `prepared` and the surface as the accelerator intersects it
+    /// (see [`Self::surface`]).
+    #[inline(always)]
+    fn point_error(
+        prepared: &PreparedInstance,
+        local: &[Vec3; 3],
+        world: &[Vec3; 3],
+        weights: Vec3,
+        normal: Vec3,
+    ) -> f32 {
+        // Σ|bᵢ|·|Wᵢ| in 4-wide SIMD (Vec3A): ~30 instructions a hit fewer than scalar Vec3.
+        let [w0, w1, w2] = world.map(Vec3A::from);
+        let magnitudes = w0.abs() * weights.x + w1.abs() * weights.y + w2.abs() * weights.z;
+        let n = Vec3A::from(normal).abs();
+        let mut d = gamma(7) * n.dot(magnitudes);
+        if let Some(ie) = &prepared.error {
+            let [p0, p1, p2] = local;
+            let object = p0.abs() * weights.x + p1.abs() * weights.y + p2.abs() * weights.z;
+            d += Vec3::from(n).dot(ie.bound(object, weights.element_sum(), magnitudes.into()));
+        }
+        if d.is_finite() {
+            d
+        } else {
+            // Only coordinates near f32::MAX overflow: 256 ULPs of them instead (Wächter &
+            // Binder's offset), still off the surface.
+            256.0 * f32::EPSILON * magnitudes.max_element()
+        }
+    }
+
+    /// What Embree's own plane test may err by, as a distance, for a ray starting near the
+    /// triangle with world-space edges `e1`, `e2` (squared lengths `q1`, `q2`) and
+    /// `inv_area` = 1 / |e₁ × e₂|.
+    ///
+    /// Embree's t for a ray from o is Ng·(v₀ − o) / Ng·d. The difference v₀ − o rounds by ε of
+    /// itself and the dot product by γ(3); Ng, a cross product of rounded edges, errs per
+    /// component by γ(3) of the same cross product taken over the edges' absolute values,
+    /// |e₁| ×₊ |e₂| — which, relative to |Ng|, is large where the product cancels (a sliver not
+    /// aligned with the axes, whose plane Embree's arithmetic really does tilt). So the
+    /// distance errs by at most γ(5)·|v₀ − o|·(1 + |e₁ ×₊ e₂| / |Ng|), and |v₀ − o| is at most
+    /// the longest edge, ≤ |e₁| + |e₂| ≤ √(2(|e₁|² + |e₂|²)).
+    #[inline(always)]
+    fn plane_test_error(e1: Vec3, e2: Vec3, q1: f32, q2: f32, inv_area: f32) -> f32 {
+        let (a, b) = (Vec3A::from(e1).abs(), Vec3A::from(e2).abs());
+        let cross_abs = a.yzx() * b.zxy() + a.zxy() * b.yzx();
+        // The cancellation squared, t² = |e₁ ×₊ e₂|² / |Ng|², capped at 1024² (slivers ~1/1000
+        // as wide as long, turned off the axes): beyond it the bound would grow to a sizeable
+        // part of the triangle (10⁻⁵-wide slivers: up to 10⁵ ULPs), lifting shadow rays
+        // visibly off it, while a re-hit needs a ray nearly along the sliver that crosses its
+        // tilted plane within its width. Measured on 10⁻⁵-wide slivers
+        // (tests/spawn_offsets.rs): no self-hit with the cap at 1024, 1 in 7588 rays at 256,
+        // 7 at 64.
+        let t2 = (cross_abs.length_squared() * inv_area * inv_area).min(MAX_TILT * MAX_TILT);
+        // reach·(1 + t) ≤ √(2(|e₁|² + |e₂|²))·√(2(1 + t²)): one root (divisions and roots are
+        // what a hit's surface costs most time in).
+        let d = gamma(5) * 2.0 * ((q1 + q2) * (1.0 + t2)).sqrt();
+        // Squares overflow only for coordinates near f32::MAX, and a degenerate triangle has
+        // no area (inv_area infinite): the point's own bound is what is left.
+        if d.is_finite() {
+            d
+        } else {
+            0.0
+        }
+    }
+
     /// Evaluates the surface at `hit`. `None` only if the accelerator returned ids
     /// that do not exist in the scene (it never should).
     ///
@@ -174,9 +251,12 @@ impl<'s> PreparedScene<'s> {
     /// moves the point *along* the triangle's plane, never off it; only the interpolation's
     /// rounding does, by at most γ(7)·Σ|bᵢ·Wᵢ| per coordinate (pbrt-v4's bound; five roundings
     /// take place). The offset adds what Embree's own plane test may err by for a ray starting
-    /// near the triangle: its t = Ng·(v₀ − o) / Ng·d rounds ~γ(6) of |v₀ − o| times the
-    /// triangle's shape factor |e₁||e₂| / |e₁ × e₂| (large for slivers); and for an instanced
-    /// mesh, the transforms' rounding ([`InstanceError`]).
+    /// near the triangle (`plane_test_error`: γ(5) of |v₀ − o| times one plus how much Ng's
+    /// cross product cancels, large for slivers); and for an instanced mesh, the transforms'
+    /// rounding (`InstanceError`). Relative to the coordinates this is a few ULPs for a
+    /// well-shaped triangle small against its distance from the origin, more for a triangle
+    /// much larger than the coordinates of its points (the plane test: ~10⁻⁶ of its size)
+    /// and for a sliver.
     #[inline(always)]
     pub fn surface<'p>(&'p self, hit: &Hit) -> Option<SurfaceHit<'p>> {
         let inst = self.scene.instances.get(hit.instance as usize)?;
@@ -194,8 +274,8 @@ impl<'s> PreparedScene<'s> {
         let (u, v) = (hit.u, hit.v);
         let w = 1.0 - u - v;
         let n = prim.normals[a] * w + prim.normals[b] * u + prim.normals[c] * v;
-        let i = hit.instance as usize;
-        let (w0, w1, w2, n) = if self.identity[i] {
+        let pi = self.instances.get(hit.instance as usize)?;
+        let (w0, w1, w2, n) = if pi.identity {
             (p0, p1, p2, n)
         } else {
             let m = &inst.transform;
@@ -204,61 +284,65 @@ impl<'s> PreparedScene<'s> {
                 m.transform_point3(p1),
                 m.transform_point3(p2),
             );
-            (w0, w1, w2, self.normal_matrices[i] * n)
+            (w0, w1, w2, pi.normal_matrix * n)
         };
         // From the barycentrics rather than origin + t·dir: far more precise far from the
         // ray's origin, which the spawned rays' offset relies on.
         let interpolated = w0 * w + w1 * u + w2 * v;
         let (e1, e2) = (w1 - w0, w2 - w0);
-        let (l1, l2) = (e1.length(), e2.length());
-        let face = e1.cross(e2);
-        let area = face.length();
-        let geometric_normal = if area > 0.0 { face / area } else { Vec3::ZERO };
-        let offset = {
-            let n_abs = geometric_normal.abs();
-            let weights = Vec3::new(w.abs(), u.abs(), v.abs());
-            let magnitudes = w0.abs() * weights.x + w1.abs() * weights.y + w2.abs() * weights.z;
-            let mut error = gamma(7) * magnitudes;
-            if let Some(ie) = &self.instance_error[i] {
-                let local = p0.abs() * weights.x + p1.abs() * weights.y + p2.abs() * weights.z;
-                error += ie.bound(local, weights.element_sum(), interpolated);
-            }
-            let reach = (w0 - interpolated)
-                .abs()
-                .max((w1 - interpolated).abs())
-                .max((w2 - interpolated).abs())
-                .element_sum();
-            let shape = if area > 0.0 { l1 * l2 / area } else { 1.0 };
-            let plane_test = gamma(6) * reach * (1.0 + shape);
-            let d = n_abs.dot(error) + plane_test;
-            // Finite for every triangle that reaches the renderer (degenerate ones are
-            // dropped at loading); a NaN or infinity would poison the ray's origin.
-            if d.is_finite() {
-                d
-            } else {
-                0.0
-            }
+        // The world-space winding is the object's mirrored where the transform mirrors
+        // (det < 0); the front side stays the object's (glTF's rule: normals transform by the
+        // inverse transpose).
+        let face = if pi.mirrored {
+            e2.cross(e1)
+        } else {
+            e1.cross(e2)
         };
+        let area = face.length();
+        // One division for the normal and the plane test (three for face / area).
+        let inv_area = 1.0 / area;
+        let geometric_normal = if area > 0.0 {
+            face * inv_area
+        } else {
+            Vec3::ZERO
+        };
+        let (q1, q2, q3) = (
+            e1.length_squared(),
+            e2.length_squared(),
+            (w2 - w1).length_squared(),
+        );
+        let (local, world) = ([p0, p1, p2], [w0, w1, w2]);
+        let plane_test = Self::plane_test_error(e1, e2, q1, q2, inv_area);
+        let weights = Vec3::new(w.abs(), u.abs(), v.abs());
+        let offset = Self::point_error(pi, &local, &world, weights, geometric_normal) + plane_test;
         // The point kept 2·offset inside each of the triangle's edges (barycentrics raised to
         // at least 2·offset / altitude): one within rounding of an edge — at a concave corner,
         // within rounding of the adjacent surface (a wall meeting the ceiling) — would start
         // its spawned rays on that surface, which they then pass. An in-plane move of a few
-        // ULPs, invisible in shading.
-        let position = {
-            let b = Vec3::new(w, u, v);
-            let opposite = Vec3::new((w2 - w1).length(), l2, l1);
-            let floor = opposite * (2.0 * offset / area);
-            if b.cmplt(floor).any() && area > 0.0 {
-                let inside = if floor.element_sum() < 1.0 {
-                    let raised = b.max(floor);
-                    raised / raised.element_sum()
+        // ULPs, invisible in shading; where the triangle is too narrow for the margin (a
+        // sliver narrower than 4·offset) the point stays where it is.
+        let (position, offset) = {
+            // bᵢ < 2·offset·|opposite edge| / area, by squares (no root on the common path).
+            let k = 4.0 * offset * offset;
+            let near = |b: f32, q: f32| {
+                let s = b * area;
+                s < 0.0 || s * s < k * q
+            };
+            if (near(w, q3) || near(u, q2) || near(v, q1)) && area > 0.0 {
+                let floor = Vec3::new(q3.sqrt(), q2.sqrt(), q1.sqrt()) * (2.0 * offset / area);
+                if floor.element_sum() < 1.0 {
+                    let raised = Vec3::new(w, u, v).max(floor);
+                    let inside = raised / raised.element_sum();
+                    let pulled = w0 * inside.x + w1 * inside.y + w2 * inside.z;
+                    // The bound of the point actually used (its weights changed a little).
+                    let again = Self::point_error(pi, &local, &world, inside, geometric_normal)
+                        + plane_test;
+                    (pulled, offset.max(again))
                 } else {
-                    // A triangle smaller than the error: its centroid.
-                    Vec3::splat(1.0 / 3.0)
-                };
-                w0 * inside.x + w1 * inside.y + w2 * inside.z
+                    (interpolated, offset)
+                }
             } else {
-                interpolated
+                (interpolated, offset)
             }
         };
         // Interpolated normals can cancel on sharp creases; fall back to the face's.

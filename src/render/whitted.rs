@@ -59,13 +59,15 @@ pub struct TraceSettings {
 #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum RayOffset {
-    /// By a bound on the hit point's rounding error ([`SurfaceHit::offset`]): a few ULPs of
-    /// the coordinates, whatever the scene's scale and distance from the origin.
+    /// By a bound on the hit point's rounding error and on Embree's plane test
+    /// ([`SurfaceHit::offset`]): a few ULPs of the coordinates for well-shaped triangles at any
+    /// scale and distance from the origin; more for triangles much larger than their points'
+    /// coordinates, for slivers and for instanced meshes.
     #[default]
     ErrorBound,
     /// By 256 integer ULPs of each coordinate (Wächter & Binder, *Ray Tracing Gems* ch. 6),
-    /// with a fixed step near zero scaled by the coordinates' magnitude ([`spawn_ulps`]): safe,
-    /// but ~100× the error bound, which moves contact shadows far from the origin.
+    /// with a fixed step near zero scaled by the coordinates' magnitude: safe, but ~50× the
+    /// error bound, which far from the origin moves contact shadows.
     Ulps,
     /// p + ε·n with a fixed ε in world units: the naive offset, for `study` to show the acne
     /// (ε too small) and leaks (too large) it gives.
@@ -196,6 +198,9 @@ pub struct NodeHit {
     pub normal: Vec3,
     /// Whether the ray entered the surface (hit its front side).
     pub entering: bool,
+    /// How far rays spawned here start off the surface with the default error-bound offset
+    /// (world units; [`SurfaceHit::offset`]).
+    pub offset: f32,
 }
 
 /// One node of a pixel's ray tree, as `explain` prints it.
@@ -390,16 +395,17 @@ impl Observer for NoObserver {
 pub struct TreeRecorder {
     /// The nodes in the order they were visited (depth first, reflection before refraction).
     pub nodes: Vec<NodeRecord>,
-    /// The lane of the camera packet whose tree is recorded.
-    pub lane: usize,
+    /// The lane of the camera packet whose tree is recorded, as a mask.
+    lane: LaneMask,
 }
 
 impl TreeRecorder {
-    /// A recorder of lane `lane`'s tree (0..8).
+    /// A recorder of lane `lane`'s tree; lanes are 0…7 (a packet is 4×2 pixels).
     pub fn of_lane(lane: usize) -> TreeRecorder {
+        assert!(lane < 8, "a packet has 8 lanes, not {}", lane + 1);
         TreeRecorder {
             nodes: Vec::new(),
-            lane,
+            lane: 1 << lane,
         }
     }
 }
@@ -418,7 +424,7 @@ impl Observer for TreeRecorder {
         self.nodes.len()
     }
     fn lanes(&self) -> LaneMask {
-        1 << self.lane
+        self.lane
     }
 }
 
@@ -1020,6 +1026,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                 position: s.position,
                 normal: n,
                 entering,
+                offset: s.offset,
             }),
             terminal,
             ambient: Vec3::ZERO,

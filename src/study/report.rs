@@ -28,7 +28,7 @@ pub struct Row {
     /// BVH quality: `low`, `medium`, `high`.
     pub quality: String,
     pub robust: bool,
-    /// `scale-aware`, or the naive fixed ε.
+    /// The ray offset: `error-bound`, `ulps`, or the naive fixed ε.
     pub offset: String,
     pub packets: bool,
     /// `embree` or `obvhs`.
@@ -143,7 +143,7 @@ pub const FAMILIES: &[Family] = &[
     },
     Family {
         knob: "offset",
-        title: "Ray offset: scale-aware or naive fixed epsilon",
+        title: "Ray offset: error bound, 256 ULPs or naive fixed epsilon",
         metric: Metric::Artefacts,
         diff: DiffBasis::Iso,
         iso: "default",
@@ -621,13 +621,17 @@ fn family_note(family: &Family, rows: &[&Row]) -> String {
         }
         "offset" => {
             let mut n = String::from(
-                "Spawned rays (shadow, reflection, refraction) start at p + ε·n_g with a naive fixed ε in world units, against the default scale-aware offset (a few hundred ULPs of the coordinates). Darker pixels are self-shadowing acne (ε below the rounding error of the hit point: the ray re-hits its own surface), brighter ones light leaking past nearby occluders (ε too large: the ray starts beyond them). Hit points are interpolated from the triangle's vertices, not computed as o + t·d, so they lie within a few ULPs of the surface and a tiny ε mostly suffices; ε = 0 shows the acne every renderer without an offset has.",
+                "Spawned rays (shadow, reflection, refraction) leave their surface along the geometric normal by the default error-bound offset (a bound on the hit point's rounding error and on Embree's plane test: a few ULPs of the coordinates), by Wächter & Binder's 256 integer ULPs of each coordinate (`ulps`: safe, but ~100× larger, which far from the origin moves contact shadows), or by a naive fixed ε in world units. Darker pixels are self-shadowing acne (an offset below the rounding error of the hit point: the ray re-hits its own surface), brighter ones light leaking past nearby occluders (an offset too large: the ray starts beyond them). Hit points are interpolated from the triangle's vertices, not computed as o + t·d, so they lie within a few ULPs of the surface and a tiny ε mostly suffices at this scale; ε = 0 shows the acne every renderer without an offset has.",
             );
             for r in rows.iter().filter(|r| !r.is_default) {
+                let name = if r.value == "ulps" { "256 ULPs" } else { "ε =" };
+                let value = if r.value == "ulps" { "" } else { r.value.as_str() };
                 let _ = write!(
                     n,
-                    " ε = {}: {} darker, {} brighter;",
-                    r.value, r.vs_default.darker, r.vs_default.brighter
+                    " {name}{}{value}: {} darker, {} brighter;",
+                    if value.is_empty() { "" } else { " " },
+                    r.vs_default.darker,
+                    r.vs_default.brighter
                 );
             }
             if n.ends_with(';') {
@@ -828,7 +832,7 @@ mod tests {
             shadows: "opaque".into(),
             quality: "medium".into(),
             robust: false,
-            offset: "scale-aware".into(),
+            offset: "error-bound".into(),
             packets: true,
             backend: "embree".into(),
             render_s: t,

@@ -124,51 +124,58 @@ fn cpu_isa() -> Isa {
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct EmbreeConfig {
     text: String,
-    /// `isa=`: the kernels forced (the last one given wins, as in Embree).
-    isa: Option<Isa>,
-    /// `max_isa=`: a cap on them.
-    max_isa: Option<Isa>,
+    /// The `isa=` (true) and `max_isa=` (false) settings, in order: Embree applies them in
+    /// order, `isa=` replacing the enabled features and `max_isa=` capping them.
+    isa_settings: Vec<(bool, Isa)>,
 }
 
 impl EmbreeConfig {
-    /// Embree's defaults (the widest kernels the CPU runs).
-    pub fn default_config() -> EmbreeConfig {
-        EmbreeConfig::default()
-    }
-
     /// Checks `text`: settings `key=value` separated by commas or spaces, as Embree parses
     /// them. An ISA setting naming an instruction set Embree does not know is an error (Embree
-    /// would silently run its SSE2 kernels); everything else is left for Embree to judge.
+    /// would silently run its SSE2 kernels), as is an ISA key in the wrong case (Embree matches
+    /// keys exactly and would ignore it); everything else is left for Embree to judge.
     pub fn parse(text: &str) -> Result<EmbreeConfig, EmbreeError> {
         let tokens = tokens(text);
         let mut config = EmbreeConfig {
             text: text.trim().to_string(),
             ..EmbreeConfig::default()
         };
+        let refuse = |config: &EmbreeConfig, message: String| EmbreeError::Config {
+            config: config.text.clone(),
+            message,
+        };
         let mut i = 0;
         while i < tokens.len() {
-            let key = tokens[i].to_ascii_lowercase();
-            if ISA_KEYS.contains(&key.as_str()) && tokens.get(i + 1) == Some(&"=") {
-                let value = tokens.get(i + 2).copied().unwrap_or("");
-                let Some(isa) = Isa::of_name(value) else {
-                    return Err(EmbreeError::Config {
-                        config: config.text,
-                        message: format!(
-                            "'{key}={value}' names no instruction set Embree knows (Embree would \
-                             silently run its SSE2 kernels); use one of {}",
-                            ISA_NAMES.join(", ")
-                        ),
-                    });
-                };
-                match key.as_str() {
-                    "isa" => config.isa = Some(isa),
-                    "max_isa" => config.max_isa = Some(isa),
-                    _ => {}
-                }
-                i += 3;
-            } else {
-                i += 1;
+            let key = tokens[i];
+            let assigns = tokens.get(i + 1) == Some(&"=");
+            let lower = key.to_ascii_lowercase();
+            if assigns && key != lower && ISA_KEYS.contains(&lower.as_str()) {
+                return Err(refuse(
+                    &config,
+                    format!("'{key}' is not a setting Embree knows (its keys are lower-case: '{lower}')"),
+                ));
             }
+            if !(assigns && ISA_KEYS.contains(&key)) {
+                i += 1;
+                continue;
+            }
+            let value = tokens.get(i + 2).copied().unwrap_or("");
+            let Some(isa) = Isa::of_name(value) else {
+                return Err(refuse(
+                    &config,
+                    format!(
+                        "'{key}={value}' names no instruction set Embree knows (Embree would \
+                         silently run its SSE2 kernels); use one of {}",
+                        ISA_NAMES.join(", ")
+                    ),
+                ));
+            };
+            match key {
+                "isa" => config.isa_settings.push((true, isa)),
+                "max_isa" => config.isa_settings.push((false, isa)),
+                _ => {} // max_builder_isa: the builders only
+            }
+            i += 3;
         }
         Ok(config)
     }
@@ -177,7 +184,11 @@ impl EmbreeConfig {
     pub fn from_env() -> Result<EmbreeConfig, EmbreeError> {
         match std::env::var(ENV_VAR) {
             Ok(text) if !text.trim().is_empty() => EmbreeConfig::parse(&text),
-            _ => Ok(EmbreeConfig::default()),
+            Ok(_) | Err(std::env::VarError::NotPresent) => Ok(EmbreeConfig::default()),
+            Err(std::env::VarError::NotUnicode(raw)) => Err(EmbreeError::Config {
+                config: raw.to_string_lossy().into_owned(),
+                message: format!("{ENV_VAR} is not valid UTF-8"),
+            }),
         }
     }
 
@@ -186,21 +197,25 @@ impl EmbreeConfig {
         &self.text
     }
 
-    /// The kernels `isa=` forces, if it does.
+    /// The kernels the last `isa=` forces, if one does.
     pub fn forced_isa(&self) -> Option<Isa> {
-        self.isa
+        self.isa_settings
+            .iter()
+            .rev()
+            .find_map(|&(forces, isa)| forces.then_some(isa))
     }
 
     /// The kernel family Embree should run under this configuration on this CPU, before
-    /// Embree's own packet widths are consulted: `isa=` (else the CPU's widest), capped by
-    /// `max_isa=`. `None` when `isa=` asks for more than the CPU has (Embree refuses that).
+    /// Embree's own packet widths are consulted: the CPU's widest, replaced by each `isa=` and
+    /// capped by each `max_isa=` in order, as Embree applies them. `None` when the result asks
+    /// for more than the CPU has (Embree refuses that).
     pub fn expected_isa(&self) -> Option<Isa> {
         let cpu = Isa::of_cpu();
-        let chosen = self.isa.unwrap_or(cpu);
-        if chosen > cpu {
-            return None;
-        }
-        Some(self.max_isa.map_or(chosen, |cap| chosen.min(cap)))
+        let chosen = self.isa_settings.iter().fold(
+            cpu,
+            |now, &(forces, isa)| if forces { isa } else { now.min(isa) },
+        );
+        (chosen <= cpu).then_some(chosen)
     }
 }
 
@@ -234,6 +249,7 @@ mod tests {
 
     #[test]
     fn isa_names_are_checked_and_others_left_to_embree() {
+        // Values are matched in any case, as Embree lower-cases them.
         let c = EmbreeConfig::parse("isa=AVX2, threads=2 verbose = 1").unwrap();
         assert_eq!(c.forced_isa(), Some(Isa::Avx2));
         assert_eq!(c.text(), "isa=AVX2, threads=2 verbose = 1");
@@ -272,6 +288,15 @@ mod tests {
         );
         let capped = EmbreeConfig::parse("max_isa=sse2").unwrap();
         assert_eq!(capped.expected_isa(), Some(Isa::Sse2));
+        // In order, as Embree applies them: isa= replaces what max_isa= capped before it.
+        let replaced = EmbreeConfig::parse("max_isa=sse2,isa=sse4.2").unwrap();
+        assert_eq!(
+            replaced.expected_isa(),
+            Some(Isa::Sse42.min(cpu)).filter(|_| cpu >= Isa::Sse42)
+        );
+        assert_eq!(replaced.forced_isa(), Some(Isa::Sse42));
+        let recapped = EmbreeConfig::parse("isa=sse4.2 max_isa=sse2").unwrap();
+        assert_eq!(recapped.expected_isa(), Some(Isa::Sse2));
         if cpu < Isa::Avx512 {
             assert_eq!(
                 EmbreeConfig::parse("isa=avx512").unwrap().expected_isa(),

@@ -11,10 +11,19 @@ use super::sys;
 /// An error reported by Embree.
 #[derive(Debug, thiserror::Error)]
 pub enum EmbreeError {
-    /// `rtcNewDevice` refused the device configuration (raytree's check of its ISA names, or
-    /// Embree's: an unsupported CPU, a malformed setting, ...).
+    /// `rtcNewDevice` failed with Embree's default configuration (a CPU without SSE2, no
+    /// memory, ...).
+    #[error("Embree could not create a device: {0}")]
+    Device(String),
+    /// A device configuration was refused, by raytree's check of its ISA settings or by Embree
+    /// (an ISA the CPU lacks, a malformed value, ...).
     #[error("Embree device configuration \"{config}\": {message}")]
-    Config { config: String, message: String },
+    Config {
+        /// The configuration string.
+        config: String,
+        /// Why it was refused.
+        message: String,
+    },
     /// An operation failed; `during` says which.
     #[error("Embree error during {during}: {message}")]
     Operation { during: String, message: String },
@@ -100,9 +109,14 @@ impl Device {
         if raw.is_null() {
             // SAFETY: rtcGetDeviceError(NULL) reports the error of the failed rtcNewDevice.
             let code = unsafe { sys::rtcGetDeviceError(std::ptr::null_mut()) };
-            return Err(EmbreeError::Config {
-                config: config.text().to_string(),
-                message: refusal(code, config),
+            let message = refusal(code, config);
+            return Err(if config.text().is_empty() {
+                EmbreeError::Device(message)
+            } else {
+                EmbreeError::Config {
+                    config: config.text().to_string(),
+                    message,
+                }
             });
         }
         let sink = Box::new(ErrorSink(Mutex::new(None)));
@@ -205,9 +219,9 @@ impl Drop for Device {
 }
 
 /// Why `rtcNewDevice` refused `config`: Embree's own message where the library keeps one
-/// (Embree 4), its error code's name, and for an unsupported instruction set what this CPU has.
+/// (Embree 4.3 and later), its error code's name, and for an unsupported instruction set what this CPU has.
 fn refusal(code: sys::RTCError, config: &EmbreeConfig) -> String {
-    #[cfg(embree_api = "4")]
+    #[cfg(embree_last_error_message)]
     let message = {
         // SAFETY: with a NULL device Embree returns the thread's last error message of a failed
         // rtcNewDevice (a static or thread-local string) or NULL.
@@ -219,7 +233,7 @@ fn refusal(code: sys::RTCError, config: &EmbreeConfig) -> String {
             unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned()
         }
     };
-    #[cfg(not(embree_api = "4"))]
+    #[cfg(not(embree_last_error_message))]
     let message = String::new();
     let mut text = if message.is_empty() || message == "No error" {
         format!("Embree refused it ({}, error {code})", error_name(code))

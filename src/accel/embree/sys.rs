@@ -159,8 +159,8 @@ extern "C" {
     pub fn rtcGetDeviceProperty(device: RTCDevice, prop: RTCDeviceProperty) -> isize;
     pub fn rtcGetDeviceError(device: RTCDevice) -> RTCError;
     /// Embree 4.3+: the message of the last error (of the thread's failed `rtcNewDevice` when
-    /// `device` is NULL). Embree 3 has no such call.
-    #[cfg(embree_api = "4")]
+    /// `device` is NULL). Embree 3 and 4.0–4.2 have no such call (build.rs checks the library).
+    #[cfg(embree_last_error_message)]
     pub fn rtcGetDeviceLastErrorMessage(device: RTCDevice) -> *const c_char;
     pub fn rtcSetDeviceErrorFunction(
         device: RTCDevice,
