@@ -184,11 +184,7 @@ fn scene(mesh: Mesh, transforms: &[Mat4]) -> Scene {
         meshes: vec![mesh],
         instances: transforms
             .iter()
-            .map(|t| Instance {
-                mesh: 0,
-                transform: *t,
-                name: String::new(),
-            })
+            .map(|t| Instance::new(0, *t, String::new()))
             .collect(),
         ..Default::default()
     };

@@ -408,11 +408,7 @@ mod tests {
             meshes,
             instances: placements
                 .iter()
-                .map(|(m, t)| Instance {
-                    mesh: *m,
-                    transform: *t,
-                    name: String::new(),
-                })
+                .map(|(m, t)| Instance::new(*m, *t, String::new()))
                 .collect(),
             ..Default::default()
         }

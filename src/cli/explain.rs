@@ -132,6 +132,9 @@ fn write_text(out: &mut impl Write, r: &Report<'_>) -> std::io::Result<()> {
         }
         if n.terminal == "surface" {
             writeln!(out, "{indent}    ambient ka·Ia {}", v(n.ambient))?;
+            if n.emission != Vec3::ZERO {
+                writeln!(out, "{indent}    emission e {}", v(n.emission))?;
+            }
             for t in &n.lights {
                 if !t.shadow_ray {
                     writeln!(

@@ -53,6 +53,12 @@ struct MaterialInfo {
     name: String,
     kind: &'static str,
     base_color: [f32; 3],
+    /// The texture slots it uses.
+    textures: Vec<&'static str>,
+    /// The glTF extensions it uses.
+    extensions: Vec<String>,
+    /// What the file gives that raytree ignores, with why.
+    ignored: Vec<String>,
 }
 
 #[derive(Debug, Serialize)]
@@ -108,6 +114,17 @@ fn report(
                     "mtl-phong"
                 },
                 base_color: m.base_color().to_array(),
+                textures: m.texture_slots(),
+                extensions: m
+                    .pbr
+                    .as_ref()
+                    .map(|p| p.extensions.clone())
+                    .unwrap_or_default(),
+                ignored: m
+                    .pbr
+                    .as_ref()
+                    .map(|p| p.ignored.clone())
+                    .unwrap_or_default(),
             })
             .collect(),
         textures: scene.textures.len(),
@@ -203,6 +220,15 @@ fn write_text(out: &mut impl Write, r: &Report) -> std::io::Result<()> {
             "  {:<24} {:<9} base colour {cr:.3} {cg:.3} {cb:.3}",
             m.name, m.kind
         )?;
+        if !m.textures.is_empty() {
+            writeln!(out, "    textures: {}", m.textures.join(", "))?;
+        }
+        if !m.extensions.is_empty() {
+            writeln!(out, "    extensions: {}", m.extensions.join(", "))?;
+        }
+        for i in &m.ignored {
+            writeln!(out, "    ignored: {i}")?;
+        }
     }
     writeln!(out, "textures     {}", r.textures)?;
     writeln!(out, "lights       {}", r.lights.len())?;
@@ -276,6 +302,9 @@ fn write_text(out: &mut impl Write, r: &Report) -> std::io::Result<()> {
         if !list.is_empty() {
             writeln!(out, "  {what}: {}", list.join(", "))?;
         }
+    }
+    if !p.texture_slots.is_empty() {
+        writeln!(out, "  texture slots: {}", p.texture_slots.join(", "))?;
     }
     if !r.warnings.is_empty() {
         writeln!(out, "warnings     {:?}", r.warnings)?;

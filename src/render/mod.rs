@@ -11,6 +11,7 @@
 //! on the bands, so a render is the same for any number of threads.
 
 pub mod camera;
+pub mod hit_material;
 pub mod lights;
 pub mod optics;
 pub mod phong;
@@ -125,15 +126,23 @@ fn plan_prepared(
             .get(i)
             .map_or("(default)", |m| m.name.as_str())
     };
-    EffectsPlan::derive(
-        prepared
-            .used_materials()
-            .into_iter()
-            .map(|i| (names(i), &table[i])),
+    let used = prepared.used_materials();
+    let mut plan = EffectsPlan::derive(
+        used.iter().map(|&i| (names(i), &table[i])),
         lights,
         trace.shadows,
         trace.max_depth,
-    )
+    );
+    // The texture slots the used materials sample (none: no texture work at all).
+    let mut slots: Vec<&'static str> = used
+        .iter()
+        .filter_map(|&i| prepared.scene.materials.get(i))
+        .flat_map(|m| m.texture_slots())
+        .collect();
+    slots.sort_unstable();
+    slots.dedup();
+    plan.texture_slots = slots;
+    plan
 }
 
 /// A rayon pool of `threads` threads (0 = one per core) whose threads all set flush-to-zero

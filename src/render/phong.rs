@@ -24,16 +24,18 @@
 //! `BLEND` adds 1 − alpha straight through and scales the surface terms by alpha;
 //! ka = base·(1−transmission); emission = emissive·emissiveStrength.
 
-use glam::Vec3;
+use glam::{Vec3, Vec4};
 
 use crate::scene::{AlphaMode, Material};
 
-/// The shading coefficients of one material.
+/// The shading coefficients of one material, at its factors (textures at 1). A material with
+/// per-texel inputs (`textured`) is evaluated at each hit ([`super::hit_material`]); these are
+/// then the values without textures, and the `may_*` flags say what some texel could make of it.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Phong {
     /// Ambient reflectance.
     pub ka: Vec3,
-    /// Diffuse reflectance (multiplied by the base-colour texture where there is one).
+    /// Diffuse reflectance.
     pub kd: Vec3,
     /// Specular reflectance of the highlight.
     pub ks: Vec3,
@@ -47,7 +49,8 @@ pub struct Phong {
     pub eta: f32,
     /// Whether transmitted rays bend (η) or go straight through (thin glass, dissolve).
     pub refracts: bool,
-    /// Emitted intensity: a surface with emission is a light source, a terminal node.
+    /// Emitted intensity, added to the node's local intensity; a surface that does nothing but
+    /// emit is a light source, a terminal node.
     pub emission: Vec3,
     /// Whether lights shade it (false for MTL illum 0: colour only).
     pub lit: bool,
@@ -57,8 +60,117 @@ pub struct Phong {
     pub wants_fresnel: bool,
     /// `Some(cutoff)` for glTF `MASK` materials: alpha below it is a hole.
     pub alpha_cutoff: Option<f32>,
-    /// Whether a texture modulates kd.
+    /// Whether textures vary the coefficients (evaluated per hit).
     pub textured: bool,
+    /// Whether some texel of the material can reflect, transmit or emit (the plan's view: a
+    /// metallic texture can make a fully metallic factor a transmitting dielectric).
+    pub may_reflect: bool,
+    pub may_transmit: bool,
+    pub may_emit: bool,
+    /// For glTF materials: the factors the per-hit mapping starts from.
+    #[serde(skip)]
+    pub pbr: Option<PbrFactors>,
+}
+
+/// A glTF material's factors, for the metallic-roughness → Phong mapping at a hit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PbrFactors {
+    /// `baseColorFactor`, clamped to [0, 1].
+    pub base: Vec4,
+    pub metallic: f32,
+    pub roughness: f32,
+    pub transmission: f32,
+    /// F0 of the dielectric: ((η−1)/(η+1))² · specularFactor · specularColor.
+    pub f0: Vec3,
+    /// emissiveFactor × emissiveStrength.
+    pub emission: Vec3,
+    /// `alphaMode` `BLEND`: alpha below 1 lets 1 − alpha through.
+    pub blend: bool,
+    /// The occlusion texture's strength.
+    pub occlusion_strength: f32,
+}
+
+/// A node's coefficients at one hit: the material's, with its textures sampled there.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Coefficients {
+    /// Ambient reflectance, with ambient occlusion applied.
+    pub ka: Vec3,
+    pub kd: Vec3,
+    pub ks: Vec3,
+    pub ns: f32,
+    pub kr: Vec3,
+    pub kt: Vec3,
+    pub emission: Vec3,
+}
+
+impl Coefficients {
+    /// Whether the hit is the notes' light source: it emits and has nothing else to do
+    /// (kd = ks = kr = kt = 0), a terminal node with the source's intensity.
+    #[inline]
+    pub fn light_only(&self) -> bool {
+        any_positive(self.emission)
+            && !any_positive(self.kd)
+            && !any_positive(self.ks)
+            && !any_positive(self.kr)
+            && !any_positive(self.kt)
+    }
+}
+
+/// The inputs of the metallic-roughness mapping at one point: each the factor times its
+/// texture there.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PbrSample {
+    pub base: Vec3,
+    pub alpha: f32,
+    pub metallic: f32,
+    pub roughness: f32,
+    pub transmission: f32,
+    /// Ambient occlusion, 1 + strength·(occlusion − 1).
+    pub ao: f32,
+    pub emission: Vec3,
+}
+
+/// The metallic-roughness → Phong mapping (README "Materials") of the sample `s` of a
+/// material with factors `f`: the one place it is written, used for a material's factors and
+/// at every textured hit.
+#[inline]
+pub fn map_pbr(f: &PbrFactors, s: &PbrSample) -> Coefficients {
+    let PbrSample {
+        base,
+        alpha,
+        metallic,
+        roughness,
+        transmission,
+        ao,
+        emission,
+    } = *s;
+    let base = base.clamp(Vec3::ZERO, Vec3::ONE);
+    let (metallic, roughness) = (metallic.clamp(0.0, 1.0), roughness.clamp(0.0, 1.0));
+    let transmission = transmission.clamp(0.0, 1.0);
+    let ks = f.f0.lerp(base, metallic);
+    let alpha2 = roughness * roughness;
+    let ns = if alpha2 > 0.0 {
+        (2.0 / (alpha2 * alpha2) - 2.0).clamp(1.0, 10_000.0)
+    } else {
+        10_000.0
+    };
+    let mut c = Coefficients {
+        ka: base * (1.0 - transmission) * ao.clamp(0.0, 1.0),
+        kd: base * (1.0 - metallic) * (1.0 - transmission),
+        ks,
+        ns,
+        kr: ks * (1.0 - roughness).powi(2),
+        kt: base * transmission * (1.0 - metallic),
+        emission: emission.max(Vec3::ZERO),
+    };
+    let a = alpha.clamp(0.0, 1.0);
+    if f.blend && a < 1.0 {
+        c.kd *= a;
+        c.kr *= a;
+        c.ks *= a;
+        c.kt = c.kt * a + Vec3::splat(1.0 - a);
+    }
+    c
 }
 
 /// Whether some component of `v` is above zero: `v.max_element() > 0.0` without `f32::max`'s
@@ -69,19 +181,33 @@ pub(crate) fn any_positive(v: Vec3) -> bool {
 }
 
 impl Phong {
-    /// Whether it spawns reflection rays.
+    /// Whether some hit on it spawns reflection rays.
     pub fn reflects(&self) -> bool {
-        any_positive(self.kr)
+        self.may_reflect
     }
 
-    /// Whether it spawns refraction (transmission) rays.
+    /// Whether some hit on it spawns refraction (transmission) rays.
     pub fn transmits(&self) -> bool {
-        any_positive(self.kt)
+        self.may_transmit
     }
 
-    /// Whether it is a light source.
+    /// Whether some hit on it emits.
     pub fn emits(&self) -> bool {
-        any_positive(self.emission)
+        self.may_emit
+    }
+
+    /// The coefficients of a hit where no texture varies them.
+    #[inline]
+    pub fn coefficients(&self) -> Coefficients {
+        Coefficients {
+            ka: self.ka,
+            kd: self.kd,
+            ks: self.ks,
+            ns: self.ns,
+            kr: self.kr,
+            kt: self.kt,
+            emission: self.emission,
+        }
     }
 
     /// Whether its local term has a highlight, ks (V·R)^ns: the model has one and ks is not
@@ -137,6 +263,10 @@ fn from_mtl(m: &Material) -> Phong {
         wants_fresnel: matches!(illum, 5 | 7),
         alpha_cutoff: None,
         textured: m.diffuse_texture.is_some(),
+        may_reflect: reflects && any_positive(m.specular),
+        may_transmit: any_positive(kt),
+        may_emit: any_positive(m.emission),
+        pbr: None,
     }
 }
 
@@ -144,50 +274,72 @@ fn from_gltf(m: &Material) -> Phong {
     let Some(p) = &m.pbr else {
         return from_mtl(m);
     };
-    let base = p.base_color.truncate().clamp(Vec3::ZERO, Vec3::ONE);
-    let metallic = p.metallic.clamp(0.0, 1.0);
-    let roughness = p.roughness.clamp(0.0, 1.0);
-    let transmission = p.transmission.clamp(0.0, 1.0);
     let eta = if p.ior >= 1.0 && p.ior.is_finite() {
         p.ior
     } else {
         1.5
     };
-    let f0 = ((eta - 1.0) / (eta + 1.0)).powi(2) * p.specular_factor.max(0.0) * p.specular_color;
-    let ks = f0.lerp(base, metallic);
-    let alpha = roughness * roughness;
-    let ns = if alpha > 0.0 {
-        (2.0 / (alpha * alpha) - 2.0).clamp(1.0, 10_000.0)
-    } else {
-        10_000.0
-    };
-    let mut kd = base * (1.0 - metallic) * (1.0 - transmission);
-    let mut kr = ks * (1.0 - roughness).powi(2);
-    let mut kt = base * transmission * (1.0 - metallic);
-    let mut ks_out = ks;
-    let refracts = p.thickness > 0.0;
-    let a = p.base_color.w.clamp(0.0, 1.0);
-    if p.alpha_mode == AlphaMode::Blend && a < 1.0 {
-        kd *= a;
-        kr *= a;
-        ks_out *= a;
-        kt = kt * a + Vec3::splat(1.0 - a);
-    }
-    Phong {
-        ka: base * (1.0 - transmission),
-        kd,
-        ks: ks_out,
-        ns,
-        kr,
-        kt,
-        eta,
-        refracts: refracts && !(p.alpha_mode == AlphaMode::Blend && a < 1.0 && transmission == 0.0),
+    let f = PbrFactors {
+        base: p.base_color.clamp(Vec4::ZERO, Vec4::ONE),
+        metallic: p.metallic.clamp(0.0, 1.0),
+        roughness: p.roughness.clamp(0.0, 1.0),
+        transmission: p.transmission.clamp(0.0, 1.0),
+        f0: ((eta - 1.0) / (eta + 1.0)).powi(2) * p.specular_factor.max(0.0) * p.specular_color,
         emission: (p.emissive * p.emissive_strength.max(0.0)).max(Vec3::ZERO),
+        blend: p.alpha_mode == AlphaMode::Blend,
+        occlusion_strength: p.occlusion_strength.clamp(0.0, 1.0),
+    };
+    let base = f.base.truncate();
+    let c = map_pbr(
+        &f,
+        &PbrSample {
+            base,
+            alpha: f.base.w,
+            metallic: f.metallic,
+            roughness: f.roughness,
+            transmission: f.transmission,
+            ao: 1.0,
+            emission: f.emission,
+        },
+    );
+    // What some texel could make of it: textures multiply the factors by values in [0, 1], so
+    // metallic and roughness reach down to 0 where their texture is present, and the base
+    // colour, transmission and emission never exceed their factors.
+    let mr = p.metallic_roughness_texture.is_some();
+    let (metallic_lo, roughness_lo) = if mr {
+        (0.0, 0.0)
+    } else {
+        (f.metallic, f.roughness)
+    };
+    let ks_hi =
+        f.f0.lerp(base, metallic_lo)
+            .max(f.f0.lerp(base, f.metallic));
+    let alpha_varies = f.blend && (f.base.w < 1.0 || p.base_color_texture.is_some());
+    let a = f.base.w;
+    let textured = p.base_color_texture.is_some()
+        || mr
+        || p.emissive_texture.is_some()
+        || p.occlusion_texture.is_some()
+        || p.transmission_texture.is_some();
+    Phong {
+        ka: c.ka,
+        kd: c.kd,
+        ks: c.ks,
+        ns: c.ns,
+        kr: c.kr,
+        kt: c.kt,
+        eta,
+        refracts: p.thickness > 0.0 && !(f.blend && a < 1.0 && f.transmission == 0.0),
+        emission: c.emission,
         lit: true,
         highlight: true,
         wants_fresnel: true,
         alpha_cutoff: (p.alpha_mode == AlphaMode::Mask).then_some(p.alpha_cutoff),
-        textured: p.base_color_texture.is_some(),
+        textured,
+        may_reflect: any_positive(ks_hi) && roughness_lo < 1.0 && !(f.blend && a <= 0.0),
+        may_transmit: any_positive(base * f.transmission * (1.0 - metallic_lo)) || alpha_varies,
+        may_emit: any_positive(c.emission),
+        pbr: Some(f),
     }
 }
 

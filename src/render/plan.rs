@@ -31,8 +31,10 @@ pub struct EffectsPlan {
     /// Shadow rays walk through surfaces (closest-hit loop) instead of one any-hit query:
     /// semi-transparent casters with `--shadows transmit`, or alpha cut-outs.
     pub transmittance_walk: bool,
-    /// Base-colour textures are sampled.
+    /// Textures are sampled (per hit, on the materials that have them).
     pub textures: bool,
+    /// The texture slots the used materials sample (`baseColorTexture`, `map_Kd`, …).
+    pub texture_slots: Vec<&'static str>,
     /// Some material has alpha-mask cut-outs.
     pub alpha_mask: bool,
     /// Number of lights.
@@ -77,6 +79,7 @@ impl EffectsPlan {
             transmittance_walk: lights > 0
                 && (alpha_mask || (shadows == ShadowMode::Transmit && !transmissive.is_empty())),
             textures,
+            texture_slots: Vec::new(),
             alpha_mask,
             lights,
             reflective_materials: reflective,

@@ -168,8 +168,8 @@ impl<'s> PreparedScene<'s> {
         let default = self.phong.len() - 1;
         let mut used = vec![false; self.phong.len()];
         for inst in &self.scene.instances {
-            for p in &self.scene.meshes[inst.mesh].primitives {
-                used[p.material.unwrap_or(default).min(default)] = true;
+            for (i, p) in self.scene.meshes[inst.mesh].primitives.iter().enumerate() {
+                used[inst.material(i, p).unwrap_or(default).min(default)] = true;
             }
         }
         (0..used.len()).filter(|&i| used[i]).collect()
@@ -352,7 +352,9 @@ impl<'s> PreparedScene<'s> {
         } else {
             prim.uvs[a] * w + prim.uvs[b] * hit.u + prim.uvs[c] * hit.v
         };
-        let material_index = prim.material.filter(|&m| m < self.phong.len() - 1);
+        let material_index = inst
+            .material(hit.primitive as usize, prim)
+            .filter(|&m| m < self.phong.len() - 1);
         let phong = &self.phong[material_index.unwrap_or(self.phong.len() - 1)];
         Some(SurfaceHit {
             position,
@@ -360,7 +362,7 @@ impl<'s> PreparedScene<'s> {
             geometric_normal,
             shading_normal,
             uv,
-            material: self.scene.material_of(prim),
+            material: self.scene.material_at(material_index),
             material_index,
             phong,
         })

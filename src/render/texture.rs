@@ -36,6 +36,24 @@ pub fn decode_srgb8(v: u8) -> f32 {
 /// The filtered colour of `tex` at `uv` (linear RGB, linear alpha), with the given wrap modes
 /// along u and v. `uv` is the coordinate to look up, i.e. already transformed (see [`lookup`]).
 pub fn sample(tex: &Texture, wrap_s: Wrap, wrap_t: Wrap, uv: Vec2) -> Vec4 {
+    sample_with(tex, wrap_s, wrap_t, uv, decode_srgb8)
+}
+
+/// The filtered values of a data texture (glTF metallic-roughness, occlusion, transmission:
+/// stored linearly, `v / 255` in every channel) at `uv`.
+pub fn sample_data(tex: &Texture, wrap_s: Wrap, wrap_t: Wrap, uv: Vec2) -> Vec4 {
+    sample_with(tex, wrap_s, wrap_t, uv, |v| v as f32 / 255.0)
+}
+
+/// Bilinear filtering with the colour channels decoded by `decode` (alpha is always linear).
+#[inline]
+fn sample_with(
+    tex: &Texture,
+    wrap_s: Wrap,
+    wrap_t: Wrap,
+    uv: Vec2,
+    decode: impl Fn(u8) -> f32,
+) -> Vec4 {
     let (w, h) = (tex.width as usize, tex.height as usize);
     let complete = w
         .checked_mul(h)
@@ -50,9 +68,9 @@ pub fn sample(tex: &Texture, wrap_s: Wrap, wrap_t: Wrap, uv: Vec2) -> Vec4 {
         let i = (y * w + x) * 4;
         let p = &tex.rgba8[i..i + 4];
         Vec4::new(
-            decode_srgb8(p[0]),
-            decode_srgb8(p[1]),
-            decode_srgb8(p[2]),
+            decode(p[0]),
+            decode(p[1]),
+            decode(p[2]),
             p[3] as f32 / 255.0,
         )
     };
@@ -67,6 +85,12 @@ pub fn sample(tex: &Texture, wrap_s: Wrap, wrap_t: Wrap, uv: Vec2) -> Vec4 {
 pub fn lookup(textures: &[Texture], r: &TextureRef, uv: Vec2) -> Option<Vec4> {
     let tex = textures.get(r.texture)?;
     Some(sample(tex, r.wrap_s, r.wrap_t, r.transform_uv(uv)))
+}
+
+/// [`lookup`] of a data texture ([`sample_data`]: no sRGB decoding).
+pub fn lookup_data(textures: &[Texture], r: &TextureRef, uv: Vec2) -> Option<Vec4> {
+    let tex = textures.get(r.texture)?;
+    Some(sample_data(tex, r.wrap_s, r.wrap_t, r.transform_uv(uv)))
 }
 
 /// The alpha that glTF's `alphaMode` uses at a surface point with texture coordinates `uv`

@@ -19,11 +19,12 @@
 
 use glam::Vec3;
 
+use super::hit_material;
 use super::lights::{Attenuation, LightSample, RenderLight};
 use super::optics::{
     offset_by_error_bound, offset_ray_origin, reflect, refract, schlick, schlick_r0,
 };
-use super::phong::any_positive;
+use super::phong::{any_positive, Coefficients};
 use super::plan::{EffectsPlan, ShadowMode};
 use super::surface::{PreparedScene, SurfaceHit};
 use crate::accel::{lanes, Accelerator, Hit, LaneMask, Ray};
@@ -221,8 +222,11 @@ pub struct NodeRecord {
     pub hit: Option<NodeHit>,
     /// `background`, `light source`, or `surface`.
     pub terminal: &'static str,
-    /// ka Ia.
+    /// ka Ia (ambient occlusion applied).
     pub ambient: Vec3,
+    /// What the surface emits: a term of the local intensity (or, for a surface that does
+    /// nothing else, the light source's intensity).
+    pub emission: Vec3,
     /// Per light.
     pub lights: Vec<LightTerm>,
     /// The node's own intensity: local Phong, or the background / emission of a terminal.
@@ -486,8 +490,8 @@ struct Shading<'s> {
     ng: Vec3,
     /// The shading normal, turned to `ng`'s side.
     ns: Vec3,
-    /// Texture base colour (1 without one).
-    base: Vec3,
+    /// The material's coefficients at this hit (its textures sampled).
+    c: Coefficients,
     /// Whether the local term needs shadow rays: shadows are on and the surface is lit, not
     /// a light source, and has a diffuse or highlight term (without them every light's term
     /// is zero whatever a shadow ray would say).
@@ -582,14 +586,14 @@ impl<A: Accelerator> Integrator<'_, A> {
     fn shading<'s>(&self, ray: &Ray, hit: Hit, s: SurfaceHit<'s>) -> Shading<'s> {
         let p = s.phong;
         let (entering, ng, ns) = facing_normals(ray.dir, &s);
-        let base = if self.plan.textures && p.textured {
-            super::texture_lookup::base_color(self.prepared.scene, &s)
+        let c = if self.plan.textures && p.textured {
+            hit_material::evaluate(&self.prepared.scene.textures, s.material, p, s.uv)
         } else {
-            Vec3::ONE
+            p.coefficients()
         };
-        let kd = p.kd * base;
-        let shadow_rays =
-            self.plan.shadows && p.lit && !p.emits() && (any_positive(kd) || p.shines());
+        let shadow_rays = self.plan.shadows
+            && p.lit
+            && (any_positive(c.kd) || (p.highlight && any_positive(c.ks)));
         let outside = self.spawn(&s, ng, ray.origin);
         Shading {
             hit,
@@ -597,7 +601,7 @@ impl<A: Accelerator> Integrator<'_, A> {
             entering,
             ng,
             ns,
-            base,
+            c,
             shadow_rays,
             outside,
         }
@@ -744,21 +748,21 @@ impl<A: Accelerator> Integrator<'_, A> {
         };
         let weight = parent_weight * coefficient * f_edge;
         let p = s.phong;
-        let (entering, ng, ns, base) = (sh.entering, sh.ng, sh.ns, sh.base);
-        let kd = p.kd * base;
+        let (entering, ng, ns, c) = (sh.entering, sh.ng, sh.ns, &sh.c);
         if let Some(out) = primary {
             *out = Some(PrimaryHit {
                 instance: h.instance,
                 material: s.material_index,
-                albedo: kd,
+                albedo: c.kd,
                 normal: ns,
                 distance: h.t,
             });
         }
         let id = obs.next_id();
-        if p.emits() {
-            // A light source: a terminal node with the source's intensity.
-            let e = p.emission * super::texture_lookup::emission_scale(self.prepared.scene, s);
+        if c.light_only() {
+            // A light source (it emits and has nothing else to do): a terminal node with the
+            // source's intensity.
+            let e = c.emission;
             if O::ENABLED {
                 let mut r = self.record(
                     ray,
@@ -773,6 +777,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                     e,
                 );
                 r.total = e;
+                r.emission = e;
                 obs.push(r);
             }
             return Up {
@@ -798,12 +803,14 @@ impl<A: Accelerator> Integrator<'_, A> {
         // Local intensity (the caller's, so a packet's nodes share their shadow queries).
         let Local {
             ambient,
+            emission,
             value: local,
             lights: terms,
         } = local;
         if O::ENABLED {
             if let Some(r) = obs.get_mut(id) {
                 r.ambient = ambient;
+                r.emission = emission;
                 r.lights = terms;
                 r.local = local;
                 r.contribution = weight * local;
@@ -816,9 +823,9 @@ impl<A: Accelerator> Integrator<'_, A> {
         if depth < self.settings.max_depth && (self.plan.reflection || self.plan.refraction) {
             let u = ray.dir.normalize();
             let (mut kr, mut kt) = (
-                p.kr,
+                c.kr,
                 if self.plan.refraction {
-                    p.kt
+                    c.kt
                 } else {
                     Vec3::ZERO
                 },
@@ -973,9 +980,9 @@ impl<A: Accelerator> Integrator<'_, A> {
                 return t;
             };
             if !self.is_hole(&s) {
-                let p = s.phong;
-                if self.settings.shadows == ShadowMode::Transmit && p.transmits() {
-                    t *= p.kt;
+                let kt = hit_material::coefficients(&self.prepared.scene.textures, &s).kt;
+                if self.settings.shadows == ShadowMode::Transmit && any_positive(kt) {
+                    t *= kt;
                     if t.max_element() <= 0.0 {
                         return Vec3::ZERO;
                     }
@@ -1030,6 +1037,7 @@ impl<A: Accelerator> Integrator<'_, A> {
             }),
             terminal,
             ambient: Vec3::ZERO,
+            emission: Vec3::ZERO,
             lights: Vec::new(),
             local,
             edge_coefficient: coefficient,

@@ -121,6 +121,13 @@ pub struct PbrMaterial {
     pub metallic: f32,
     /// `roughnessFactor`.
     pub roughness: f32,
+    /// `metallicRoughnessTexture` (linear data: G = roughness, B = metallic, multiplying the
+    /// factors).
+    pub metallic_roughness_texture: Option<TextureRef>,
+    /// `occlusionTexture` (linear data: R), scaling the ambient term only.
+    pub occlusion_texture: Option<TextureRef>,
+    /// The occlusion texture's `strength`: ao = 1 + strength·(R − 1).
+    pub occlusion_strength: f32,
     /// `emissiveFactor`, linear RGB.
     pub emissive: Vec3,
     /// `emissiveTexture`.
@@ -129,6 +136,9 @@ pub struct PbrMaterial {
     pub emissive_strength: f32,
     /// `KHR_materials_transmission` `transmissionFactor` (0 without the extension).
     pub transmission: f32,
+    /// `KHR_materials_transmission` `transmissionTexture` (linear data: R, multiplying the
+    /// factor).
+    pub transmission_texture: Option<TextureRef>,
     /// `KHR_materials_ior` (1.5 without the extension).
     pub ior: f32,
     /// `KHR_materials_volume` `thicknessFactor` (0 = thin-walled).
@@ -147,6 +157,11 @@ pub struct PbrMaterial {
     pub alpha_cutoff: f32,
     /// `doubleSided`.
     pub double_sided: bool,
+    /// The material's extensions that raytree uses (`KHR_materials_transmission`, …).
+    pub extensions: Vec<String>,
+    /// What the file gives for this material that raytree does not use (a texture slot or an
+    /// extension), with why: `info` lists them.
+    pub ignored: Vec<String>,
 }
 
 impl Default for PbrMaterial {
@@ -156,10 +171,14 @@ impl Default for PbrMaterial {
             base_color_texture: None,
             metallic: 1.0,
             roughness: 1.0,
+            metallic_roughness_texture: None,
+            occlusion_texture: None,
+            occlusion_strength: 1.0,
             emissive: Vec3::ZERO,
             emissive_texture: None,
             emissive_strength: 1.0,
             transmission: 0.0,
+            transmission_texture: None,
             ior: 1.5,
             thickness: 0.0,
             attenuation_distance: None,
@@ -169,6 +188,8 @@ impl Default for PbrMaterial {
             alpha_mode: AlphaMode::Opaque,
             alpha_cutoff: 0.5,
             double_sided: false,
+            extensions: Vec::new(),
+            ignored: Vec::new(),
         }
     }
 }
@@ -205,6 +226,28 @@ pub struct Material {
 }
 
 impl Material {
+    /// The texture slots the material uses: glTF's names (`baseColorTexture`, …), or
+    /// `map_Kd`.
+    pub fn texture_slots(&self) -> Vec<&'static str> {
+        match &self.pbr {
+            Some(p) => [
+                ("baseColorTexture", p.base_color_texture.is_some()),
+                (
+                    "metallicRoughnessTexture",
+                    p.metallic_roughness_texture.is_some(),
+                ),
+                ("emissiveTexture", p.emissive_texture.is_some()),
+                ("occlusionTexture", p.occlusion_texture.is_some()),
+                ("transmissionTexture", p.transmission_texture.is_some()),
+            ]
+            .into_iter()
+            .filter(|(_, on)| *on)
+            .map(|(slot, _)| slot)
+            .collect(),
+            None => self.diffuse_texture.map(|_| "map_Kd").into_iter().collect(),
+        }
+    }
+
     /// The colour a surface shows under white light, before textures: PBR base colour or `Kd`.
     pub fn base_color(&self) -> Vec3 {
         match &self.pbr {

@@ -64,6 +64,31 @@ pub struct Instance {
     pub transform: Mat4,
     /// The node's name, where it has one.
     pub name: String,
+    /// Per primitive of the mesh, the material this placement uses instead of the primitive's
+    /// own (`None`: the primitives' materials). glTF meshes that differ only in their
+    /// materials share one mesh this way, their geometry decoded and stored once.
+    pub materials: Option<std::sync::Arc<[Option<usize>]>>,
+}
+
+impl Instance {
+    /// A placement of `mesh` by `transform`, with the primitives' own materials.
+    pub fn new(mesh: usize, transform: Mat4, name: String) -> Instance {
+        Instance {
+            mesh,
+            transform,
+            name,
+            materials: None,
+        }
+    }
+
+    /// The material index primitive `index` (`prim`) of the mesh has in this placement.
+    #[inline]
+    pub fn material(&self, index: usize, prim: &Primitive) -> Option<usize> {
+        match &self.materials {
+            Some(m) => m.get(index).copied().flatten(),
+            None => prim.material,
+        }
+    }
 }
 
 /// How a punctual light emits.
@@ -214,9 +239,9 @@ impl Scene {
         counts
     }
 
-    /// The material of a primitive, or the default one.
-    pub fn material_of(&self, prim: &Primitive) -> &Material {
-        prim.material
+    /// Material `index` (`None`, or out of range: the default one).
+    pub fn material_at(&self, index: Option<usize>) -> &Material {
+        index
             .and_then(|m| self.materials.get(m))
             .unwrap_or(&material::DEFAULT_MATERIAL)
     }

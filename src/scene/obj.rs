@@ -129,11 +129,9 @@ pub fn load_with(
         }
     }
     scene.meshes.push(mesh);
-    scene.instances.push(Instance {
-        mesh: 0,
-        transform: Mat4::IDENTITY,
-        name: String::new(),
-    });
+    scene
+        .instances
+        .push(Instance::new(0, Mat4::IDENTITY, String::new()));
     Ok(scene)
 }
 

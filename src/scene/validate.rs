@@ -94,10 +94,24 @@ pub fn clean(scene: &mut Scene, path: &Path) -> Result<(), LoadError> {
                 }
             }
         }
+    }
+    // Primitives left without triangles go; so do their entries in the placements' material
+    // lists, which are per primitive.
+    let kept: Vec<Vec<bool>> = scene
+        .meshes
+        .iter()
+        .map(|m| {
+            m.primitives
+                .iter()
+                .map(|p| !p.triangles.is_empty())
+                .collect()
+        })
+        .collect();
+    for mesh in &mut scene.meshes {
         mesh.primitives.retain(|p| !p.triangles.is_empty());
     }
     let mesh_count = scene.meshes.len();
-    for inst in &scene.instances {
+    for inst in &mut scene.instances {
         if inst.mesh >= mesh_count {
             return Err(LoadError::invalid(
                 path,
@@ -106,6 +120,38 @@ pub fn clean(scene: &mut Scene, path: &Path) -> Result<(), LoadError> {
                     inst.name, inst.mesh
                 ),
             ));
+        }
+        if let Some(materials) = &inst.materials {
+            let keep = &kept[inst.mesh];
+            if materials.len() != keep.len() {
+                return Err(LoadError::invalid(
+                    path,
+                    format!(
+                        "instance '{}' names {} materials for the {} primitives of its mesh",
+                        inst.name,
+                        materials.len(),
+                        keep.len()
+                    ),
+                ));
+            }
+            if let Some(m) = materials.iter().flatten().find(|&&m| m >= material_count) {
+                return Err(LoadError::invalid(
+                    path,
+                    format!(
+                        "instance '{}': material {m} out of range ({material_count} materials)",
+                        inst.name
+                    ),
+                ));
+            }
+            if keep.iter().any(|k| !k) {
+                let left: Vec<Option<usize>> = materials
+                    .iter()
+                    .zip(keep)
+                    .filter(|(_, k)| **k)
+                    .map(|(m, _)| *m)
+                    .collect();
+                inst.materials = Some(left.into());
+            }
         }
         if !inst.transform.is_finite() {
             return Err(LoadError::invalid(
@@ -231,11 +277,7 @@ mod tests {
                     ..Default::default()
                 }],
             }],
-            instances: vec![Instance {
-                mesh: 0,
-                transform: Mat4::IDENTITY,
-                name: String::new(),
-            }],
+            instances: vec![Instance::new(0, Mat4::IDENTITY, String::new())],
             ..Default::default()
         }
     }
@@ -260,6 +302,32 @@ mod tests {
         let e = clean(&mut s, Path::new("f.obj")).unwrap_err();
         assert!(matches!(e, LoadError::Empty(_)));
         assert_eq!(s.warnings.degenerate_triangles, 1);
+    }
+
+    #[test]
+    fn a_placement_keeps_its_materials_when_an_empty_primitive_goes() {
+        // Two primitives, the first only a zero-area triangle (dropped); the placement's
+        // materials are per primitive, so its list loses the first entry with it.
+        let mut s = one_triangle(vec![Vec3::ZERO, Vec3::X, Vec3::X * 2.0], [0, 1, 2]);
+        s.meshes[0].primitives.push(Primitive {
+            positions: vec![Vec3::ZERO, Vec3::X, Vec3::Y],
+            triangles: vec![[0, 1, 2]],
+            ..Default::default()
+        });
+        s.materials = vec![crate::scene::Material::default(); 2];
+        s.instances[0].materials = Some(vec![Some(0), Some(1)].into());
+        clean(&mut s, Path::new("f.gltf")).unwrap();
+        assert_eq!(s.meshes[0].primitives.len(), 1);
+        assert_eq!(s.instances[0].materials.as_deref(), Some(&[Some(1)][..]));
+        let p = &s.meshes[0].primitives[0];
+        assert_eq!(s.instances[0].material(0, p), Some(1));
+        // A material out of range is refused as for a primitive's own.
+        let mut bad = one_triangle(vec![Vec3::ZERO, Vec3::X, Vec3::Y], [0, 1, 2]);
+        bad.instances[0].materials = Some(vec![Some(7)].into());
+        let e = clean(&mut bad, Path::new("f.gltf"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("material 7 out of range"), "{e}");
     }
 
     #[test]

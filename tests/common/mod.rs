@@ -58,11 +58,7 @@ pub fn scene_of(meshes: Vec<Mesh>, placements: &[(usize, Mat4)]) -> Scene {
         meshes,
         instances: placements
             .iter()
-            .map(|(m, t)| Instance {
-                mesh: *m,
-                transform: *t,
-                name: String::new(),
-            })
+            .map(|(m, t)| Instance::new(*m, *t, String::new()))
             .collect(),
         ..Default::default()
     };
@@ -127,11 +123,7 @@ pub fn material_scene(parts: Vec<(Mesh, raytree::scene::Material)>) -> Scene {
         materials.push(mat);
     }
     let instances = (0..meshes.len())
-        .map(|i| Instance {
-            mesh: i,
-            transform: Mat4::IDENTITY,
-            name: String::new(),
-        })
+        .map(|i| Instance::new(i, Mat4::IDENTITY, String::new()))
         .collect();
     let mut s = Scene {
         meshes,

@@ -21,6 +21,8 @@ use crate::render::lights::RenderLight;
 pub(super) struct Local {
     /// ka Ia (zero for surfaces lights do not shade).
     pub ambient: Vec3,
+    /// What the surface emits (part of `value`).
+    pub emission: Vec3,
     /// The whole local term.
     pub value: Vec3,
     /// Each light's term, in light order; filled only when recording (`explain`).
@@ -91,16 +93,19 @@ impl<A: Accelerator> Integrator<'_, A> {
         for (lane, sh) in nodes.iter().enumerate() {
             let Some(sh) = sh else { continue };
             let p = sh.surface.phong;
-            let kd = p.kd * sh.base;
+            let c = &sh.c;
+            let kd = c.kd;
+            out[lane].emission = c.emission;
             if !p.lit {
-                // Colour only: I = kd.
-                out[lane].value = kd;
+                // Colour only: I = kd (and what the surface emits).
+                out[lane].value = kd + c.emission;
                 continue;
             }
-            let ambient = p.ka * sh.base * self.settings.ambient;
+            // Emission is a term of the local intensity: I = e + ka·Ia + Σ … (DESIGN §8).
+            let ambient = c.ka * self.settings.ambient;
             out[lane].ambient = ambient;
             if !sh.shadow_rays {
-                out[lane].value = ambient;
+                out[lane].value = ambient + c.emission;
                 continue;
             }
             lit |= 1 << lane;
@@ -112,16 +117,16 @@ impl<A: Accelerator> Integrator<'_, A> {
                 Vec3::ZERO
             };
             for axis in 0..3 {
-                value[axis][lane] = ambient[axis];
+                value[axis][lane] = ambient[axis] + c.emission[axis];
                 v.p[axis][lane] = sh.surface.position[axis];
                 v.ns[axis][lane] = sh.ns[axis];
                 v.ng[axis][lane] = sh.ng[axis];
                 v.origin[axis][lane] = sh.outside[axis];
                 v.view[axis][lane] = view[axis];
                 v.kd[axis][lane] = kd[axis];
-                v.ks[axis][lane] = p.ks[axis];
+                v.ks[axis][lane] = c.ks[axis];
             }
-            v.shininess[lane] = p.ns;
+            v.shininess[lane] = c.ns;
         }
         if lit == 0 {
             return out;

@@ -1,4 +1,9 @@
-//! glTF meshes → [`Mesh`]es: one per glTF mesh, one [`Primitive`] per triangle primitive.
+//! glTF meshes → [`Mesh`]es: one per glTF mesh, one [`Primitive`] per triangle primitive —
+//! except that glTF meshes whose primitives read the same accessors (differing at most in
+//! their materials) share one `Mesh`, placed with each one's materials.
+
+use std::collections::HashMap;
+use std::sync::Arc;
 
 use glam::{Vec2, Vec3};
 use gltf::mesh::Mode;
@@ -6,11 +11,72 @@ use gltf::mesh::Mode;
 use super::{accessor, Context};
 use crate::scene::{LoadError, Mesh, Primitive, Warnings};
 
-/// Converts every mesh of the document, in document order (so glTF mesh `i` is `Mesh` `i`).
-pub(super) fn meshes(cx: &Context<'_>, warnings: &mut Warnings) -> Result<Vec<Mesh>, LoadError> {
-    cx.document
-        .meshes()
-        .map(|mesh| convert_mesh(cx, &mesh, warnings))
+/// How a glTF mesh is placed: the scene mesh holding its geometry, and its materials where
+/// they differ from that mesh's (one per primitive).
+#[derive(Debug, Clone)]
+pub(super) struct MeshUse {
+    pub mesh: usize,
+    pub materials: Option<Arc<[Option<usize>]>>,
+}
+
+/// What a primitive's geometry is read from: mode, POSITION, NORMAL, TEXCOORD_0 and index
+/// accessors. Two glTF meshes with the same list have the same geometry.
+type GeometryKey = Vec<(u32, usize, Option<usize>, Option<usize>, Option<usize>)>;
+
+/// Converts every mesh of the document; `uses[i]` says how glTF mesh `i` is placed. A mesh
+/// whose geometry another mesh already has (the 100 spheres of one grid, each with its own
+/// material) is not decoded again: it shares that mesh (so shared geometry costs its memory
+/// once, in the scene and in the accelerator, which instances it).
+pub(super) fn meshes(
+    cx: &Context<'_>,
+    warnings: &mut Warnings,
+) -> Result<(Vec<Mesh>, Vec<MeshUse>), LoadError> {
+    let mut meshes = Vec::new();
+    let mut uses = Vec::new();
+    let mut seen: HashMap<GeometryKey, usize> = HashMap::new();
+    for mesh in cx.document.meshes() {
+        let key = geometry_key(&mesh);
+        if let Some(&shared) = key.as_ref().and_then(|k| seen.get(k)) {
+            let materials: Vec<Option<usize>> = mesh
+                .primitives()
+                .filter(|p| TriangleMode::of(p.mode()).is_some())
+                .map(|p| p.material().index())
+                .collect();
+            uses.push(MeshUse {
+                mesh: shared,
+                materials: Some(materials.into()),
+            });
+            continue;
+        }
+        let index = meshes.len();
+        meshes.push(convert_mesh(cx, &mesh, warnings)?);
+        if let Some(k) = key {
+            seen.insert(k, index);
+        }
+        uses.push(MeshUse {
+            mesh: index,
+            materials: None,
+        });
+    }
+    Ok((meshes, uses))
+}
+
+/// The mesh's [`GeometryKey`]; `None` (never shared) for a mesh with morph targets, whose
+/// primitives' base shapes are what is loaded but whose identity is more than its accessors.
+fn geometry_key(mesh: &gltf::Mesh<'_>) -> Option<GeometryKey> {
+    mesh.primitives()
+        .map(|p| {
+            (p.morph_targets().len() == 0).then(|| {
+                (
+                    p.mode().as_gl_enum(),
+                    p.get(&gltf::Semantic::Positions)
+                        .map_or(usize::MAX, |a| a.index()),
+                    p.get(&gltf::Semantic::Normals).map(|a| a.index()),
+                    p.get(&gltf::Semantic::TexCoords(0)).map(|a| a.index()),
+                    p.indices().map(|a| a.index()),
+                )
+            })
+        })
         .collect()
 }
 

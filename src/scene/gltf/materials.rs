@@ -43,14 +43,33 @@ fn convert(
         str::to_string,
     );
     let mr = m.pbr_metallic_roughness();
-    let base_color_texture = mr
-        .base_color_texture()
-        .map(|info| loader.texture(&name, "baseColorTexture", &info, warnings))
-        .transpose()?;
-    let emissive_texture = m
-        .emissive_texture()
-        .map(|info| loader.texture(&name, "emissiveTexture", &info, warnings))
-        .transpose()?;
+    let mut slot = |slot: &str, info: Option<Slot<'_>>| {
+        info.map(|i| loader.texture(&name, slot, &i, warnings))
+            .transpose()
+    };
+    let base_color_texture = slot("baseColorTexture", mr.base_color_texture().map(Slot::of))?;
+    let metallic_roughness_texture = slot(
+        "metallicRoughnessTexture",
+        mr.metallic_roughness_texture().map(Slot::of),
+    )?;
+    let emissive_texture = slot("emissiveTexture", m.emissive_texture().map(Slot::of))?;
+    let occlusion = m.occlusion_texture();
+    let occlusion_texture = slot(
+        "occlusionTexture",
+        occlusion.as_ref().map(|o| Slot {
+            texture: o.texture(),
+            tex_coord: o.tex_coord(),
+            transform: o
+                .extension_value("KHR_texture_transform")
+                .map(RawTransform::of_json),
+        }),
+    )?;
+    let transmission_texture = slot(
+        "transmissionTexture",
+        m.transmission()
+            .and_then(|t| t.transmission_texture())
+            .map(Slot::of),
+    )?;
     let volume = m.volume();
     let specular = m.specular();
     let pbr = PbrMaterial {
@@ -58,10 +77,14 @@ fn convert(
         base_color_texture,
         metallic: mr.metallic_factor(),
         roughness: mr.roughness_factor(),
+        metallic_roughness_texture,
+        occlusion_texture,
+        occlusion_strength: occlusion.as_ref().map_or(1.0, |o| o.strength()),
         emissive: Vec3::from(m.emissive_factor()),
         emissive_texture,
         emissive_strength: m.emissive_strength().unwrap_or(1.0),
         transmission: m.transmission().map_or(0.0, |t| t.transmission_factor()),
+        transmission_texture,
         ior: m.ior().unwrap_or(1.5),
         thickness: volume.as_ref().map_or(0.0, |v| v.thickness_factor()),
         // The extension's default distance is +infinity, i.e. no attenuation.
@@ -83,9 +106,41 @@ fn convert(
         },
         alpha_cutoff: m.alpha_cutoff().unwrap_or(0.5),
         double_sided: m.double_sided(),
+        extensions: Vec::new(),
+        ignored: Vec::new(),
     };
+    let mut pbr = pbr;
+    let json = m
+        .index()
+        .and_then(|i| loader.cx.document.as_json().materials.get(i));
+    if let Some(exts) = json.and_then(|j| j.extensions.as_ref()) {
+        let names = serde_json::to_value(exts)
+            .ok()
+            .and_then(|v| v.as_object().map(|o| o.keys().cloned().collect::<Vec<_>>()))
+            .unwrap_or_default();
+        for name in names {
+            if USED_EXTENSIONS.contains(&name.as_str()) {
+                pbr.extensions.push(name);
+            } else {
+                pbr.ignored.push(format!("{name} (not supported)"));
+            }
+        }
+    }
+    if m.normal_texture().is_some() {
+        pbr.ignored
+            .push("normalTexture (normal maps are not applied yet)".to_string());
+    }
     Ok(phong_from_pbr(name, pbr))
 }
+
+/// The material extensions the loader reads and the renderer uses.
+const USED_EXTENSIONS: &[&str] = &[
+    "KHR_materials_emissive_strength",
+    "KHR_materials_ior",
+    "KHR_materials_specular",
+    "KHR_materials_transmission",
+    "KHR_materials_volume",
+];
 
 /// Fills the Phong/MTL fields from the PBR parameters with a display mapping; the renderer does
 /// the proper one. Metals have no diffuse part and a coloured specular one; dielectrics reflect
@@ -121,6 +176,60 @@ pub(super) fn phong_from_pbr(name: String, pbr: PbrMaterial) -> Material {
     }
 }
 
+/// A material's texture slot as the file gives it: the texture, its UV set and its
+/// `KHR_texture_transform` (`textureInfo`, or the occlusion/normal texture's own struct).
+struct Slot<'a> {
+    texture: gltf::Texture<'a>,
+    tex_coord: u32,
+    transform: Option<RawTransform>,
+}
+
+impl<'a> Slot<'a> {
+    fn of(info: gltf::texture::Info<'a>) -> Slot<'a> {
+        Slot {
+            texture: info.texture(),
+            tex_coord: info.tex_coord(),
+            transform: info.texture_transform().map(|t| RawTransform {
+                offset: t.offset(),
+                rotation: t.rotation(),
+                scale: t.scale(),
+                tex_coord: t.tex_coord(),
+            }),
+        }
+    }
+}
+
+/// `KHR_texture_transform` as the file gives it (the gltf crate parses it for `textureInfo`s;
+/// for occlusion and normal textures it is read from the extension's JSON, with the
+/// extension's defaults for missing or malformed members).
+struct RawTransform {
+    offset: [f32; 2],
+    rotation: f32,
+    scale: [f32; 2],
+    tex_coord: Option<u32>,
+}
+
+impl RawTransform {
+    fn of_json(v: &serde_json::Value) -> RawTransform {
+        let pair = |key: &str, default: [f32; 2]| {
+            v.get(key)
+                .and_then(|a| a.as_array())
+                .filter(|a| a.len() == 2)
+                .and_then(|a| Some([a[0].as_f64()? as f32, a[1].as_f64()? as f32]))
+                .unwrap_or(default)
+        };
+        RawTransform {
+            offset: pair("offset", [0.0, 0.0]),
+            rotation: v.get("rotation").and_then(|r| r.as_f64()).unwrap_or(0.0) as f32,
+            scale: pair("scale", [1.0, 1.0]),
+            tex_coord: v
+                .get("texCoord")
+                .and_then(|t| t.as_u64())
+                .and_then(|t| u32::try_from(t).ok()),
+        }
+    }
+}
+
 /// Decodes each image once, however many textures and materials use it.
 struct TextureLoader<'c, 't> {
     cx: &'c Context<'c>,
@@ -139,24 +248,26 @@ impl TextureLoader<'_, '_> {
         &mut self,
         material: &str,
         slot: &str,
-        info: &gltf::texture::Info<'_>,
+        info: &Slot<'_>,
         warnings: &mut Warnings,
     ) -> Result<TextureRef, LoadError> {
         let transform = info
-            .texture_transform()
-            .map(|t| texture_transform(self.cx, material, slot, &t))
+            .transform
+            .as_ref()
+            .map(|t| texture_transform(self.cx, material, slot, t))
             .transpose()?;
         // The extension's `texCoord`, where given, overrides the textureInfo's.
         let tex_coord = info
-            .texture_transform()
-            .and_then(|t| t.tex_coord())
-            .unwrap_or_else(|| info.tex_coord());
+            .transform
+            .as_ref()
+            .and_then(|t| t.tex_coord)
+            .unwrap_or(info.tex_coord);
         if tex_coord != 0 {
             warnings.messages.push(format!(
                 "material '{material}' {slot} uses TEXCOORD_{tex_coord}; only TEXCOORD_0 is loaded"
             ));
         }
-        let texture = info.texture();
+        let texture = &info.texture;
         let sampler = texture.sampler();
         let image = texture.source().index();
         let source = self.cx.document.as_json().images.get(image).map(|json| {
@@ -206,12 +317,12 @@ fn texture_transform(
     cx: &Context<'_>,
     material: &str,
     slot: &str,
-    t: &gltf::texture::TextureTransform<'_>,
+    t: &RawTransform,
 ) -> Result<TextureTransform, LoadError> {
     let transform = TextureTransform {
-        offset: Vec2::from(t.offset()),
-        rotation: t.rotation(),
-        scale: Vec2::from(t.scale()),
+        offset: Vec2::from(t.offset),
+        rotation: t.rotation,
+        scale: Vec2::from(t.scale),
     };
     if transform.offset.is_finite() && transform.rotation.is_finite() && transform.scale.is_finite()
     {
@@ -222,9 +333,7 @@ fn texture_transform(
             format!(
                 "material '{material}' {slot} KHR_texture_transform: offset {:?}, rotation {}, \
                  scale {:?} are not all finite",
-                t.offset(),
-                t.rotation(),
-                t.scale()
+                t.offset, t.rotation, t.scale
             ),
         ))
     }

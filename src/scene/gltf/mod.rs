@@ -4,7 +4,9 @@
 //! - one [`Mesh`](crate::scene::Mesh) per glTF mesh and one
 //!   [`Primitive`](crate::scene::Primitive) per triangle primitive (strips and fans expanded;
 //!   points and lines skipped and counted in
-//!   [`Warnings::skipped_non_triangle_primitives`](crate::scene::Warnings));
+//!   [`Warnings::skipped_non_triangle_primitives`](crate::scene::Warnings)); glTF meshes that
+//!   read the same accessors and differ only in materials share one mesh, each placement with
+//!   its own materials ([`Instance::materials`](crate::scene::Instance));
 //! - one [`Instance`](crate::scene::Instance) per node with a mesh (one per entry with
 //!   `EXT_mesh_gpu_instancing`), sharing the mesh rather than copying it;
 //! - materials in document order with their PBR parameters, and the base-colour/emissive images
@@ -78,9 +80,10 @@ pub fn load(path: &Path) -> Result<Scene, LoadError> {
         budget: accessor::Budget::for_buffers(&buffers),
     };
     let mut scene = Scene::default();
-    scene.meshes = geometry::meshes(&cx, &mut scene.warnings)?;
+    let (meshes, uses) = geometry::meshes(&cx, &mut scene.warnings)?;
+    scene.meshes = meshes;
     scene.materials = materials::materials(&cx, &mut scene.textures, &mut scene.warnings)?;
-    nodes::place(&cx, &mut scene)?;
+    nodes::place(&cx, &uses, &mut scene)?;
     scene.settings = settings::settings(&cx, &mut scene.warnings)?;
     Ok(scene)
 }

@@ -11,6 +11,7 @@ use gltf::json::camera::Type as CameraType;
 use gltf::json::validation::Checked;
 use serde_json::Value;
 
+use super::geometry::MeshUse;
 use super::{accessor, Context};
 use crate::scene::{Camera, Instance, Light, LightKind, LoadError, Projection, Scene};
 
@@ -18,8 +19,13 @@ use crate::scene::{Camera, Instance, Light, LightKind, LoadError, Projection, Sc
 /// the hierarchy exponential; past this many visits per node the file is refused.
 const VISITS_PER_NODE: usize = 8;
 
-/// Walks the scene's node trees and appends instances, cameras and lights to `scene`.
-pub(super) fn place(cx: &Context<'_>, scene: &mut Scene) -> Result<(), LoadError> {
+/// Walks the scene's node trees and appends instances, cameras and lights to `scene`; `uses`
+/// maps glTF meshes to the scene's (see `geometry::meshes`).
+pub(super) fn place(
+    cx: &Context<'_>,
+    uses: &[MeshUse],
+    scene: &mut Scene,
+) -> Result<(), LoadError> {
     let node_count = cx.document.nodes().len();
     let budget = node_count.saturating_mul(VISITS_PER_NODE).max(1024);
     let mut visits = 0usize;
@@ -45,7 +51,7 @@ pub(super) fn place(cx: &Context<'_>, scene: &mut Scene) -> Result<(), LoadError
             ));
         }
         let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
-        visit(cx, &node, world, scene)?;
+        visit(cx, uses, &node, world, scene)?;
         let children: Vec<_> = node.children().collect();
         stack.extend(children.into_iter().rev().map(|c| (c, world, depth + 1)));
     }
@@ -69,6 +75,7 @@ fn root_nodes(doc: &gltf::Document) -> Vec<gltf::Node<'_>> {
 /// Records what one node carries, placed by its world transform.
 fn visit(
     cx: &Context<'_>,
+    uses: &[MeshUse],
     node: &gltf::Node<'_>,
     world: Mat4,
     scene: &mut Scene,
@@ -82,18 +89,29 @@ fn visit(
             ));
         }
         // A negative determinant mirrors the mesh and, per glTF, flips its front faces. The
-        // transform is kept as is; the accelerator/renderer must flip the winding (or the
-        // geometric normal) for such instances.
+        // transform is kept as is; the renderer flips the geometric normal back for such
+        // instances (render/surface.rs).
         let placements = match gpu_instances(cx, node)? {
             Some(locals) => locals.into_iter().map(|local| world * local).collect(),
             None => vec![world],
         };
+        let used = uses.get(mesh.index()).ok_or_else(|| {
+            LoadError::invalid(
+                cx.path,
+                format!(
+                    "node {}: mesh {} does not exist",
+                    node.index(),
+                    mesh.index()
+                ),
+            )
+        })?;
         scene
             .instances
             .extend(placements.into_iter().map(|transform| Instance {
-                mesh: mesh.index(),
+                mesh: used.mesh,
                 transform,
                 name: name.clone(),
+                materials: used.materials.clone(),
             }));
     }
     if let Some(camera) = node.camera() {
