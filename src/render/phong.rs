@@ -33,25 +33,13 @@ use crate::scene::{AlphaMode, Material};
 /// then the values without textures, and the `may_*` flags say what some texel could make of it.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Phong {
-    /// Ambient reflectance.
-    pub ka: Vec3,
-    /// Diffuse reflectance.
-    pub kd: Vec3,
-    /// Specular reflectance of the highlight.
-    pub ks: Vec3,
-    /// Phong exponent.
-    pub ns: f32,
-    /// Mirror reflection coefficient.
-    pub kr: Vec3,
-    /// Transmission coefficient.
-    pub kt: Vec3,
+    /// ka, kd, ks, ns, kr, kt and the emission e (added to the node's local intensity; a
+    /// surface that does nothing but emit is a light source, a terminal node).
+    pub c: Coefficients,
     /// Index of refraction η of the inside.
     pub eta: f32,
     /// Whether transmitted rays bend (η) or go straight through (thin glass, dissolve).
     pub refracts: bool,
-    /// Emitted intensity, added to the node's local intensity; a surface that does nothing but
-    /// emit is a light source, a terminal node.
-    pub emission: Vec3,
     /// Whether lights shade it (false for MTL illum 0: colour only).
     pub lit: bool,
     /// Whether the specular highlight is on (false for MTL illum 1).
@@ -91,7 +79,7 @@ pub struct PbrFactors {
 }
 
 /// A node's coefficients at one hit: the material's, with its textures sampled there.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
 pub struct Coefficients {
     /// Ambient reflectance, with ambient occlusion applied.
     pub ka: Vec3,
@@ -199,22 +187,14 @@ impl Phong {
     /// The coefficients of a hit where no texture varies them.
     #[inline]
     pub fn coefficients(&self) -> Coefficients {
-        Coefficients {
-            ka: self.ka,
-            kd: self.kd,
-            ks: self.ks,
-            ns: self.ns,
-            kr: self.kr,
-            kt: self.kt,
-            emission: self.emission,
-        }
+        self.c
     }
 
     /// Whether its local term has a highlight, ks (V·R)^ns: the model has one and ks is not
     /// zero.
     #[inline]
     pub fn shines(&self) -> bool {
-        self.highlight && any_positive(self.ks)
+        self.highlight && any_positive(self.c.ks)
     }
 }
 
@@ -245,19 +225,21 @@ fn from_mtl(m: &Material) -> Phong {
         Vec3::splat(1.0 - opacity)
     };
     Phong {
-        ka: m.ambient,
-        kd: m.diffuse,
-        ks: m.specular,
-        ns: m.shininess.max(0.0),
-        kr: if reflects { m.specular } else { Vec3::ZERO },
-        kt,
+        c: Coefficients {
+            ka: m.ambient,
+            kd: m.diffuse,
+            ks: m.specular,
+            ns: m.shininess.max(0.0),
+            kr: if reflects { m.specular } else { Vec3::ZERO },
+            kt,
+            emission: m.emission.max(Vec3::ZERO),
+        },
         eta: if m.ior > 0.0 && m.ior.is_finite() {
             m.ior
         } else {
             1.0
         },
         refracts: refracts && kt.max_element() > 0.0,
-        emission: m.emission.max(Vec3::ZERO),
         lit: illum != 0,
         highlight: illum != 0 && illum != 1,
         wants_fresnel: matches!(illum, 5 | 7),
@@ -322,15 +304,9 @@ fn from_gltf(m: &Material) -> Phong {
         || p.occlusion_texture.is_some()
         || p.transmission_texture.is_some();
     Phong {
-        ka: c.ka,
-        kd: c.kd,
-        ks: c.ks,
-        ns: c.ns,
-        kr: c.kr,
-        kt: c.kt,
+        c,
         eta,
         refracts: p.thickness > 0.0 && !(f.blend && a < 1.0 && f.transmission == 0.0),
-        emission: c.emission,
         lit: true,
         highlight: true,
         wants_fresnel: true,
@@ -386,7 +362,7 @@ mod tests {
         assert!(from_mtl(&mtl(3)).reflects());
         let glass = from_mtl(&mtl(7));
         assert!(glass.reflects() && glass.transmits() && glass.refracts && glass.wants_fresnel);
-        assert_eq!(glass.kt, Vec3::splat(0.8));
+        assert_eq!(glass.c.kt, Vec3::splat(0.8));
         let thin = from_mtl(&mtl(4));
         assert!(thin.transmits() && !thin.refracts);
         assert!(!from_mtl(&mtl(0)).lit);
@@ -407,8 +383,8 @@ mod tests {
             ..Default::default()
         };
         let p = from_material(&m);
-        assert_eq!(p.kd, Vec3::ZERO);
-        assert_eq!(p.kr, Vec3::splat(0.5));
+        assert_eq!(p.c.kd, Vec3::ZERO);
+        assert_eq!(p.c.kr, Vec3::splat(0.5));
         let mut glass = m.clone();
         if let Some(pb) = glass.pbr.as_mut() {
             pb.metallic = 0.0;
@@ -417,8 +393,8 @@ mod tests {
             pb.base_color = glam::Vec4::ONE;
         }
         let g = from_material(&glass);
-        assert_eq!(g.kt, Vec3::ONE);
+        assert_eq!(g.c.kt, Vec3::ONE);
         assert!(g.refracts);
-        assert!((g.kr.x - 0.04).abs() < 1e-6);
+        assert!((g.c.kr.x - 0.04).abs() < 1e-6);
     }
 }
