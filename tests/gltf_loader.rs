@@ -592,7 +592,7 @@ fn base_colour_and_emissive_textures_are_decoded_once_each() {
         "images": [
             {"uri": "tex/red%20green.png"},
             {"uri": format!("data:image/png;base64,{}", base64::engine::general_purpose::STANDARD.encode(&blue))},
-            {"uri": "never-used.png"}
+            {"uri": "normal.png"}
         ],
         "textures": [{"source": 0}, {"source": 1}, {"source": 0}, {"source": 2}],
         "materials": [
@@ -601,10 +601,15 @@ fn base_colour_and_emissive_textures_are_decoded_once_each() {
              "emissiveTexture": {"index": 1}, "normalTexture": {"index": 3}}
         ]
     }));
+    fs::write(
+        dir.path().join("normal.png"),
+        png(1, 1, &[128, 128, 255, 255]),
+    )
+    .unwrap();
     let path = write_json(dir.path(), "textured.gltf", &doc);
     let scene = Scene::load(&path).unwrap();
-    // Image 0 is shared by textures 0 and 2; image 2 is only a normal map and is not read.
-    assert_eq!(scene.textures.len(), 2);
+    // Image 0 is shared by textures 0 and 2; image 2 is the normal map, decoded last.
+    assert_eq!(scene.textures.len(), 3);
     let t0 = &scene.textures[0];
     assert_eq!((t0.width, t0.height), (2, 1));
     assert_eq!(t0.rgba8, vec![255, 0, 0, 255, 0, 255, 0, 255]);
@@ -1113,14 +1118,14 @@ fn texture_refs_carry_sampler_wraps_transforms_and_uv_sets() {
     assert_eq!(u.tex_coord, 1);
     assert_eq!(u.transform, Some(TextureTransform::default()));
     assert_eq!(pbr(2).base_color_texture.unwrap().tex_coord, 0);
-    // Set 1 is not loaded: said once per slot that uses it (t's emissive, u's base colour).
+    // Sets 0 and 1 are both loaded: no warning (only a set beyond 1 has one).
     let uv1: Vec<_> = scene
         .warnings
         .messages
         .iter()
-        .filter(|m| m.contains("TEXCOORD_1"))
+        .filter(|m| m.contains("TEXCOORD_"))
         .collect();
-    assert_eq!(uv1.len(), 2, "{:?}", scene.warnings.messages);
+    assert!(uv1.is_empty(), "{:?}", scene.warnings.messages);
 }
 
 #[test]

@@ -33,6 +33,16 @@ fn png(width: u32, height: u32, rgba: &[u8]) -> Vec<u8> {
 /// runs down the image), one material `material` and the images `images` (PNG bytes), each
 /// its own texture, as a file in `dir`.
 fn textured_quad(dir: &Path, material: Value, images: &[Vec<u8>]) -> PathBuf {
+    quad_with(dir, material, images, None)
+}
+
+/// [`textured_quad`] with, optionally, a `TANGENT` attribute of this value at every vertex.
+fn quad_with(
+    dir: &Path,
+    material: Value,
+    images: &[Vec<u8>],
+    tangent: Option<[f32; 4]>,
+) -> PathBuf {
     let mut bin = Vec::new();
     for v in [0f32, 0., 0., 1., 0., 0., 1., 1., 0., 0., 1., 0.] {
         bin.extend_from_slice(&v.to_le_bytes());
@@ -43,22 +53,33 @@ fn textured_quad(dir: &Path, material: Value, images: &[Vec<u8>]) -> PathBuf {
     for i in [0u16, 1, 2, 0, 2, 3] {
         bin.extend_from_slice(&i.to_le_bytes());
     }
+    bin.extend_from_slice(&[0, 0]); // 4-byte alignment for the tangents
+    for _ in 0..4 {
+        for v in tangent.unwrap_or([0.0; 4]) {
+            bin.extend_from_slice(&v.to_le_bytes());
+        }
+    }
+    let mut attributes = json!({"POSITION": 0, "TEXCOORD_0": 1});
+    if tangent.is_some() {
+        attributes["TANGENT"] = json!(3);
+    }
     let doc = json!({
         "asset": {"version": "2.0"},
         "buffers": [{"byteLength": bin.len(), "uri": data_uri("application/octet-stream", &bin)}],
         "bufferViews": [
             {"buffer": 0, "byteOffset": 0, "byteLength": 48},
             {"buffer": 0, "byteOffset": 48, "byteLength": 32},
-            {"buffer": 0, "byteOffset": 80, "byteLength": 12}
+            {"buffer": 0, "byteOffset": 80, "byteLength": 12},
+            {"buffer": 0, "byteOffset": 92, "byteLength": 64}
         ],
         "accessors": [
             {"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3",
              "min": [0, 0, 0], "max": [1, 1, 0]},
             {"bufferView": 1, "componentType": 5126, "count": 4, "type": "VEC2"},
-            {"bufferView": 2, "componentType": 5123, "count": 6, "type": "SCALAR"}
+            {"bufferView": 2, "componentType": 5123, "count": 6, "type": "SCALAR"},
+            {"bufferView": 3, "componentType": 5126, "count": 4, "type": "VEC4"}
         ],
-        "meshes": [{"primitives": [{"attributes": {"POSITION": 0, "TEXCOORD_0": 1},
-                                    "indices": 2, "material": 0}]}],
+        "meshes": [{"primitives": [{"attributes": attributes, "indices": 2, "material": 0}]}],
         "materials": [material],
         "images": images.iter().map(|b| json!({"uri": data_uri("image/png", b)})).collect::<Vec<_>>(),
         "textures": (0..images.len()).map(|i| json!({"source": i})).collect::<Vec<_>>(),
@@ -126,6 +147,8 @@ fn a_metallic_texture_half_0_half_1_makes_half_the_quad_metal() {
         "baseColorFactor": [0.8, 0.6, 0.4, 1.0], "metallicFactor": 1.0, "roughnessFactor": 1.0,
         "metallicRoughnessTexture": {"index": 0}}});
     let scene = Scene::load(&textured_quad(dir.path(), material, &[mr])).unwrap();
+    // Only what the scene calls for: no normal map, no tangents.
+    assert!(scene.meshes[0].primitives[0].tangents.is_empty());
     let trace = TraceSettings::default();
     let (film, _) = render(
         &scene,
@@ -307,4 +330,54 @@ fn meshes_differing_only_in_material_share_their_geometry() {
     // Nearly every sphere is seen, each with its own material (0 = background).
     assert!(ids.len() > 90, "{} materials seen", ids.len());
     assert!(stats.rays.reflection > 0, "the smooth metals reflect");
+}
+
+#[test]
+fn a_normal_map_tilts_the_normal_by_its_texel_in_the_tangent_frame() {
+    // A uniform normal map whose texel is the tangent-space normal (sin θ, 0, cos θ) or
+    // (0, sin θ, cos θ), θ = 30°: on the quad (u along +x, the image's up along +y, N = +z)
+    // the N AOV must be that normal in world space, whether the tangents come from the file
+    // (TANGENT (1, 0, 0, 1)) or from MikkTSpace. glTF's +Y (green) is up the image.
+    let theta = 30f32.to_radians();
+    let encode = |v: f32| ((v * 0.5 + 0.5) * 255.0).round() as u8;
+    let decode = |b: u8| 2.0 * b as f32 / 255.0 - 1.0;
+    for (axis, world) in [(0usize, Vec3::X), (1, Vec3::Y)] {
+        let mut n = [0.0f32; 3];
+        n[axis] = theta.sin();
+        n[2] = theta.cos();
+        let texel = [encode(n[0]), encode(n[1]), encode(n[2]), 255];
+        let want = Vec3::new(decode(texel[0]), decode(texel[1]), decode(texel[2])).normalize();
+        assert!(want.dot(world) > 0.45, "the texel tilts towards {world}");
+        for tangent in [Some([1.0, 0.0, 0.0, 1.0]), None] {
+            let dir = tempfile::tempdir().unwrap();
+            let material = json!({
+                "pbrMetallicRoughness": {"baseColorFactor": [0.5, 0.5, 0.5, 1.0],
+                                         "metallicFactor": 0.0, "roughnessFactor": 1.0},
+                "normalTexture": {"index": 0, "scale": 1.0}});
+            let path = quad_with(dir.path(), material, &[png(1, 1, &texel)], tangent);
+            let scene = Scene::load(&path).unwrap();
+            let prim = &scene.meshes[0].primitives[0];
+            assert_eq!(
+                prim.tangents.len(),
+                prim.positions.len(),
+                "tangents {tangent:?}"
+            );
+            let (film, _) = render(
+                &scene,
+                &accel(&scene),
+                &quad_camera(),
+                &[head_on_light()],
+                &settings(SIZE, SIZE, TraceSettings::default()),
+            )
+            .unwrap();
+            for (x, y) in [(0.3, 0.3), (0.7, 0.6)] {
+                let (px, py) = pixel_over(x, y);
+                let got = Vec3::from_array(film.pixel(px, py).normal);
+                assert!(
+                    close(got, want, 1e-4),
+                    "axis {axis}, tangents {tangent:?}: N {got}, want {want}"
+                );
+            }
+        }
+    }
 }

@@ -7,7 +7,7 @@
 //! `map_Kd` multiplies Kd and Ka. A material without textures costs nothing here: its
 //! coefficients were computed once ([`Phong::coefficients`]).
 
-use glam::{Vec2, Vec3, Vec4};
+use glam::{Vec3, Vec4};
 
 use super::phong::{map_pbr, Coefficients, PbrSample, Phong};
 use super::surface::SurfaceHit;
@@ -15,28 +15,63 @@ use super::texture::{lookup, lookup_data};
 use crate::scene::material::TextureRef;
 use crate::scene::{Material, Texture};
 
+/// The shading normal at hit `s` bent by the material's normal texture (tangent space, RGB =
+/// (x, y, z)·½ + ½, x and y times the texture's `scale`), in the frame of the interpolated
+/// tangent T, bitangent B = w·(N × T) and normal N of the hit's front side. `None` when the
+/// material has no normal texture or the mesh no tangents. The result never faces away from
+/// the geometric front side: a bent normal past the surface's horizon is brought back just
+/// above it, so it cannot face a light the surface itself does not.
+pub fn mapped_normal(textures: &[Texture], s: &SurfaceHit<'_>) -> Option<Vec3> {
+    let pbr = s.material.pbr.as_ref()?;
+    let r = pbr.normal_texture.as_ref()?;
+    if s.tangent == Vec4::ZERO {
+        return None;
+    }
+    let n = s.shading_normal;
+    // Gram–Schmidt: the interpolated tangent made perpendicular to the interpolated normal.
+    let t = (s.tangent.truncate() - n * n.dot(s.tangent.truncate())).try_normalize()?;
+    let b = n.cross(t) * s.tangent.w;
+    let texel = lookup_data(textures, r, s.uv_for(r))?;
+    let scale = pbr.normal_scale;
+    let local = Vec3::new(
+        (2.0 * texel.x - 1.0) * scale,
+        (2.0 * texel.y - 1.0) * scale,
+        2.0 * texel.z - 1.0,
+    );
+    let mut bent = (t * local.x + b * local.y + n * local.z).try_normalize()?;
+    let ng = s.geometric_normal;
+    let up = bent.dot(ng);
+    if up < HORIZON {
+        bent = (bent + ng * (HORIZON - up)).try_normalize()?;
+    }
+    Some(bent)
+}
+
+/// How far above the geometric surface's horizon a bent normal is kept (cosine).
+const HORIZON: f32 = 1e-3;
+
 /// The coefficients at hit `s` on the material `s.material` (coefficients `s.phong`).
 #[inline]
 pub fn coefficients(textures: &[Texture], s: &SurfaceHit<'_>) -> Coefficients {
-    let p = s.phong;
-    if !p.textured {
-        return p.coefficients();
+    if !s.phong.textured {
+        return s.phong.coefficients();
     }
-    evaluate(textures, s.material, p, s.uv)
+    evaluate(textures, s)
 }
 
-/// [`coefficients`] of a textured material at texture coordinates `uv`. Out of line: most
-/// hits are on materials without textures.
+/// [`coefficients`] of a textured material (each slot looked up with its own UV set). Out of
+/// line: most hits are on materials without textures.
 #[inline(never)]
-pub fn evaluate(textures: &[Texture], m: &Material, p: &Phong, uv: Vec2) -> Coefficients {
+pub fn evaluate(textures: &[Texture], s: &SurfaceHit<'_>) -> Coefficients {
+    let (m, p): (&Material, &Phong) = (s.material, s.phong);
     let color = |t: &Option<TextureRef>| {
         t.as_ref()
-            .and_then(|r| lookup(textures, r, uv))
+            .and_then(|r| lookup(textures, r, s.uv_for(r)))
             .unwrap_or(Vec4::ONE)
     };
     let data = |t: &Option<TextureRef>| {
         t.as_ref()
-            .and_then(|r| lookup_data(textures, r, uv))
+            .and_then(|r| lookup_data(textures, r, s.uv_for(r)))
             .unwrap_or(Vec4::ONE)
     };
     match (&m.pbr, &p.pbr) {
@@ -44,7 +79,7 @@ pub fn evaluate(textures: &[Texture], m: &Material, p: &Phong, uv: Vec2) -> Coef
             let base = f.base * color(&pbr.base_color_texture);
             let mr = data(&pbr.metallic_roughness_texture);
             let occlusion = pbr.occlusion_texture.as_ref().map_or(1.0, |r| {
-                lookup_data(textures, r, uv)
+                lookup_data(textures, r, s.uv_for(r))
                     .map_or(1.0, |o| 1.0 + f.occlusion_strength * (o.x - 1.0))
             });
             map_pbr(
@@ -64,7 +99,7 @@ pub fn evaluate(textures: &[Texture], m: &Material, p: &Phong, uv: Vec2) -> Coef
             // MTL: map_Kd multiplies the diffuse and ambient colours.
             let t: Vec3 = m
                 .base_color_texture()
-                .and_then(|r| lookup(textures, &r, uv))
+                .and_then(|r| lookup(textures, &r, s.uv_for(&r)))
                 .map_or(Vec3::ONE, |c| c.truncate());
             let mut c = p.coefficients();
             c.kd *= t;

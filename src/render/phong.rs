@@ -48,8 +48,10 @@ pub struct Phong {
     pub wants_fresnel: bool,
     /// `Some(cutoff)` for glTF `MASK` materials: alpha below it is a hole.
     pub alpha_cutoff: Option<f32>,
-    /// Whether textures vary the coefficients (evaluated per hit).
+    /// Whether textures vary the coefficients or the normal (evaluated per hit).
     pub textured: bool,
+    /// Whether a normal texture bends the shading normal.
+    pub normal_mapped: bool,
     /// Whether some texel of the material can reflect, transmit or emit (the plan's view: a
     /// metallic texture can make a fully metallic factor a transmitting dielectric).
     pub may_reflect: bool,
@@ -245,6 +247,7 @@ fn from_mtl(m: &Material) -> Phong {
         wants_fresnel: matches!(illum, 5 | 7),
         alpha_cutoff: None,
         textured: m.diffuse_texture.is_some(),
+        normal_mapped: false,
         may_reflect: reflects && any_positive(m.specular),
         may_transmit: any_positive(kt),
         may_emit: any_positive(m.emission),
@@ -302,7 +305,8 @@ fn from_gltf(m: &Material) -> Phong {
         || mr
         || p.emissive_texture.is_some()
         || p.occlusion_texture.is_some()
-        || p.transmission_texture.is_some();
+        || p.transmission_texture.is_some()
+        || p.normal_texture.is_some();
     Phong {
         c,
         eta,
@@ -312,6 +316,7 @@ fn from_gltf(m: &Material) -> Phong {
         wants_fresnel: true,
         alpha_cutoff: (p.alpha_mode == AlphaMode::Mask).then_some(p.alpha_cutoff),
         textured,
+        normal_mapped: p.normal_texture.is_some(),
         may_reflect: any_positive(ks_hi) && roughness_lo < 1.0 && !(f.blend && a <= 0.0),
         may_transmit: any_positive(base * f.transmission * (1.0 - metallic_lo)) || alpha_varies,
         may_emit: any_positive(c.emission),

@@ -2,7 +2,7 @@
 //! material, computed from the scene's own data (not from the accelerator's), so every
 //! backend shades the same.
 
-use glam::{Mat3, Vec2, Vec3, Vec3A, Vec3Swizzles};
+use glam::{Mat3, Vec2, Vec3, Vec3A, Vec3Swizzles, Vec4};
 
 use super::optics::gamma;
 use super::phong::{self, Phong};
@@ -116,14 +116,31 @@ pub struct SurfaceHit<'s> {
     pub geometric_normal: Vec3,
     /// Unit interpolated shading normal, world space.
     pub shading_normal: Vec3,
+    /// Interpolated tangent, world space (xyz, not normalised) with the bitangent's handedness
+    /// in w: zero when the mesh has no tangents (only meshes a normal map is drawn on have).
+    pub tangent: Vec4,
     /// Interpolated texture coordinates (zero when the mesh has none).
     pub uv: Vec2,
+    /// The second set (`TEXCOORD_1`), likewise.
+    pub uv1: Vec2,
     /// The hit primitive's material.
     pub material: &'s Material,
     /// Its index in the scene's materials; `None` for the default material.
     pub material_index: Option<usize>,
     /// Its shading coefficients.
     pub phong: &'s Phong,
+}
+
+impl SurfaceHit<'_> {
+    /// The texture coordinates texture reference `r` looks up with (its `TEXCOORD_n`).
+    #[inline]
+    pub fn uv_for(&self, r: &crate::scene::material::TextureRef) -> Vec2 {
+        if r.tex_coord == 1 {
+            self.uv1
+        } else {
+            self.uv
+        }
+    }
 }
 
 impl<'s> PreparedScene<'s> {
@@ -347,11 +364,27 @@ impl<'s> PreparedScene<'s> {
         };
         // Interpolated normals can cancel on sharp creases; fall back to the face's.
         let shading_normal = n.try_normalize().unwrap_or(geometric_normal);
-        let uv = if prim.uvs.is_empty() {
-            Vec2::ZERO
+        let tangent = if prim.tangents.is_empty() {
+            Vec4::ZERO
         } else {
-            prim.uvs[a] * w + prim.uvs[b] * hit.u + prim.uvs[c] * hit.v
+            let t = prim.tangents[a] * w + prim.tangents[b] * u + prim.tangents[c] * v;
+            // Tangents are directions along the surface: the linear part of the transform
+            // carries them (normals take its inverse transpose); w is the first vertex's.
+            let xyz = if pi.identity {
+                t.truncate()
+            } else {
+                Mat3::from_mat4(inst.transform) * t.truncate()
+            };
+            xyz.extend(prim.tangents[a].w)
         };
+        let interpolate = |set: &[Vec2]| {
+            if set.is_empty() {
+                Vec2::ZERO
+            } else {
+                set[a] * w + set[b] * u + set[c] * v
+            }
+        };
+        let (uv, uv1) = (interpolate(&prim.uvs), interpolate(&prim.uvs1));
         let material_index = inst
             .material(hit.primitive as usize, prim)
             .filter(|&m| m < self.phong.len() - 1);
@@ -361,7 +394,9 @@ impl<'s> PreparedScene<'s> {
             offset,
             geometric_normal,
             shading_normal,
+            tangent,
             uv,
+            uv1,
             material: self.scene.material_at(material_index),
             material_index,
             phong,

@@ -9,5 +9,9 @@ use crate::scene::Scene;
 /// The material's alpha at the hit: base-colour alpha × texture alpha.
 #[inline]
 pub fn alpha(scene: &Scene, s: &SurfaceHit<'_>) -> f32 {
-    base_alpha(s.material, &scene.textures, s.uv)
+    let uv = s
+        .material
+        .base_color_texture()
+        .map_or(s.uv, |r| s.uv_for(&r));
+    base_alpha(s.material, &scene.textures, uv)
 }

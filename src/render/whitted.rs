@@ -583,14 +583,22 @@ impl<A: Accelerator> Integrator<'_, A> {
 
     /// The frame a node shades `s` in, the surface `ray` hit.
     #[inline(always)]
-    fn shading<'s>(&self, ray: &Ray, hit: Hit, s: SurfaceHit<'s>) -> Shading<'s> {
+    fn shading<'s>(&self, ray: &Ray, hit: Hit, mut s: SurfaceHit<'s>) -> Shading<'s> {
         let p = s.phong;
-        let (entering, ng, ns) = facing_normals(ray.dir, &s);
         let c = if self.plan.textures && p.textured {
-            hit_material::evaluate(&self.prepared.scene.textures, s.material, p, s.uv)
+            let textures = &self.prepared.scene.textures;
+            if p.normal_mapped {
+                // The normal map bends the shading normal; the geometric one still decides the
+                // side, the offsets and whether a light is above the surface.
+                if let Some(bent) = hit_material::mapped_normal(textures, &s) {
+                    s.shading_normal = bent;
+                }
+            }
+            hit_material::evaluate(textures, &s)
         } else {
             p.coefficients()
         };
+        let (entering, ng, ns) = facing_normals(ray.dir, &s);
         let shadow_rays = self.plan.shadows
             && p.lit
             && (any_positive(c.kd) || (p.highlight && any_positive(c.ks)));

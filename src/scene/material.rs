@@ -66,7 +66,8 @@ pub struct TextureRef {
     /// Index into [`super::Scene::textures`].
     pub texture: usize,
     /// The UV set to look up with (`TEXCOORD_n`): the extension's `texCoord` override where
-    /// given, else the `textureInfo`'s. The loaders read only set 0 (and warn otherwise).
+    /// given, else the `textureInfo`'s. The loaders read sets 0 and 1 (and warn of others,
+    /// which look up set 0).
     pub tex_coord: u32,
     /// `KHR_texture_transform`, when the file gives it.
     pub transform: Option<TextureTransform>,
@@ -124,6 +125,10 @@ pub struct PbrMaterial {
     /// `metallicRoughnessTexture` (linear data: G = roughness, B = metallic, multiplying the
     /// factors).
     pub metallic_roughness_texture: Option<TextureRef>,
+    /// `normalTexture` (linear data: a tangent-space normal, RGB = (x, y, z)·½ + ½).
+    pub normal_texture: Option<TextureRef>,
+    /// The normal texture's `scale`: x and y of the sampled normal are multiplied by it.
+    pub normal_scale: f32,
     /// `occlusionTexture` (linear data: R), scaling the ambient term only.
     pub occlusion_texture: Option<TextureRef>,
     /// The occlusion texture's `strength`: ao = 1 + strength·(R − 1).
@@ -172,6 +177,8 @@ impl Default for PbrMaterial {
             metallic: 1.0,
             roughness: 1.0,
             metallic_roughness_texture: None,
+            normal_texture: None,
+            normal_scale: 1.0,
             occlusion_texture: None,
             occlusion_strength: 1.0,
             emissive: Vec3::ZERO,
@@ -237,6 +244,7 @@ impl Material {
                     p.metallic_roughness_texture.is_some(),
                 ),
                 ("emissiveTexture", p.emissive_texture.is_some()),
+                ("normalTexture", p.normal_texture.is_some()),
                 ("occlusionTexture", p.occlusion_texture.is_some()),
                 ("transmissionTexture", p.transmission_texture.is_some()),
             ]

@@ -11,11 +11,12 @@ pub mod error;
 pub mod gltf;
 pub mod material;
 pub mod obj;
+pub mod tangents;
 pub mod validate;
 
 use std::path::Path;
 
-use glam::{Mat4, Vec2, Vec3};
+use glam::{Mat4, Vec2, Vec3, Vec4};
 
 pub use bounds::Bounds;
 pub use camera::{Camera, Projection};
@@ -33,6 +34,12 @@ pub struct Primitive {
     pub normals: Vec<Vec3>,
     /// Per-vertex texture coordinates (TEXCOORD_0 / `vt`); empty when the file has none.
     pub uvs: Vec<Vec2>,
+    /// The second set (glTF `TEXCOORD_1`, which texture slots may name); empty when absent.
+    pub uvs1: Vec<Vec2>,
+    /// Per-vertex tangents for normal maps: xyz the unit tangent (along +u), w = ±1 the
+    /// handedness of the bitangent (glTF `TANGENT`). Empty unless the file gives them or a
+    /// normal map needs them (then generated with MikkTSpace, as glTF requires).
+    pub tangents: Vec<Vec4>,
     /// Triangles as indices into the vertex arrays, counter-clockwise seen from the front.
     pub triangles: Vec<[u32; 3]>,
     /// Index into [`Scene::materials`]; `None` uses the default material.
@@ -196,6 +203,7 @@ impl Scene {
             _ => return Err(LoadError::UnknownFormat(path.to_path_buf())),
         };
         validate::clean(&mut scene, path)?;
+        tangents::generate_where_needed(&mut scene);
         Ok(scene)
     }
 

@@ -362,6 +362,8 @@ fn convert_model(model: &tobj::Model, material_count: usize) -> Option<Primitive
         positions,
         normals,
         uvs,
+        uvs1: Vec::new(),
+        tangents: Vec::new(),
         triangles,
         // An id past the material list would be a tobj bug; fall back to the default material.
         material: m.material_id.filter(|&id| id < material_count),

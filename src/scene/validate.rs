@@ -48,20 +48,47 @@ pub fn clean(scene: &mut Scene, path: &Path) -> Result<(), LoadError> {
                     ));
                 }
             }
-            if !prim.uvs.is_empty() && prim.uvs.len() != n {
-                return Err(LoadError::invalid(
-                    path,
-                    format!(
-                        "{where_}: {} texture coordinates for {n} vertices",
-                        prim.uvs.len()
-                    ),
-                ));
+            for set in [&prim.uvs, &prim.uvs1] {
+                if !set.is_empty() && set.len() != n {
+                    return Err(LoadError::invalid(
+                        path,
+                        format!(
+                            "{where_}: {} texture coordinates for {n} vertices",
+                            set.len()
+                        ),
+                    ));
+                }
             }
-            if prim.uvs.iter().any(|uv| !uv.is_finite()) {
+            if prim.uvs.iter().chain(&prim.uvs1).any(|uv| !uv.is_finite()) {
                 return Err(LoadError::invalid(
                     path,
                     format!("{where_}: non-finite texture coordinate"),
                 ));
+            }
+            // Tangents: a set of the wrong length is an error; one with a non-finite or zero
+            // tangent is dropped (MikkTSpace makes them where a normal map needs them), the
+            // rest normalised with w = ±1.
+            if !prim.tangents.is_empty() && prim.tangents.len() != n {
+                return Err(LoadError::invalid(
+                    path,
+                    format!(
+                        "{where_}: {} tangents for {n} vertices",
+                        prim.tangents.len()
+                    ),
+                ));
+            }
+            if prim.tangents.iter().any(|t| {
+                let l = t.truncate().length_squared();
+                !(t.is_finite() && l > 1e-20)
+            }) {
+                scene.warnings.messages.push(format!(
+                    "{where_}: zero or non-finite TANGENT values; tangents generated instead"
+                ));
+                prim.tangents.clear();
+            }
+            for t in &mut prim.tangents {
+                let w = if t.w < 0.0 { -1.0 } else { 1.0 };
+                *t = t.truncate().normalize().extend(w);
             }
             // Zero-area triangles can never be hit meaningfully and give no normal: drop them.
             let before = prim.triangles.len();

@@ -5,7 +5,7 @@
 use std::collections::HashMap;
 use std::sync::Arc;
 
-use glam::{Vec2, Vec3};
+use glam::{Vec2, Vec3, Vec4};
 use gltf::mesh::Mode;
 
 use super::{accessor, Context};
@@ -19,9 +19,17 @@ pub(super) struct MeshUse {
     pub materials: Option<Arc<[Option<usize>]>>,
 }
 
-/// What a primitive's geometry is read from: mode, POSITION, NORMAL, TEXCOORD_0 and index
-/// accessors. Two glTF meshes with the same list have the same geometry.
-type GeometryKey = Vec<(u32, usize, Option<usize>, Option<usize>, Option<usize>)>;
+/// What a primitive's geometry is read from: mode, POSITION, NORMAL, TEXCOORD_0, TEXCOORD_1
+/// and index accessors (TANGENT is read along when present: meshes with tangents are not
+/// shared, see `geometry_key`). Two glTF meshes with the same list have the same geometry.
+type GeometryKey = Vec<(
+    u32,
+    usize,
+    Option<usize>,
+    Option<usize>,
+    Option<usize>,
+    Option<usize>,
+)>;
 
 /// Converts every mesh of the document; `uses[i]` says how glTF mesh `i` is placed. A mesh
 /// whose geometry another mesh already has (the 100 spheres of one grid, each with its own
@@ -66,16 +74,19 @@ pub(super) fn meshes(
 fn geometry_key(mesh: &gltf::Mesh<'_>) -> Option<GeometryKey> {
     mesh.primitives()
         .map(|p| {
-            (p.morph_targets().len() == 0).then(|| {
-                (
-                    p.mode().as_gl_enum(),
-                    p.get(&gltf::Semantic::Positions)
-                        .map_or(usize::MAX, |a| a.index()),
-                    p.get(&gltf::Semantic::Normals).map(|a| a.index()),
-                    p.get(&gltf::Semantic::TexCoords(0)).map(|a| a.index()),
-                    p.indices().map(|a| a.index()),
-                )
-            })
+            (p.morph_targets().len() == 0 && p.get(&gltf::Semantic::Tangents).is_none()).then(
+                || {
+                    (
+                        p.mode().as_gl_enum(),
+                        p.get(&gltf::Semantic::Positions)
+                            .map_or(usize::MAX, |a| a.index()),
+                        p.get(&gltf::Semantic::Normals).map(|a| a.index()),
+                        p.get(&gltf::Semantic::TexCoords(0)).map(|a| a.index()),
+                        p.get(&gltf::Semantic::TexCoords(1)).map(|a| a.index()),
+                        p.indices().map(|a| a.index()),
+                    )
+                },
+            )
         })
         .collect()
 }
@@ -140,7 +151,28 @@ fn convert_primitive(
             .collect(),
         None => Vec::new(),
     };
-    for (what, len) in [("NORMAL", normals.len()), ("TEXCOORD_0", uvs.len())] {
+    let uvs1: Vec<Vec2> = match prim.get(&gltf::Semantic::TexCoords(1)) {
+        Some(a) => accessor::read_floats::<2>(&a, cx.buffers, &cx.budget)
+            .map_err(bad)?
+            .into_iter()
+            .map(Vec2::from)
+            .collect(),
+        None => Vec::new(),
+    };
+    let tangents: Vec<Vec4> = match prim.get(&gltf::Semantic::Tangents) {
+        Some(a) => accessor::read_floats::<4>(&a, cx.buffers, &cx.budget)
+            .map_err(bad)?
+            .into_iter()
+            .map(Vec4::from)
+            .collect(),
+        None => Vec::new(),
+    };
+    for (what, len) in [
+        ("NORMAL", normals.len()),
+        ("TEXCOORD_0", uvs.len()),
+        ("TEXCOORD_1", uvs1.len()),
+        ("TANGENT", tangents.len()),
+    ] {
         if len != 0 && len != n {
             return Err(bad(format!("{len} {what} values for {n} positions")));
         }
@@ -164,6 +196,8 @@ fn convert_primitive(
         positions,
         normals,
         uvs,
+        uvs1,
+        tangents,
         triangles: triangulate(kind, &indices),
         material: prim.material().index(),
     })

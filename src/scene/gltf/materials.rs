@@ -53,6 +53,17 @@ fn convert(
         mr.metallic_roughness_texture().map(Slot::of),
     )?;
     let emissive_texture = slot("emissiveTexture", m.emissive_texture().map(Slot::of))?;
+    let normal = m.normal_texture();
+    let normal_texture = slot(
+        "normalTexture",
+        normal.as_ref().map(|t| Slot {
+            texture: t.texture(),
+            tex_coord: t.tex_coord(),
+            transform: t
+                .extension_value("KHR_texture_transform")
+                .map(RawTransform::of_json),
+        }),
+    )?;
     let occlusion = m.occlusion_texture();
     let occlusion_texture = slot(
         "occlusionTexture",
@@ -78,6 +89,8 @@ fn convert(
         metallic: mr.metallic_factor(),
         roughness: mr.roughness_factor(),
         metallic_roughness_texture,
+        normal_texture,
+        normal_scale: normal.as_ref().map_or(1.0, |t| t.scale()),
         occlusion_texture,
         occlusion_strength: occlusion.as_ref().map_or(1.0, |o| o.strength()),
         emissive: Vec3::from(m.emissive_factor()),
@@ -126,10 +139,7 @@ fn convert(
             }
         }
     }
-    if m.normal_texture().is_some() {
-        pbr.ignored
-            .push("normalTexture (normal maps are not applied yet)".to_string());
-    }
+
     Ok(phong_from_pbr(name, pbr))
 }
 
@@ -262,9 +272,10 @@ impl TextureLoader<'_, '_> {
             .as_ref()
             .and_then(|t| t.tex_coord)
             .unwrap_or(info.tex_coord);
-        if tex_coord != 0 {
+        if tex_coord > 1 {
             warnings.messages.push(format!(
-                "material '{material}' {slot} uses TEXCOORD_{tex_coord}; only TEXCOORD_0 is loaded"
+                "material '{material}' {slot} uses TEXCOORD_{tex_coord}; only TEXCOORD_0 and \
+                 TEXCOORD_1 are loaded (TEXCOORD_0 used)"
             ));
         }
         let texture = &info.texture;
