@@ -56,23 +56,23 @@ fn convert(
     let normal = m.normal_texture();
     let normal_texture = slot(
         "normalTexture",
-        normal.as_ref().map(|t| Slot {
-            texture: t.texture(),
-            tex_coord: t.tex_coord(),
-            transform: t
-                .extension_value("KHR_texture_transform")
-                .map(RawTransform::of_json),
+        normal.as_ref().map(|t| {
+            Slot::with_json_transform(
+                t.texture(),
+                t.tex_coord(),
+                t.extension_value("KHR_texture_transform"),
+            )
         }),
     )?;
     let occlusion = m.occlusion_texture();
     let occlusion_texture = slot(
         "occlusionTexture",
-        occlusion.as_ref().map(|o| Slot {
-            texture: o.texture(),
-            tex_coord: o.tex_coord(),
-            transform: o
-                .extension_value("KHR_texture_transform")
-                .map(RawTransform::of_json),
+        occlusion.as_ref().map(|o| {
+            Slot::with_json_transform(
+                o.texture(),
+                o.tex_coord(),
+                o.extension_value("KHR_texture_transform"),
+            )
         }),
     )?;
     let transmission_texture = slot(
@@ -195,6 +195,20 @@ struct Slot<'a> {
 }
 
 impl<'a> Slot<'a> {
+    /// A normal or occlusion texture's slot, whose `KHR_texture_transform` the gltf crate
+    /// leaves as JSON.
+    fn with_json_transform(
+        texture: gltf::Texture<'a>,
+        tex_coord: u32,
+        transform: Option<&serde_json::Value>,
+    ) -> Slot<'a> {
+        Slot {
+            texture,
+            tex_coord,
+            transform: transform.map(RawTransform::of_json),
+        }
+    }
+
     fn of(info: gltf::texture::Info<'a>) -> Slot<'a> {
         Slot {
             texture: info.texture(),
