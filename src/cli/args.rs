@@ -99,6 +99,29 @@ pub struct SceneArgs {
 
     #[command(flatten)]
     pub embree: EmbreeArgs,
+
+    #[command(flatten)]
+    pub environment: EnvironmentArgs,
+}
+
+/// The surroundings: an environment map.
+#[derive(Debug, Clone, Default, Args)]
+pub struct EnvironmentArgs {
+    /// Equirectangular (lat-long) environment map, .hdr or .exr: rays that leave the scene
+    /// take its radiance in their direction (camera rays too, unless --background is given).
+    /// It lights nothing directly. Its centre lies along +X and its top is +Y (as Blender
+    /// shows the same map behind an imported glTF scene).
+    #[arg(long, value_name = "FILE.hdr|FILE.exr")]
+    pub environment: Option<PathBuf>,
+
+    /// Rotate the environment map about the up (+Y) axis, degrees, right-handed (at 90 what
+    /// faced +X faces −Z).
+    #[arg(long, value_name = "DEGREES", default_value_t = 0.0, allow_hyphen_values = true, value_parser = parse_finite)]
+    pub environment_rotate: f32,
+
+    /// Scale the environment map's radiance.
+    #[arg(long, value_name = "K", default_value_t = 1.0, value_parser = parse_non_negative)]
+    pub environment_intensity: f32,
 }
 
 impl SceneArgs {
@@ -478,6 +501,22 @@ pub fn parse_ray_offset(s: &str) -> Result<RayOffset, String> {
                 "expected error-bound, ulps or a distance ≥ 0 in world units, got '{s}'"
             )),
         },
+    }
+}
+
+/// Parses a finite number.
+pub fn parse_finite(s: &str) -> Result<f32, String> {
+    match s.trim().parse::<f32>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        _ => Err(format!("expected a finite number, got '{s}'")),
+    }
+}
+
+/// Parses a finite number ≥ 0.
+pub fn parse_non_negative(s: &str) -> Result<f32, String> {
+    match parse_finite(s) {
+        Ok(v) if v >= 0.0 => Ok(v),
+        _ => Err(format!("expected a finite number ≥ 0, got '{s}'")),
     }
 }
 

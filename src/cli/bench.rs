@@ -169,6 +169,7 @@ pub(super) fn run(a: &BenchArgs) -> Result<(), CliError> {
         robust: false,
         backend: Backend::Embree,
         embree: a.embree.clone(),
+        environment: Default::default(),
     };
     let options = scene_args.build_options();
     let loaded = load_and_build(&scene_args, a.json)?;

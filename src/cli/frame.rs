@@ -55,6 +55,7 @@ pub(crate) fn frame(a: &FrameArgs, loaded: &Loaded, progress: bool) -> Result<Fr
             .ambient
             .or(scene.settings.ambient)
             .unwrap_or(Vec3::splat(DEFAULT_AMBIENT)),
+        camera_sees_environment: t.background.is_none(),
         background: t
             .background
             .or(scene.settings.background)

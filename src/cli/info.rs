@@ -42,10 +42,21 @@ struct Report {
     embree_native_packet_width: u32,
     /// The widest kernel family this CPU runs.
     cpu_isa: Isa,
+    /// The environment map given with `--environment`.
+    environment: Option<EnvironmentInfo>,
     warnings: Warnings,
     /// The effects plan of a default render (default rig when the file has no lights).
     plan: EffectsPlan,
     plan_lights: &'static str,
+}
+
+#[derive(Debug, Serialize)]
+struct EnvironmentInfo {
+    file: String,
+    width: u32,
+    height: u32,
+    rotate_degrees: f32,
+    intensity: f32,
 }
 
 #[derive(Debug, Serialize)]
@@ -166,6 +177,13 @@ fn report(
         embree_kernels: dev.kernels(),
         embree_native_packet_width: dev.native_width(),
         cpu_isa: Isa::of_cpu(),
+        environment: scene.environment.as_ref().map(|e| EnvironmentInfo {
+            file: e.name.clone(),
+            width: e.width,
+            height: e.height,
+            rotate_degrees: e.rotation.to_degrees(),
+            intensity: e.intensity,
+        }),
         warnings: scene.warnings.clone(),
         plan,
         plan_lights: if scene.lights.is_empty() {
@@ -231,6 +249,13 @@ fn write_text(out: &mut impl Write, r: &Report) -> std::io::Result<()> {
         }
     }
     writeln!(out, "textures     {}", r.textures)?;
+    if let Some(e) = &r.environment {
+        writeln!(
+            out,
+            "environment  {} ({}×{}, rotated {}°, intensity {})",
+            e.file, e.width, e.height, e.rotate_degrees, e.intensity
+        )?;
+    }
     writeln!(out, "lights       {}", r.lights.len())?;
     for l in &r.lights {
         writeln!(

@@ -107,6 +107,13 @@ pub(crate) fn load_and_build(a: &SceneArgs, quiet: bool) -> Result<Loaded, CliEr
         Some(p) => (Scene::load(p)?, p.display().to_string()),
         None => (builtin::default_scene()?, builtin::NAME.to_string()),
     };
+    let mut scene = scene;
+    if let Some(path) = &a.environment.environment {
+        let mut env = crate::scene::environment::Environment::load(path)?;
+        env.rotation = a.environment.environment_rotate.to_radians();
+        env.intensity = a.environment.environment_intensity;
+        scene.environment = Some(env);
+    }
     let load_seconds = start.elapsed().as_secs_f64();
     if !quiet {
         print_warnings(&scene, &name);

@@ -11,6 +11,7 @@
 //! on the bands, so a render is the same for any number of threads.
 
 pub mod camera;
+pub mod environment;
 pub mod hit_material;
 pub mod lights;
 pub mod optics;
@@ -142,6 +143,7 @@ fn plan_prepared(
     slots.sort_unstable();
     slots.dedup();
     plan.texture_slots = slots;
+    plan.environment = prepared.scene.environment.is_some();
     plan
 }
 
@@ -324,7 +326,10 @@ impl<'a, A: Accelerator> Tracer<'a, A> {
             },
             camera,
             raster: camera.raster(settings.width, settings.height),
-            skips_black_misses: settings.spp == 1 && settings.trace.background == Vec3::ZERO,
+            skips_black_misses: settings.spp == 1
+                && settings.trace.background == Vec3::ZERO
+                && !(prepared.scene.environment.is_some()
+                    && settings.trace.camera_sees_environment),
             settings,
             default_material_id: prepared.scene.materials.len() as u32 + 1,
         }

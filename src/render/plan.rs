@@ -26,6 +26,8 @@ pub struct EffectsPlan {
     pub refraction: bool,
     /// Some surface is a light source (emission).
     pub emission: bool,
+    /// Rays that leave the scene take an environment map's radiance.
+    pub environment: bool,
     /// Shadow rays are traced (there are lights).
     pub shadows: bool,
     /// Shadow rays walk through surfaces (closest-hit loop) instead of one any-hit query:
@@ -75,6 +77,7 @@ impl EffectsPlan {
             reflection: deep && (!reflective.is_empty() || !transmissive.is_empty()),
             refraction: deep && !transmissive.is_empty(),
             emission: !emissive.is_empty(),
+            environment: false,
             shadows: lights > 0,
             transmittance_walk: lights > 0
                 && (alpha_mask || (shadows == ShadowMode::Transmit && !transmissive.is_empty())),

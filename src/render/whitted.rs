@@ -46,8 +46,12 @@ pub struct TraceSettings {
     pub shadows: ShadowMode,
     /// Ambient intensity Ia.
     pub ambient: Vec3,
-    /// Intensity of rays that leave the scene.
+    /// Intensity of rays that leave the scene (where the scene has no environment map, and for
+    /// camera rays when `camera_sees_environment` is off).
     pub background: Vec3,
+    /// Whether camera rays that miss show the scene's environment map (off when a background
+    /// colour is given for them: `--background`); rays below the root always see it.
+    pub camera_sees_environment: bool,
     /// f(d) along the tree's edges.
     pub edge_attenuation: Attenuation,
     /// How far spawned rays (shadow, reflection, refraction, past cut-outs) start from their
@@ -96,6 +100,7 @@ impl Default for TraceSettings {
             shadows: ShadowMode::Opaque,
             ambient: Vec3::splat(DEFAULT_AMBIENT),
             background: Vec3::ZERO,
+            camera_sees_environment: true,
             edge_attenuation: Attenuation::NONE,
             ray_offset: RayOffset::ErrorBound,
         }
@@ -548,7 +553,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                 // answered here because calling `node` for it costs ~2 % of a render's
                 // instructions (callgrind, bunny at 960×540).
                 let background = SampleResult {
-                    intensity: self.settings.background,
+                    intensity: self.background(&rays[lane], 0),
                     primary: None,
                     tree_depth: 0,
                 };
@@ -578,6 +583,19 @@ impl<A: Accelerator> Integrator<'_, A> {
                     tree_depth: up.depth,
                 },
             );
+        }
+    }
+
+    /// What a ray at `depth` that leaves the scene takes: the environment map's radiance in its
+    /// direction where the scene has one (for camera rays unless a background colour is given
+    /// for them), else the background colour.
+    #[inline]
+    fn background(&self, ray: &Ray, depth: u32) -> Vec3 {
+        match &self.prepared.scene.environment {
+            Some(env) if depth > 0 || self.settings.camera_sees_environment => {
+                super::environment::radiance(env, ray.dir)
+            }
+            _ => self.settings.background,
         }
     }
 
@@ -730,8 +748,9 @@ impl<A: Accelerator> Integrator<'_, A> {
         primary: Option<&mut Option<PrimaryHit>>,
     ) -> Up {
         let Some(sh) = hit else {
-            // Left the scene: the background, f = 1.
-            let value = coefficient * self.settings.background;
+            // Left the scene: the background (or the environment in its direction), f = 1.
+            let background = self.background(ray, depth);
+            let value = coefficient * background;
             if O::ENABLED {
                 obs.push(self.record(
                     ray,
@@ -743,7 +762,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                     1.0,
                     parent_weight,
                     "background",
-                    self.settings.background,
+                    background,
                 ));
             }
             return Up { value, depth };

@@ -7,6 +7,7 @@
 pub mod bounds;
 pub mod builtin;
 pub mod camera;
+pub mod environment;
 pub mod error;
 pub mod gltf;
 pub mod material;
@@ -185,6 +186,9 @@ pub struct Scene {
     pub warnings: Warnings,
     /// Rendering defaults the file carries.
     pub settings: SceneSettings,
+    /// The surroundings, when an environment map is given (`--environment`): rays that leave
+    /// the scene take its radiance.
+    pub environment: Option<environment::Environment>,
 }
 
 impl Scene {
