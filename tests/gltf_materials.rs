@@ -43,6 +43,18 @@ fn quad_with(
     images: &[Vec<u8>],
     tangent: Option<[f32; 4]>,
 ) -> PathBuf {
+    quad_with_colors(dir, material, images, tangent, None)
+}
+
+/// [`quad_with`] with, optionally, a `COLOR_0` (float RGBA) per vertex: corners (0,0), (1,0),
+/// (1,1), (0,1).
+fn quad_with_colors(
+    dir: &Path,
+    material: Value,
+    images: &[Vec<u8>],
+    tangent: Option<[f32; 4]>,
+    colors: Option<[[f32; 4]; 4]>,
+) -> PathBuf {
     let mut bin = Vec::new();
     for v in [0f32, 0., 0., 1., 0., 0., 1., 1., 0., 0., 1., 0.] {
         bin.extend_from_slice(&v.to_le_bytes());
@@ -53,15 +65,24 @@ fn quad_with(
     for i in [0u16, 1, 2, 0, 2, 3] {
         bin.extend_from_slice(&i.to_le_bytes());
     }
-    bin.extend_from_slice(&[0, 0]); // 4-byte alignment for the tangents
+    // 92 bytes so far: the tangents' view starts 4-byte aligned.
+    assert_eq!(bin.len(), 92);
     for _ in 0..4 {
         for v in tangent.unwrap_or([0.0; 4]) {
+            bin.extend_from_slice(&v.to_le_bytes());
+        }
+    }
+    for c in colors.unwrap_or([[0.0; 4]; 4]) {
+        for v in c {
             bin.extend_from_slice(&v.to_le_bytes());
         }
     }
     let mut attributes = json!({"POSITION": 0, "TEXCOORD_0": 1});
     if tangent.is_some() {
         attributes["TANGENT"] = json!(3);
+    }
+    if colors.is_some() {
+        attributes["COLOR_0"] = json!(4);
     }
     let doc = json!({
         "asset": {"version": "2.0"},
@@ -70,14 +91,16 @@ fn quad_with(
             {"buffer": 0, "byteOffset": 0, "byteLength": 48},
             {"buffer": 0, "byteOffset": 48, "byteLength": 32},
             {"buffer": 0, "byteOffset": 80, "byteLength": 12},
-            {"buffer": 0, "byteOffset": 92, "byteLength": 64}
+            {"buffer": 0, "byteOffset": 92, "byteLength": 64},
+            {"buffer": 0, "byteOffset": 156, "byteLength": 64}
         ],
         "accessors": [
             {"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3",
              "min": [0, 0, 0], "max": [1, 1, 0]},
             {"bufferView": 1, "componentType": 5126, "count": 4, "type": "VEC2"},
             {"bufferView": 2, "componentType": 5123, "count": 6, "type": "SCALAR"},
-            {"bufferView": 3, "componentType": 5126, "count": 4, "type": "VEC4"}
+            {"bufferView": 3, "componentType": 5126, "count": 4, "type": "VEC4"},
+            {"bufferView": 4, "componentType": 5126, "count": 4, "type": "VEC4"}
         ],
         "meshes": [{"primitives": [{"attributes": attributes, "indices": 2, "material": 0}]}],
         "materials": [material],
@@ -277,19 +300,7 @@ fn a_transmission_texture_scales_kt_per_texel() {
         "extensions": {"KHR_materials_transmission": {
             "transmissionFactor": 1.0, "transmissionTexture": {"index": 0}}}});
     let scene = Scene::load(&textured_quad(dir.path(), material, &[transmission])).unwrap();
-    let trace = TraceSettings {
-        cutoff: 0.0,
-        ..Default::default()
-    };
-    let s = settings(SIZE, SIZE, trace);
-    let a = accel(&scene);
-    let (px, py) = pixel_over(0.5, 0.5);
-    let (nodes, _, plan) = explain(&scene, &a, &quad_camera(), &[], &s, px, py).unwrap();
-    assert!(plan.refraction, "{plan:?}");
-    let through = nodes
-        .iter()
-        .find(|n| n.kind == raytree::render::whitted::RayKind::Refraction)
-        .expect("a refraction child");
+    let through = centre_node(&scene, raytree::render::whitted::RayKind::Refraction);
     // kt = base · transmission · (1 − metallic), transmission = 1 × 128/255.
     let want = 128.0 / 255.0;
     assert!(
@@ -356,6 +367,9 @@ fn a_normal_map_tilts_the_normal_by_its_texel_in_the_tangent_frame() {
                 "normalTexture": {"index": 0, "scale": 1.0}});
             let path = quad_with(dir.path(), material, &[png(1, 1, &texel)], tangent);
             let scene = Scene::load(&path).unwrap();
+            // The file's tangents are read as given (a misaligned view once made them
+            // garbage, silently replaced by MikkTSpace's).
+            assert!(scene.warnings.messages.is_empty(), "{:?}", scene.warnings);
             let prim = &scene.meshes[0].primitives[0];
             assert_eq!(
                 prim.tangents.len(),
@@ -380,4 +394,469 @@ fn a_normal_map_tilts_the_normal_by_its_texel_in_the_tangent_frame() {
             }
         }
     }
+}
+
+/// The albedo AOV at the quad's centre of the quad glTF `material` (textures `images`).
+fn centre_albedo(scene: &Scene) -> Vec3 {
+    let (film, _) = render(
+        scene,
+        &accel(scene),
+        &quad_camera(),
+        &[head_on_light()],
+        &settings(SIZE, SIZE, TraceSettings::default()),
+    )
+    .unwrap();
+    let (px, py) = pixel_over(0.5, 0.5);
+    Vec3::from_array(film.pixel(px, py).albedo)
+}
+
+/// The first node of `kind` in the tree of the pixel over the quad's centre, without lights
+/// and with the cut-off at 0 (every child is traced).
+fn centre_node(
+    scene: &Scene,
+    kind: raytree::render::whitted::RayKind,
+) -> raytree::render::NodeRecord {
+    let trace = TraceSettings {
+        cutoff: 0.0,
+        ..Default::default()
+    };
+    let s = settings(SIZE, SIZE, trace);
+    let (px, py) = pixel_over(0.5, 0.5);
+    let (nodes, _, _) = explain(scene, &accel(scene), &quad_camera(), &[], &s, px, py).unwrap();
+    nodes
+        .into_iter()
+        .find(|n| n.kind == kind)
+        .unwrap_or_else(|| panic!("no {kind:?} node"))
+}
+
+#[test]
+fn an_unlit_material_shows_its_colour_whatever_the_lights() {
+    // KHR_materials_unlit: base colour × texture (sRGB 128 → 0.2158605) and nothing else, as
+    // MTL illum 0. No shadow rays, no reflection, the same with and without lights.
+    let dir = tempfile::tempdir().unwrap();
+    let material = json!({
+        "pbrMetallicRoughness": {"baseColorFactor": [0.5, 1.0, 0.25, 1.0],
+                                 "metallicFactor": 1.0, "roughnessFactor": 0.0,
+                                 "baseColorTexture": {"index": 0}},
+        "emissiveFactor": [1.0, 1.0, 1.0],
+        "extensions": {"KHR_materials_unlit": {}}});
+    let path = textured_quad(dir.path(), material, &[png(1, 1, &[128, 128, 128, 255])]);
+    let scene = Scene::load(&path).unwrap();
+    let tex = 0.215_860_5;
+    let want = Vec3::new(0.5, 1.0, 0.25) * tex;
+    for lights in [vec![], vec![head_on_light()]] {
+        let (film, stats) = render(
+            &scene,
+            &accel(&scene),
+            &quad_camera(),
+            &lights,
+            &settings(SIZE, SIZE, TraceSettings::default()),
+        )
+        .unwrap();
+        let (px, py) = pixel_over(0.5, 0.5);
+        let c = Vec3::from_array(film.pixel(px, py).color);
+        assert!(
+            close(c, want, 1e-5),
+            "{} lights: {c}, want {want}",
+            lights.len()
+        );
+        assert_eq!(
+            stats.rays.shadow + stats.rays.reflection,
+            0,
+            "{:?}",
+            stats.rays
+        );
+    }
+}
+
+#[test]
+fn specular_glossiness_maps_onto_kd_ks_and_ns() {
+    // KHR_materials_pbrSpecularGlossiness: kd = diffuse·(1 − max(specular)), ks = specular,
+    // roughness = 1 − glossiness × texture alpha (linear), specular × texture RGB (sRGB).
+    let dir = tempfile::tempdir().unwrap();
+    let material = json!({
+        "pbrMetallicRoughness": {"baseColorFactor": [0.0, 0.0, 0.0, 1.0]},
+        "extensions": {"KHR_materials_pbrSpecularGlossiness": {
+            "diffuseFactor": [0.8, 0.4, 0.2, 1.0],
+            "specularFactor": [0.2, 0.1, 0.1],
+            "glossinessFactor": 1.0,
+            "specularGlossinessTexture": {"index": 0}}}});
+    // Specular texel sRGB 255 (1.0), gloss alpha 128/255.
+    let path = textured_quad(dir.path(), material, &[png(1, 1, &[255, 255, 255, 128])]);
+    let scene = Scene::load(&path).unwrap();
+    assert!(scene.materials[0]
+        .pbr
+        .as_ref()
+        .unwrap()
+        .specular_glossiness
+        .is_some());
+    let albedo = centre_albedo(&scene);
+    let want = Vec3::new(0.8, 0.4, 0.2) * (1.0 - 0.2);
+    assert!(close(albedo, want, 1e-5), "albedo {albedo}, want {want}");
+    // The mirror child: kr = ks·gloss² with gloss = 128/255.
+    let mirror = centre_node(&scene, raytree::render::whitted::RayKind::Reflection);
+    let gloss = 128.0f32 / 255.0;
+    let want_kr = Vec3::new(0.2, 0.1, 0.1) * gloss * gloss;
+    assert!(
+        close(mirror.edge_coefficient, want_kr, 1e-5),
+        "kr {}, want {want_kr}",
+        mirror.edge_coefficient
+    );
+}
+
+#[test]
+fn a_clear_coat_adds_its_own_reflection_and_takes_from_what_lies_beneath() {
+    // A rough dielectric (no mirror reflection of its own) under a coat of 0.5 with coat
+    // roughness 0.2: kr = 0.5·0.04·(1 − 0.2)², kd = base·(1 − 0.5·0.04).
+    let dir = tempfile::tempdir().unwrap();
+    let material = json!({
+        "pbrMetallicRoughness": {"baseColorFactor": [0.6, 0.3, 0.1, 1.0],
+                                 "metallicFactor": 0.0, "roughnessFactor": 1.0},
+        "extensions": {"KHR_materials_clearcoat": {
+            "clearcoatFactor": 0.5, "clearcoatRoughnessFactor": 0.2}}});
+    let path = textured_quad(dir.path(), material, &[]);
+    let scene = Scene::load(&path).unwrap();
+    let albedo = centre_albedo(&scene);
+    let want = Vec3::new(0.6, 0.3, 0.1) * (1.0 - 0.5 * 0.04);
+    assert!(close(albedo, want, 1e-5), "albedo {albedo}, want {want}");
+    // The coat reflects (the reflection child exists at all).
+    let mirror = centre_node(&scene, raytree::render::whitted::RayKind::Reflection);
+    let want_kr = 0.5 * 0.04 * 0.8 * 0.8;
+    assert!(
+        close(mirror.edge_coefficient, Vec3::splat(want_kr), 1e-6),
+        "kr {}, want {want_kr}",
+        mirror.edge_coefficient
+    );
+    // Without the coat the same material spawns no reflection rays at all.
+    let bare = json!({"pbrMetallicRoughness": {"baseColorFactor": [0.6, 0.3, 0.1, 1.0],
+                                               "metallicFactor": 0.0, "roughnessFactor": 1.0}});
+    let bare = Scene::load(&textured_quad(dir.path(), bare, &[])).unwrap();
+    let (_, stats) = render(
+        &bare,
+        &accel(&bare),
+        &quad_camera(),
+        &[head_on_light()],
+        &settings(SIZE, SIZE, TraceSettings::default()),
+    )
+    .unwrap();
+    assert_eq!(stats.rays.reflection, 0);
+}
+
+#[test]
+fn vertex_colours_multiply_the_base_colour() {
+    // COLOR_0 red at x = 0, blue at x = 1 (interpolated), times baseColorFactor: the albedo
+    // AOV is base × colour at every hit, and a mesh without COLOR_0 is unchanged.
+    let dir = tempfile::tempdir().unwrap();
+    let material = json!({"pbrMetallicRoughness": {
+        "baseColorFactor": [0.8, 0.8, 0.8, 1.0], "metallicFactor": 0.0, "roughnessFactor": 1.0}});
+    let (red, blue) = ([1.0, 0.0, 0.0, 1.0], [0.0, 0.0, 1.0, 1.0]);
+    let path = quad_with_colors(
+        dir.path(),
+        material,
+        &[],
+        None,
+        Some([red, blue, blue, red]),
+    );
+    let scene = Scene::load(&path).unwrap();
+    assert_eq!(scene.meshes[0].primitives[0].colors.len(), 4);
+    let (film, _) = render(
+        &scene,
+        &accel(&scene),
+        &quad_camera(),
+        &[head_on_light()],
+        &settings(SIZE, SIZE, TraceSettings::default()),
+    )
+    .unwrap();
+    for x in [0.2f32, 0.5, 0.8] {
+        let (px, py) = pixel_over(x, 0.5);
+        let got = Vec3::from_array(film.pixel(px, py).albedo);
+        // The pixel's centre is not exactly over x: compare with the colour its own blend
+        // gives, red + blue = 0.8 at every point.
+        assert!(
+            (got.x + got.z - 0.8).abs() < 1e-5 && got.y == 0.0,
+            "x {x}: {got}"
+        );
+        let want_blue = 0.8 * x;
+        assert!((got.z - want_blue).abs() < 0.03, "x {x}: {got}");
+    }
+}
+
+#[test]
+fn a_volume_absorbs_along_the_refracted_segment_by_beer_lambert() {
+    // KHR_materials_volume: a unit cube of clear glass (transmission 1, η 1.5) with
+    // attenuationColor (0.5, 0.8, 1.0) at attenuationDistance 0.5: a refracted ray crossing d
+    // keeps attenuationColor^(d / 0.5). Seen from the quad camera, the centre ray crosses
+    // about 1 unit, i.e. (0.25, 0.64, 1.0).
+    let glass = raytree::scene::Material {
+        name: "absorbing glass".into(),
+        pbr: Some(raytree::scene::PbrMaterial {
+            base_color: glam::Vec4::ONE,
+            metallic: 0.0,
+            roughness: 0.0,
+            transmission: 1.0,
+            thickness: 1.0,
+            attenuation_color: Vec3::new(0.5, 0.8, 1.0),
+            attenuation_distance: Some(0.5),
+            ..Default::default()
+        }),
+        ..Default::default()
+    };
+    let scene = common::material_scene(vec![(
+        common::cuboid(Vec3::new(0.0, 0.0, -1.0), Vec3::new(1.0, 1.0, 0.0)),
+        glass,
+    )]);
+    let trace = TraceSettings {
+        cutoff: 0.0,
+        ..Default::default()
+    };
+    let s = settings(SIZE, SIZE, trace);
+    let (px, py) = pixel_over(0.5, 0.5);
+    let (nodes, _, _) = explain(&scene, &accel(&scene), &quad_camera(), &[], &s, px, py).unwrap();
+    let inside = nodes
+        .iter()
+        .find(|n| n.kind == raytree::render::whitted::RayKind::Refraction && n.depth == 1)
+        .expect("the refracted ray inside the cube");
+    let hit = inside.hit.as_ref().expect("it reaches the back face");
+    let d = hit.distance * inside.direction.length();
+    assert!((d - 1.0).abs() < 0.01, "crosses {d}");
+    let want = Vec3::new(0.5f32.powf(d / 0.5), 0.8f32.powf(d / 0.5), 1.0);
+    assert!(
+        close(inside.medium_transmittance, want, 1e-5),
+        "kept {}, want {want}",
+        inside.medium_transmittance
+    );
+    // The camera ray, its reflection in air and the ray that leaves the cube lose nothing to
+    // the medium.
+    let outside = nodes.iter().filter(|n| {
+        n.depth == 0
+            || (n.depth == 1 && n.kind == raytree::render::whitted::RayKind::Reflection)
+            || (n.depth == 2 && n.kind == raytree::render::whitted::RayKind::Refraction)
+    });
+    assert!(outside.clone().count() >= 3);
+    for n in outside {
+        assert_eq!(n.medium_transmittance, Vec3::ONE, "node {}", n.id);
+    }
+}
+
+/// The quad glTF with `extensionsUsed` and `extensionsRequired` set.
+fn quad_with_extensions(dir: &Path, used: &[&str], required: &[&str]) -> PathBuf {
+    let material = json!({"pbrMetallicRoughness": {"metallicFactor": 0.0}});
+    let path = textured_quad(dir, material, &[]);
+    let mut doc: Value = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
+    doc["extensionsUsed"] = json!(used);
+    doc["extensionsRequired"] = json!(required);
+    std::fs::write(&path, serde_json::to_vec(&doc).unwrap()).unwrap();
+    path
+}
+
+#[test]
+fn a_required_extension_raytree_cannot_honour_is_an_error_naming_it() {
+    for ext in [
+        "KHR_draco_mesh_compression",
+        "EXT_meshopt_compression",
+        "KHR_texture_basisu",
+        "EXT_made_up_extension",
+    ] {
+        let dir = tempfile::tempdir().unwrap();
+        let path = quad_with_extensions(dir.path(), &[ext], &[ext]);
+        let err = Scene::load(&path).expect_err(ext).to_string();
+        assert!(err.contains(ext) && err.contains("quad.gltf"), "{err}");
+        let out = common::raytree(&[
+            "render",
+            path.to_str().unwrap(),
+            "-o",
+            dir.path().join("out.exr").to_str().unwrap(),
+        ]);
+        assert_eq!(
+            out.status.code(),
+            Some(3),
+            "{ext}: {}",
+            common::stderr(&out)
+        );
+        assert!(common::stderr(&out).contains(ext));
+        assert!(
+            !dir.path().join("out.exr").exists(),
+            "no output for a refused file"
+        );
+    }
+}
+
+#[test]
+fn an_extension_only_used_is_a_warning_and_supported_ones_load() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = quad_with_extensions(dir.path(), &["KHR_materials_sheen"], &[]);
+    let scene = Scene::load(&path).unwrap();
+    assert!(
+        scene
+            .warnings
+            .messages
+            .iter()
+            .any(|m| m.contains("KHR_materials_sheen") && m.contains("ignores")),
+        "{:?}",
+        scene.warnings
+    );
+    // What raytree honours may be required.
+    for ext in [
+        "KHR_materials_unlit",
+        "KHR_materials_pbrSpecularGlossiness",
+        "KHR_texture_transform",
+        "KHR_mesh_quantization",
+    ] {
+        let path = quad_with_extensions(dir.path(), &[ext], &[ext]);
+        let scene = Scene::load(&path).unwrap_or_else(|e| panic!("{ext}: {e}"));
+        assert!(
+            scene.warnings.messages.is_empty(),
+            "{ext}: {:?}",
+            scene.warnings
+        );
+    }
+}
+
+#[test]
+fn ext_texture_webp_images_are_decoded_in_place_of_the_fallback() {
+    // The texture's `source` is a red PNG (the fallback for viewers without WebP); its
+    // EXT_texture_webp source a green WebP, which raytree decodes and uses.
+    let dir = tempfile::tempdir().unwrap();
+    let mut webp = std::io::Cursor::new(Vec::new());
+    image::RgbaImage::from_raw(1, 1, vec![0, 255, 0, 255])
+        .unwrap()
+        .write_to(&mut webp, image::ImageFormat::WebP)
+        .unwrap();
+    let material = json!({"pbrMetallicRoughness": {
+        "metallicFactor": 0.0, "roughnessFactor": 1.0, "baseColorTexture": {"index": 0}}});
+    let path = textured_quad(dir.path(), material, &[png(1, 1, &[255, 0, 0, 255])]);
+    let mut doc: Value = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
+    doc["images"]
+        .as_array_mut()
+        .unwrap()
+        .push(json!({"uri": data_uri("image/webp", &webp.into_inner())}));
+    doc["textures"][0]["extensions"] = json!({"EXT_texture_webp": {"source": 1}});
+    doc["extensionsUsed"] = json!(["EXT_texture_webp"]);
+    doc["extensionsRequired"] = json!(["EXT_texture_webp"]);
+    std::fs::write(&path, serde_json::to_vec(&doc).unwrap()).unwrap();
+    let scene = Scene::load(&path).unwrap();
+    assert!(scene.warnings.messages.is_empty(), "{:?}", scene.warnings);
+    let albedo = centre_albedo(&scene);
+    assert!(close(albedo, Vec3::new(0.0, 1.0, 0.0), 1e-5), "{albedo}");
+}
+
+/// `scene` rendered from its framing camera at `size`², default rig, default settings.
+fn framed_render(scene: &Scene, size: u32) -> (raytree::film::Film, raytree::render::RenderStats) {
+    let cam =
+        RenderCamera::resolve(&scene.cameras, &scene.bounds(), 1.0, &Default::default()).unwrap();
+    let bounds = scene.bounds();
+    let lights = raytree::render::lights::build_lights(
+        &scene.lights,
+        &[],
+        None,
+        Attenuation::NONE,
+        &cam,
+        &bounds,
+        true,
+    );
+    render(
+        scene,
+        &accel(scene),
+        &cam,
+        &lights,
+        &settings(size, size, TraceSettings::default()),
+    )
+    .unwrap()
+}
+
+#[test]
+fn unlit_test_shows_its_two_base_colours_exactly() {
+    // Khronos UnlitTest: an orange and a blue cube, KHR_materials_unlit. Every pixel that
+    // sees one is its base colour, whatever the lights; no shadow rays are traced.
+    let scene = Scene::load(&common::scene_path("gltf/UnlitTest/glTF/UnlitTest.gltf")).unwrap();
+    let (film, stats) = framed_render(&scene, 96);
+    assert_eq!(stats.rays.shadow, 0);
+    let colours: Vec<Vec3> = scene
+        .materials
+        .iter()
+        .map(|m| m.pbr.as_ref().unwrap().base_color.truncate())
+        .collect();
+    let mut seen = [0usize; 2];
+    for y in 0..96 {
+        for x in 0..96 {
+            let id = film.material_id()[(y * 96 + x) as usize];
+            if id == 0 {
+                continue;
+            }
+            let c = Vec3::from_array(film.pixel(x, y).color);
+            let want = colours[id as usize - 1];
+            // One sample a pixel: each pixel is one hit's colour.
+            assert!(close(c, want, 1e-6), "({x}, {y}): {c}, want {want}");
+            seen[id as usize - 1] += 1;
+        }
+    }
+    assert!(seen[0] > 100 && seen[1] > 100, "{seen:?}");
+}
+
+#[test]
+fn clear_coat_test_coats_add_reflections_the_bare_materials_lack() {
+    // Khronos ClearCoatTest: its sample materials have KHR_materials_clearcoat; their
+    // coats add reflection rays a render without them does not trace.
+    let path = common::scene_path("gltf/ClearCoatTest/glTF/ClearCoatTest.gltf");
+    let scene = Scene::load(&path).unwrap();
+    let coated = scene
+        .materials
+        .iter()
+        .filter(|m| m.pbr.as_ref().is_some_and(|p| p.clearcoat.is_some()))
+        .count();
+    assert!(coated >= 5, "{coated} coated materials");
+    let (_, with) = framed_render(&scene, 96);
+    let mut bare = scene.clone();
+    for m in &mut bare.materials {
+        if let Some(p) = m.pbr.as_mut() {
+            p.clearcoat = None;
+        }
+    }
+    let (_, without) = framed_render(&bare, 96);
+    assert!(
+        with.rays.reflection > without.rays.reflection,
+        "{} vs {}",
+        with.rays.reflection,
+        without.rays.reflection
+    );
+}
+
+#[test]
+fn attenuation_test_absorbs_inside_its_blue_glass() {
+    // Khronos AttenuationTest: tinted glass cubes (attenuationColor (0.1, 0.5, 0.9)). Light
+    // crossing them loses red far more than blue; without absorption the glass is clear.
+    let path = common::scene_path("gltf/AttenuationTest/glTF/AttenuationTest.gltf");
+    let scene = Scene::load(&path).unwrap();
+    let (film, stats) = framed_render(&scene, 96);
+    assert!(stats.rays.refraction > 0);
+    let mut clear = scene.clone();
+    for m in &mut clear.materials {
+        if let Some(p) = m.pbr.as_mut() {
+            p.attenuation_distance = None;
+        }
+    }
+    let (clear_film, _) = framed_render(&clear, 96);
+    let sum = |f: &raytree::film::Film| {
+        (0..96)
+            .flat_map(|y| (0..96).map(move |x| (x, y)))
+            .map(|(x, y)| Vec3::from_array(f.pixel(x, y).color))
+            .sum::<Vec3>()
+    };
+    let (absorbed, clear_sum) = (sum(&film), sum(&clear_film));
+    let kept = absorbed / clear_sum;
+    assert!(kept.x < 0.97 && kept.x < kept.z, "kept {kept}");
+    // The thickness texture is read and listed as not needed by a ray tracer.
+    let textured = scene
+        .materials
+        .iter()
+        .find(|m| m.name == "R3_ThicknessTex_Mat")
+        .unwrap();
+    assert!(textured.texture_slots().contains(&"thicknessTexture"));
+    assert!(textured
+        .pbr
+        .as_ref()
+        .unwrap()
+        .ignored
+        .iter()
+        .any(|i| i.contains("thickness")));
 }

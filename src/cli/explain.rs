@@ -99,8 +99,14 @@ fn write_text(out: &mut impl Write, r: &Report<'_>) -> std::io::Result<()> {
     for n in r.nodes {
         let indent = "  ".repeat(n.depth as usize);
         let edge = if n.parent.is_some() {
+            // Inside an absorbing volume the edge also loses e^(−σd) (Beer–Lambert).
+            let absorbed = if n.medium_transmittance == glam::Vec3::ONE {
+                String::new()
+            } else {
+                format!(" × medium {}", v(n.medium_transmittance))
+            };
             format!(
-                ", edge k {} × f(d) {:.5}",
+                ", edge k {} × f(d) {:.5}{absorbed}",
                 v(n.edge_coefficient),
                 n.edge_attenuation
             )

@@ -53,7 +53,7 @@ const HORIZON: f32 = 1e-3;
 /// The coefficients at hit `s` on the material `s.material` (coefficients `s.phong`).
 #[inline]
 pub fn coefficients(textures: &[Texture], s: &SurfaceHit<'_>) -> Coefficients {
-    if !s.phong.textured {
+    if !s.phong.textured && s.color.is_none() {
         return s.phong.coefficients();
     }
     evaluate(textures, s)
@@ -74,24 +74,47 @@ pub fn evaluate(textures: &[Texture], s: &SurfaceHit<'_>) -> Coefficients {
             .and_then(|r| lookup_data(textures, r, s.uv_for(r)))
             .unwrap_or(Vec4::ONE)
     };
+    // COLOR_0 multiplies the base colour (glTF), and MTL's Kd and Ka likewise.
+    let vertex = s.color.unwrap_or(Vec4::ONE);
     match (&m.pbr, &p.pbr) {
         (Some(pbr), Some(f)) => {
-            let base = f.base * color(&pbr.base_color_texture);
-            let mr = data(&pbr.metallic_roughness_texture);
+            let base = f.base * color(&pbr.base_color_texture) * vertex;
             let occlusion = pbr.occlusion_texture.as_ref().map_or(1.0, |r| {
                 lookup_data(textures, r, s.uv_for(r))
                     .map_or(1.0, |o| 1.0 + f.occlusion_strength * (o.x - 1.0))
             });
+            let (metallic, roughness, f0) = match &pbr.specular_glossiness {
+                // Specular colour sRGB in RGB, glossiness linear in A (`color` decodes RGB
+                // only).
+                Some(sg) => {
+                    let t = color(&sg.texture);
+                    (0.0, 1.0 - sg.glossiness * t.w, f.f0 * t.truncate())
+                }
+                None => {
+                    let mr = data(&pbr.metallic_roughness_texture);
+                    (f.metallic * mr.z, f.roughness * mr.y, f.f0)
+                }
+            };
+            let (clearcoat, clearcoat_roughness) = match &pbr.clearcoat {
+                Some(c) => (
+                    f.clearcoat * data(&c.texture).x,
+                    f.clearcoat_roughness * data(&c.roughness_texture).y,
+                ),
+                None => (0.0, 0.0),
+            };
             map_pbr(
                 f,
                 &PbrSample {
                     base: base.truncate(),
                     alpha: base.w,
-                    metallic: f.metallic * mr.z,
-                    roughness: f.roughness * mr.y,
+                    metallic,
+                    roughness,
                     transmission: f.transmission * data(&pbr.transmission_texture).x,
                     ao: occlusion,
                     emission: f.emission * color(&pbr.emissive_texture).truncate(),
+                    f0,
+                    clearcoat,
+                    clearcoat_roughness,
                 },
             )
         }
@@ -100,7 +123,8 @@ pub fn evaluate(textures: &[Texture], s: &SurfaceHit<'_>) -> Coefficients {
             let t: Vec3 = m
                 .base_color_texture()
                 .and_then(|r| lookup(textures, &r, s.uv_for(&r)))
-                .map_or(Vec3::ONE, |c| c.truncate());
+                .map_or(Vec3::ONE, |c| c.truncate())
+                * vertex.truncate();
             let mut c = p.coefficients();
             c.kd *= t;
             c.ka *= t;

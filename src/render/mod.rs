@@ -139,11 +139,20 @@ fn plan_prepared(
         .iter()
         .filter_map(|&i| prepared.scene.materials.get(i))
         .flat_map(|m| m.texture_slots())
+        // Read but not sampled: a ray tracer measures the thickness it crosses.
+        .filter(|&slot| slot != "thicknessTexture")
         .collect();
     slots.sort_unstable();
     slots.dedup();
     plan.texture_slots = slots;
     plan.environment = prepared.scene.environment.is_some();
+    plan.vertex_colors = prepared.scene.instances.iter().any(|inst| {
+        prepared
+            .scene
+            .meshes
+            .get(inst.mesh)
+            .is_some_and(|m| m.primitives.iter().any(|p| !p.colors.is_empty()))
+    });
     plan
 }
 

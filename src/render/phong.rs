@@ -57,6 +57,9 @@ pub struct Phong {
     pub may_reflect: bool,
     pub may_transmit: bool,
     pub may_emit: bool,
+    /// Absorption coefficient σ per unit length inside a refracting volume
+    /// (`KHR_materials_volume` attenuation; zero for none): see [`absorption`].
+    pub absorption: Vec3,
     /// For glTF materials: the factors the per-hit mapping starts from.
     #[serde(skip)]
     pub pbr: Option<PbrFactors>,
@@ -78,7 +81,19 @@ pub struct PbrFactors {
     pub blend: bool,
     /// The occlusion texture's strength.
     pub occlusion_strength: f32,
+    /// `KHR_materials_unlit`: the colour only (kd = base, nothing else).
+    pub unlit: bool,
+    /// `KHR_materials_pbrSpecularGlossiness`: `f0` is the specular colour, roughness is
+    /// 1 − glossiness, and the diffuse colour keeps 1 − max(specular) of itself.
+    pub specular_glossiness: bool,
+    /// `KHR_materials_clearcoat` factor and roughness (0, 0 without a coat).
+    pub clearcoat: f32,
+    pub clearcoat_roughness: f32,
 }
+
+/// F0 of the clear coat: a dielectric of η 1.5, ((1.5 − 1)/(1.5 + 1))², as the extension
+/// specifies.
+pub const CLEARCOAT_F0: f32 = 0.04;
 
 /// A node's coefficients at one hit: the material's, with its textures sampled there.
 #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
@@ -118,6 +133,12 @@ pub struct PbrSample {
     /// Ambient occlusion, 1 + strength·(occlusion − 1).
     pub ao: f32,
     pub emission: Vec3,
+    /// F0 of the dielectric part: [`PbrFactors::f0`], or for specular-glossiness the
+    /// specular colour at this point.
+    pub f0: Vec3,
+    /// The clear coat's amount and roughness here.
+    pub clearcoat: f32,
+    pub clearcoat_roughness: f32,
 }
 
 /// The metallic-roughness → Phong mapping (README "Materials") of the sample `s` of a
@@ -133,27 +154,58 @@ pub fn map_pbr(f: &PbrFactors, s: &PbrSample) -> Coefficients {
         transmission,
         ao,
         emission,
+        f0,
+        clearcoat,
+        clearcoat_roughness,
     } = *s;
     let base = base.clamp(Vec3::ZERO, Vec3::ONE);
+    let a = alpha.clamp(0.0, 1.0);
+    if f.unlit {
+        // Colour only: I = kd (MTL illum 0); alpha still blends.
+        let mut c = Coefficients {
+            kd: base,
+            ..Default::default()
+        };
+        if f.blend && a < 1.0 {
+            c.kd *= a;
+            c.kt = Vec3::splat(1.0 - a);
+        }
+        return c;
+    }
     let (metallic, roughness) = (metallic.clamp(0.0, 1.0), roughness.clamp(0.0, 1.0));
     let transmission = transmission.clamp(0.0, 1.0);
-    let ks = f.f0.lerp(base, metallic);
-    let alpha2 = roughness * roughness;
-    let ns = if alpha2 > 0.0 {
-        (2.0 / (alpha2 * alpha2) - 2.0).clamp(1.0, 10_000.0)
+    let f0 = f0.clamp(Vec3::ZERO, Vec3::ONE);
+    let ks = f0.lerp(base, metallic);
+    // Specular-glossiness: what the specular layer reflects the diffuse one does not get
+    // (the extension's reference: c_diff = diffuse · (1 − max(specular))).
+    let diffuse = if f.specular_glossiness {
+        base * (1.0 - f0.max_element())
     } else {
-        10_000.0
+        base
     };
     let mut c = Coefficients {
-        ka: base * (1.0 - transmission) * ao.clamp(0.0, 1.0),
-        kd: base * (1.0 - metallic) * (1.0 - transmission),
+        ka: diffuse * (1.0 - transmission) * ao.clamp(0.0, 1.0),
+        kd: diffuse * (1.0 - metallic) * (1.0 - transmission),
         ks,
-        ns,
+        ns: phong_exponent(roughness),
         kr: ks * (1.0 - roughness).powi(2),
         kt: base * transmission * (1.0 - metallic),
         emission: emission.max(Vec3::ZERO),
     };
-    let a = alpha.clamp(0.0, 1.0);
+    let coat = clearcoat.clamp(0.0, 1.0);
+    if coat > 0.0 {
+        // A clear coat on top reflects coat·F0 (η 1.5) with its own roughness; what lies
+        // beneath gets the rest. Phong has one highlight: the coat's where it is the sharper.
+        let coat_roughness = clearcoat_roughness.clamp(0.0, 1.0);
+        let reflected = coat * CLEARCOAT_F0;
+        let below = 1.0 - reflected;
+        c.ka *= below;
+        c.kd *= below;
+        c.kt *= below;
+        c.kr = c.kr * below + Vec3::splat(reflected * (1.0 - coat_roughness).powi(2));
+        c.ks = c.ks * below + Vec3::splat(reflected);
+        c.ns = c.ns.max(phong_exponent(coat_roughness));
+    }
     if f.blend && a < 1.0 {
         c.kd *= a;
         c.kr *= a;
@@ -161,6 +213,18 @@ pub fn map_pbr(f: &PbrFactors, s: &PbrSample) -> Coefficients {
         c.kt = c.kt * a + Vec3::splat(1.0 - a);
     }
     c
+}
+
+/// The Phong exponent of a glTF roughness: the Beckmann–Phong correspondence n = 2/α² − 2
+/// with α = roughness², clamped to 1–10⁴.
+#[inline]
+fn phong_exponent(roughness: f32) -> f32 {
+    let alpha2 = roughness * roughness;
+    if alpha2 > 0.0 {
+        (2.0 / (alpha2 * alpha2) - 2.0).clamp(1.0, 10_000.0)
+    } else {
+        10_000.0
+    }
 }
 
 /// Whether some component of `v` is above zero: `v.max_element() > 0.0` without `f32::max`'s
@@ -251,6 +315,7 @@ fn from_mtl(m: &Material) -> Phong {
         may_reflect: reflects && any_positive(m.specular),
         may_transmit: any_positive(kt),
         may_emit: any_positive(m.emission),
+        absorption: Vec3::ZERO,
         pbr: None,
     }
 }
@@ -264,29 +329,35 @@ fn from_gltf(m: &Material) -> Phong {
     } else {
         1.5
     };
+    let sg = p.specular_glossiness.as_ref();
+    let coat = p.clearcoat.as_ref();
     let f = PbrFactors {
         base: p.base_color.clamp(Vec4::ZERO, Vec4::ONE),
-        metallic: p.metallic.clamp(0.0, 1.0),
-        roughness: p.roughness.clamp(0.0, 1.0),
+        metallic: if sg.is_some() {
+            0.0
+        } else {
+            p.metallic.clamp(0.0, 1.0)
+        },
+        roughness: sg
+            .map_or(p.roughness, |sg| 1.0 - sg.glossiness)
+            .clamp(0.0, 1.0),
         transmission: p.transmission.clamp(0.0, 1.0),
-        f0: ((eta - 1.0) / (eta + 1.0)).powi(2) * p.specular_factor.max(0.0) * p.specular_color,
+        f0: match sg {
+            Some(sg) => sg.specular.clamp(Vec3::ZERO, Vec3::ONE),
+            None => {
+                ((eta - 1.0) / (eta + 1.0)).powi(2) * p.specular_factor.max(0.0) * p.specular_color
+            }
+        },
         emission: (p.emissive * p.emissive_strength.max(0.0)).max(Vec3::ZERO),
         blend: p.alpha_mode == AlphaMode::Blend,
         occlusion_strength: p.occlusion_strength.clamp(0.0, 1.0),
+        unlit: p.unlit,
+        specular_glossiness: sg.is_some(),
+        clearcoat: coat.map_or(0.0, |c| c.factor.clamp(0.0, 1.0)),
+        clearcoat_roughness: coat.map_or(0.0, |c| c.roughness.clamp(0.0, 1.0)),
     };
     let base = f.base.truncate();
-    let c = map_pbr(
-        &f,
-        &PbrSample {
-            base,
-            alpha: f.base.w,
-            metallic: f.metallic,
-            roughness: f.roughness,
-            transmission: f.transmission,
-            ao: 1.0,
-            emission: f.emission,
-        },
-    );
+    let c = map_pbr(&f, &f.sample());
     // What some texel could make of it: textures multiply the factors by values in [0, 1], so
     // metallic and roughness reach down to 0 where their texture is present, and the base
     // colour, transmission and emission never exceed their factors.
@@ -299,6 +370,14 @@ fn from_gltf(m: &Material) -> Phong {
     let ks_hi =
         f.f0.lerp(base, metallic_lo)
             .max(f.f0.lerp(base, f.metallic));
+    // Glossiness textures reach down to 0 gloss only: roughness stays at least 1 − factor.
+    let roughness_lo = if sg.is_some_and(|sg| sg.texture.is_some()) {
+        f.roughness
+    } else {
+        roughness_lo
+    };
+    let coat_reflects = f.clearcoat > 0.0
+        && (f.clearcoat_roughness < 1.0 || coat.is_some_and(|c| c.roughness_texture.is_some()));
     let alpha_varies = f.blend && (f.base.w < 1.0 || p.base_color_texture.is_some());
     let a = f.base.w;
     let textured = p.base_color_texture.is_some()
@@ -306,21 +385,65 @@ fn from_gltf(m: &Material) -> Phong {
         || p.emissive_texture.is_some()
         || p.occlusion_texture.is_some()
         || p.transmission_texture.is_some()
-        || p.normal_texture.is_some();
+        || p.normal_texture.is_some()
+        || sg.is_some_and(|sg| sg.texture.is_some())
+        || coat.is_some_and(|c| c.texture.is_some() || c.roughness_texture.is_some());
+    let refracts = p.thickness > 0.0 && !(f.blend && a < 1.0 && f.transmission == 0.0);
+    let unlit = p.unlit;
     Phong {
         c,
         eta,
-        refracts: p.thickness > 0.0 && !(f.blend && a < 1.0 && f.transmission == 0.0),
-        lit: true,
-        highlight: true,
-        wants_fresnel: true,
+        refracts: refracts && !unlit,
+        lit: !unlit,
+        highlight: !unlit,
+        wants_fresnel: !unlit,
         alpha_cutoff: (p.alpha_mode == AlphaMode::Mask).then_some(p.alpha_cutoff),
-        textured,
-        normal_mapped: p.normal_texture.is_some(),
-        may_reflect: any_positive(ks_hi) && roughness_lo < 1.0 && !(f.blend && a <= 0.0),
-        may_transmit: any_positive(base * f.transmission * (1.0 - metallic_lo)) || alpha_varies,
-        may_emit: any_positive(c.emission),
+        textured: textured && !(unlit && p.base_color_texture.is_none()),
+        normal_mapped: p.normal_texture.is_some() && !unlit,
+        may_reflect: !unlit
+            && ((any_positive(ks_hi) && roughness_lo < 1.0) || coat_reflects)
+            && !(f.blend && a <= 0.0),
+        may_transmit: (!unlit && any_positive(base * f.transmission * (1.0 - metallic_lo)))
+            || alpha_varies,
+        may_emit: !unlit && any_positive(c.emission),
+        absorption: if refracts && !unlit {
+            absorption(p.attenuation_color, p.attenuation_distance)
+        } else {
+            Vec3::ZERO
+        },
         pbr: Some(f),
+    }
+}
+
+/// `KHR_materials_volume`'s absorption coefficient σ = −ln(attenuationColor) /
+/// attenuationDistance per channel, so that light crossing d inside keeps
+/// attenuationColor^(d / attenuationDistance) = e^(−σd) (Beer–Lambert). Zero without a finite
+/// distance; a channel of colour 0 absorbs everything at once (σ = ∞).
+pub fn absorption(color: Vec3, distance: Option<f32>) -> Vec3 {
+    match distance {
+        Some(d) if d > 0.0 && d.is_finite() => {
+            let c = color.clamp(Vec3::ZERO, Vec3::ONE);
+            Vec3::new(-c.x.ln(), -c.y.ln(), -c.z.ln()) / d
+        }
+        _ => Vec3::ZERO,
+    }
+}
+
+impl PbrFactors {
+    /// The mapping's inputs where every texture is 1: the factors themselves.
+    pub fn sample(&self) -> PbrSample {
+        PbrSample {
+            base: self.base.truncate(),
+            alpha: self.base.w,
+            metallic: self.metallic,
+            roughness: self.roughness,
+            transmission: self.transmission,
+            ao: 1.0,
+            emission: self.emission,
+            f0: self.f0,
+            clearcoat: self.clearcoat,
+            clearcoat_roughness: self.clearcoat_roughness,
+        }
     }
 }
 

@@ -37,6 +37,8 @@ pub struct EffectsPlan {
     pub textures: bool,
     /// The texture slots the used materials sample (`baseColorTexture`, `map_Kd`, …).
     pub texture_slots: Vec<&'static str>,
+    /// Some mesh has vertex colours (`COLOR_0`), which multiply base colours per hit.
+    pub vertex_colors: bool,
     /// Some material has alpha-mask cut-outs.
     pub alpha_mask: bool,
     /// Number of lights.
@@ -83,6 +85,7 @@ impl EffectsPlan {
                 && (alpha_mask || (shadows == ShadowMode::Transmit && !transmissive.is_empty())),
             textures,
             texture_slots: Vec::new(),
+            vertex_colors: false,
             alpha_mask,
             lights,
             reflective_materials: reflective,

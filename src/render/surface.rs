@@ -123,6 +123,9 @@ pub struct SurfaceHit<'s> {
     pub uv: Vec2,
     /// The second set (`TEXCOORD_1`), likewise.
     pub uv1: Vec2,
+    /// Interpolated vertex colour (`COLOR_0`), multiplying the base colour; `None` when the
+    /// mesh has none.
+    pub color: Option<Vec4>,
     /// The hit primitive's material.
     pub material: &'s Material,
     /// Its index in the scene's materials; `None` for the default material.
@@ -385,6 +388,8 @@ impl<'s> PreparedScene<'s> {
             }
         };
         let (uv, uv1) = (interpolate(&prim.uvs), interpolate(&prim.uvs1));
+        let color = (!prim.colors.is_empty())
+            .then(|| prim.colors[a] * w + prim.colors[b] * u + prim.colors[c] * v);
         let material_index = inst
             .material(hit.primitive as usize, prim)
             .filter(|&m| m < self.phong.len() - 1);
@@ -397,6 +402,7 @@ impl<'s> PreparedScene<'s> {
             tangent,
             uv,
             uv1,
+            color,
             material: self.scene.material_at(material_index),
             material_index,
             phong,

@@ -6,12 +6,13 @@ use super::surface::SurfaceHit;
 use super::texture::base_alpha;
 use crate::scene::Scene;
 
-/// The material's alpha at the hit: base-colour alpha × texture alpha.
+/// The material's alpha at the hit: base-colour alpha × texture alpha × vertex-colour alpha.
 #[inline]
 pub fn alpha(scene: &Scene, s: &SurfaceHit<'_>) -> f32 {
     let uv = s
         .material
         .base_color_texture()
         .map_or(s.uv, |r| s.uv_for(&r));
-    base_alpha(s.material, &scene.textures, uv)
+    let vertex = s.color.map_or(1.0, |c| c.w);
+    base_alpha(s.material, &scene.textures, uv) * vertex
 }

@@ -240,6 +240,9 @@ pub struct NodeRecord {
     pub edge_coefficient: Vec3,
     /// f(d) of its edge (1 for the root and for misses).
     pub edge_attenuation: f32,
+    /// What the medium its edge crosses keeps of the light along it: e^(−σd) per channel
+    /// inside an absorbing volume (`KHR_materials_volume`), 1 elsewhere.
+    pub medium_transmittance: Vec3,
     /// Product of edge coefficients and attenuations from the root: what one unit of this
     /// node's intensity is worth in the pixel.
     pub weight: Vec3,
@@ -255,7 +258,7 @@ pub struct NodeRecord {
 /// the tree carries its own.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Media {
-    /// (material id, η) per enclosing medium.
+    /// (material id, η) per enclosing medium (its absorption is the material's).
     stack: [(u32, f32); MAX_NESTED_MEDIA],
     len: usize,
 }
@@ -272,6 +275,12 @@ impl Media {
         } else {
             self.stack[self.len - 1].1
         }
+    }
+
+    /// The material whose medium the ray is in (`None` outside everything).
+    #[inline]
+    pub fn innermost(&self) -> Option<u32> {
+        (self.len > 0).then(|| self.stack[self.len - 1].0)
     }
 
     /// The media after entering material `id` of index `eta`.
@@ -294,6 +303,16 @@ impl Media {
         }
         self
     }
+}
+
+/// e^(−σ·d) per channel: what light keeps of itself crossing d of a medium absorbing σ per unit
+/// length (`KHR_materials_volume`: attenuationColor^(d / attenuationDistance)). An infinite σ
+/// (a colour channel of 0) keeps nothing, even over d = 0.
+#[inline]
+pub(crate) fn beer_lambert(sigma: Vec3, distance: f32) -> Vec3 {
+    let d = distance.max(0.0);
+    let keep = |s: f32| if s.is_finite() { (-s * d).exp() } else { 0.0 };
+    Vec3::new(keep(sigma.x), keep(sigma.y), keep(sigma.z))
 }
 
 /// The origin of a ray spawned from surface `s` into the side `n` (its geometric normal, or
@@ -603,7 +622,7 @@ impl<A: Accelerator> Integrator<'_, A> {
     #[inline(always)]
     fn shading<'s>(&self, ray: &Ray, hit: Hit, mut s: SurfaceHit<'s>) -> Shading<'s> {
         let p = s.phong;
-        let c = if self.plan.textures && p.textured {
+        let c = if self.plan.textures && p.textured || s.color.is_some() {
             let textures = &self.prepared.scene.textures;
             if p.normal_mapped {
                 // The normal map bends the shading normal; the geometric one still decides the
@@ -759,7 +778,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                     kind,
                     parent,
                     coefficient,
-                    1.0,
+                    (1.0, Vec3::ONE),
                     parent_weight,
                     "background",
                     background,
@@ -768,12 +787,19 @@ impl<A: Accelerator> Integrator<'_, A> {
             return Up { value, depth };
         };
         let (h, s) = (&sh.hit, &sh.surface);
-        let f_edge = if kind == RayKind::Primary {
-            1.0
+        let (f_edge, absorbed) = if kind == RayKind::Primary {
+            (1.0, Vec3::ONE)
         } else {
-            self.settings.edge_attenuation.at(h.t * ray.dir.length())
+            let d = h.t * ray.dir.length();
+            // DESIGN's f(d) of the edge, and what the medium the edge crosses keeps of the
+            // light along it (Beer–Lambert inside an absorbing volume, 1 elsewhere).
+            (
+                self.settings.edge_attenuation.at(d),
+                self.medium_transmittance(&media, d),
+            )
         };
-        let weight = parent_weight * coefficient * f_edge;
+        let edge = absorbed * f_edge;
+        let weight = parent_weight * coefficient * edge;
         let p = s.phong;
         let (entering, ng, ns, c) = (sh.entering, sh.ng, sh.ns, &sh.c);
         if let Some(out) = primary {
@@ -798,7 +824,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                     kind,
                     parent,
                     coefficient,
-                    f_edge,
+                    (f_edge, absorbed),
                     parent_weight,
                     "light source",
                     e,
@@ -808,7 +834,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                 obs.push(r);
             }
             return Up {
-                value: coefficient * f_edge * e,
+                value: coefficient * edge * e,
                 depth,
             };
         }
@@ -820,7 +846,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                 kind,
                 parent,
                 coefficient,
-                f_edge,
+                (f_edge, absorbed),
                 parent_weight,
                 "surface",
                 Vec3::ZERO,
@@ -938,8 +964,22 @@ impl<A: Accelerator> Integrator<'_, A> {
             }
         }
         Up {
-            value: coefficient * f_edge * total,
+            value: coefficient * edge * total,
             depth: deepest,
+        }
+    }
+
+    /// What light keeps of itself crossing `distance` of the medium the ray is in: e^(−σd) per
+    /// channel inside an absorbing volume (Beer–Lambert), 1 outside everything and in clear
+    /// media.
+    #[inline]
+    fn medium_transmittance(&self, media: &Media, distance: f32) -> Vec3 {
+        let Some(id) = media.innermost() else {
+            return Vec3::ONE;
+        };
+        match self.prepared.phong_table().get(id as usize) {
+            Some(p) if any_positive(p.absorption) => beer_lambert(p.absorption, distance),
+            _ => Vec3::ONE,
         }
     }
 
@@ -998,6 +1038,12 @@ impl<A: Accelerator> Integrator<'_, A> {
         }
         let mut t = Vec3::ONE;
         let mut current = ray;
+        // Where the shadow ray entered absorbing volumes (material id, point): leaving one
+        // loses e^(−σd) of the distance inside, measured from the ray's origin where it
+        // started inside.
+        let mut entries: [(u32, Vec3); MAX_NESTED_MEDIA] =
+            [(u32::MAX, Vec3::ZERO); MAX_NESTED_MEDIA];
+        let mut entered = 0;
         for _ in 0..MAX_CUTOUT_SKIPS {
             counts.shadow += 1;
             let Some(h) = self.accel.intersect(&current) else {
@@ -1010,6 +1056,27 @@ impl<A: Accelerator> Integrator<'_, A> {
                 let kt = hit_material::coefficients(&self.prepared.scene.textures, &s).kt;
                 if self.settings.shadows == ShadowMode::Transmit && any_positive(kt) {
                     t *= kt;
+                    let sigma = s.phong.absorption;
+                    if any_positive(sigma) {
+                        let id = s.material_index.map_or(u32::MAX, |m| m as u32);
+                        if current.dir.dot(s.geometric_normal) < 0.0 {
+                            if entered < MAX_NESTED_MEDIA {
+                                entries[entered] = (id, s.position);
+                                entered += 1;
+                            }
+                        } else {
+                            let from = match entries[..entered].iter().rposition(|e| e.0 == id) {
+                                Some(i) => {
+                                    let p = entries[i].1;
+                                    entries.copy_within(i + 1..entered, i);
+                                    entered -= 1;
+                                    p
+                                }
+                                None => ray.origin,
+                            };
+                            t *= beer_lambert(sigma, (s.position - from).length());
+                        }
+                    }
                     if t.max_element() <= 0.0 {
                         return Vec3::ZERO;
                     }
@@ -1032,12 +1099,12 @@ impl<A: Accelerator> Integrator<'_, A> {
         kind: RayKind,
         parent: Option<usize>,
         coefficient: Vec3,
-        f_edge: f32,
+        (f_edge, absorbed): (f32, Vec3),
         parent_weight: Vec3,
         terminal: &'static str,
         local: Vec3,
     ) -> NodeRecord {
-        let weight = parent_weight * coefficient * f_edge;
+        let weight = parent_weight * coefficient * f_edge * absorbed;
         NodeRecord {
             id: 0,
             parent,
@@ -1069,6 +1136,7 @@ impl<A: Accelerator> Integrator<'_, A> {
             local,
             edge_coefficient: coefficient,
             edge_attenuation: f_edge,
+            medium_transmittance: absorbed,
             weight,
             total: local,
             contribution: weight * local,

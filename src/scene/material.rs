@@ -148,6 +148,10 @@ pub struct PbrMaterial {
     pub ior: f32,
     /// `KHR_materials_volume` `thicknessFactor` (0 = thin-walled).
     pub thickness: f32,
+    /// `KHR_materials_volume` `thicknessTexture` (linear data: G). Read and listed; raytree
+    /// measures the distance each ray travels inside instead (the baked thickness stands in
+    /// for that distance where a renderer cannot trace it).
+    pub thickness_texture: Option<TextureRef>,
     /// `KHR_materials_volume` `attenuationDistance` (`None` = infinite).
     pub attenuation_distance: Option<f32>,
     /// `KHR_materials_volume` `attenuationColor`.
@@ -156,6 +160,16 @@ pub struct PbrMaterial {
     pub specular_factor: f32,
     /// `KHR_materials_specular` `specularColorFactor` (white without the extension).
     pub specular_color: Vec3,
+    /// `KHR_materials_clearcoat`: a clear coat on top (`clearcoatFactor` × `clearcoatTexture`
+    /// R, linear), with its own roughness (`clearcoatRoughnessFactor` ×
+    /// `clearcoatRoughnessTexture` G).
+    pub clearcoat: Option<Clearcoat>,
+    /// `KHR_materials_unlit`: the base colour only, no lighting (MTL illum 0).
+    pub unlit: bool,
+    /// `KHR_materials_pbrSpecularGlossiness`: the older workflow, used instead of
+    /// metallic-roughness where a file gives it (its diffuse colour and texture are then
+    /// [`PbrMaterial::base_color`] and [`PbrMaterial::base_color_texture`]).
+    pub specular_glossiness: Option<SpecularGlossiness>,
     /// Alpha mode.
     pub alpha_mode: AlphaMode,
     /// `alphaCutoff` for [`AlphaMode::Mask`].
@@ -188,10 +202,14 @@ impl Default for PbrMaterial {
             transmission_texture: None,
             ior: 1.5,
             thickness: 0.0,
+            thickness_texture: None,
             attenuation_distance: None,
             attenuation_color: Vec3::ONE,
             specular_factor: 1.0,
             specular_color: Vec3::ONE,
+            clearcoat: None,
+            unlit: false,
+            specular_glossiness: None,
             alpha_mode: AlphaMode::Opaque,
             alpha_cutoff: 0.5,
             double_sided: false,
@@ -199,6 +217,32 @@ impl Default for PbrMaterial {
             ignored: Vec::new(),
         }
     }
+}
+
+/// `KHR_materials_clearcoat` parameters (the coat's own normal texture is not used: the coat
+/// shades with the surface's normal).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Clearcoat {
+    /// `clearcoatFactor`: how much of the coat there is (0–1).
+    pub factor: f32,
+    /// `clearcoatTexture` (linear data: R, multiplying the factor).
+    pub texture: Option<TextureRef>,
+    /// `clearcoatRoughnessFactor`.
+    pub roughness: f32,
+    /// `clearcoatRoughnessTexture` (linear data: G, multiplying the roughness).
+    pub roughness_texture: Option<TextureRef>,
+}
+
+/// `KHR_materials_pbrSpecularGlossiness` parameters besides the diffuse colour.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct SpecularGlossiness {
+    /// `specularFactor`, linear RGB: the specular reflectance (F0).
+    pub specular: Vec3,
+    /// `glossinessFactor`: 1 − roughness.
+    pub glossiness: f32,
+    /// `specularGlossinessTexture`: sRGB specular colour in RGB, linear glossiness in A, each
+    /// multiplying its factor.
+    pub texture: Option<TextureRef>,
 }
 
 /// A surface material. The Phong fields follow MTL's names and meaning.
@@ -238,7 +282,14 @@ impl Material {
     pub fn texture_slots(&self) -> Vec<&'static str> {
         match &self.pbr {
             Some(p) => [
-                ("baseColorTexture", p.base_color_texture.is_some()),
+                (
+                    if p.specular_glossiness.is_some() {
+                        "diffuseTexture"
+                    } else {
+                        "baseColorTexture"
+                    },
+                    p.base_color_texture.is_some(),
+                ),
                 (
                     "metallicRoughnessTexture",
                     p.metallic_roughness_texture.is_some(),
@@ -247,6 +298,19 @@ impl Material {
                 ("normalTexture", p.normal_texture.is_some()),
                 ("occlusionTexture", p.occlusion_texture.is_some()),
                 ("transmissionTexture", p.transmission_texture.is_some()),
+                ("thicknessTexture", p.thickness_texture.is_some()),
+                (
+                    "clearcoatTexture",
+                    p.clearcoat.is_some_and(|c| c.texture.is_some()),
+                ),
+                (
+                    "clearcoatRoughnessTexture",
+                    p.clearcoat.is_some_and(|c| c.roughness_texture.is_some()),
+                ),
+                (
+                    "specularGlossinessTexture",
+                    p.specular_glossiness.is_some_and(|c| c.texture.is_some()),
+                ),
             ]
             .into_iter()
             .filter(|(_, on)| *on)

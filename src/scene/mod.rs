@@ -41,6 +41,9 @@ pub struct Primitive {
     /// handedness of the bitangent (glTF `TANGENT`). Empty unless the file gives them or a
     /// normal map needs them (then generated with MikkTSpace, as glTF requires).
     pub tangents: Vec<Vec4>,
+    /// Per-vertex colours (glTF `COLOR_0`, linear RGBA; RGB files get alpha 1), multiplying the
+    /// material's base colour; empty when the file has none.
+    pub colors: Vec<Vec4>,
     /// Triangles as indices into the vertex arrays, counter-clockwise seen from the front.
     pub triangles: Vec<[u32; 3]>,
     /// Index into [`Scene::materials`]; `None` uses the default material.

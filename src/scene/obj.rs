@@ -363,6 +363,7 @@ fn convert_model(model: &tobj::Model, material_count: usize) -> Option<Primitive
         normals,
         uvs,
         uvs1: Vec::new(),
+        colors: Vec::new(),
         tangents: Vec::new(),
         triangles,
         // An id past the material list would be a tobj bug; fall back to the default material.

@@ -110,6 +110,9 @@ fn split_by_tangent(prim: &mut Primitive, corners: &[Option<Vec4>]) {
                         if !prim.uvs1.is_empty() {
                             prim.uvs1.push(prim.uvs1[vi]);
                         }
+                        if !prim.colors.is_empty() {
+                            prim.colors.push(prim.colors[vi]);
+                        }
                         tangents.push(Some(tangent));
                         (prim.positions.len() - 1) as u32
                     });

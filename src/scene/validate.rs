@@ -7,7 +7,7 @@
 
 use std::path::Path;
 
-use glam::Vec3;
+use glam::{Vec3, Vec4};
 
 use super::{LightKind, LoadError, Projection, Scene};
 
@@ -64,6 +64,27 @@ pub fn clean(scene: &mut Scene, path: &Path) -> Result<(), LoadError> {
                     path,
                     format!("{where_}: non-finite texture coordinate"),
                 ));
+            }
+            // Vertex colours: a set of the wrong length is an error; non-finite values are
+            // refused (they would make the whole tree NaN), others clamped to [0, 1] as the
+            // attribute's range is.
+            if !prim.colors.is_empty() && prim.colors.len() != n {
+                return Err(LoadError::invalid(
+                    path,
+                    format!(
+                        "{where_}: {} COLOR_0 values for {n} vertices",
+                        prim.colors.len()
+                    ),
+                ));
+            }
+            if prim.colors.iter().any(|c| !c.is_finite()) {
+                return Err(LoadError::invalid(
+                    path,
+                    format!("{where_}: non-finite COLOR_0 value"),
+                ));
+            }
+            for c in &mut prim.colors {
+                *c = c.clamp(Vec4::ZERO, Vec4::ONE);
             }
             // Tangents: a set of the wrong length is an error; one with a non-finite or zero
             // tangent is dropped (MikkTSpace makes them where a normal map needs them), the

@@ -18,6 +18,10 @@ use crate::scene::LoadError;
 /// enabled (it rejects files that *require* an extension outside its list).
 const HANDLED_HERE: &[&str] = &[
     "EXT_mesh_gpu_instancing",
+    // The WebP source of a texture (the `image` crate decodes WebP).
+    "EXT_texture_webp",
+    // Read from the material's JSON (the gltf crate does not parse it).
+    "KHR_materials_clearcoat",
     "KHR_materials_volume",
     "KHR_materials_specular",
     // Integer positions/normals/texture coordinates: the accessor reader decodes every
@@ -32,6 +36,8 @@ const GLB_HEADER_LEN: usize = 12;
 pub(super) struct Parsed {
     pub document: gltf::Document,
     pub blob: Option<Vec<u8>>,
+    /// Extensions the file uses (without requiring them) that raytree ignores.
+    pub ignored_extensions: Vec<String>,
 }
 
 /// Reads and parses `path`, choosing GLB or JSON by the file's magic bytes.
@@ -57,10 +63,75 @@ pub(super) fn open(path: &Path) -> Result<Parsed, LoadError> {
     let mut root: json::Root =
         json::deserialize::from_slice(&json_bytes).map_err(|e| gltf_error(format!("JSON: {e}")))?;
     check_before_validation(&root).map_err(gltf_error)?;
+    check_required_extensions(&root.extensions_required)
+        .map_err(|message| LoadError::invalid(path, message))?;
+    let ignored_extensions = root
+        .extensions_used
+        .iter()
+        .filter(|e| {
+            !SUPPORTED_REQUIRED.contains(&e.as_str())
+                && !HANDLED_HERE.contains(&e.as_str())
+                && !METADATA.contains(&e.as_str())
+        })
+        .cloned()
+        .collect();
     root.extensions_required
         .retain(|ext| !HANDLED_HERE.contains(&ext.as_str()));
     let document = gltf::Document::from_json(root).map_err(|e| gltf_error(describe(&e)))?;
-    Ok(Parsed { document, blob })
+    Ok(Parsed {
+        document,
+        blob,
+        ignored_extensions,
+    })
+}
+
+/// Extensions a file may require that raytree cannot honour, with what to do instead.
+const REFUSED: &[(&str, &str)] = &[
+    (
+        "KHR_draco_mesh_compression",
+        "Draco-compressed meshes, which raytree cannot decode; export the file without Draco \
+         compression (e.g. gltf-transform's `copy`, or Blender's exporter with compression off)",
+    ),
+    (
+        "EXT_meshopt_compression",
+        "meshoptimizer-compressed buffers, which raytree cannot decode; export without meshopt \
+         compression",
+    ),
+    (
+        "KHR_texture_basisu",
+        "KTX2/Basis Universal textures, which raytree cannot decode; export PNG or JPEG textures",
+    ),
+];
+
+/// Extensions the loader honours when a file requires them (the gltf crate's enabled ones and
+/// [`HANDLED_HERE`]).
+const SUPPORTED_REQUIRED: &[&str] = &[
+    "KHR_lights_punctual",
+    "KHR_materials_emissive_strength",
+    "KHR_materials_ior",
+    "KHR_materials_pbrSpecularGlossiness",
+    "KHR_materials_transmission",
+    "KHR_materials_unlit",
+    "KHR_texture_transform",
+];
+
+/// Extensions that carry metadata only: nothing to render, so nothing to warn of.
+const METADATA: &[&str] = &["KHR_xmp", "KHR_xmp_json_ld"];
+
+/// A file that requires an extension raytree cannot honour is refused with its name: rendering
+/// it without would give an empty or garbled scene.
+fn check_required_extensions(required: &[String]) -> Result<(), String> {
+    for ext in required {
+        if let Some((_, why)) = REFUSED.iter().find(|(name, _)| name == ext) {
+            return Err(format!("the file requires {ext}: {why}"));
+        }
+        if !SUPPORTED_REQUIRED.contains(&ext.as_str()) && !HANDLED_HERE.contains(&ext.as_str()) {
+            return Err(format!(
+                "the file requires {ext}, an extension raytree does not support"
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Validation errors listed in a message: a file can have one per element (10 000 primitives

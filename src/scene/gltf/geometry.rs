@@ -20,8 +20,8 @@ pub(super) struct MeshUse {
 }
 
 /// What a primitive's geometry is read from: mode, POSITION, NORMAL, TEXCOORD_0, TEXCOORD_1
-/// and index accessors (TANGENT is read along when present: meshes with tangents are not
-/// shared, see `geometry_key`). Two glTF meshes with the same list have the same geometry.
+/// and index accessors (TANGENT and COLOR_0 are read along when present: meshes with them are
+/// not shared, see `geometry_key`). Two glTF meshes with the same list have the same geometry.
 type GeometryKey = Vec<(
     u32,
     usize,
@@ -74,19 +74,20 @@ pub(super) fn meshes(
 fn geometry_key(mesh: &gltf::Mesh<'_>) -> Option<GeometryKey> {
     mesh.primitives()
         .map(|p| {
-            (p.morph_targets().len() == 0 && p.get(&gltf::Semantic::Tangents).is_none()).then(
-                || {
-                    (
-                        p.mode().as_gl_enum(),
-                        p.get(&gltf::Semantic::Positions)
-                            .map_or(usize::MAX, |a| a.index()),
-                        p.get(&gltf::Semantic::Normals).map(|a| a.index()),
-                        p.get(&gltf::Semantic::TexCoords(0)).map(|a| a.index()),
-                        p.get(&gltf::Semantic::TexCoords(1)).map(|a| a.index()),
-                        p.indices().map(|a| a.index()),
-                    )
-                },
-            )
+            (p.morph_targets().len() == 0
+                && p.get(&gltf::Semantic::Tangents).is_none()
+                && p.get(&gltf::Semantic::Colors(0)).is_none())
+            .then(|| {
+                (
+                    p.mode().as_gl_enum(),
+                    p.get(&gltf::Semantic::Positions)
+                        .map_or(usize::MAX, |a| a.index()),
+                    p.get(&gltf::Semantic::Normals).map(|a| a.index()),
+                    p.get(&gltf::Semantic::TexCoords(0)).map(|a| a.index()),
+                    p.get(&gltf::Semantic::TexCoords(1)).map(|a| a.index()),
+                    p.indices().map(|a| a.index()),
+                )
+            })
         })
         .collect()
 }
@@ -154,8 +155,10 @@ fn convert_primitive(
     let uvs: Vec<Vec2> = attribute::<2, _>(cx, prim, gltf::Semantic::TexCoords(0)).map_err(bad)?;
     let uvs1: Vec<Vec2> = attribute::<2, _>(cx, prim, gltf::Semantic::TexCoords(1)).map_err(bad)?;
     let tangents: Vec<Vec4> = attribute::<4, _>(cx, prim, gltf::Semantic::Tangents).map_err(bad)?;
+    let colors = vertex_colors(cx, prim).map_err(bad)?;
     for (what, len) in [
         ("NORMAL", normals.len()),
+        ("COLOR_0", colors.len()),
         ("TEXCOORD_0", uvs.len()),
         ("TEXCOORD_1", uvs1.len()),
         ("TANGENT", tangents.len()),
@@ -185,8 +188,27 @@ fn convert_primitive(
         uvs,
         uvs1,
         tangents,
+        colors,
         triangles: triangulate(kind, &indices),
         material: prim.material().index(),
+    })
+}
+
+/// `COLOR_0` as linear RGBA: VEC3 or VEC4, float or normalised unsigned byte/short (the
+/// accessor reader normalises), alpha 1 for VEC3. Empty without the attribute.
+fn vertex_colors(cx: &Context<'_>, prim: &gltf::Primitive<'_>) -> Result<Vec<Vec4>, String> {
+    let Some(a) = prim.get(&gltf::Semantic::Colors(0)) else {
+        return Ok(Vec::new());
+    };
+    Ok(match a.dimensions() {
+        gltf::accessor::Dimensions::Vec3 => accessor::read_floats::<3>(&a, cx.buffers, &cx.budget)?
+            .into_iter()
+            .map(|c| Vec3::from(c).extend(1.0))
+            .collect(),
+        _ => accessor::read_floats::<4>(&a, cx.buffers, &cx.budget)?
+            .into_iter()
+            .map(Vec4::from)
+            .collect(),
     })
 }
 

@@ -11,7 +11,7 @@ use glam::{Vec2, Vec3, Vec4};
 
 use super::uri::{self, UriError};
 use super::{accessor, document, Context};
-use crate::scene::material::{TextureRef, TextureTransform, Wrap};
+use crate::scene::material::{Clearcoat, SpecularGlossiness, TextureRef, TextureTransform, Wrap};
 use crate::scene::{AlphaMode, LoadError, Material, PbrMaterial, Texture, Warnings};
 
 /// Converts every material in document order (glTF material `i` is `Material` `i`), decoding the
@@ -43,11 +43,46 @@ fn convert(
         str::to_string,
     );
     let mr = m.pbr_metallic_roughness();
+    let cx = loader.cx;
     let mut slot = |slot: &str, info: Option<Slot<'_>>| {
         info.map(|i| loader.texture(&name, slot, &i, warnings))
             .transpose()
     };
-    let base_color_texture = slot("baseColorTexture", mr.base_color_texture().map(Slot::of))?;
+    let sg = m.pbr_specular_glossiness();
+    let base_color_texture = match &sg {
+        Some(sg) => slot("diffuseTexture", sg.diffuse_texture().map(Slot::of))?,
+        None => slot("baseColorTexture", mr.base_color_texture().map(Slot::of))?,
+    };
+    let specular_glossiness = match &sg {
+        Some(sg) => Some(SpecularGlossiness {
+            specular: Vec3::from(sg.specular_factor()),
+            glossiness: sg.glossiness_factor(),
+            texture: slot(
+                "specularGlossinessTexture",
+                sg.specular_glossiness_texture().map(Slot::of),
+            )?,
+        }),
+        None => None,
+    };
+    let thickness_texture = slot(
+        "thicknessTexture",
+        m.volume().and_then(|v| v.thickness_texture()).map(Slot::of),
+    )?;
+    let clearcoat = match m.extension_value("KHR_materials_clearcoat") {
+        Some(json) => Some(Clearcoat {
+            factor: json_number(json, "clearcoatFactor", 0.0),
+            texture: slot(
+                "clearcoatTexture",
+                Slot::of_json(cx, json.get("clearcoatTexture")),
+            )?,
+            roughness: json_number(json, "clearcoatRoughnessFactor", 0.0),
+            roughness_texture: slot(
+                "clearcoatRoughnessTexture",
+                Slot::of_json(cx, json.get("clearcoatRoughnessTexture")),
+            )?,
+        }),
+        None => None,
+    };
     let metallic_roughness_texture = slot(
         "metallicRoughnessTexture",
         mr.metallic_roughness_texture().map(Slot::of),
@@ -84,7 +119,10 @@ fn convert(
     let volume = m.volume();
     let specular = m.specular();
     let pbr = PbrMaterial {
-        base_color: Vec4::from(mr.base_color_factor()),
+        base_color: Vec4::from(
+            sg.as_ref()
+                .map_or(mr.base_color_factor(), |sg| sg.diffuse_factor()),
+        ),
         base_color_texture,
         metallic: mr.metallic_factor(),
         roughness: mr.roughness_factor(),
@@ -100,6 +138,7 @@ fn convert(
         transmission_texture,
         ior: m.ior().unwrap_or(1.5),
         thickness: volume.as_ref().map_or(0.0, |v| v.thickness_factor()),
+        thickness_texture,
         // The extension's default distance is +infinity, i.e. no attenuation.
         attenuation_distance: volume
             .as_ref()
@@ -117,6 +156,9 @@ fn convert(
             gltf::material::AlphaMode::Mask => AlphaMode::Mask,
             gltf::material::AlphaMode::Blend => AlphaMode::Blend,
         },
+        clearcoat,
+        unlit: m.unlit(),
+        specular_glossiness,
         alpha_cutoff: m.alpha_cutoff().unwrap_or(0.5),
         double_sided: m.double_sided(),
         extensions: Vec::new(),
@@ -139,18 +181,47 @@ fn convert(
             }
         }
     }
+    if pbr.thickness_texture.is_some() {
+        pbr.ignored.push(
+            "thicknessTexture (a ray tracer measures the distance inside along each ray; the \
+             baked thickness is for rasterisers)"
+                .into(),
+        );
+    }
+    if m.extension_value("KHR_materials_clearcoat")
+        .is_some_and(|c| c.get("clearcoatNormalTexture").is_some())
+    {
+        pbr.ignored
+            .push("clearcoatNormalTexture (the coat shades with the surface's normal)".into());
+    }
+    if let Some(s) = &specular {
+        if s.specular_texture().is_some() || s.specular_color_texture().is_some() {
+            pbr.ignored
+                .push("KHR_materials_specular textures (the factors are used)".into());
+        }
+    }
 
     Ok(phong_from_pbr(name, pbr))
 }
 
 /// The material extensions the loader reads and the renderer uses.
 const USED_EXTENSIONS: &[&str] = &[
+    "KHR_materials_clearcoat",
     "KHR_materials_emissive_strength",
     "KHR_materials_ior",
     "KHR_materials_specular",
+    "KHR_materials_pbrSpecularGlossiness",
     "KHR_materials_transmission",
+    "KHR_materials_unlit",
     "KHR_materials_volume",
 ];
+
+/// A number member of an extension's JSON, or its default when absent or not a number.
+fn json_number(json: &serde_json::Value, key: &str, default: f32) -> f32 {
+    json.get(key)
+        .and_then(serde_json::Value::as_f64)
+        .map_or(default, |v| v as f32)
+}
 
 /// Fills the Phong/MTL fields from the PBR parameters with a display mapping; the renderer does
 /// the proper one. Metals have no diffuse part and a coloured specular one; dielectrics reflect
@@ -207,6 +278,23 @@ impl<'a> Slot<'a> {
             tex_coord,
             transform: transform.map(RawTransform::of_json),
         }
+    }
+
+    /// A `textureInfo` of an extension the gltf crate does not parse (clearcoat), from its
+    /// JSON: `None` when absent or naming no texture of the document.
+    fn of_json(cx: &Context<'a>, json: Option<&serde_json::Value>) -> Option<Slot<'a>> {
+        let json = json?;
+        let index = usize::try_from(json.get("index")?.as_u64()?).ok()?;
+        let texture = cx.document.textures().nth(index)?;
+        let tex_coord = json
+            .get("texCoord")
+            .and_then(serde_json::Value::as_u64)
+            .and_then(|t| u32::try_from(t).ok())
+            .unwrap_or(0);
+        let transform = json
+            .get("extensions")
+            .and_then(|e| e.get("KHR_texture_transform"));
+        Some(Slot::with_json_transform(texture, tex_coord, transform))
     }
 
     fn of(info: gltf::texture::Info<'a>) -> Slot<'a> {
@@ -294,7 +382,15 @@ impl TextureLoader<'_, '_> {
         }
         let texture = &info.texture;
         let sampler = texture.sampler();
-        let image = texture.source().index();
+        // EXT_texture_webp names the WebP image, which raytree decodes; `source` is then
+        // the fallback (PNG/JPEG) for viewers that cannot.
+        let image = texture
+            .extension_value("EXT_texture_webp")
+            .and_then(|w| w.get("source"))
+            .and_then(serde_json::Value::as_u64)
+            .and_then(|i| usize::try_from(i).ok())
+            .filter(|&i| i < self.cx.document.images().len())
+            .unwrap_or_else(|| texture.source().index());
         let source = self.cx.document.as_json().images.get(image).map(|json| {
             match (&json.buffer_view, &json.uri) {
                 (Some(view), _) => format!("view {}", view.value()),
@@ -402,7 +498,7 @@ fn decode_image(cx: &Context<'_>, index: usize) -> Result<Texture, LoadError> {
         (None, None) => return Err(texture_error("neither a uri nor a bufferView".into())),
     };
     let rgba = image::load_from_memory(&bytes)
-        .map_err(|e| texture_error(format!("not a decodable PNG/JPEG image: {e}")))?
+        .map_err(|e| texture_error(format!("not a decodable PNG/JPEG/WebP image: {e}")))?
         .to_rgba8();
     if rgba.width() == 0 || rgba.height() == 0 {
         return Err(texture_error(format!(

@@ -80,6 +80,12 @@ pub fn load(path: &Path) -> Result<Scene, LoadError> {
         budget: accessor::Budget::for_buffers(&buffers),
     };
     let mut scene = Scene::default();
+    for ext in &parsed.ignored_extensions {
+        scene.warnings.messages.push(format!(
+            "{}: uses {ext}, which raytree ignores (the file renders without it)",
+            path.display()
+        ));
+    }
     let (meshes, uses) = geometry::meshes(&cx, &mut scene.warnings)?;
     scene.meshes = meshes;
     scene.materials = materials::materials(&cx, &mut scene.textures, &mut scene.warnings)?;
