@@ -75,7 +75,7 @@ pub fn evaluate(textures: &[Texture], s: &SurfaceHit<'_>) -> Coefficients {
             .unwrap_or(Vec4::ONE)
     };
     // COLOR_0 multiplies the base colour (glTF), and MTL's Kd and Ka likewise.
-    let vertex = s.color.unwrap_or(Vec4::ONE);
+    let vertex = s.color.map_or(Vec4::ONE, Vec4::from_array);
     match (&m.pbr, &p.pbr) {
         (Some(pbr), Some(f)) => {
             let base = f.base * color(&pbr.base_color_texture) * vertex;

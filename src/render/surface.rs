@@ -123,9 +123,11 @@ pub struct SurfaceHit<'s> {
     pub uv: Vec2,
     /// The second set (`TEXCOORD_1`), likewise.
     pub uv1: Vec2,
-    /// Interpolated vertex colour (`COLOR_0`), multiplying the base colour; `None` when the
-    /// mesh has none.
-    pub color: Option<Vec4>,
+    /// Interpolated vertex colour (`COLOR_0`, RGBA), multiplying the base colour; `None` when
+    /// the mesh has none. An array rather than a `Vec4`: 20 bytes instead of 32 (`Vec4` is
+    /// 16-byte aligned), in a struct every hit copies (measured: +4 M memcpy instructions in
+    /// the bunny's render loop with the `Vec4`).
+    pub color: Option<[f32; 4]>,
     /// The hit primitive's material.
     pub material: &'s Material,
     /// Its index in the scene's materials; `None` for the default material.
@@ -389,7 +391,7 @@ impl<'s> PreparedScene<'s> {
         };
         let (uv, uv1) = (interpolate(&prim.uvs), interpolate(&prim.uvs1));
         let color = (!prim.colors.is_empty())
-            .then(|| prim.colors[a] * w + prim.colors[b] * u + prim.colors[c] * v);
+            .then(|| (prim.colors[a] * w + prim.colors[b] * u + prim.colors[c] * v).to_array());
         let material_index = inst
             .material(hit.primitive as usize, prim)
             .filter(|&m| m < self.phong.len() - 1);

@@ -13,6 +13,6 @@ pub fn alpha(scene: &Scene, s: &SurfaceHit<'_>) -> f32 {
         .material
         .base_color_texture()
         .map_or(s.uv, |r| s.uv_for(&r));
-    let vertex = s.color.map_or(1.0, |c| c.w);
+    let vertex = s.color.map_or(1.0, |c| c[3]);
     base_alpha(s.material, &scene.textures, uv) * vertex
 }
