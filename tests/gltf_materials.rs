@@ -860,3 +860,38 @@ fn attenuation_test_absorbs_inside_its_blue_glass() {
         .iter()
         .any(|i| i.contains("thickness")));
 }
+
+#[test]
+fn a_rotated_normal_texture_turns_file_and_generated_tangents_alike() {
+    // KHR_texture_transform rotation π/2 on the normal texture: u' = v, so the texture's +x
+    // runs along +v, down the image: world −y on the quad. A texel tilted towards tangent-space
+    // +x must tilt N towards −y, whether the file gives TANGENT (1, 0, 0, 1) (the
+    // untransformed frame: once left unturned) or MikkTSpace makes them.
+    let theta = 30f32.to_radians();
+    let encode = |v: f32| ((v * 0.5 + 0.5) * 255.0).round() as u8;
+    let texel = [encode(theta.sin()), encode(0.0), encode(theta.cos()), 255];
+    let want = Vec3::new(0.0, -theta.sin(), theta.cos());
+    for tangent in [Some([1.0, 0.0, 0.0, 1.0]), None] {
+        let dir = tempfile::tempdir().unwrap();
+        let material = json!({
+            "pbrMetallicRoughness": {"metallicFactor": 0.0, "roughnessFactor": 1.0},
+            "normalTexture": {"index": 0, "extensions": {"KHR_texture_transform": {
+                "rotation": std::f32::consts::FRAC_PI_2}}}});
+        let path = quad_with(dir.path(), material, &[png(1, 1, &texel)], tangent);
+        let scene = Scene::load(&path).unwrap();
+        let (film, _) = render(
+            &scene,
+            &accel(&scene),
+            &quad_camera(),
+            &[head_on_light()],
+            &settings(SIZE, SIZE, TraceSettings::default()),
+        )
+        .unwrap();
+        let (px, py) = pixel_over(0.4, 0.6);
+        let got = Vec3::from_array(film.pixel(px, py).normal);
+        assert!(
+            close(got, want, 0.01),
+            "tangents {tangent:?}: N {got}, want {want}"
+        );
+    }
+}

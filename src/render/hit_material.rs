@@ -12,7 +12,7 @@ use glam::{Vec3, Vec4};
 use super::phong::{map_pbr, Coefficients, PbrSample, Phong};
 use super::surface::SurfaceHit;
 use super::texture::{lookup, lookup_data};
-use crate::scene::material::TextureRef;
+use crate::scene::material::{TextureRef, TextureTransform};
 use crate::scene::{Material, Texture};
 
 /// The shading normal at hit `s` bent by the material's normal texture (tangent space, RGB =
@@ -31,6 +31,10 @@ pub fn mapped_normal(textures: &[Texture], s: &SurfaceHit<'_>) -> Option<Vec3> {
     // Gram–Schmidt: the interpolated tangent made perpendicular to the interpolated normal.
     let t = (s.tangent.truncate() - n * n.dot(s.tangent.truncate())).try_normalize()?;
     let b = n.cross(t) * s.tangent.w;
+    let (t, b) = match &r.transform {
+        Some(x) => transformed_frame(x, t, b),
+        None => (t, b),
+    };
     let texel = lookup_data(textures, r, s.uv_for(r))?;
     let scale = pbr.normal_scale;
     let local = Vec3::new(
@@ -45,6 +49,27 @@ pub fn mapped_normal(textures: &[Texture], s: &SurfaceHit<'_>) -> Option<Vec3> {
         bent = (bent + ng * (HORIZON - up)).try_normalize()?;
     }
     Some(bent)
+}
+
+/// The tangent frame of a normal texture looked up through `KHR_texture_transform` `x`, from
+/// the frame (`t` along +u, `b` up the image, i.e. along −v) of the untransformed coordinates
+/// the tangents are made for (the file's `TANGENT`s, and MikkTSpace's, which are generated on
+/// the untransformed set so that both agree). With uv' = R·S·uv the texture's axes are
+/// ∂P/∂u' = t·cos/sᵤ − b·sin/s_v and −∂P/∂v' = t·sin/sᵤ + b·cos/s_v (t and b taken as
+/// ∂P/∂u and −∂P/∂v of equal length: the frame is orthonormalised anyway). A degenerate
+/// transform (a zero scale) keeps the frame.
+fn transformed_frame(x: &TextureTransform, t: Vec3, b: Vec3) -> (Vec3, Vec3) {
+    if x.rotation == 0.0 && x.scale.x > 0.0 && x.scale.y > 0.0 {
+        return (t, b);
+    }
+    let (sin, cos) = x.rotation.sin_cos();
+    let (su, sv) = (x.scale.x, x.scale.y);
+    let tu = (t * (cos / su) - b * (sin / sv)).try_normalize();
+    let bv = (t * (sin / su) + b * (cos / sv)).try_normalize();
+    match (tu, bv) {
+        (Some(tu), Some(bv)) => (tu, bv),
+        _ => (t, b),
+    }
 }
 
 /// How far above the geometric surface's horizon a bent normal is kept (cosine).

@@ -18,7 +18,7 @@ use super::{Primitive, Scene};
 /// gave them or the primitive has no texture coordinates); returns how many primitives got
 /// them.
 pub fn generate_where_needed(scene: &mut Scene) -> usize {
-    // (mesh, primitive) → the normal texture's reference (its transform orients the tangents).
+    // (mesh, primitive) → the normal texture's reference (its UV set is the one tangents follow).
     let mut needed: HashMap<(usize, usize), TextureRef> = HashMap::new();
     for inst in &scene.instances {
         let Some(mesh) = scene.meshes.get(inst.mesh) else {
@@ -49,17 +49,15 @@ pub fn generate_where_needed(scene: &mut Scene) -> usize {
     count
 }
 
-/// MikkTSpace over one primitive, the texture coordinates as the normal texture sees them
-/// (its `KHR_texture_transform` applied, so a rotated texture's tangents turn with it) and
-/// with v flipped: glTF's v runs down the image while a normal map's +Y (green) points up it,
-/// which is MikkTSpace's +v with the origin at the bottom (as Blender's exporter does).
+/// MikkTSpace over one primitive, on the normal texture's UV set with v flipped: glTF's v runs
+/// down the image while a normal map's +Y (green) points up it, which is MikkTSpace's +v with
+/// the origin at the bottom (as Blender's exporter does). The set is taken untransformed, as a
+/// file's own `TANGENT`s are: the texture's `KHR_texture_transform` turns either frame at the
+/// hit (`render::hit_material`), so generated and given tangents agree.
 fn generate(prim: &mut Primitive, texture: &TextureRef) {
     let uvs: Vec<Vec2> = uv_set(prim, texture)
         .iter()
-        .map(|&uv| {
-            let t = texture.transform_uv(uv);
-            Vec2::new(t.x, 1.0 - t.y)
-        })
+        .map(|&uv| Vec2::new(uv.x, 1.0 - uv.y))
         .collect();
     let mut geometry = Corners {
         prim,
