@@ -143,6 +143,18 @@ fn head_on_light() -> RenderLight {
 
 const SIZE: u32 = 40;
 
+/// `scene` seen by the quad camera, lit by the head-on light, default settings.
+fn quad_render(scene: &Scene) -> (raytree::film::Film, raytree::render::RenderStats) {
+    render(
+        scene,
+        &accel(scene),
+        &quad_camera(),
+        &[head_on_light()],
+        &settings(SIZE, SIZE, TraceSettings::default()),
+    )
+    .unwrap()
+}
+
 /// The pixel over the quad point (x, y) ∈ [0, 1]² (the quad spans pixels ~6…33).
 fn pixel_over(x: f32, y: f32) -> (u32, u32) {
     let span = 1.0 / (2.0 * 2.0 * 0.3); // quad width in image widths
@@ -376,14 +388,7 @@ fn a_normal_map_tilts_the_normal_by_its_texel_in_the_tangent_frame() {
                 prim.positions.len(),
                 "tangents {tangent:?}"
             );
-            let (film, _) = render(
-                &scene,
-                &accel(&scene),
-                &quad_camera(),
-                &[head_on_light()],
-                &settings(SIZE, SIZE, TraceSettings::default()),
-            )
-            .unwrap();
+            let (film, _) = quad_render(&scene);
             for (x, y) in [(0.3, 0.3), (0.7, 0.6)] {
                 let (px, py) = pixel_over(x, y);
                 let got = Vec3::from_array(film.pixel(px, py).normal);
@@ -398,14 +403,7 @@ fn a_normal_map_tilts_the_normal_by_its_texel_in_the_tangent_frame() {
 
 /// The albedo AOV at the quad's centre of the quad glTF `material` (textures `images`).
 fn centre_albedo(scene: &Scene) -> Vec3 {
-    let (film, _) = render(
-        scene,
-        &accel(scene),
-        &quad_camera(),
-        &[head_on_light()],
-        &settings(SIZE, SIZE, TraceSettings::default()),
-    )
-    .unwrap();
+    let (film, _) = quad_render(scene);
     let (px, py) = pixel_over(0.5, 0.5);
     Vec3::from_array(film.pixel(px, py).albedo)
 }
@@ -531,14 +529,7 @@ fn a_clear_coat_adds_its_own_reflection_and_takes_from_what_lies_beneath() {
     let bare = json!({"pbrMetallicRoughness": {"baseColorFactor": [0.6, 0.3, 0.1, 1.0],
                                                "metallicFactor": 0.0, "roughnessFactor": 1.0}});
     let bare = Scene::load(&textured_quad(dir.path(), bare, &[])).unwrap();
-    let (_, stats) = render(
-        &bare,
-        &accel(&bare),
-        &quad_camera(),
-        &[head_on_light()],
-        &settings(SIZE, SIZE, TraceSettings::default()),
-    )
-    .unwrap();
+    let (_, stats) = quad_render(&bare);
     assert_eq!(stats.rays.reflection, 0);
 }
 
@@ -559,14 +550,7 @@ fn vertex_colours_multiply_the_base_colour() {
     );
     let scene = Scene::load(&path).unwrap();
     assert_eq!(scene.meshes[0].primitives[0].colors.len(), 4);
-    let (film, _) = render(
-        &scene,
-        &accel(&scene),
-        &quad_camera(),
-        &[head_on_light()],
-        &settings(SIZE, SIZE, TraceSettings::default()),
-    )
-    .unwrap();
+    let (film, _) = quad_render(&scene);
     for x in [0.2f32, 0.5, 0.8] {
         let (px, py) = pixel_over(x, 0.5);
         let got = Vec3::from_array(film.pixel(px, py).albedo);
@@ -879,14 +863,7 @@ fn a_rotated_normal_texture_turns_file_and_generated_tangents_alike() {
                 "rotation": std::f32::consts::FRAC_PI_2}}}});
         let path = quad_with(dir.path(), material, &[png(1, 1, &texel)], tangent);
         let scene = Scene::load(&path).unwrap();
-        let (film, _) = render(
-            &scene,
-            &accel(&scene),
-            &quad_camera(),
-            &[head_on_light()],
-            &settings(SIZE, SIZE, TraceSettings::default()),
-        )
-        .unwrap();
+        let (film, _) = quad_render(&scene);
         let (px, py) = pixel_over(0.4, 0.6);
         let got = Vec3::from_array(film.pixel(px, py).normal);
         assert!(
