@@ -1,16 +1,30 @@
 #!/usr/bin/env bash
-# Installs what raytree needs to build on Debian/Ubuntu: Embree (libembree-dev), pkg-config and
-# a C compiler (for the header layout check). Does nothing when all of it is already there.
+# Installs what raytree needs to build and test on Debian/Ubuntu: Embree (libembree-dev),
+# pkg-config, a C compiler (for the header layout check), and numpy and Pillow for the system
+# Python (the independent material check). Does nothing when all of it is already there.
 set -euo pipefail
 
 need=()
 have_embree() {
-  pkg-config --exists embree4 2>/dev/null || pkg-config --exists embree3 2>/dev/null ||
-    ls /usr/lib/*/libembree[34].so /usr/lib/libembree[34].so /usr/local/lib/libembree[34].so >/dev/null 2>&1
+  pkg-config --exists embree4 2>/dev/null && return 0
+  pkg-config --exists embree3 2>/dev/null && return 0
+  # Debian's libembree-dev ships no .pc file: look for the library itself. (One `ls` of all the
+  # patterns failed whenever one of them matched nothing, so this used to reinstall each time.)
+  local lib
+  for lib in /usr/lib/*/libembree[34].so /usr/lib/libembree[34].so /usr/local/lib/libembree[34].so; do
+    [ -e "$lib" ] && return 0
+  done
+  return 1
 }
 have_embree || need+=(libembree-dev)
 command -v pkg-config >/dev/null 2>&1 || need+=(pkg-config)
 command -v cc >/dev/null 2>&1 || need+=(gcc)
+# The tests' independent material check (tests/independent/material_aovs.py) runs on the
+# system Python with numpy and Pillow; without them that test skips.
+if command -v apt-get >/dev/null 2>&1; then
+  /usr/bin/python3 -c 'import numpy' >/dev/null 2>&1 || need+=(python3-numpy)
+  /usr/bin/python3 -c 'import PIL' >/dev/null 2>&1 || need+=(python3-pil)
+fi
 
 if [ ${#need[@]} -eq 0 ]; then
   exit 0

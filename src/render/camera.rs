@@ -221,13 +221,21 @@ impl RenderCamera {
             return Ok(base);
         }
         let eye = ov.look_from.unwrap_or(base.eye);
-        let up = ov.up.unwrap_or(base.up);
         let target = ov
             .look_at
             .unwrap_or(base.eye + base.forward * target_distance);
         if ov.look_from.is_some() || ov.look_at.is_some() {
-            RenderCamera::look_at(eye, target, up, base.projection)
+            // A new view direction keeps the world's up (+Y, glTF's and the framing camera's)
+            // unless --up says otherwise: the base frame's own up is perpendicular to *its*
+            // view, and kept for another view it would roll the image. Looking straight up or
+            // down, the base frame's up is what is left.
+            let up = ov.up.unwrap_or(Vec3::Y);
+            RenderCamera::look_at(eye, target, up, base.projection).or_else(|e| match ov.up {
+                None => RenderCamera::look_at(eye, target, base.up, base.projection),
+                Some(_) => Err(e),
+            })
         } else {
+            let up = ov.up.unwrap_or(base.up);
             RenderCamera::from_frame(eye, base.forward, up, base.projection)
         }
     }
@@ -436,5 +444,37 @@ mod tests {
             RenderCamera::resolve(&[], &b, 1.0, &missing),
             Err(CameraError::NoSuchCamera { .. })
         ));
+    }
+
+    /// `--look-from`/`--look-at` keep the world's +Y up: the image is not rolled (its
+    /// horizontal axis stays level). The framing camera looks down from above, and keeping
+    /// its own (tilted) up for another view once rolled the image (found by the independent
+    /// AOV check, tests/independent/material_aovs.py).
+    #[test]
+    fn a_new_view_direction_keeps_the_world_up() {
+        let b = Bounds {
+            min: Vec3::ZERO,
+            max: Vec3::ONE,
+        };
+        for (from, at) in [
+            (Vec3::new(3.0, 2.0, 5.0), Vec3::ZERO),
+            (Vec3::new(-4.0, 1.0, 0.5), Vec3::new(0.2, 0.3, 0.1)),
+        ] {
+            let ov = CameraOverrides {
+                look_from: Some(from),
+                look_at: Some(at),
+                ..Default::default()
+            };
+            let c = RenderCamera::resolve(&[], &b, 1.0, &ov).unwrap();
+            assert!(c.right.y.abs() < 1e-6, "rolled: right {}", c.right);
+            assert!(c.up.y > 0.0);
+        }
+        // Straight down: +Y is parallel to the view, the framing camera's up is used.
+        let down = CameraOverrides {
+            look_from: Some(Vec3::new(0.5, 9.0, 0.5)),
+            look_at: Some(Vec3::new(0.5, 0.0, 0.5)),
+            ..Default::default()
+        };
+        assert!(RenderCamera::resolve(&[], &b, 1.0, &down).is_ok());
     }
 }
