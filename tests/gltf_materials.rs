@@ -872,3 +872,33 @@ fn a_rotated_normal_texture_turns_file_and_generated_tangents_alike() {
         );
     }
 }
+
+#[test]
+fn lights_punctual_lamp_is_lit_by_its_own_lights_not_a_black_silhouette() {
+    // Khronos LightsPunctualLamp: a brass lamp, a glowing bulb with its point lights, a
+    // transmitting shade. It once rendered as a black silhouette: an emissive material was a
+    // pure light source, the metallic-roughness texture was ignored, and a metal had nothing
+    // but black to reflect.
+    // Measured at 96×96 with the file's lights: before, 0.2 % of the lamp's pixels were above
+    // 0.002 (mean colour 0.002); now 91 % (mean 0.39, 0.20, 0.09).
+    let path = common::scene_path("gltf/LightsPunctualLamp/glTF/LightsPunctualLamp.gltf");
+    let scene = Scene::load(&path).unwrap();
+    assert!(scene.lights.len() >= 2, "{} lights", scene.lights.len());
+    let (film, stats) = framed_render(&scene, 96);
+    assert!(stats.rays.refraction > 0, "the shade transmits");
+    let ids = film.material_id();
+    let hit: Vec<Vec3> = (0..96u32)
+        .flat_map(|y| (0..96u32).map(move |x| (x, y)))
+        .filter(|&(x, y)| ids[(y * 96 + x) as usize] != 0)
+        .map(|(x, y)| Vec3::from_array(film.pixel(x, y).color))
+        .collect();
+    assert!(hit.len() > 500, "{} pixels see the lamp", hit.len());
+    let mean = hit.iter().sum::<Vec3>() / hit.len() as f32;
+    assert!(mean.x > 0.2, "mean colour of the lamp {mean}");
+    let lit = hit.iter().filter(|c| c.max_element() > 0.002).count();
+    assert!(
+        lit * 10 > hit.len() * 8,
+        "{lit} of {} lamp pixels lit",
+        hit.len()
+    );
+}

@@ -224,6 +224,7 @@ fn albedo_and_normal_aovs_match_an_independent_implementation() {
         "gltf/TextureCoordinateTest/glTF/TextureCoordinateTest.gltf",
         "gltf/UnlitTest/glTF/UnlitTest.gltf",
         "gltf/AttenuationTest/glTF/AttenuationTest.gltf",
+        "gltf/LightsPunctualLamp/glTF/LightsPunctualLamp.gltf",
         "glass-bunny/glass-bunny.glb",
     ] {
         check(&python, &common::scene_path(model));
