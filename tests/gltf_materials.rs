@@ -748,6 +748,16 @@ fn framed_render(scene: &Scene, size: u32) -> (raytree::film::Film, raytree::ren
     .unwrap()
 }
 
+/// The colours of the pixels of a `size`² film that see the scene (material id ≠ 0).
+fn hit_colours(film: &raytree::film::Film, size: u32) -> Vec<Vec3> {
+    let ids = film.material_id();
+    (0..size)
+        .flat_map(|y| (0..size).map(move |x| (x, y)))
+        .filter(|&(x, y)| ids[(y * size + x) as usize] != 0)
+        .map(|(x, y)| Vec3::from_array(film.pixel(x, y).color))
+        .collect()
+}
+
 #[test]
 fn unlit_test_shows_its_two_base_colours_exactly() {
     // Khronos UnlitTest: an orange and a blue cube, KHR_materials_unlit. Every pixel that
@@ -886,12 +896,7 @@ fn lights_punctual_lamp_is_lit_by_its_own_lights_not_a_black_silhouette() {
     assert!(scene.lights.len() >= 2, "{} lights", scene.lights.len());
     let (film, stats) = framed_render(&scene, 96);
     assert!(stats.rays.refraction > 0, "the shade transmits");
-    let ids = film.material_id();
-    let hit: Vec<Vec3> = (0..96u32)
-        .flat_map(|y| (0..96u32).map(move |x| (x, y)))
-        .filter(|&(x, y)| ids[(y * 96 + x) as usize] != 0)
-        .map(|(x, y)| Vec3::from_array(film.pixel(x, y).color))
-        .collect();
+    let hit = hit_colours(&film, 96);
     assert!(hit.len() > 500, "{} pixels see the lamp", hit.len());
     let mean = hit.iter().sum::<Vec3>() / hit.len() as f32;
     assert!(mean.x > 0.2, "mean colour of the lamp {mean}");
@@ -901,4 +906,121 @@ fn lights_punctual_lamp_is_lit_by_its_own_lights_not_a_black_silhouette() {
         "{lit} of {} lamp pixels lit",
         hit.len()
     );
+}
+
+#[test]
+fn damaged_helmet_is_shaded_not_black() {
+    // Khronos DamagedHelmet: base colour, metallic-roughness, normal, occlusion and emissive
+    // maps. Measured at 96×96 with the default rig: before per-texel materials 12 % of its
+    // pixels were above 0.002 (an emissive material was a pure light source, metallic 1 from
+    // the factor zeroed kd); now 95 %.
+    let path = common::scene_path("gltf/DamagedHelmet/glTF/DamagedHelmet.gltf");
+    let scene = Scene::load(&path).unwrap();
+    let slots = scene.materials[0].texture_slots();
+    for slot in [
+        "baseColorTexture",
+        "metallicRoughnessTexture",
+        "normalTexture",
+        "occlusionTexture",
+        "emissiveTexture",
+    ] {
+        assert!(slots.contains(&slot), "{slot} in {slots:?}");
+    }
+    assert!(
+        !scene.meshes[0].primitives[0].tangents.is_empty(),
+        "MikkTSpace tangents"
+    );
+    let (film, _) = framed_render(&scene, 96);
+    let hit = hit_colours(&film, 96);
+    let lit = hit.iter().filter(|c| c.max_element() > 0.002).count();
+    assert!(
+        lit * 10 > hit.len() * 9,
+        "{lit} of {} pixels lit",
+        hit.len()
+    );
+}
+
+#[test]
+fn emissive_strength_scales_the_emission_of_shaded_surfaces() {
+    // Khronos EmissiveStrengthTest: black dielectrics (kd 0 but a 4 % highlight and mirror,
+    // so they are shaded surfaces, not pure light sources) emitting (0.1, 0.5, 0.9) × strength
+    // 1, 2, 4, 8, 16.
+    let path = common::scene_path("gltf/EmissiveStrengthTest/glTF/EmissiveStrengthTest.gltf");
+    let scene = Scene::load(&path).unwrap();
+    let mut seen = 0;
+    for m in &scene.materials {
+        let Some(strength) = m
+            .name
+            .strip_prefix("Emit")
+            .and_then(|s| s.parse::<f32>().ok())
+        else {
+            continue;
+        };
+        let p = raytree::render::phong::from_material(m);
+        let want = Vec3::new(0.1, 0.5, 0.9) * strength;
+        assert!(
+            close(p.c.emission, want, 1e-5),
+            "{}: {}",
+            m.name,
+            p.c.emission
+        );
+        assert!(!p.c.light_only(), "{} is shaded as well", m.name);
+        seen += 1;
+    }
+    assert_eq!(seen, 5);
+}
+
+#[test]
+fn a_bent_normal_never_lets_in_light_from_below_the_surface() {
+    // A normal map that tilts N 72° towards +x on a quad facing +z. A light from +x just
+    // below the quad's plane faces the bent normal but not the surface: it must add nothing,
+    // at every pixel (no speckles). A light from +x just above the plane lights every pixel of
+    // the quad alike.
+    let tilt = 72f32.to_radians();
+    let encode = |v: f32| ((v * 0.5 + 0.5) * 255.0).round() as u8;
+    let texel = [encode(tilt.sin()), encode(0.0), encode(tilt.cos()), 255];
+    let dir = tempfile::tempdir().unwrap();
+    let material = json!({
+        "pbrMetallicRoughness": {"baseColorFactor": [0.8, 0.8, 0.8, 1.0],
+                                 "metallicFactor": 0.0, "roughnessFactor": 1.0},
+        "normalTexture": {"index": 0}});
+    let path = quad_with(dir.path(), material, &[png(1, 1, &texel)], None);
+    let scene = Scene::load(&path).unwrap();
+    let light = |elevation_deg: f32| {
+        let e = elevation_deg.to_radians();
+        RenderLight {
+            // Shining along −x, tilted to come from above (+z) or below (−z) the plane.
+            direction: Vec3::new(-e.cos(), 0.0, -e.sin()),
+            ..head_on_light()
+        }
+    };
+    let quad_pixels = |lights: &[RenderLight]| {
+        let (film, _) = render(
+            &scene,
+            &accel(&scene),
+            &quad_camera(),
+            lights,
+            &settings(SIZE, SIZE, TraceSettings::default()),
+        )
+        .unwrap();
+        let mut out = Vec::new();
+        for y in [0.2f32, 0.4, 0.6, 0.8] {
+            for x in [0.2f32, 0.4, 0.6, 0.8] {
+                let (px, py) = pixel_over(x, y);
+                out.push(Vec3::from_array(film.pixel(px, py).color));
+            }
+        }
+        out
+    };
+    let dark = quad_pixels(&[]);
+    let below = quad_pixels(&[light(-5.0)]);
+    assert_eq!(below, dark, "a light below the surface adds nothing");
+    let above = quad_pixels(&[light(5.0)]);
+    for (a, d) in above.iter().zip(&dark) {
+        assert!(a.x > d.x + 0.3, "lit {a} vs unlit {d}");
+    }
+    let (lo, hi) = above
+        .iter()
+        .fold((f32::MAX, 0f32), |(lo, hi), c| (lo.min(c.x), hi.max(c.x)));
+    assert!(hi - lo < 0.05 * hi, "uniformly lit: {lo} … {hi}");
 }
