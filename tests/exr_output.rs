@@ -422,7 +422,11 @@ fn piz_and_uncompressed_round_trip() {
     ] {
         for half in [false, true] {
             let path = dir.path().join(format!("{compression:?}-{half}.exr"));
-            let options = ExrOptions { half, compression };
+            let options = ExrOptions {
+                half,
+                compression,
+                ..Default::default()
+            };
             write_exr(&test_film(), &path, &options, &ExrMetadata::default()).unwrap();
             let image = read(&path);
             assert_eq!(image.layer_data[0].encoding.compression, expected);
@@ -537,4 +541,138 @@ fn preview_png_is_srgb_encoded() {
     assert_eq!(png.get_pixel(0, 1).0, [0, 0, 0]);
     // Negative and NaN clamp to 0; 0.2 linear is sRGB 0.4845 → 123.55 → 124.
     assert_eq!(png.get_pixel(2, 1).0, [0, 0, 124]);
+}
+
+/// A `w × h` film whose pixels are a hash of their position: noise, which deflate cannot
+/// shrink, next to constant rows it shrinks to almost nothing.
+fn noisy_film(w: u32, h: u32) -> Film {
+    let mut film = Film::new(w, h).unwrap();
+    let value = |x: u32, y: u32| {
+        if y % 20 < 4 {
+            return PixelSample::default();
+        }
+        let mut z = (x as u64) << 32 | y as u64;
+        z = (z ^ (z >> 33)).wrapping_mul(0xff51afd7ed558ccd);
+        z ^= z >> 29;
+        let f = |k: u32| f32::from_bits(0x3f00_0000 | ((z >> k) as u32 & 0x007f_ffff));
+        PixelSample {
+            color: [f(0), f(7), f(14)],
+            alpha: f(21),
+            depth: f(3) * 100.0,
+            normal: [f(5), f(9), f(11)],
+            albedo: [f(2), f(4), f(6)],
+            object_id: (z >> 40) as u32,
+            material_id: (z >> 20) as u32,
+            tree_depth: (z % 7) as u32,
+        }
+    };
+    for tile in film.tiles(4) {
+        film.write_tile(&FilmTile::from_fn(tile, value)).unwrap();
+    }
+    film
+}
+
+#[test]
+fn zip_blocks_compressed_in_parallel_read_back_as_the_uncompressed_file() {
+    // raytree compresses ZIP blocks itself (libdeflate, all cores) and hands them to the exr
+    // crate's block writer: every channel must read back (exr crate's own decoder) exactly as
+    // the uncompressed file's, for partial last blocks, f16 and f32, and for noisy blocks that
+    // deflate cannot shrink (stored as they are).
+    let dir = tempfile::tempdir().unwrap();
+    for (w, h) in [(1, 1), (37, 35), (129, 64)] {
+        let film = noisy_film(w, h);
+        for half in [false, true] {
+            let write = |compression, name: &str| {
+                let path = dir.path().join(format!("{name}-{w}x{h}-{half}.exr"));
+                let options = ExrOptions {
+                    half,
+                    compression,
+                    ..Default::default()
+                };
+                write_exr(&film, &path, &options, &ExrMetadata::default()).unwrap();
+                read(&path)
+            };
+            let zip = write(ExrCompression::Zip, "zip");
+            let raw = write(ExrCompression::None, "raw");
+            assert_eq!(zip.layer_data[0].encoding.compression, Compression::ZIP16);
+            assert_eq!(channel_names(&zip), channel_names(&raw));
+            for (a, b) in zip.layer_data[0]
+                .channel_data
+                .list
+                .iter()
+                .zip(&raw.layer_data[0].channel_data.list)
+            {
+                let same = match (&a.sample_data, &b.sample_data) {
+                    (FlatSamples::F32(x), FlatSamples::F32(y)) => x
+                        .iter()
+                        .map(|v| v.to_bits())
+                        .eq(y.iter().map(|v| v.to_bits())),
+                    (FlatSamples::F16(x), FlatSamples::F16(y)) => x == y,
+                    (FlatSamples::U32(x), FlatSamples::U32(y)) => x == y,
+                    _ => false,
+                };
+                assert!(same, "{w}×{h} half {half}: channel {:?} differs", a.name);
+            }
+        }
+    }
+}
+
+#[test]
+fn aov_selection_writes_the_beauty_and_exactly_the_layers_asked_for() {
+    use raytree::film::Aovs;
+    let dir = tempfile::tempdir().unwrap();
+    for (list, want) in [
+        ("none", vec!["A", "B", "G", "R"]),
+        ("beauty", vec!["A", "B", "G", "R"]),
+        (
+            "depth,normal",
+            vec!["A", "B", "G", "N.X", "N.Y", "N.Z", "R", "Z"],
+        ),
+        (
+            "albedo, ids",
+            vec![
+                "A",
+                "B",
+                "G",
+                "R",
+                "albedo.B",
+                "albedo.G",
+                "albedo.R",
+                "materialId",
+                "objectId",
+            ],
+        ),
+        ("tree", vec!["A", "B", "G", "R", "treeDepth"]),
+    ] {
+        let aovs = Aovs::parse(list).unwrap();
+        for compression in [ExrCompression::Zip, ExrCompression::None] {
+            let path = dir
+                .path()
+                .join(format!("aov-{}-{compression:?}.exr", want.len()));
+            let options = ExrOptions {
+                aovs,
+                compression,
+                ..Default::default()
+            };
+            write_exr(&test_film(), &path, &options, &ExrMetadata::default()).unwrap();
+            let image = read(&path);
+            assert_eq!(channel_names(&image), want, "--aov {list}");
+            assert_eq!(f32_values(channel(&image, "R")), reference("R").as_slice());
+        }
+    }
+    assert_eq!(Aovs::parse("all").unwrap(), Aovs::ALL);
+    let err = Aovs::parse("depth,crypto-ish").unwrap_err();
+    assert!(
+        err.contains("crypto-ish") && err.contains("albedo"),
+        "{err}"
+    );
+    // On the command line: an unknown layer is a usage error naming it.
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_raytree"))
+        .args(["render", "--aov", "depth,nope", "-o"])
+        .arg(dir.path().join("x.exr"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("unknown AOV 'nope'"));
+    assert!(!dir.path().join("x.exr").exists());
 }

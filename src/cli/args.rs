@@ -196,6 +196,11 @@ pub struct RenderArgs {
     #[arg(long, value_enum, default_value_t = Compression::Zip)]
     pub compression: Compression,
 
+    /// The AOV layers written besides the beauty (RGBA, always), comma-separated: depth (Z),
+    /// normal (N), albedo, ids (objectId, materialId), tree (treeDepth), all, none.
+    #[arg(long = "aov", value_name = "LIST", default_value = "all", value_parser = crate::film::Aovs::parse)]
+    pub aovs: crate::film::Aovs,
+
     /// No progress bar, no warnings and no summary line.
     #[arg(short, long)]
     pub quiet: bool,

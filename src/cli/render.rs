@@ -87,15 +87,18 @@ pub(super) fn run(a: &RenderArgs) -> Result<(), CliError> {
     let options = ExrOptions {
         half: a.half,
         compression: a.compression.into(),
+        aovs: a.aovs,
     };
+    let writing = Instant::now();
     film::write_exr(&film, &a.output, &options, &meta)?;
+    let write_seconds = writing.elapsed().as_secs_f64();
     if let Some(p) = &a.preview {
         film::write_preview_png(&film, p)?;
     }
     if !a.quiet {
         let mrays = r.total() as f64 / stats.seconds.max(1e-9) / 1e6;
         eprintln!(
-            "{}: {} triangles, load {:.3} s, BVH ({}) {:.3} s, render {}×{} at {} spp {:.3} s, total {:.3} s → {}{}",
+            "{}: {} triangles, load {:.3} s, BVH ({}) {:.3} s, render {}×{} at {} spp {:.3} s, write {:.3} s, total {:.3} s → {}{}",
             loaded.name,
             loaded.scene.rendered_triangle_count(),
             loaded.load_seconds,
@@ -105,6 +108,7 @@ pub(super) fn run(a: &RenderArgs) -> Result<(), CliError> {
             f.height,
             fr.settings.spp,
             stats.seconds,
+            write_seconds,
             total.elapsed().as_secs_f64(),
             a.output.display(),
             a.preview

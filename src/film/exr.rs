@@ -3,6 +3,7 @@
 use std::collections::HashMap;
 use std::path::Path;
 
+use ::exr::image::write::layers::WritableLayers;
 use ::exr::meta::attribute::{Chromaticities, Text};
 use ::exr::meta::header::standard_names;
 use ::exr::prelude::{
@@ -43,6 +44,87 @@ impl ExrCompression {
     }
 }
 
+/// Which AOV layers the file carries besides the beauty (`R G B A`), which it always does.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Aovs {
+    /// `Z`: camera-space depth (f32).
+    pub depth: bool,
+    /// `N.X N.Y N.Z`: world-space shading normal.
+    pub normal: bool,
+    /// `albedo.R albedo.G albedo.B`: diffuse reflectance.
+    pub albedo: bool,
+    /// `objectId`, `materialId` (u32).
+    pub ids: bool,
+    /// `treeDepth` (u32): the deepest ray-tree level.
+    pub tree: bool,
+}
+
+impl Aovs {
+    /// Every layer.
+    pub const ALL: Aovs = Aovs {
+        depth: true,
+        normal: true,
+        albedo: true,
+        ids: true,
+        tree: true,
+    };
+    /// The beauty alone.
+    pub const NONE: Aovs = Aovs {
+        depth: false,
+        normal: false,
+        albedo: false,
+        ids: false,
+        tree: false,
+    };
+
+    /// The layers a comma-separated `list` names: `beauty` (always there), `depth`, `normal`,
+    /// `albedo`, `ids`, `tree`, `all`, `none`. An unknown name is an error naming it and the
+    /// choices.
+    pub fn parse(list: &str) -> Result<Aovs, String> {
+        let mut a = Aovs::NONE;
+        for name in list.split(',').map(str::trim) {
+            match name {
+                "beauty" | "none" => {}
+                "depth" | "z" | "Z" => a.depth = true,
+                "normal" | "N" => a.normal = true,
+                "albedo" => a.albedo = true,
+                "ids" => a.ids = true,
+                "tree" => a.tree = true,
+                "all" => a = Aovs::ALL,
+                other => {
+                    return Err(format!(
+                        "unknown AOV '{other}' (choose from beauty, depth, normal, albedo, ids,                          tree, all, none)"
+                    ))
+                }
+            }
+        }
+        Ok(a)
+    }
+
+    /// Whether the float channel `name` (of [`FLOAT_CHANNELS`]) is written.
+    fn wants_float(&self, index: usize) -> bool {
+        match index {
+            0..=3 => true,
+            4..=6 => self.normal,
+            _ => self.albedo,
+        }
+    }
+
+    /// Whether the integer channel `index` (of [`UINT_CHANNELS`]) is written.
+    fn wants_uint(&self, index: usize) -> bool {
+        match index {
+            0 | 1 => self.ids,
+            _ => self.tree,
+        }
+    }
+}
+
+impl Default for Aovs {
+    fn default() -> Self {
+        Aovs::ALL
+    }
+}
+
 /// How to encode the file.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct ExrOptions {
@@ -52,6 +134,8 @@ pub struct ExrOptions {
     pub half: bool,
     /// Compression of the pixel data; ZIP by default.
     pub compression: ExrCompression,
+    /// The AOV layers written besides the beauty; all by default.
+    pub aovs: Aovs,
 }
 
 /// Header attributes describing how the image was made. Everything is optional; `software`
@@ -167,29 +251,44 @@ const GATHER_PIXELS: usize = 4096;
 #[allow(clippy::type_complexity)]
 fn gather<F>(
     pixels: &[PixelSample],
+    aovs: &Aovs,
     to: impl Fn(f32) -> F + Copy,
 ) -> ([Vec<F>; 10], Vec<f32>, [Vec<u32>; 3]) {
     let n = pixels.len();
-    let mut floats: [Vec<F>; 10] = std::array::from_fn(|_| Vec::with_capacity(n));
-    let mut depth = Vec::with_capacity(n);
-    let mut ints: [Vec<u32>; 3] = std::array::from_fn(|_| Vec::with_capacity(n));
+    // Channels not written stay empty (and are never allocated).
+    let cap = |on: bool| if on { n } else { 0 };
+    let mut floats: [Vec<F>; 10] =
+        std::array::from_fn(|i| Vec::with_capacity(cap(aovs.wants_float(i))));
+    let mut depth = Vec::with_capacity(cap(aovs.depth));
+    let mut ints: [Vec<u32>; 3] =
+        std::array::from_fn(|i| Vec::with_capacity(cap(aovs.wants_uint(i))));
     for block in pixels.chunks(GATHER_PIXELS) {
         let [r, g, b, a, nx, ny, nz, albedo_r, albedo_g, albedo_b] = &mut floats;
         r.extend(block.iter().map(|p| to(p.color[0])));
         g.extend(block.iter().map(|p| to(p.color[1])));
         b.extend(block.iter().map(|p| to(p.color[2])));
         a.extend(block.iter().map(|p| to(p.alpha)));
-        nx.extend(block.iter().map(|p| to(p.normal[0])));
-        ny.extend(block.iter().map(|p| to(p.normal[1])));
-        nz.extend(block.iter().map(|p| to(p.normal[2])));
-        albedo_r.extend(block.iter().map(|p| to(p.albedo[0])));
-        albedo_g.extend(block.iter().map(|p| to(p.albedo[1])));
-        albedo_b.extend(block.iter().map(|p| to(p.albedo[2])));
-        depth.extend(block.iter().map(|p| p.depth));
+        if aovs.normal {
+            nx.extend(block.iter().map(|p| to(p.normal[0])));
+            ny.extend(block.iter().map(|p| to(p.normal[1])));
+            nz.extend(block.iter().map(|p| to(p.normal[2])));
+        }
+        if aovs.albedo {
+            albedo_r.extend(block.iter().map(|p| to(p.albedo[0])));
+            albedo_g.extend(block.iter().map(|p| to(p.albedo[1])));
+            albedo_b.extend(block.iter().map(|p| to(p.albedo[2])));
+        }
+        if aovs.depth {
+            depth.extend(block.iter().map(|p| p.depth));
+        }
         let [object, material, tree] = &mut ints;
-        object.extend(block.iter().map(|p| p.object_id));
-        material.extend(block.iter().map(|p| p.material_id));
-        tree.extend(block.iter().map(|p| p.tree_depth));
+        if aovs.ids {
+            object.extend(block.iter().map(|p| p.object_id));
+            material.extend(block.iter().map(|p| p.material_id));
+        }
+        if aovs.tree {
+            tree.extend(block.iter().map(|p| p.tree_depth));
+        }
     }
     (floats, depth, ints)
 }
@@ -207,6 +306,10 @@ fn gather<F>(
 /// | `objectId`          | object id of the nearest hit, 0 = no hit    | always u32            |
 /// | `materialId`        | material id of the nearest hit, 0 = no hit  | always u32            |
 /// | `treeDepth`         | deepest ray-tree level over the samples     | always u32            |
+///
+/// The beauty (`R G B A`) is always written; the other layers only as [`ExrOptions::aovs`]
+/// asks. With ZIP compression the blocks are compressed in parallel by libdeflate
+/// (`exr_zip`); PIZ and uncompressed files are written by the `exr` crate alone.
 ///
 /// See the [film](super) for the exact meaning of each buffer. The channels are stored in
 /// OpenEXR's (byte-wise) name order: `A B G N.X N.Y N.Z R Z albedo.B albedo.G albedo.R
@@ -230,22 +333,29 @@ pub fn write_exr(
     meta.validate()?;
     let pixels = film.pixels();
     // Z stays f32 (see above); the other floats in the precision asked for.
+    let aovs = &options.aovs;
     let (floats, depth, ints) = if options.half {
-        let (floats, depth, ints) = gather(pixels, f16::from_f32);
+        let (floats, depth, ints) = gather(pixels, aovs, f16::from_f32);
         (floats.map(FlatSamples::F16), depth, ints)
     } else {
-        let (floats, depth, ints) = gather(pixels, |v| v);
+        let (floats, depth, ints) = gather(pixels, aovs, |v| v);
         (floats.map(FlatSamples::F32), depth, ints)
     };
     let channel = |name: &str, samples: FlatSamples| AnyChannel::new(utf8_text(name), samples);
     let mut channels: Vec<_> = FLOAT_CHANNELS
         .iter()
         .zip(floats)
-        .map(|(&name, samples)| channel(name, samples))
+        .enumerate()
+        .filter(|(i, _)| aovs.wants_float(*i))
+        .map(|(_, (&name, samples))| channel(name, samples))
         .collect();
-    channels.push(channel("Z", FlatSamples::F32(depth)));
-    for (&name, values) in UINT_CHANNELS.iter().zip(ints) {
-        channels.push(channel(name, FlatSamples::U32(values)));
+    if aovs.depth {
+        channels.push(channel("Z", FlatSamples::F32(depth)));
+    }
+    for (i, (&name, values)) in UINT_CHANNELS.iter().zip(ints).enumerate() {
+        if aovs.wants_uint(i) {
+            channels.push(channel(name, FlatSamples::U32(values)));
+        }
     }
 
     let size = Vec2(film.width() as usize, film.height() as usize);
@@ -274,14 +384,22 @@ pub fn write_exr(
         ..image.attributes
     };
 
+    let exr_error = |source| FilmError::Exr {
+        path: path.to_path_buf(),
+        source,
+    };
     write_atomic(path, |writer| {
-        image
-            .write()
-            .to_buffered(writer)
-            .map_err(|source| FilmError::Exr {
-                path: path.to_path_buf(),
-                source,
-            })
+        if options.compression != ExrCompression::Zip {
+            return image.write().to_buffered(writer).map_err(exr_error);
+        }
+        // ZIP: the `exr` crate writes the file, its blocks compressed here in parallel.
+        let headers = image.layer_data.infer_headers(&image.attributes);
+        let (width, height) = (film.width() as usize, film.height() as usize);
+        let channels = &image.layer_data.channel_data;
+        ::exr::block::write(writer, headers.clone(), true, |_, chunks| {
+            super::exr_zip::write_blocks(chunks, &headers, channels, width, height)
+        })
+        .map_err(exr_error)
     })
 }
 
@@ -314,7 +432,7 @@ mod tests {
             }
         }
         assert!(film.pixel_count() > GATHER_PIXELS);
-        let (floats, depth, ints) = gather(film.pixels(), |v| v);
+        let (floats, depth, ints) = gather(film.pixels(), &Aovs::ALL, |v| v);
         let part = |c: Vec<[f32; 3]>, k: usize| -> Vec<f32> { c.iter().map(|v| v[k]).collect() };
         let expected = [
             part(film.color(), 0),
@@ -336,7 +454,7 @@ mod tests {
             ints,
             [film.object_id(), film.material_id(), film.tree_depth()]
         );
-        let (halves, half_depth, _) = gather(film.pixels(), f16::from_f32);
+        let (halves, half_depth, _) = gather(film.pixels(), &Aovs::ALL, f16::from_f32);
         assert_eq!(halves[0][100], f16::from_f32(100.0));
         assert_eq!(half_depth, film.depth(), "Z stays f32");
     }

@@ -75,12 +75,13 @@
 mod atomic;
 mod error;
 mod exr;
+mod exr_zip;
 mod preview;
 mod rows;
 
 pub use self::atomic::{check_writable, write_atomic};
 pub use self::error::FilmError;
-pub use self::exr::{write_exr, ExrCompression, ExrMetadata, ExrOptions, SOFTWARE};
+pub use self::exr::{write_exr, Aovs, ExrCompression, ExrMetadata, ExrOptions, SOFTWARE};
 pub use self::preview::{linear_to_srgb, linear_to_srgb8, write_preview_png};
 pub use self::rows::FilmRows;
 
