@@ -73,6 +73,7 @@
 //! after the render.
 
 mod atomic;
+pub mod cryptomatte;
 mod error;
 mod exr;
 mod exr_zip;

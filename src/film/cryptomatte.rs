@@ -1,0 +1,245 @@
+//! Cryptomatte ids, layer keys and manifests (Psyop's Cryptomatte specification v1.2): the
+//! naming half of the mattes compositors read; what the film stores per pixel is elsewhere.
+//!
+//! - A name's id is MurmurHash3_x86_32 (seed 0) of its UTF-8 bytes, its bits read as an f32;
+//!   where those bits would make a NaN, an infinity or a denormal (exponent bits all 0 or all
+//!   1), bit 23 is flipped first, so every id is a normal float and survives a compositor's
+//!   float arithmetic.
+//! - A layer's metadata live under `cryptomatte/<key>/`, `<key>` being the first 7 hex digits
+//!   of the hash (before the fix-up) of the layer's name.
+//! - The manifest maps each name present to the 8 hex digits of its id's bits *after* the
+//!   fix-up, as JSON.
+//! - Each pixel's ids are ranked by coverage, largest first; rank slots past the ids present
+//!   hold id 0, coverage 0.
+
+use std::collections::{BTreeMap, HashMap};
+
+/// MurmurHash3_x86_32 of `bytes` with `seed` (Austin Appleby's reference `MurmurHash3_x86_32`).
+pub fn murmur3_x86_32(bytes: &[u8], seed: u32) -> u32 {
+    const C1: u32 = 0xcc9e_2d51;
+    const C2: u32 = 0x1b87_3593;
+    let mut h = seed;
+    let mut blocks = bytes.chunks_exact(4);
+    for block in &mut blocks {
+        let mut k = u32::from_le_bytes([block[0], block[1], block[2], block[3]]);
+        k = k.wrapping_mul(C1).rotate_left(15).wrapping_mul(C2);
+        h ^= k;
+        h = h.rotate_left(13).wrapping_mul(5).wrapping_add(0xe654_6b64);
+    }
+    let tail = blocks.remainder();
+    if !tail.is_empty() {
+        let mut k = 0u32;
+        for (i, &b) in tail.iter().enumerate() {
+            k |= u32::from(b) << (8 * i);
+        }
+        h ^= k.wrapping_mul(C1).rotate_left(15).wrapping_mul(C2);
+    }
+    // `len` is taken modulo 2^32, as the reference's `int len` is.
+    h ^= bytes.len() as u32;
+    h ^= h >> 16;
+    h = h.wrapping_mul(0x85eb_ca6b);
+    h ^= h >> 13;
+    h = h.wrapping_mul(0xc2b2_ae35);
+    h ^ (h >> 16)
+}
+
+/// A name's Cryptomatte id: the bits of the float stored in the id channels.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct CryptoId(pub u32);
+
+impl CryptoId {
+    /// The id of `name`: its hash with bit 23 flipped where the exponent bits are all 0 or
+    /// all 1.
+    pub fn of(name: &str) -> CryptoId {
+        let h = murmur3_x86_32(name.as_bytes(), 0);
+        let exponent = (h >> 23) & 0xff;
+        CryptoId(if exponent == 0 || exponent == 0xff {
+            h ^ (1 << 23)
+        } else {
+            h
+        })
+    }
+
+    /// The value written into an id channel.
+    pub fn as_f32(self) -> f32 {
+        f32::from_bits(self.0)
+    }
+
+    /// The manifest's spelling: 8 lowercase hex digits of the bits.
+    pub fn hex(self) -> String {
+        format!("{:08x}", self.0)
+    }
+}
+
+/// The `<key>` of a layer's `cryptomatte/<key>/…` attributes: the first 7 hex digits of the
+/// hash of the layer's name.
+pub fn layer_key(layer: &str) -> String {
+    let mut hex = format!("{:08x}", murmur3_x86_32(layer.as_bytes(), 0));
+    hex.truncate(7);
+    hex
+}
+
+/// The JSON manifest of `names`: each name once, with its id's hex; keys sorted (the
+/// specification leaves the order open, sorting makes files reproducible).
+pub fn manifest<'a>(names: impl IntoIterator<Item = &'a str>) -> String {
+    let map: BTreeMap<&str, String> = names
+        .into_iter()
+        .map(|n| (n, CryptoId::of(n).hex()))
+        .collect();
+    // A map of strings always serialises.
+    serde_json::to_string(&map).unwrap_or_default()
+}
+
+/// `names` made unique deterministically: the first of several equal names keeps it, the k-th
+/// (k ≥ 2) becomes `name (k)` — a spelling no earlier name already has.
+pub fn unique_names(names: &[String]) -> Vec<String> {
+    let mut taken: HashMap<String, usize> = names.iter().map(|n| (n.clone(), 0)).collect();
+    let mut seen: HashMap<&str, usize> = HashMap::new();
+    let mut out = Vec::with_capacity(names.len());
+    for name in names {
+        let count = seen.entry(name.as_str()).or_insert(0);
+        *count += 1;
+        if *count == 1 {
+            out.push(name.clone());
+            continue;
+        }
+        let mut k = *count;
+        let unique = loop {
+            let candidate = format!("{name} ({k})");
+            if !taken.contains_key(&candidate) {
+                break candidate;
+            }
+            k += 1;
+        };
+        taken.insert(unique.clone(), 0);
+        out.push(unique);
+    }
+    out
+}
+
+/// A pixel's `(id, coverage)` pairs ranked as the specification asks: coverage descending;
+/// equal coverages by id bits ascending (deterministic); ids with zero coverage dropped; the
+/// same id given twice merged.
+pub fn ranked(pairs: &[(CryptoId, f32)]) -> Vec<(CryptoId, f32)> {
+    let mut merged: Vec<(CryptoId, f32)> = Vec::with_capacity(pairs.len());
+    for &(id, c) in pairs {
+        match merged.iter_mut().find(|(i, _)| *i == id) {
+            Some((_, sum)) => *sum += c,
+            None => merged.push((id, c)),
+        }
+    }
+    merged.retain(|&(_, c)| c > 0.0);
+    merged.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
+    merged
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Reference values of MurmurHash3_x86_32 (SMHasher's verification values and widely
+    /// published test vectors).
+    #[test]
+    fn murmur3_matches_the_reference() {
+        assert_eq!(murmur3_x86_32(b"", 0), 0);
+        assert_eq!(murmur3_x86_32(b"", 1), 0x514e_28b7);
+        assert_eq!(murmur3_x86_32(b"", 0xffff_ffff), 0x81f1_6f39);
+        assert_eq!(murmur3_x86_32(&[0, 0, 0, 0], 0), 0x2362_f9de);
+        assert_eq!(murmur3_x86_32(b"Hello, world!", 1234), 0xfaf6_cdb3);
+        assert_eq!(
+            murmur3_x86_32(b"The quick brown fox jumps over the lazy dog", 0x9747_b28c),
+            0x2fa8_26cd
+        );
+        assert_eq!(murmur3_x86_32(b"aaaa", 0x9747_b28c), 0x5a97_808a);
+        assert_eq!(murmur3_x86_32(b"abc", 0), 0xb3dd_93fa);
+    }
+
+    /// Names, ids and layer keys from the Cryptomatte repository's sample images
+    /// (`sample_images/special_chars.exr`, `multichannel.exr`, `cornellBox_CryptoWildcard`;
+    /// BSD 3-clause, Psyop): what Arnold, Houdini and the reference tools wrote.
+    #[test]
+    fn ids_and_keys_match_the_specifications_sample_files() {
+        let manifest = [
+            ("name containing a \"quote\"  ", "af8bfa09"),
+            ("name_containing/slash", "b0a04231"),
+            ("равнина", "9623511e"),
+            ("name, with, comma", "62fa4db8"),
+            ("ball_asset", "79b62f5e"),
+            ("toroidal_asset", "1539c043"),
+            ("/shop/mat1/standard_surface1", "ff43f211"),
+            ("/shop/mat3/standard_surface1", "0247c000"),
+            ("/obj/box:polygons:1", "9d416418"),
+            ("rect_[_top", "c1fa3f1f"),
+            ("has_*_asterisk", "5def0d04"),
+            ("sphere_?_2", "86de553a"),
+        ];
+        for (name, hex) in manifest {
+            let id = CryptoId::of(name);
+            assert_eq!(id.hex(), hex, "{name}");
+            assert!(id.as_f32().is_normal(), "{name}: {}", id.as_f32());
+        }
+        for (layer, key) in [
+            ("special_chars", "fbb35e3"),
+            ("uCryptoWildcard", "2ae4678"),
+            ("crypto_asset", "28322e9"),
+            ("crypto_material", "bda530a"),
+            ("crypto_object", "f834d0a"),
+        ] {
+            assert_eq!(layer_key(layer), key, "{layer}");
+        }
+    }
+
+    /// Bit 23 is flipped exactly where the exponent bits are all 0 or all 1.
+    #[test]
+    fn ids_are_never_nan_infinite_or_denormal() {
+        let mut flipped = 0;
+        for i in 0..20_000u32 {
+            let name = format!("object {i}");
+            let h = murmur3_x86_32(name.as_bytes(), 0);
+            let id = CryptoId::of(&name);
+            let e = (h >> 23) & 0xff;
+            if e == 0 || e == 0xff {
+                assert_eq!(id.0, h ^ (1 << 23));
+                flipped += 1;
+            } else {
+                assert_eq!(id.0, h);
+            }
+            assert!(id.as_f32().is_normal());
+        }
+        assert!(
+            flipped > 0,
+            "some of 20000 hashes need the fix-up (expected ~156)"
+        );
+    }
+
+    #[test]
+    fn manifests_are_json_with_every_name_once() {
+        let m = manifest(["b", "a \"q\"", "b", "равнина"]);
+        let v: serde_json::Value = serde_json::from_str(&m).unwrap();
+        let o = v.as_object().unwrap();
+        assert_eq!(o.len(), 3);
+        assert_eq!(o["равнина"], "9623511e");
+        assert_eq!(o["b"], CryptoId::of("b").hex());
+    }
+
+    #[test]
+    fn duplicate_names_become_unique_deterministically() {
+        let names: Vec<String> = ["cube", "cube", "cube (2)", "cube", "sphere"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        let u = unique_names(&names);
+        assert_eq!(u, ["cube", "cube (3)", "cube (2)", "cube (4)", "sphere"]);
+        let set: std::collections::HashSet<_> = u.iter().collect();
+        assert_eq!(set.len(), u.len());
+        assert_eq!(unique_names(&names), u, "deterministic");
+    }
+
+    #[test]
+    fn ranks_are_by_coverage_then_id() {
+        let (a, b, c) = (CryptoId(5), CryptoId(9), CryptoId(2));
+        let r = ranked(&[(a, 0.25), (b, 0.5), (c, 0.25), (a, 0.0), (CryptoId(7), 0.0)]);
+        assert_eq!(r, [(b, 0.5), (c, 0.25), (a, 0.25)]);
+        assert_eq!(ranked(&[(a, 0.5), (a, 0.25)]), [(a, 0.75)]);
+    }
+}
