@@ -544,11 +544,12 @@ fn preview_png_is_srgb_encoded() {
 }
 
 /// A `w × h` film whose pixels are a hash of their position: noise, which deflate cannot
-/// shrink, next to constant rows it shrinks to almost nothing.
+/// shrink, next to constant rows it shrinks to almost nothing; the bottom half is empty
+/// (whole blocks of background, which the writer compresses once and reuses).
 fn noisy_film(w: u32, h: u32) -> Film {
     let mut film = Film::new(w, h).unwrap();
     let value = |x: u32, y: u32| {
-        if y % 20 < 4 {
+        if y % 20 < 4 || y >= h / 2 {
             return PixelSample::default();
         }
         let mut z = (x as u64) << 32 | y as u64;

@@ -10,6 +10,8 @@
 //! by its difference to the previous one (+128, modulo 256); zlib over that. A block that does
 //! not get smaller is stored as it is, as OpenEXR does (readers tell by the size).
 
+use std::collections::HashMap;
+
 use ::exr::block::chunk::{Chunk, CompressedBlock, CompressedScanLineBlock};
 use ::exr::block::writer::ChunksWriter;
 use ::exr::meta::Headers;
@@ -97,6 +99,40 @@ fn compress(raw: Vec<u8>, compressor: &mut libdeflater::Compressor) -> Vec<u8> {
     }
 }
 
+/// The bytes of the first pixel of lines `y0..y1` in every channel, when every pixel of those
+/// lines equals it (a block of pure background): such blocks with the same value and line
+/// count compress to the same bytes, so one is compressed and the rest reuse it (a third of
+/// the bunny's 1080p blocks).
+fn uniform_pixel(
+    channels: &AnyChannels<FlatSamples>,
+    width: usize,
+    y0: usize,
+    y1: usize,
+) -> Option<Vec<u8>> {
+    let (a, b) = (y0 * width, y1 * width);
+    let mut first = Vec::new();
+    for c in &channels.list {
+        let same = match &c.sample_data {
+            FlatSamples::F16(v) => {
+                first.extend_from_slice(&v[a].to_bits().to_le_bytes());
+                v[a..b].iter().all(|s| s.to_bits() == v[a].to_bits())
+            }
+            FlatSamples::F32(v) => {
+                first.extend_from_slice(&v[a].to_le_bytes());
+                v[a..b].iter().all(|s| s.to_bits() == v[a].to_bits())
+            }
+            FlatSamples::U32(v) => {
+                first.extend_from_slice(&v[a].to_le_bytes());
+                v[a..b].iter().all(|&s| s == v[a])
+            }
+        };
+        if !same {
+            return None;
+        }
+    }
+    Some(first)
+}
+
 /// Writes every block of the single scan-line part with `channels` (name-sorted, as in the
 /// part's header) through `writer`, compressed in parallel.
 pub(super) fn write_blocks(
@@ -107,25 +143,53 @@ pub(super) fn write_blocks(
     height: usize,
 ) -> ::exr::error::UnitResult {
     debug_assert_eq!(headers.len(), 1);
-    let blocks: Vec<usize> = (0..height.div_ceil(LINES_PER_BLOCK)).collect();
+    let lines = |b: usize| {
+        let y0 = b * LINES_PER_BLOCK;
+        (y0, (y0 + LINES_PER_BLOCK).min(height))
+    };
+    let count = height.div_ceil(LINES_PER_BLOCK);
+    let uniform: Vec<Option<(usize, Vec<u8>)>> = (0..count)
+        .into_par_iter()
+        .map(|b| {
+            let (y0, y1) = lines(b);
+            uniform_pixel(channels, width, y0, y1).map(|p| (y1 - y0, p))
+        })
+        .collect();
+    let compressor = || {
+        libdeflater::Compressor::new(libdeflater::CompressionLvl::new(LEVEL).unwrap_or_default())
+    };
+    // One compressed block per distinct uniform block (usually one or two).
+    let mut shared: HashMap<&(usize, Vec<u8>), Vec<u8>> = HashMap::new();
+    let mut c = compressor();
+    for (b, key) in uniform.iter().enumerate() {
+        if let Some(key) = key {
+            shared.entry(key).or_insert_with(|| {
+                let (y0, y1) = lines(b);
+                compress(block_bytes(channels, width, y0, y1), &mut c)
+            });
+        }
+    }
+    let varied: Vec<usize> = (0..count).filter(|&b| uniform[b].is_none()).collect();
     // A few blocks per task: compressors are made once per task, not per block.
-    let compressed: Vec<Vec<u8>> = blocks
+    let compressed: Vec<Vec<u8>> = varied
         .par_chunks(4)
         .flat_map_iter(|group| {
-            let mut compressor = libdeflater::Compressor::new(
-                libdeflater::CompressionLvl::new(LEVEL).unwrap_or_default(),
-            );
+            let mut c = compressor();
             group
                 .iter()
                 .map(|&b| {
-                    let y0 = b * LINES_PER_BLOCK;
-                    let y1 = (y0 + LINES_PER_BLOCK).min(height);
-                    compress(block_bytes(channels, width, y0, y1), &mut compressor)
+                    let (y0, y1) = lines(b);
+                    compress(block_bytes(channels, width, y0, y1), &mut c)
                 })
                 .collect::<Vec<_>>()
         })
         .collect();
-    for (b, pixels) in compressed.into_iter().enumerate() {
+    let mut compressed = compressed.into_iter();
+    for (b, key) in uniform.iter().enumerate() {
+        let pixels = match key {
+            Some(key) => shared.get(key).cloned().unwrap_or_default(),
+            None => compressed.next().unwrap_or_default(),
+        };
         let chunk = Chunk {
             layer_index: 0,
             compressed_block: CompressedBlock::ScanLine(CompressedScanLineBlock {
