@@ -63,6 +63,7 @@ fn test_meta() -> ExrMetadata {
             ("raytree/spp".into(), "16".into()),
             ("raytree/scene".into(), "Szene_ü_日本.gltf".into()),
         ],
+        crypto_names: None,
     }
 }
 

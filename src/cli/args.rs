@@ -197,8 +197,9 @@ pub struct RenderArgs {
     pub compression: Compression,
 
     /// The AOV layers written besides the beauty (RGBA, always), comma-separated: depth (Z),
-    /// normal (N), albedo, ids (objectId, materialId), tree (treeDepth), all, none.
-    #[arg(long = "aov", value_name = "LIST", default_value = "all", value_parser = crate::film::Aovs::parse)]
+    /// normal (N), albedo, ids (objectId, materialId), tree (treeDepth), crypto (Cryptomatte
+    /// CryptoObject, CryptoMaterial, CryptoAsset), all, none. Default: all but crypto.
+    #[arg(long = "aov", value_name = "LIST", default_value = "depth,normal,albedo,ids,tree", value_parser = crate::film::Aovs::parse)]
     pub aovs: crate::film::Aovs,
 
     /// No progress bar, no warnings and no summary line.

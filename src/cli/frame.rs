@@ -74,6 +74,7 @@ pub(crate) fn frame(a: &FrameArgs, loaded: &Loaded, progress: bool) -> Result<Fr
             packets: !a.no_packets,
             progress,
             trace,
+            coverage: false,
         },
     })
 }

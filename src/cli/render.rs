@@ -18,7 +18,8 @@ pub(super) fn run(a: &RenderArgs) -> Result<(), CliError> {
         film::check_writable(p)?;
     }
     let loaded = load_and_build(&f.scene, a.quiet)?;
-    let fr = frame(f, &loaded, !a.quiet)?;
+    let mut fr = frame(f, &loaded, !a.quiet)?;
+    fr.settings.coverage = a.aovs.crypto;
     let (film, stats) = with_accel!(&loaded.accel, |accel| render(
         &loaded.scene,
         accel,
@@ -37,6 +38,10 @@ pub(super) fn run(a: &RenderArgs) -> Result<(), CliError> {
             CameraProjection::Orthographic { .. } => None,
         },
         render_time_seconds: Some(stats.seconds as f32),
+        crypto_names: a
+            .aovs
+            .crypto
+            .then(|| crypto_names(&loaded.scene, &loaded.name)),
         extra: [
             ("raytreeScene".into(), loaded.name.clone()),
             ("raytreeBackend".into(), loaded.accel.backend_text()),
@@ -122,6 +127,51 @@ pub(super) fn run(a: &RenderArgs) -> Result<(), CliError> {
         );
     }
     Ok(())
+}
+
+/// The names Cryptomatte shows for the scene's ids: objects by node name (else mesh name, else
+/// `object N`), materials by name (the default material `default`), one asset per file.
+fn crypto_names(scene: &crate::scene::Scene, file: &str) -> film::cryptomatte::CryptoNames {
+    use film::cryptomatte::unique_names;
+    let objects: Vec<String> = scene
+        .instances
+        .iter()
+        .enumerate()
+        .map(|(i, inst)| {
+            if !inst.name.is_empty() {
+                inst.name.clone()
+            } else {
+                scene
+                    .meshes
+                    .get(inst.mesh)
+                    .map(|m| m.name.clone())
+                    .filter(|n| !n.is_empty())
+                    .unwrap_or_else(|| format!("object {}", i + 1))
+            }
+        })
+        .collect();
+    let mut materials: Vec<String> = scene
+        .materials
+        .iter()
+        .enumerate()
+        .map(|(i, m)| {
+            if m.name.is_empty() {
+                format!("material {}", i + 1)
+            } else {
+                m.name.clone()
+            }
+        })
+        .collect();
+    materials.push("default".into());
+    let asset = std::path::Path::new(file)
+        .file_name()
+        .map_or_else(|| file.to_string(), |n| n.to_string_lossy().into_owned());
+    film::cryptomatte::CryptoNames {
+        object_assets: vec![0; objects.len()],
+        objects: unique_names(&objects),
+        materials: unique_names(&materials),
+        assets: vec![asset],
+    }
 }
 
 fn vec3_text(v: glam::Vec3) -> String {

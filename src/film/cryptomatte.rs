@@ -133,6 +133,126 @@ pub fn ranked(pairs: &[(CryptoId, f32)]) -> Vec<(CryptoId, f32)> {
     merged
 }
 
+/// The names a render's ids stand for: `objects[id − 1]` for object id `id`,
+/// `materials[id − 1]` for material id `id`, and `assets[object_assets[id − 1]]` the asset
+/// object `id` belongs to. Names should be unique within each list ([`unique_names`]).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct CryptoNames {
+    pub objects: Vec<String>,
+    pub materials: Vec<String>,
+    pub assets: Vec<String>,
+    pub object_assets: Vec<usize>,
+}
+
+/// Id ranks written per layer (`<layer>00`, `01`, `02`: RGBA = id, coverage, id, coverage).
+pub const RANKS: usize = 3;
+
+/// One Cryptomatte layer of the file: its name, its rank channels (`CryptoObject00.R` …, f32
+/// values row-major) and the manifest of the names present in it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CryptoLayer {
+    pub name: &'static str,
+    pub channels: Vec<(String, Vec<f32>)>,
+    pub manifest: String,
+}
+
+/// Which of a layer's names an (object id, material id) pair has.
+type NameIndex<'a> = dyn Fn(u32, u32) -> usize + 'a;
+
+/// The object, material and asset layers of a film whose pixels have `coverage`, named by
+/// `names` (an id without a name is called `object N` / `material N`, N the id). Each name is
+/// hashed once; a pixel costs a few table lookups per pair.
+pub fn layers(coverage: &[super::Coverage], names: &CryptoNames) -> Vec<CryptoLayer> {
+    let (mut max_object, mut max_material) = (0u32, 0u32);
+    for c in coverage {
+        for &(o, m) in &c.ids {
+            max_object = max_object.max(o);
+            max_material = max_material.max(m);
+        }
+    }
+    let named = |list: &[String], count: u32, fallback: &str| -> Vec<String> {
+        (1..=count.max(list.len() as u32))
+            .map(|id| {
+                list.get(id as usize - 1)
+                    .cloned()
+                    .unwrap_or_else(|| format!("{fallback} {id}"))
+            })
+            .collect()
+    };
+    let objects = named(&names.objects, max_object, "object");
+    let materials = named(&names.materials, max_material, "material");
+    let mut assets = names.assets.clone();
+    if assets.is_empty() {
+        assets.push("scene".into());
+    }
+    // Per object id (index id − 1), its asset's index.
+    let object_asset: Vec<usize> = (0..objects.len())
+        .map(|i| {
+            names
+                .object_assets
+                .get(i)
+                .copied()
+                .filter(|&a| a < assets.len())
+                .unwrap_or(0)
+        })
+        .collect();
+    // Each layer: its names, and which name an (object, material) pair has.
+    let kinds: [(&'static str, &[String], &NameIndex); 3] = [
+        ("CryptoObject", &objects, &|o, _| o as usize - 1),
+        ("CryptoMaterial", &materials, &|_, m| {
+            (m as usize).saturating_sub(1)
+        }),
+        ("CryptoAsset", &assets, &|o, _| object_asset[o as usize - 1]),
+    ];
+    kinds
+        .iter()
+        .map(|&(layer, list, name_of)| {
+            let ids: Vec<CryptoId> = list.iter().map(|n| CryptoId::of(n)).collect();
+            let mut present = vec![false; list.len()];
+            let mut values = vec![vec![0f32; coverage.len()]; RANKS * 4];
+            let mut pairs = Vec::with_capacity(super::COVERAGE_PAIRS);
+            for (p, c) in coverage.iter().enumerate() {
+                pairs.clear();
+                for (&(o, m), &w) in c.ids.iter().zip(&c.weights) {
+                    if o == 0 || w <= 0.0 {
+                        continue;
+                    }
+                    let n = name_of(o, m);
+                    present[n] = true;
+                    pairs.push((ids[n], w));
+                }
+                if pairs.is_empty() {
+                    continue;
+                }
+                for (slot, (id, w)) in ranked(&pairs).into_iter().take(RANKS * 2).enumerate() {
+                    values[slot * 2][p] = id.as_f32();
+                    values[slot * 2 + 1][p] = w;
+                }
+            }
+            let channels = values
+                .into_iter()
+                .enumerate()
+                .map(|(i, v)| {
+                    (
+                        format!("{layer}{:02}.{}", i / 4, ["R", "G", "B", "A"][i % 4]),
+                        v,
+                    )
+                })
+                .collect();
+            CryptoLayer {
+                name: layer,
+                channels,
+                manifest: manifest(
+                    list.iter()
+                        .zip(&present)
+                        .filter(|(_, &seen)| seen)
+                        .map(|(n, _)| n.as_str()),
+                ),
+            }
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -57,6 +57,8 @@ pub struct Aovs {
     pub ids: bool,
     /// `treeDepth` (u32): the deepest ray-tree level.
     pub tree: bool,
+    /// Cryptomatte `CryptoObject`, `CryptoMaterial`, `CryptoAsset` (3 ranks each, f32).
+    pub crypto: bool,
 }
 
 impl Aovs {
@@ -67,6 +69,7 @@ impl Aovs {
         albedo: true,
         ids: true,
         tree: true,
+        crypto: true,
     };
     /// The beauty alone.
     pub const NONE: Aovs = Aovs {
@@ -75,6 +78,7 @@ impl Aovs {
         albedo: false,
         ids: false,
         tree: false,
+        crypto: false,
     };
 
     /// The layers a comma-separated `list` names: `beauty` (always there), `depth`, `normal`,
@@ -90,6 +94,7 @@ impl Aovs {
                 "albedo" => a.albedo = true,
                 "ids" => a.ids = true,
                 "tree" => a.tree = true,
+                "crypto" | "cryptomatte" => a.crypto = true,
                 "all" => a = Aovs::ALL,
                 other => {
                     return Err(format!(
@@ -119,9 +124,18 @@ impl Aovs {
     }
 }
 
+impl Aovs {
+    /// What a render writes unless told otherwise: every layer but Cryptomatte (which adds
+    /// 36 f32 channels: opt in with `crypto` or `all`).
+    pub const DEFAULT: Aovs = Aovs {
+        crypto: false,
+        ..Aovs::ALL
+    };
+}
+
 impl Default for Aovs {
     fn default() -> Self {
-        Aovs::ALL
+        Aovs::DEFAULT
     }
 }
 
@@ -134,7 +148,7 @@ pub struct ExrOptions {
     pub half: bool,
     /// Compression of the pixel data; ZIP by default.
     pub compression: ExrCompression,
-    /// The AOV layers written besides the beauty; all by default.
+    /// The AOV layers written besides the beauty; [`Aovs::DEFAULT`] by default.
     pub aovs: Aovs,
 }
 
@@ -157,6 +171,8 @@ pub struct ExrMetadata {
     pub fov_degrees: Option<f32>,
     /// Wall-clock render time in seconds, written as `renderTimeSeconds` (f32).
     pub render_time_seconds: Option<f32>,
+    /// The names of the ids, for Cryptomatte (`None`: `object N`, `material N`, one asset).
+    pub crypto_names: Option<super::cryptomatte::CryptoNames>,
     /// Further attributes written as text (`string` type), e.g. settings and ray counts. Names
     /// must be 1–255 bytes without NUL, unique, and not a standard OpenEXR name or one of the
     /// above. Values are stored as UTF-8 bytes.
@@ -358,6 +374,28 @@ pub fn write_exr(
         }
     }
 
+    let mut attributes = layer_attributes(meta);
+    if aovs.crypto {
+        let names = meta.crypto_names.clone().unwrap_or_default();
+        for layer in super::cryptomatte::layers(&film.coverage(), &names) {
+            let key = super::cryptomatte::layer_key(layer.name);
+            for (field, value) in [
+                ("name", layer.name.to_string()),
+                ("hash", "MurmurHash3_32".to_string()),
+                ("conversion", "uint32_to_float32".to_string()),
+                ("manifest", layer.manifest),
+            ] {
+                attributes.other.insert(
+                    utf8_text(&format!("cryptomatte/{key}/{field}")),
+                    AttributeValue::Text(utf8_text(&value)),
+                );
+            }
+            // Ids are always f32 (half would round them to other ids).
+            for (name, values) in layer.channels {
+                channels.push(channel(&name, FlatSamples::F32(values)));
+            }
+        }
+    }
     let size = Vec2(film.width() as usize, film.height() as usize);
     let encoding = Encoding {
         compression: options.compression.to_exr(),
@@ -369,7 +407,7 @@ pub fn write_exr(
     // R Z albedo.B albedo.G albedo.R materialId objectId treeDepth).
     let layer = Layer::new(
         size,
-        layer_attributes(meta),
+        attributes,
         encoding,
         AnyChannels::sort(channels.into()),
     );

@@ -166,6 +166,34 @@ pub struct HitSample {
     pub tree_depth: u32,
 }
 
+/// Distinct (object, material) pairs a pixel's samples hit that [`Coverage`] keeps; a pixel
+/// whose samples hit more keeps the first ones met (the rest of its coverage is not matted).
+pub const COVERAGE_PAIRS: usize = 4;
+
+/// Which (object id, material id) pairs a pixel's camera samples hit and what fraction of the
+/// samples each took, for Cryptomatte (the same box filter as the beauty: the fractions sum
+/// to alpha). Object id 0 marks an empty slot.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Coverage {
+    /// (object id, material id) per slot.
+    pub ids: [(u32, u32); COVERAGE_PAIRS],
+    /// Fraction of the pixel's samples per slot.
+    pub weights: [f32; COVERAGE_PAIRS],
+}
+
+impl Coverage {
+    /// The coverage of a pixel of one sample, `pixel`: its hit's ids, weight 1 (none for a
+    /// miss).
+    pub fn of_single_sample(pixel: &PixelSample) -> Coverage {
+        let mut c = Coverage::default();
+        if pixel.object_id != 0 {
+            c.ids[0] = (pixel.object_id, pixel.material_id);
+            c.weights[0] = pixel.alpha;
+        }
+        c
+    }
+}
+
 /// Combines a pixel's individual samples into the [`PixelSample`] the film stores, following
 /// the film's conventions:
 ///
@@ -188,6 +216,9 @@ pub struct PixelAccumulator {
     nearest_object_id: u32,
     nearest_material_id: u32,
     max_tree_depth: u32,
+    /// (object, material) pairs hit and how many samples each.
+    pairs: [(u32, u32); COVERAGE_PAIRS],
+    pair_counts: [u32; COVERAGE_PAIRS],
 }
 
 impl Default for PixelAccumulator {
@@ -202,6 +233,8 @@ impl Default for PixelAccumulator {
             nearest_object_id: 0,
             nearest_material_id: 0,
             max_tree_depth: 0,
+            pairs: [(0, 0); COVERAGE_PAIRS],
+            pair_counts: [0; COVERAGE_PAIRS],
         }
     }
 }
@@ -215,6 +248,15 @@ impl PixelAccumulator {
     /// Adds a sample whose camera ray hit geometry.
     pub fn add_hit(&mut self, hit: &HitSample) {
         self.add_color(hit.color);
+        if hit.object_id != 0 {
+            let pair = (hit.object_id, hit.material_id);
+            if let Some(i) =
+                (0..COVERAGE_PAIRS).find(|&i| self.pairs[i] == pair || self.pair_counts[i] == 0)
+            {
+                self.pairs[i] = pair;
+                self.pair_counts[i] += 1;
+            }
+        }
         for (sum, a) in self.albedo_sum.iter_mut().zip(hit.albedo) {
             *sum += f64::from(a);
         }
@@ -240,6 +282,19 @@ impl PixelAccumulator {
             *sum += f64::from(c);
         }
         self.samples += 1;
+    }
+
+    /// The pixel's coverage: each pair's share of all its samples.
+    pub fn coverage(&self) -> Coverage {
+        let n = self.samples.max(1) as f32;
+        let mut c = Coverage::default();
+        for i in 0..COVERAGE_PAIRS {
+            if self.pair_counts[i] > 0 {
+                c.ids[i] = self.pairs[i];
+                c.weights[i] = self.pair_counts[i] as f32 / n;
+            }
+        }
+        c
     }
 
     /// The pixel value; [`PixelSample::EMPTY`] if no samples were added.
@@ -398,6 +453,9 @@ pub struct Film {
     height: u32,
     /// Row-major from the top left.
     pixels: Vec<PixelSample>,
+    /// Per pixel, the (object, material) pairs its samples hit (empty unless
+    /// [`Film::keep_coverage`] asked for it; one sample a pixel needs none: its ids say it).
+    coverage: Vec<Coverage>,
 }
 
 impl Film {
@@ -439,7 +497,33 @@ impl Film {
             width,
             height,
             pixels,
+            coverage: Vec::new(),
         })
+    }
+
+    /// Keeps per-pixel [`Coverage`] as the renderer stores it (for Cryptomatte at several
+    /// samples per pixel): [`COVERAGE_PAIRS`] × 12 bytes more per pixel.
+    pub fn keep_coverage(&mut self) -> Result<(), FilmError> {
+        let mut coverage = Vec::new();
+        coverage
+            .try_reserve_exact(self.pixels.len())
+            .map_err(|_| FilmError::OutOfMemory {
+                width: self.width,
+                height: self.height,
+            })?;
+        coverage.resize(self.pixels.len(), Coverage::default());
+        self.coverage = coverage;
+        Ok(())
+    }
+
+    /// Every pixel's coverage, row-major: what the renderer stored, or for a film without it
+    /// (one sample a pixel) each pixel's own ids with weight alpha.
+    pub fn coverage(&self) -> Vec<Coverage> {
+        if self.coverage.len() == self.pixels.len() {
+            self.coverage.clone()
+        } else {
+            self.pixels.iter().map(Coverage::of_single_sample).collect()
+        }
     }
 
     /// Width in pixels.
@@ -825,6 +909,33 @@ mod tests {
             material_id: object_id + 10,
             tree_depth: 0,
         }
+    }
+
+    /// Coverage: each (object, material) pair's share of all samples, summing to alpha; a
+    /// film keeping coverage stores it per pixel, one without derives it from the ids.
+    #[test]
+    fn coverage_counts_pairs_and_sums_to_alpha() {
+        let mut acc = PixelAccumulator::new();
+        acc.add_hit(&hit(2.0, 1));
+        acc.add_hit(&hit(1.0, 2));
+        acc.add_hit(&hit(3.0, 1));
+        acc.add_miss([0.0; 3]);
+        let c = acc.coverage();
+        assert_eq!(c.ids[..2], [(1, 11), (2, 12)]);
+        assert_eq!(c.weights[..2], [0.5, 0.25]);
+        assert_eq!(c.weights.iter().sum::<f32>(), acc.finish().alpha);
+        let mut film = Film::new(2, 1).unwrap();
+        assert_eq!(
+            film.coverage()[0],
+            Coverage::default(),
+            "derived from empty pixels"
+        );
+        film.keep_coverage().unwrap();
+        for mut band in film.rows_mut(1) {
+            assert!(band.keeps_coverage());
+            band.set_coverage(1, 0, &c);
+        }
+        assert_eq!(film.coverage()[1], c);
     }
 
     #[test]

@@ -4,7 +4,7 @@
 //! disjoint slice: threads write their pixels straight into the film (no per-tile buffers, no
 //! merge, no locking) and the borrow checker proves they cannot overlap.
 
-use super::{Film, PixelSample};
+use super::{Coverage, Film, PixelSample};
 
 /// Rows `y0 .. y0 + height` of a [`Film`], for writing by one thread.
 #[derive(Debug)]
@@ -14,6 +14,8 @@ pub struct FilmRows<'a> {
     width: u32,
     /// The rows' pixels, row-major.
     pixels: &'a mut [PixelSample],
+    /// Their coverage, where the film keeps it (else empty).
+    coverage: &'a mut [Coverage],
 }
 
 impl<'a> FilmRows<'a> {
@@ -56,6 +58,22 @@ impl<'a> FilmRows<'a> {
         );
     }
 
+    /// Whether the band stores coverage (the film keeps it).
+    #[inline]
+    pub fn keeps_coverage(&self) -> bool {
+        !self.coverage.is_empty()
+    }
+
+    /// Sets film pixel (`x`, `y`)'s coverage, where the film keeps it.
+    #[inline]
+    pub fn set_coverage(&mut self, x: u32, y: u32, coverage: &Coverage) {
+        if self.coverage.is_empty() || !self.contains(x, y) {
+            return;
+        }
+        let i = (y - self.y0) as usize * self.width as usize + x as usize;
+        self.coverage[i] = *coverage;
+    }
+
     /// Sets pixel `i` of the band.
     #[inline]
     fn store(&mut self, i: usize, sample: &PixelSample) {
@@ -67,18 +85,25 @@ impl<'a> FilmRows<'a> {
         let rows = rows.min(self.height);
         let n = rows as usize * self.width as usize;
         let (pixels, rest) = self.pixels.split_at_mut(n);
+        let (coverage, coverage_rest) = if self.coverage.is_empty() {
+            (Default::default(), Default::default())
+        } else {
+            self.coverage.split_at_mut(n)
+        };
         (
             FilmRows {
                 y0: self.y0,
                 height: rows,
                 width: self.width,
                 pixels,
+                coverage,
             },
             FilmRows {
                 y0: self.y0 + rows,
                 height: self.height - rows,
                 width: self.width,
                 pixels: rest,
+                coverage: coverage_rest,
             },
         )
     }
@@ -106,6 +131,7 @@ impl Film {
             height: self.height,
             width: self.width,
             pixels: &mut self.pixels,
+            coverage: &mut self.coverage,
         }
     }
 }

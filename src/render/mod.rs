@@ -74,6 +74,9 @@ pub struct RenderSettings {
     pub progress: bool,
     /// The ray tree's settings.
     pub trace: TraceSettings,
+    /// Keep per-pixel coverage of (object, material) pairs for Cryptomatte (needed only at
+    /// several samples per pixel: one sample's ids are its coverage).
+    pub coverage: bool,
 }
 
 impl Default for RenderSettings {
@@ -86,6 +89,7 @@ impl Default for RenderSettings {
             packets: true,
             progress: false,
             trace: TraceSettings::default(),
+            coverage: false,
         }
     }
 }
@@ -178,6 +182,9 @@ pub fn render<A: Accelerator>(
     settings: &RenderSettings,
 ) -> Result<(Film, RenderStats), RenderError> {
     let mut film = Film::new(settings.width, settings.height)?;
+    if settings.coverage && settings.spp > 1 {
+        film.keep_coverage()?;
+    }
     let prepared = PreparedScene::new(scene);
     let plan = plan_prepared(&prepared, lights.len(), &settings.trace);
     let pool = thread_pool(settings.threads)?;
@@ -406,9 +413,13 @@ impl<'a, A: Accelerator> Tracer<'a, A> {
             self.trace_packet(bx, by, active, k, counts, &mut NoObserver, each);
         }
         if let Some(acc) = acc {
+            let coverage = rows.keeps_coverage();
             for lane in lanes(active) {
                 let (x, y) = lane_pixel(lane as u32);
                 rows.set(x, y, &acc[lane].finish());
+                if coverage {
+                    rows.set_coverage(x, y, &acc[lane].coverage());
+                }
             }
         }
     }
