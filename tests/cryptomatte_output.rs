@@ -152,6 +152,11 @@ impl Decoded {
 }
 
 fn render(dir: &Path, extra: &[&str]) -> Decoded {
+    decode(&render_file(dir, extra))
+}
+
+/// Renders MetalRoughSpheresNoTextures at 64×64 with every AOV into `dir`; the file's path.
+fn render_file(dir: &Path, extra: &[&str]) -> std::path::PathBuf {
     let out = dir.join("crypto.exr");
     let model = common::scene_path(
         "gltf/MetalRoughSpheresNoTextures/glTF/MetalRoughSpheresNoTextures.gltf",
@@ -172,7 +177,7 @@ fn render(dir: &Path, extra: &[&str]) -> Decoded {
     args.extend_from_slice(extra);
     let o = common::raytree(&args);
     assert!(o.status.success(), "{}", common::stderr(&o));
-    decode(&out)
+    out
 }
 
 #[test]
@@ -255,4 +260,57 @@ fn at_sixteen_samples_mattes_are_antialiased_and_sum_to_alpha() {
     assert!(crypto.iter().all(
         |n| n.starts_with("cryptomatte/") && n.split('/').nth(1).is_some_and(|k| k.len() == 7)
     ));
+}
+
+#[test]
+fn blenders_cryptomatte_node_extracts_the_same_mattes() {
+    // A real compositor as the judge: Blender's Cryptomatte node (Python module from PyPI)
+    // must pick, for an object and for a material, the matte our own decoder reads, at 16 spp
+    // (anti-aliased edges). Measured: identical to the last bit (max difference 0).
+    if !common::python_has("bpy") {
+        eprintln!(
+            "Blender's Python module (pip install bpy) is not installed: Blender check skipped"
+        );
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let file = render_file(dir.path(), &["--spp", "16"]);
+    let d = decode(&file);
+    for (layer, name) in [("CryptoObject", "g_m0%_r0%"), ("CryptoMaterial", "mat_55")] {
+        let ours = d.matte(layer, name);
+        assert!(
+            ours.iter().any(|&m| m > 0.0 && m < 1.0),
+            "{name}: an anti-aliased matte"
+        );
+        let out = dir.path().join(format!("blender-{layer}.exr"));
+        let args = [
+            file.as_os_str(),
+            layer.as_ref(),
+            name.as_ref(),
+            "64".as_ref(),
+            "64".as_ref(),
+        ];
+        common::run_blender_script("cryptomatte.py", &[&args[..], &[out.as_os_str()]].concat());
+        let image = read_all_flat_layers_from_file(&out).unwrap();
+        let r = image.layer_data[0]
+            .channel_data
+            .list
+            .iter()
+            .find(|c| c.name.to_string() == "R")
+            .expect("Blender's R");
+        let theirs: Vec<f32> = match &r.sample_data {
+            FlatSamples::F32(v) => v.clone(),
+            FlatSamples::F16(v) => v.iter().map(|h| h.to_f32()).collect(),
+            other => panic!("{other:?}"),
+        };
+        let worst = ours
+            .iter()
+            .zip(&theirs)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0f32, f32::max);
+        assert!(
+            worst <= 1e-6,
+            "{layer} {name}: Blender's matte differs by {worst}"
+        );
+    }
 }

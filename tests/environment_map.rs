@@ -6,7 +6,6 @@
 mod common;
 
 use std::path::Path;
-use std::process::Command;
 
 use common::{accel, settings};
 use glam::{Mat4, Vec3};
@@ -107,12 +106,7 @@ fn rays_that_leave_the_scene_see_the_map_where_blender_shows_it() {
         );
     }
     // What Blender shows, where its Python module (PyPI `bpy`) is installed.
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/blender/environment.py");
-    let have_bpy = Command::new("python3")
-        .args(["-c", "import bpy"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !have_bpy {
+    if !common::python_has("bpy") {
         eprintln!("Blender's Python module (pip install bpy) is not installed: Blender comparison skipped");
         return;
     }
@@ -121,18 +115,9 @@ fn rays_that_leave_the_scene_see_the_map_where_blender_shows_it() {
         .iter()
         .map(|(_, _, d)| format!("{},{},{}", d.x, d.y, d.z))
         .collect();
-    let run = Command::new("python3")
-        .arg(&script)
-        .arg(&map)
-        .arg(&out)
-        .args(&args)
-        .output()
-        .unwrap();
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
+    let mut script_args: Vec<&std::ffi::OsStr> = vec![map.as_os_str(), out.as_os_str()];
+    script_args.extend(args.iter().map(std::ffi::OsStr::new));
+    common::run_blender_script("environment.py", &script_args);
     let blender: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
     for ((q, upper, d), key) in directions().iter().zip(&args) {
         let c = &blender[key];

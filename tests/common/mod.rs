@@ -250,3 +250,31 @@ pub fn glass(eta: f32, kr: f32, kt: f32) -> raytree::scene::Material {
         ..Default::default()
     }
 }
+
+/// Whether `python3` can import `module` (e.g. Blender's `bpy` from PyPI).
+#[allow(dead_code)]
+pub fn python_has(module: &str) -> bool {
+    Command::new("python3")
+        .args(["-c", &format!("import {module}")])
+        .output()
+        .is_ok_and(|o| o.status.success())
+}
+
+/// Runs the Blender check `script` (tests/blender/) with `args` under `python3`; panics with
+/// its stderr if it fails.
+#[allow(dead_code)]
+pub fn run_blender_script(script: &str, args: &[&std::ffi::OsStr]) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/blender")
+        .join(script);
+    let run = Command::new("python3")
+        .arg(path)
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{script}: {}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+}
