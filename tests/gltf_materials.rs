@@ -1024,3 +1024,59 @@ fn a_bent_normal_never_lets_in_light_from_below_the_surface() {
         .fold((f32::MAX, 0f32), |(lo, hi), c| (lo.min(c.x), hi.max(c.x)));
     assert!(hi - lo < 0.05 * hi, "uniformly lit: {lo} … {hi}");
 }
+
+#[test]
+fn the_same_surface_in_specular_glossiness_and_metallic_roughness_shades_alike() {
+    // Khronos SpecGlossVsMetalRough renders one bottle in each workflow; the specular-
+    // glossiness one was 3× darker under the default rig: its ambient term took c_diff,
+    // which is 0 for a metal, while metallic-roughness's takes the base colour. Here: a rough
+    // gold metal in both (MR base c, metallic 1; SG diffuse 0, specular c, glossiness 0),
+    // lit by ambient only, and a dielectric (MR base d, metallic 0; SG diffuse d/0.96,
+    // specular 0.04).
+    let gold = [0.9, 0.6, 0.2];
+    let cases = [
+        (
+            json!({"pbrMetallicRoughness": {"baseColorFactor": [0.9, 0.6, 0.2, 1.0],
+                   "metallicFactor": 1.0, "roughnessFactor": 1.0}}),
+            json!({"extensions": {"KHR_materials_pbrSpecularGlossiness": {
+                   "diffuseFactor": [0.0, 0.0, 0.0, 1.0], "specularFactor": gold,
+                   "glossinessFactor": 0.0}}}),
+            1e-6,
+        ),
+        (
+            json!({"pbrMetallicRoughness": {"baseColorFactor": [0.48, 0.24, 0.12, 1.0],
+                   "metallicFactor": 0.0, "roughnessFactor": 1.0}}),
+            json!({"extensions": {"KHR_materials_pbrSpecularGlossiness": {
+                   "diffuseFactor": [0.5, 0.25, 0.125, 1.0],
+                   "specularFactor": [0.04, 0.04, 0.04], "glossinessFactor": 0.0}}}),
+            // c_diff + 0.04 against the base colour: the 4 % the MR mapping leaves out.
+            0.2 * 0.04 + 1e-6,
+        ),
+    ];
+    let trace = TraceSettings {
+        ambient: Vec3::splat(0.2),
+        ..Default::default()
+    };
+    for (mr, sg, tol) in cases {
+        let seen = |material: Value| {
+            let dir = tempfile::tempdir().unwrap();
+            let scene = Scene::load(&textured_quad(dir.path(), material, &[])).unwrap();
+            let (film, _) = render(
+                &scene,
+                &accel(&scene),
+                &quad_camera(),
+                &[],
+                &settings(SIZE, SIZE, trace.clone()),
+            )
+            .unwrap();
+            let (px, py) = pixel_over(0.5, 0.5);
+            Vec3::from_array(film.pixel(px, py).color)
+        };
+        let (a, b) = (seen(mr), seen(sg));
+        assert!(a.max_element() > 0.02, "lit: {a}");
+        assert!(
+            close(a, b, tol),
+            "metallic-roughness {a} vs specular-glossiness {b}"
+        );
+    }
+}

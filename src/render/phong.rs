@@ -22,7 +22,7 @@
 //! kr = ks·(1−roughness)²; kt = base·transmission·(1−metallic), refracted with η = ior when the
 //! material has a volume (`thicknessFactor` > 0), straight through when thin-walled;
 //! `BLEND` adds 1 − alpha straight through and scales the surface terms by alpha;
-//! ka = base·(1−transmission); emission = emissive·emissiveStrength.
+//! ka = base·(1−transmission) (specular-glossiness: c_diff + specular); emission = emissive·emissiveStrength.
 
 use glam::{Vec3, Vec4};
 
@@ -178,13 +178,18 @@ pub fn map_pbr(f: &PbrFactors, s: &PbrSample) -> Coefficients {
     let ks = f0.lerp(base, metallic);
     // Specular-glossiness: what the specular layer reflects the diffuse one does not get
     // (the extension's reference: c_diff = diffuse · (1 − max(specular))).
-    let diffuse = if f.specular_glossiness {
-        base * (1.0 - f0.max_element())
+    // The ambient term reflects light from everywhere, specular layer included: for
+    // metallic-roughness that is the base colour (a metal's F0 is its base colour, a
+    // dielectric's 4 % is left out), for specular-glossiness c_diff + specular, which gives
+    // the same for the same surface (a metal: 0 + F0 = base).
+    let (diffuse, ambient) = if f.specular_glossiness {
+        let c_diff = base * (1.0 - f0.max_element());
+        (c_diff, (c_diff + f0).min(Vec3::ONE))
     } else {
-        base
+        (base, base)
     };
     let mut c = Coefficients {
-        ka: diffuse * (1.0 - transmission) * ao.clamp(0.0, 1.0),
+        ka: ambient * (1.0 - transmission) * ao.clamp(0.0, 1.0),
         kd: diffuse * (1.0 - metallic) * (1.0 - transmission),
         ks,
         ns: phong_exponent(roughness),
