@@ -1066,7 +1066,7 @@ fn the_same_surface_in_specular_glossiness_and_metallic_roughness_shades_alike()
                 &accel(&scene),
                 &quad_camera(),
                 &[],
-                &settings(SIZE, SIZE, trace.clone()),
+                &settings(SIZE, SIZE, trace),
             )
             .unwrap();
             let (px, py) = pixel_over(0.5, 0.5);
