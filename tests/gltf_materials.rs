@@ -1080,3 +1080,39 @@ fn the_same_surface_in_specular_glossiness_and_metallic_roughness_shades_alike()
         );
     }
 }
+
+#[test]
+fn a_normal_map_on_a_mirrored_node_bends_towards_the_mirrored_tangent_frame() {
+    // The quad placed by a node with scale (−1, 1, 1) (and moved back over [0, 1]²): u now
+    // runs along world −x while the image's up stays +y. A texel tilted towards tangent-space
+    // +x must tilt N towards −x, one tilted towards +y (green) towards +y — with the file's
+    // TANGENT and with MikkTSpace's. (The bitangent N × T flips under a mirror; its handedness
+    // once did not, inverting green on every mirrored node.)
+    let theta = 30f32.to_radians();
+    let encode = |v: f32| ((v * 0.5 + 0.5) * 255.0).round() as u8;
+    for (axis, world) in [(0usize, Vec3::NEG_X), (1, Vec3::Y)] {
+        let mut n = [0.0f32; 3];
+        n[axis] = theta.sin();
+        n[2] = theta.cos();
+        let texel = [encode(n[0]), encode(n[1]), encode(n[2]), 255];
+        for tangent in [Some([1.0, 0.0, 0.0, 1.0]), None] {
+            let dir = tempfile::tempdir().unwrap();
+            let material = json!({
+                "pbrMetallicRoughness": {"metallicFactor": 0.0, "roughnessFactor": 1.0},
+                "normalTexture": {"index": 0}});
+            let path = quad_with(dir.path(), material, &[png(1, 1, &texel)], tangent);
+            let mut doc: Value = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
+            doc["nodes"][0] = json!({"mesh": 0, "scale": [-1.0, 1.0, 1.0],
+                                     "translation": [1.0, 0.0, 0.0]});
+            std::fs::write(&path, serde_json::to_vec(&doc).unwrap()).unwrap();
+            let scene = Scene::load(&path).unwrap();
+            let (film, _) = quad_render(&scene);
+            let (px, py) = pixel_over(0.5, 0.5);
+            let got = Vec3::from_array(film.pixel(px, py).normal);
+            assert!(
+                got.dot(world) > 0.45 && got.z > 0.8,
+                "axis {axis}, tangents {tangent:?}: N {got}, want towards {world}"
+            );
+        }
+    }
+}

@@ -82,7 +82,7 @@ impl Aovs {
     };
 
     /// The layers a comma-separated `list` names: `beauty` (always there), `depth`, `normal`,
-    /// `albedo`, `ids`, `tree`, `all`, `none`. An unknown name is an error naming it and the
+    /// `albedo`, `ids`, `tree`, `crypto` (or `cryptomatte`), `all`, `none`. An unknown name is an error naming it and the
     /// choices.
     pub fn parse(list: &str) -> Result<Aovs, String> {
         let mut a = Aovs::NONE;
@@ -98,7 +98,8 @@ impl Aovs {
                 "all" => a = Aovs::ALL,
                 other => {
                     return Err(format!(
-                        "unknown AOV '{other}' (choose from beauty, depth, normal, albedo, ids,                          tree, all, none)"
+                        "unknown AOV '{other}' (choose from beauty, depth, normal, albedo, ids, \
+                         tree, crypto, all, none)"
                     ))
                 }
             }

@@ -383,7 +383,9 @@ fn from_gltf(m: &Material) -> Phong {
     };
     let coat_reflects = f.clearcoat > 0.0
         && (f.clearcoat_roughness < 1.0 || coat.is_some_and(|c| c.roughness_texture.is_some()));
-    let alpha_varies = f.blend && (f.base.w < 1.0 || p.base_color_texture.is_some());
+    // Any BLEND material may let light through somewhere: besides its factor and texture, a
+    // mesh's COLOR_0 alpha (which a material cannot know of) scales its alpha.
+    let alpha_varies = f.blend;
     let a = f.base.w;
     let textured = p.base_color_texture.is_some()
         || mr

@@ -380,7 +380,10 @@ impl<'s> PreparedScene<'s> {
             } else {
                 Mat3::from_mat4(inst.transform) * t.truncate()
             };
-            xyz.extend(prim.tangents[a].w)
+            // A mirroring transform (det < 0) turns N × T the other way round relative to the
+            // bitangent it carries (M·B): the handedness flips with it.
+            let w = prim.tangents[a].w;
+            xyz.extend(if pi.mirrored { -w } else { w })
         };
         let interpolate = |set: &[Vec2]| {
             if set.is_empty() {

@@ -1053,8 +1053,12 @@ impl<A: Accelerator> Integrator<'_, A> {
                 return t;
             };
             if !self.is_hole(&s) {
+                // An opaque caster (or opaque shadows) blocks: no texture work to find out.
+                if self.settings.shadows != ShadowMode::Transmit || !s.phong.transmits() {
+                    return Vec3::ZERO;
+                }
                 let kt = hit_material::coefficients(&self.prepared.scene.textures, &s).kt;
-                if self.settings.shadows == ShadowMode::Transmit && any_positive(kt) {
+                if any_positive(kt) {
                     t *= kt;
                     let sigma = s.phong.absorption;
                     if any_positive(sigma) {

@@ -109,7 +109,9 @@ impl<A: Accelerator> Integrator<'_, A> {
                 continue;
             }
             lit |= 1 << lane;
-            let highlight = p.shines();
+            // The hit's own ks (textures sampled), not the material's at its factors: a
+            // metallic texture can give a highlight where the factors have none.
+            let highlight = p.highlight && super::any_positive(c.ks);
             let view = if highlight {
                 v.highlight |= 1 << lane;
                 -rays[lane].dir.normalize()
