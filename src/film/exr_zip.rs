@@ -2,8 +2,9 @@
 //! crate's block writer as finished chunks.
 //!
 //! The `exr` crate stays the format's implementation (headers, offset table, validation); only
-//! the compression of each 16-line block is done here: its single-threaded miniz_oxide deflate
-//! was 44 % of a 1080p bunny render's whole run (perf), several times the render itself.
+//! the compression of each 16-line block is done here: its miniz_oxide deflate (level 4, on
+//! rayon's pool) was 44 % of a 1080p bunny render's whole run (perf); libdeflate's fastest level
+//! is quicker for a file 1.6 % larger, and blocks of pure background are compressed once.
 //! A block is what OpenEXR's `ZIP_COMPRESSION` stores (ImfZip.cpp): the block's scan lines,
 //! each holding every channel's samples for the line in the header's channel order, little
 //! endian; its bytes split into the even-indexed then the odd-indexed ones; each byte replaced
