@@ -53,6 +53,19 @@ fn test_film() -> Film {
     film
 }
 
+/// Every layer but Cryptomatte, normals and albedo in f32: what these tests check value by
+/// value (the defaults are checked in `default_layers_and_types`).
+fn all_layers() -> ExrOptions {
+    ExrOptions {
+        aovs: raytree::film::Aovs {
+            crypto: false,
+            ..raytree::film::Aovs::ALL
+        },
+        float_aovs: true,
+        ..ExrOptions::default()
+    }
+}
+
 fn test_meta() -> ExrMetadata {
     ExrMetadata {
         camera_position: Some(Vec3::new(1.0, 2.0, 3.0)),
@@ -204,7 +217,7 @@ fn no_stray_files(dir: &Path, expected: &[&str]) {
 fn f32_exr_round_trips_exactly_with_metadata() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("beauty.exr");
-    write_exr(&test_film(), &path, &ExrOptions::default(), &test_meta()).unwrap();
+    write_exr(&test_film(), &path, &all_layers(), &test_meta()).unwrap();
     no_stray_files(dir.path(), &["beauty.exr"]);
 
     let image = read(&path);
@@ -271,13 +284,46 @@ fn f32_exr_round_trips_exactly_with_metadata() {
     assert_eq!((chroma.red.x(), chroma.red.y()), (0.64, 0.33));
 }
 
+/// Without options: the beauty, Z and N/albedo (f16), nothing else; colour and Z f32.
+#[test]
+fn default_layers_and_types() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("default.exr");
+    write_exr(
+        &test_film(),
+        &path,
+        &ExrOptions::default(),
+        &ExrMetadata::default(),
+    )
+    .unwrap();
+    let image = read(&path);
+    assert_eq!(
+        channel_names(&image),
+        ["A", "B", "G", "N.X", "N.Y", "N.Z", "R", "Z", "albedo.B", "albedo.G", "albedo.R"]
+    );
+    for name in ["R", "G", "B", "A", "Z"] {
+        assert_eq!(
+            f32_values(channel(&image, name)),
+            reference(name).as_slice(),
+            "{name}"
+        );
+    }
+    for name in ["N.X", "N.Y", "N.Z", "albedo.R", "albedo.G", "albedo.B"] {
+        let want: Vec<f32> = reference(name)
+            .into_iter()
+            .map(|v| f16::from_f32(v).to_f32())
+            .collect();
+        assert_eq!(f16_values(channel(&image, name)), want, "{name}");
+    }
+}
+
 #[test]
 fn raw_header_has_exact_attribute_names_and_types() {
     // Independent of the exr crate's parsing into struct fields: look for the attribute
     // name/type pairs as bytes in the header (name\0type\0).
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("raw.exr");
-    write_exr(&test_film(), &path, &ExrOptions::default(), &test_meta()).unwrap();
+    write_exr(&test_film(), &path, &all_layers(), &test_meta()).unwrap();
     let bytes = fs::read(&path).unwrap();
     let has = |pattern: &[u8]| bytes.windows(pattern.len()).any(|w| w == pattern);
     for (name, ty) in [
@@ -324,7 +370,7 @@ fn half_exr_keeps_depth_f32_and_others_within_half_precision() {
     let path = dir.path().join("half.exr");
     let options = ExrOptions {
         half: true,
-        ..ExrOptions::default()
+        ..all_layers()
     };
     write_exr(&test_film(), &path, &options, &ExrMetadata::default()).unwrap();
 
@@ -390,13 +436,7 @@ fn accumulated_aovs_reach_the_file() {
     film.set_pixel(1, 0, &misses.finish());
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("aov.exr");
-    write_exr(
-        &film,
-        &path,
-        &ExrOptions::default(),
-        &ExrMetadata::default(),
-    )
-    .unwrap();
+    write_exr(&film, &path, &all_layers(), &ExrMetadata::default()).unwrap();
     let image = read(&path);
     let f = |name: &str| f32_values(channel(&image, name)).to_vec();
     let u = |name: &str| u32_values(channel(&image, name)).to_vec();
@@ -426,7 +466,7 @@ fn piz_and_uncompressed_round_trip() {
             let options = ExrOptions {
                 half,
                 compression,
-                ..Default::default()
+                ..all_layers()
             };
             write_exr(&test_film(), &path, &options, &ExrMetadata::default()).unwrap();
             let image = read(&path);
@@ -452,7 +492,7 @@ fn piz_and_uncompressed_round_trip() {
 fn write_into_missing_directory_fails_and_leaves_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("missing").join("out.exr");
-    let err = write_exr(&test_film(), &path, &ExrOptions::default(), &test_meta()).unwrap_err();
+    let err = write_exr(&test_film(), &path, &all_layers(), &test_meta()).unwrap_err();
     assert!(matches!(err, FilmError::Io { .. }), "{err:?}");
     assert!(err.to_string().contains(&*path.to_string_lossy()), "{err}");
     assert!(!path.exists());
@@ -472,7 +512,7 @@ fn rejected_metadata_does_not_touch_the_target() {
         extra: vec![("channels".into(), "evil".into())],
         ..ExrMetadata::default()
     };
-    let err = write_exr(&test_film(), &path, &ExrOptions::default(), &meta).unwrap_err();
+    let err = write_exr(&test_film(), &path, &all_layers(), &meta).unwrap_err();
     assert!(matches!(err, FilmError::InvalidMetadata { .. }), "{err:?}");
     assert_eq!(fs::read(&path).unwrap(), b"previous render");
     no_stray_files(dir.path(), &["out.exr"]);
@@ -483,7 +523,7 @@ fn overwrite_replaces_file_and_leaves_no_temp() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("out.exr");
     fs::write(&path, b"previous render").unwrap();
-    write_exr(&test_film(), &path, &ExrOptions::default(), &test_meta()).unwrap();
+    write_exr(&test_film(), &path, &all_layers(), &test_meta()).unwrap();
     assert_eq!(
         f32_values(channel(&read(&path), "Z")),
         reference("Z").as_slice()
@@ -513,7 +553,7 @@ fn check_writable_fails_fast_naming_the_path() {
         );
     }
     // Writing to a directory path is refused before encoding, too.
-    assert!(write_exr(&test_film(), &sub, &ExrOptions::default(), &test_meta()).is_err());
+    assert!(write_exr(&test_film(), &sub, &all_layers(), &test_meta()).is_err());
     assert!(sub.is_dir());
 
     check_writable(&dir.path().join("ok.exr")).unwrap();

@@ -180,23 +180,18 @@ fn exr_from_the_binary_reads_back_with_the_documented_channels() {
         .collect();
     assert_eq!(
         names,
-        [
-            "A",
-            "B",
-            "G",
-            "N.X",
-            "N.Y",
-            "N.Z",
-            "R",
-            "Z",
-            "albedo.B",
-            "albedo.G",
-            "albedo.R",
-            "materialId",
-            "objectId",
-            "treeDepth"
-        ]
+        ["A", "B", "G", "N.X", "N.Y", "N.Z", "R", "Z", "albedo.B", "albedo.G", "albedo.R",]
     );
+    // The default layers' types: colour and Z f32, normals and albedo f16.
+    for c in &layer.channel_data.list {
+        let half = c.name.to_string().starts_with('N') || c.name.to_string().starts_with("albedo");
+        assert_eq!(
+            matches!(c.sample_data, exr::prelude::FlatSamples::F16(_)),
+            half,
+            "{}",
+            c.name
+        );
+    }
     assert_eq!(layer.encoding.compression, exr::prelude::Compression::ZIP16);
     let preview = image::open(&png).unwrap();
     assert_eq!((preview.width(), preview.height()), (96, 64));

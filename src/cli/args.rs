@@ -188,9 +188,15 @@ pub struct RenderArgs {
     #[arg(long, value_name = "FILE.png")]
     pub preview: Option<PathBuf>,
 
-    /// Store colour, alpha, albedo and normals as 16-bit half floats (Z stays 32-bit).
+    /// Store colour and alpha as 16-bit half floats too (normals and albedo are half unless
+    /// --float-aovs; Z, ids and Cryptomatte stay 32-bit).
     #[arg(long)]
     pub half: bool,
+
+    /// Store normals and albedo as 32-bit floats (default: 16-bit half, which denoisers such
+    /// as OIDN and compositors take, at half the bytes).
+    #[arg(long, conflicts_with = "half")]
+    pub float_aovs: bool,
 
     /// EXR compression.
     #[arg(long, value_enum, default_value_t = Compression::Zip)]
@@ -198,9 +204,10 @@ pub struct RenderArgs {
 
     /// The AOV layers written besides the beauty (RGBA, always), comma-separated: depth (Z),
     /// normal (N), albedo, ids (objectId, materialId), tree (treeDepth), crypto (Cryptomatte
-    /// CryptoObject, CryptoMaterial, CryptoAsset), all, none. Default: all but crypto.
-    #[arg(long = "aov", value_name = "LIST", default_value = "depth,normal,albedo,ids,tree", value_parser = crate::film::Aovs::parse)]
-    pub aovs: crate::film::Aovs,
+    /// CryptoObject, CryptoMaterial, CryptoAsset), all, none. Default: depth,normal,albedo (what
+    /// compositors and denoisers take; ids, tree and crypto on request).
+    #[arg(long = "aov", value_name = "LIST", value_parser = crate::film::Aovs::parse)]
+    pub aovs: Option<crate::film::Aovs>,
 
     /// No progress bar, no warnings and no summary line.
     #[arg(short, long)]

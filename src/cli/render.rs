@@ -11,6 +11,7 @@ use crate::render::{render, CameraProjection};
 pub(super) fn run(a: &RenderArgs) -> Result<(), CliError> {
     let total = Instant::now();
     let f = &a.frame;
+    let aovs = a.aovs.unwrap_or_default();
     super::check_pixels(f.width, f.height)?;
     // Fail on an unwritable output before spending time on loading and rendering.
     film::check_writable(&a.output)?;
@@ -19,7 +20,7 @@ pub(super) fn run(a: &RenderArgs) -> Result<(), CliError> {
     }
     let loaded = load_and_build(&f.scene, a.quiet)?;
     let mut fr = frame(f, &loaded, !a.quiet)?;
-    fr.settings.coverage = a.aovs.crypto;
+    fr.settings.coverage = aovs.crypto;
     let (film, stats) = with_accel!(&loaded.accel, |accel| render(
         &loaded.scene,
         accel,
@@ -38,8 +39,7 @@ pub(super) fn run(a: &RenderArgs) -> Result<(), CliError> {
             CameraProjection::Orthographic { .. } => None,
         },
         render_time_seconds: Some(stats.seconds as f32),
-        crypto_names: a
-            .aovs
+        crypto_names: aovs
             .crypto
             .then(|| crypto_names(&loaded.scene, &loaded.name)),
         extra: [
@@ -91,8 +91,9 @@ pub(super) fn run(a: &RenderArgs) -> Result<(), CliError> {
     };
     let options = ExrOptions {
         half: a.half,
+        float_aovs: a.float_aovs,
         compression: a.compression.into(),
-        aovs: a.aovs,
+        aovs,
     };
     let writing = Instant::now();
     film::write_exr(&film, &a.output, &options, &meta)?;

@@ -7,12 +7,14 @@ use ::exr::image::write::layers::WritableLayers;
 use ::exr::meta::attribute::{Chromaticities, Text};
 use ::exr::meta::header::standard_names;
 use ::exr::prelude::{
-    f16, AnyChannel, AnyChannels, AttributeValue, Blocks, Compression, Encoding, FlatSamples,
-    Image, ImageAttributes, Layer, LayerAttributes, LineOrder, Vec2, WritableImage,
+    AnyChannel, AnyChannels, AttributeValue, Blocks, Compression, Encoding, FlatSamples, Image,
+    ImageAttributes, Layer, LayerAttributes, LineOrder, Vec2, WritableImage,
 };
 use glam::{Mat4, Vec3};
 
-use super::{atomic::write_atomic, Film, FilmError, PixelSample};
+use super::channels::{Channel, Data, Field, Kind};
+use super::exr_zip::Part;
+use super::{atomic::write_atomic, Film, FilmError};
 
 /// The `software` attribute written into every file.
 pub const SOFTWARE: &str = concat!("raytree ", env!("CARGO_PKG_VERSION"));
@@ -106,31 +108,22 @@ impl Aovs {
         }
         Ok(a)
     }
-
-    /// Whether the float channel `name` (of [`FLOAT_CHANNELS`]) is written.
-    fn wants_float(&self, index: usize) -> bool {
-        match index {
-            0..=3 => true,
-            4..=6 => self.normal,
-            _ => self.albedo,
-        }
-    }
-
-    /// Whether the integer channel `index` (of [`UINT_CHANNELS`]) is written.
-    fn wants_uint(&self, index: usize) -> bool {
-        match index {
-            0 | 1 => self.ids,
-            _ => self.tree,
-        }
-    }
 }
 
 impl Aovs {
-    /// What a render writes unless told otherwise: every layer but Cryptomatte (which adds
-    /// 36 f32 channels: opt in with `crypto` or `all`).
+    /// What a render writes unless told otherwise: what a compositor or denoiser takes
+    /// without asking — the beauty, `Z`, `N` and `albedo` (the last two f16 unless
+    /// [`ExrOptions::float_aovs`]). The u32 `objectId`/`materialId` are superseded for
+    /// compositing by Cryptomatte (anti-aliased, read by every package); they, `treeDepth`
+    /// (raytree's own diagnostic) and Cryptomatte (36 f32 channels, 4× the write time) are
+    /// opt-in.
     pub const DEFAULT: Aovs = Aovs {
+        depth: true,
+        normal: true,
+        albedo: true,
+        ids: false,
+        tree: false,
         crypto: false,
-        ..Aovs::ALL
     };
 }
 
@@ -147,6 +140,8 @@ pub struct ExrOptions {
     /// `objectId`, `materialId` and `treeDepth` stay u32 regardless. Values above 65504 become
     /// infinity in f16.
     pub half: bool,
+    /// Store normals and albedo as f32 rather than the default f16 (ignored with `half`).
+    pub float_aovs: bool,
     /// Compression of the pixel data; ZIP by default.
     pub compression: ExrCompression,
     /// The AOV layers written besides the beauty; [`Aovs::DEFAULT`] by default.
@@ -251,63 +246,55 @@ fn layer_attributes(meta: &ExrMetadata) -> LayerAttributes {
     attributes
 }
 
-/// The float channels but `Z`, in the order [`gather`] fills them.
-const FLOAT_CHANNELS: [&str; 10] = [
-    "R", "G", "B", "A", "N.X", "N.Y", "N.Z", "albedo.R", "albedo.G", "albedo.B",
-];
-
-/// The integer channels, in the order [`gather`] fills them.
-const UINT_CHANNELS: [&str; 3] = ["objectId", "materialId", "treeDepth"];
-
-/// Pixels gathered at a time: a block (229 KB) stays in cache while each channel's values are
-/// copied out of it, so the film is read from memory once however many channels it has.
-const GATHER_PIXELS: usize = 4096;
-
-/// Every pixel's values as one buffer per channel: the [`FLOAT_CHANNELS`] converted by `to`,
-/// the depth, and the [`UINT_CHANNELS`].
-#[allow(clippy::type_complexity)]
-fn gather<F>(
-    pixels: &[PixelSample],
-    aovs: &Aovs,
-    to: impl Fn(f32) -> F + Copy,
-) -> ([Vec<F>; 10], Vec<f32>, [Vec<u32>; 3]) {
-    let n = pixels.len();
-    // Channels not written stay empty (and are never allocated).
-    let cap = |on: bool| if on { n } else { 0 };
-    let mut floats: [Vec<F>; 10] =
-        std::array::from_fn(|i| Vec::with_capacity(cap(aovs.wants_float(i))));
-    let mut depth = Vec::with_capacity(cap(aovs.depth));
-    let mut ints: [Vec<u32>; 3] =
-        std::array::from_fn(|i| Vec::with_capacity(cap(aovs.wants_uint(i))));
-    for block in pixels.chunks(GATHER_PIXELS) {
-        let [r, g, b, a, nx, ny, nz, albedo_r, albedo_g, albedo_b] = &mut floats;
-        r.extend(block.iter().map(|p| to(p.color[0])));
-        g.extend(block.iter().map(|p| to(p.color[1])));
-        b.extend(block.iter().map(|p| to(p.color[2])));
-        a.extend(block.iter().map(|p| to(p.alpha)));
-        if aovs.normal {
-            nx.extend(block.iter().map(|p| to(p.normal[0])));
-            ny.extend(block.iter().map(|p| to(p.normal[1])));
-            nz.extend(block.iter().map(|p| to(p.normal[2])));
-        }
-        if aovs.albedo {
-            albedo_r.extend(block.iter().map(|p| to(p.albedo[0])));
-            albedo_g.extend(block.iter().map(|p| to(p.albedo[1])));
-            albedo_b.extend(block.iter().map(|p| to(p.albedo[2])));
-        }
-        if aovs.depth {
-            depth.extend(block.iter().map(|p| p.depth));
-        }
-        let [object, material, tree] = &mut ints;
-        if aovs.ids {
-            object.extend(block.iter().map(|p| p.object_id));
-            material.extend(block.iter().map(|p| p.material_id));
-        }
-        if aovs.tree {
-            tree.extend(block.iter().map(|p| p.tree_depth));
-        }
+/// The film's channels as the file carries them (before sorting by name), with the sample
+/// types [`write_exr`] documents.
+fn film_channels<'a>(options: &ExrOptions) -> Vec<Channel<'a>> {
+    let aovs = &options.aovs;
+    let colour = if options.half { Kind::F16 } else { Kind::F32 };
+    let aov = if options.half || !options.float_aovs {
+        Kind::F16
+    } else {
+        Kind::F32
+    };
+    let mut list = vec![
+        ("R", colour, Field::Red),
+        ("G", colour, Field::Green),
+        ("B", colour, Field::Blue),
+        ("A", colour, Field::Alpha),
+    ];
+    if aovs.depth {
+        list.push(("Z", Kind::F32, Field::Depth));
     }
-    (floats, depth, ints)
+    if aovs.normal {
+        list.extend([
+            ("N.X", aov, Field::NormalX),
+            ("N.Y", aov, Field::NormalY),
+            ("N.Z", aov, Field::NormalZ),
+        ]);
+    }
+    if aovs.albedo {
+        list.extend([
+            ("albedo.R", aov, Field::AlbedoR),
+            ("albedo.G", aov, Field::AlbedoG),
+            ("albedo.B", aov, Field::AlbedoB),
+        ]);
+    }
+    if aovs.ids {
+        list.extend([
+            ("objectId", Kind::U32, Field::ObjectId),
+            ("materialId", Kind::U32, Field::MaterialId),
+        ]);
+    }
+    if aovs.tree {
+        list.push(("treeDepth", Kind::U32, Field::TreeDepth));
+    }
+    list.into_iter()
+        .map(|(name, kind, field)| Channel {
+            name: name.to_string(),
+            kind,
+            data: Data::Pixel(field),
+        })
+        .collect()
 }
 
 /// Writes `film` as an OpenEXR file at `path`, atomically (see
@@ -349,54 +336,54 @@ pub fn write_exr(
 ) -> Result<(), FilmError> {
     meta.validate()?;
     let pixels = film.pixels();
-    // Z stays f32 (see above); the other floats in the precision asked for.
     let aovs = &options.aovs;
-    let (floats, depth, ints) = if options.half {
-        let (floats, depth, ints) = gather(pixels, aovs, f16::from_f32);
-        (floats.map(FlatSamples::F16), depth, ints)
-    } else {
-        let (floats, depth, ints) = gather(pixels, aovs, |v| v);
-        (floats.map(FlatSamples::F32), depth, ints)
-    };
-    let channel = |name: &str, samples: FlatSamples| AnyChannel::new(utf8_text(name), samples);
-    let mut channels: Vec<_> = FLOAT_CHANNELS
-        .iter()
-        .zip(floats)
-        .enumerate()
-        .filter(|(i, _)| aovs.wants_float(*i))
-        .map(|(_, (&name, samples))| channel(name, samples))
-        .collect();
-    if aovs.depth {
-        channels.push(channel("Z", FlatSamples::F32(depth)));
-    }
-    for (i, (&name, values)) in UINT_CHANNELS.iter().zip(ints).enumerate() {
-        if aovs.wants_uint(i) {
-            channels.push(channel(name, FlatSamples::U32(values)));
-        }
-    }
-
+    let mut channels = film_channels(options);
     let mut attributes = layer_attributes(meta);
-    if aovs.crypto {
+    let crypto = if aovs.crypto {
         let names = meta.crypto_names.clone().unwrap_or_default();
-        for layer in super::cryptomatte::layers(&film.coverage(), &names) {
-            let key = super::cryptomatte::layer_key(layer.name);
-            for (field, value) in [
-                ("name", layer.name.to_string()),
-                ("hash", "MurmurHash3_32".to_string()),
-                ("conversion", "uint32_to_float32".to_string()),
-                ("manifest", layer.manifest),
-            ] {
-                attributes.other.insert(
-                    utf8_text(&format!("cryptomatte/{key}/{field}")),
-                    AttributeValue::Text(utf8_text(&value)),
-                );
-            }
-            // Ids are always f32 (half would round them to other ids).
-            for (name, values) in layer.channels {
-                channels.push(channel(&name, FlatSamples::F32(values)));
-            }
+        super::cryptomatte::layers(&film.coverage(), &names)
+    } else {
+        Vec::new()
+    };
+    for layer in &crypto {
+        let key = super::cryptomatte::layer_key(layer.name);
+        for (field, value) in [
+            ("name", layer.name),
+            ("hash", "MurmurHash3_32"),
+            ("conversion", "uint32_to_float32"),
+            ("manifest", &layer.manifest),
+        ] {
+            attributes.other.insert(
+                utf8_text(&format!("cryptomatte/{key}/{field}")),
+                AttributeValue::Text(utf8_text(value)),
+            );
+        }
+        // Ids are always f32 (half would round them to other ids).
+        for (name, values) in &layer.channels {
+            channels.push(Channel {
+                name: name.clone(),
+                kind: Kind::F32,
+                data: Data::Floats(values),
+            });
         }
     }
+    // OpenEXR requires channels sorted by name, byte-wise (A B G N.X N.Y N.Z R Z albedo.B
+    // albedo.G albedo.R materialId objectId treeDepth).
+    channels.sort_by(|a, b| a.name.as_bytes().cmp(b.name.as_bytes()));
+    let zip = options.compression == ExrCompression::Zip;
+    // With ZIP the blocks are made here from the film, so the `exr` crate only needs each
+    // channel's type for the header; its own encoders need the samples.
+    let samples: Vec<AnyChannel<FlatSamples>> = channels
+        .iter()
+        .map(|c| {
+            let samples = if zip {
+                c.empty_samples()
+            } else {
+                c.flat_samples(pixels)
+            };
+            AnyChannel::new(utf8_text(&c.name), samples)
+        })
+        .collect();
     let size = Vec2(film.width() as usize, film.height() as usize);
     let encoding = Encoding {
         compression: options.compression.to_exr(),
@@ -404,13 +391,11 @@ pub fn write_exr(
         // Top to bottom, matching the film and what every reader expects.
         line_order: LineOrder::Increasing,
     };
-    // OpenEXR requires channels sorted by name; `sort` does that, byte-wise (A B G N.X N.Y N.Z
-    // R Z albedo.B albedo.G albedo.R materialId objectId treeDepth).
     let layer = Layer::new(
         size,
         attributes,
         encoding,
-        AnyChannels::sort(channels.into()),
+        AnyChannels::sort(samples.into()),
     );
     let mut image = Image::from_layer(layer);
     image.attributes = ImageAttributes {
@@ -428,15 +413,31 @@ pub fn write_exr(
         source,
     };
     write_atomic(path, |writer| {
-        if options.compression != ExrCompression::Zip {
+        if !zip {
             return image.write().to_buffered(writer).map_err(exr_error);
         }
         // ZIP: the `exr` crate writes the file, its blocks compressed here in parallel.
         let headers = image.layer_data.infer_headers(&image.attributes);
-        let (width, height) = (film.width() as usize, film.height() as usize);
-        let channels = &image.layer_data.channel_data;
-        ::exr::block::write(writer, headers.clone(), true, |_, chunks| {
-            super::exr_zip::write_blocks(chunks, &headers, channels, width, height)
+        let in_header: Vec<&[u8]> = headers[0]
+            .channels
+            .list
+            .iter()
+            .map(|c| c.name.bytes())
+            .collect();
+        let ours: Vec<&[u8]> = channels.iter().map(|c| c.name.as_bytes()).collect();
+        if in_header != ours {
+            return Err(exr_error(::exr::error::Error::Invalid(
+                "channel order of the header differs from the blocks' (a bug in raytree)".into(),
+            )));
+        }
+        let part = Part {
+            pixels,
+            channels: &channels,
+            width: size.0,
+            height: size.1,
+        };
+        ::exr::block::write(writer, headers, true, |_, chunks| {
+            super::exr_zip::write_blocks(chunks, &part)
         })
         .map_err(exr_error)
     })
@@ -445,10 +446,12 @@ pub fn write_exr(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use ::exr::prelude::f16;
 
+    /// Every channel reads its own field of every pixel, in the types documented: colour f32
+    /// (f16 with `half`), normals and albedo f16 unless `float_aovs`, Z f32, ids u32.
     #[test]
-    fn gathered_channels_are_the_films_values_across_blocks() {
-        // More pixels than one gather block, each value distinct.
+    fn film_channels_are_the_films_values() {
         let (w, h) = (70, 64);
         let mut film = Film::new(w, h).unwrap();
         for y in 0..h {
@@ -457,7 +460,7 @@ mod tests {
                 film.set_pixel(
                     x,
                     y,
-                    &PixelSample {
+                    &super::super::PixelSample {
                         color: [i, i + 0.25, i + 0.5],
                         alpha: i + 0.75,
                         depth: -i,
@@ -470,32 +473,62 @@ mod tests {
                 );
             }
         }
-        assert!(film.pixel_count() > GATHER_PIXELS);
-        let (floats, depth, ints) = gather(film.pixels(), &Aovs::ALL, |v| v);
         let part = |c: Vec<[f32; 3]>, k: usize| -> Vec<f32> { c.iter().map(|v| v[k]).collect() };
-        let expected = [
-            part(film.color(), 0),
-            part(film.color(), 1),
-            part(film.color(), 2),
-            film.alpha(),
-            part(film.normal(), 0),
-            part(film.normal(), 1),
-            part(film.normal(), 2),
-            part(film.albedo(), 0),
-            part(film.albedo(), 1),
-            part(film.albedo(), 2),
-        ];
-        for (name, (got, want)) in FLOAT_CHANNELS.iter().zip(floats.iter().zip(&expected)) {
-            assert_eq!(got, want, "{name}");
+        let expected: HashMap<&str, Vec<f32>> = [
+            ("R", part(film.color(), 0)),
+            ("G", part(film.color(), 1)),
+            ("B", part(film.color(), 2)),
+            ("A", film.alpha()),
+            ("Z", film.depth()),
+            ("N.X", part(film.normal(), 0)),
+            ("N.Y", part(film.normal(), 1)),
+            ("N.Z", part(film.normal(), 2)),
+            ("albedo.R", part(film.albedo(), 0)),
+            ("albedo.G", part(film.albedo(), 1)),
+            ("albedo.B", part(film.albedo(), 2)),
+        ]
+        .into_iter()
+        .collect();
+        let ints: HashMap<&str, Vec<u32>> = [
+            ("objectId", film.object_id()),
+            ("materialId", film.material_id()),
+            ("treeDepth", film.tree_depth()),
+        ]
+        .into_iter()
+        .collect();
+        for (half, float_aovs) in [(false, false), (false, true), (true, false)] {
+            let options = ExrOptions {
+                half,
+                float_aovs,
+                aovs: Aovs::ALL,
+                ..ExrOptions::default()
+            };
+            let channels = film_channels(&options);
+            assert_eq!(channels.len(), 14);
+            for c in &channels {
+                let name = c.name.as_str();
+                let want_kind = match name {
+                    "Z" => Kind::F32,
+                    "objectId" | "materialId" | "treeDepth" => Kind::U32,
+                    "R" | "G" | "B" | "A" if !half => Kind::F32,
+                    _ if half || !float_aovs => Kind::F16,
+                    _ => Kind::F32,
+                };
+                assert_eq!(
+                    c.kind, want_kind,
+                    "{name} half {half} float_aovs {float_aovs}"
+                );
+                match c.flat_samples(film.pixels()) {
+                    FlatSamples::F32(v) => assert_eq!(v, expected[name], "{name}"),
+                    FlatSamples::F16(v) => {
+                        let want: Vec<f16> =
+                            expected[name].iter().map(|&x| f16::from_f32(x)).collect();
+                        assert_eq!(v, want, "{name}");
+                    }
+                    FlatSamples::U32(v) => assert_eq!(v, ints[name], "{name}"),
+                }
+            }
         }
-        assert_eq!(depth, film.depth());
-        assert_eq!(
-            ints,
-            [film.object_id(), film.material_id(), film.tree_depth()]
-        );
-        let (halves, half_depth, _) = gather(film.pixels(), &Aovs::ALL, f16::from_f32);
-        assert_eq!(halves[0][100], f16::from_f32(100.0));
-        assert_eq!(half_depth, film.depth(), "Z stays f32");
     }
 
     #[test]

@@ -73,7 +73,9 @@
 //! after the render.
 
 mod atomic;
+mod channels;
 pub mod cryptomatte;
+mod deflate;
 mod error;
 mod exr;
 mod exr_zip;

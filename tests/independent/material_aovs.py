@@ -478,6 +478,7 @@ def main():
     subprocess.run(
         [args.raytree, "render", args.model, "--width", str(w), "--height", str(h),
          "--look-from", fmt(eye), "--look-at", fmt(centre), "--fov", str(fov),
+         "--aov", "depth,normal,albedo,ids", "--float-aovs",
          "--compression", "none", "--quiet", "-o", exr],
         check=True,
     )
