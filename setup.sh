@@ -2,6 +2,9 @@
 # Installs what raytree needs to build and test on Debian/Ubuntu: Embree (libembree-dev),
 # pkg-config, a C compiler (for the header layout check), and numpy and Pillow for the system
 # Python (the independent material check). Does nothing when all of it is already there.
+# `./setup.sh --judges` also installs OpenImageIO's tools (openimageio-tools), which the
+# suite uses to read the EXRs as compositing tools do (CI does this; without them that test
+# skips).
 set -euo pipefail
 
 need=()
@@ -24,6 +27,10 @@ command -v cc >/dev/null 2>&1 || need+=(gcc)
 if command -v apt-get >/dev/null 2>&1; then
   /usr/bin/python3 -c 'import numpy' >/dev/null 2>&1 || need+=(python3-numpy)
   /usr/bin/python3 -c 'import PIL' >/dev/null 2>&1 || need+=(python3-pil)
+fi
+
+if [ "${1:-}" = "--judges" ]; then
+  command -v oiiotool >/dev/null 2>&1 && command -v iinfo >/dev/null 2>&1 || need+=(openimageio-tools)
 fi
 
 if [ ${#need[@]} -eq 0 ]; then

@@ -221,3 +221,47 @@ fn the_default_scene_renders_with_no_arguments_but_the_output() {
     let image = exr::prelude::read_all_flat_layers_from_file(&out).unwrap();
     assert_eq!(image.layer_data[0].size.0, 64);
 }
+
+/// `render --json` prints each stage's time, the ray counts and the file written (its size
+/// as on disk), on stdout, parseable.
+#[test]
+fn render_json_reports_stage_times_rays_and_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("r.exr");
+    let o = common::raytree(&[
+        "render",
+        "-o",
+        out.to_str().unwrap(),
+        "--width",
+        "48",
+        "--height",
+        "32",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON on stdout");
+    let s = &v["seconds"];
+    let mut sum = 0.0;
+    for stage in ["load", "bvh", "render", "write"] {
+        let t = s[stage]
+            .as_f64()
+            .unwrap_or_else(|| panic!("seconds.{stage}: {v}"));
+        assert!(t >= 0.0, "{stage}");
+        sum += t;
+    }
+    assert!(s["total"].as_f64().unwrap() >= sum * 0.999, "{v}");
+    assert_eq!(v["rays"]["primary"], 48 * 32);
+    assert!(
+        v["rays"]["reflection"].as_u64().unwrap() > 0,
+        "the built-in scene has mirrors"
+    );
+    assert_eq!(
+        v["output"]["bytes"].as_u64().unwrap(),
+        std::fs::metadata(&out).unwrap().len()
+    );
+    assert!(v["preview"].is_null());
+    assert_eq!(
+        (v["width"].as_u64(), v["height"].as_u64()),
+        (Some(48), Some(32))
+    );
+}

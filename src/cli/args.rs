@@ -212,6 +212,11 @@ pub struct RenderArgs {
     /// No progress bar, no warnings and no summary line.
     #[arg(short, long)]
     pub quiet: bool,
+
+    /// Print the summary as JSON on stdout: each stage's seconds (load, bvh, render, write,
+    /// total), ray counts, the files written and their sizes.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// Options of `raytree explain`.

@@ -101,6 +101,34 @@ pub(super) fn run(a: &RenderArgs) -> Result<(), CliError> {
     if let Some(p) = &a.preview {
         film::write_preview_png(&film, p)?;
     }
+    if a.json {
+        let size = |p: &std::path::Path| std::fs::metadata(p).map(|m| m.len()).ok();
+        let summary = serde_json::json!({
+            "scene": loaded.name,
+            "triangles": loaded.scene.rendered_triangle_count(),
+            "backend": loaded.accel.backend_text(),
+            "width": f.width,
+            "height": f.height,
+            "spp": fr.settings.spp,
+            "threads": stats.threads,
+            "seconds": {
+                "load": loaded.load_seconds,
+                "bvh": loaded.build_seconds,
+                "render": stats.seconds,
+                "write": write_seconds,
+                "total": total.elapsed().as_secs_f64(),
+            },
+            "rays": {
+                "primary": r.primary,
+                "reflection": r.reflection,
+                "refraction": r.refraction,
+                "shadow": r.shadow,
+            },
+            "output": { "path": a.output, "bytes": size(&a.output) },
+            "preview": a.preview.as_ref().map(|p| serde_json::json!({ "path": p, "bytes": size(p) })),
+        });
+        super::print_report(true, &summary, |_, _| Ok(()))?;
+    }
     if !a.quiet {
         let mrays = r.total() as f64 / stats.seconds.max(1e-9) / 1e6;
         eprintln!(
