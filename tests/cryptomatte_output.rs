@@ -314,3 +314,43 @@ fn blenders_cryptomatte_node_extracts_the_same_mattes() {
         );
     }
 }
+
+#[test]
+fn asset_mattes_are_the_root_nodes_holding_the_objects() {
+    // CryptoAsset groups objects by the glTF file's root nodes. At 1 spp a pixel's asset is the
+    // root its object (objectId = placement in traversal order, from 1) hangs under, which is
+    // read here from the JSON.
+    let dir = tempfile::tempdir().unwrap();
+    let d = render(dir.path(), &["--spp", "1"]);
+    let model = common::scene_path(
+        "gltf/MetalRoughSpheresNoTextures/glTF/MetalRoughSpheresNoTextures.gltf",
+    );
+    let gltf: serde_json::Value = serde_json::from_slice(&std::fs::read(model).unwrap()).unwrap();
+    fn under(gltf: &serde_json::Value, node: u64, root: &str, out: &mut Vec<String>) {
+        let n = &gltf["nodes"][node as usize];
+        if n.get("mesh").is_some() {
+            out.push(root.to_string());
+        }
+        for c in n["children"].as_array().into_iter().flatten() {
+            under(gltf, c.as_u64().unwrap(), root, out);
+        }
+    }
+    let mut root_of_object = Vec::new();
+    for r in gltf["scenes"][0]["nodes"].as_array().unwrap() {
+        let r = r.as_u64().unwrap();
+        let name = gltf["nodes"][r as usize]["name"].as_str().unwrap();
+        under(&gltf, r, name, &mut root_of_object);
+    }
+    let assets = &d.manifests["CryptoAsset"];
+    assert!(assets.contains_key("Gray Spheres") && assets.contains_key("Golden Spheres"));
+    let mattes: HashMap<&str, Vec<f32>> = assets
+        .keys()
+        .map(|n| (n.as_str(), d.matte("CryptoAsset", n)))
+        .collect();
+    for (p, &o) in d.object_id.iter().enumerate() {
+        for (name, m) in &mattes {
+            let want = o != 0 && root_of_object[o as usize - 1] == *name;
+            assert_eq!(m[p], f32::from(u8::from(want)), "{name} at pixel {p}");
+        }
+    }
+}

@@ -718,3 +718,86 @@ fn aov_selection_writes_the_beauty_and_exactly_the_layers_asked_for() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("unknown AOV 'nope'"));
     assert!(!dir.path().join("x.exr").exists());
 }
+
+#[test]
+fn multipart_puts_the_beauty_first_and_each_layer_in_its_own_part() {
+    // `--multipart`: the same channels, bit for bit, split into one part per layer, the beauty
+    // first; the first part's header carries the attributes (Cryptomatte's included).
+    let dir = tempfile::tempdir().unwrap();
+    let film = test_film();
+    for compression in [
+        ExrCompression::Zip,
+        ExrCompression::Piz,
+        ExrCompression::None,
+    ] {
+        let write = |multipart: bool| {
+            let path = dir.path().join(format!("{compression:?}-{multipart}.exr"));
+            let options = ExrOptions {
+                aovs: raytree::film::Aovs::ALL,
+                compression,
+                multipart,
+                ..ExrOptions::default()
+            };
+            write_exr(&film, &path, &options, &test_meta()).unwrap();
+            read(&path)
+        };
+        let (single, multi) = (write(false), write(true));
+        let names: Vec<String> = multi
+            .layer_data
+            .iter()
+            .map(|l| l.attributes.layer_name.as_ref().unwrap().to_string())
+            .collect();
+        assert_eq!(
+            names,
+            [
+                "rgba",
+                "depth",
+                "N",
+                "albedo",
+                "ids",
+                "treeDepth",
+                "CryptoObject",
+                "CryptoMaterial",
+                "CryptoAsset",
+            ],
+            "{compression:?}"
+        );
+        let part_channels = |i: usize| -> Vec<String> {
+            multi.layer_data[i]
+                .channel_data
+                .list
+                .iter()
+                .map(|c| c.name.to_string())
+                .collect()
+        };
+        assert_eq!(part_channels(0), ["A", "B", "G", "R"]);
+        assert_eq!(part_channels(2), ["N.X", "N.Y", "N.Z"]);
+        assert_eq!(part_channels(4), ["materialId", "objectId"]);
+        assert_eq!(part_channels(6).len(), 12);
+        // Every channel once, with the single-part file's samples.
+        let mut all: Vec<(String, &FlatSamples)> = multi
+            .layer_data
+            .iter()
+            .flat_map(|l| l.channel_data.list.iter())
+            .map(|c| (c.name.to_string(), &c.sample_data))
+            .collect();
+        all.sort_by(|a, b| a.0.cmp(&b.0));
+        let one: Vec<(String, &FlatSamples)> = single.layer_data[0]
+            .channel_data
+            .list
+            .iter()
+            .map(|c| (c.name.to_string(), &c.sample_data))
+            .collect();
+        assert_eq!(all, one, "{compression:?}");
+        let crypto_attributes = |i: usize| {
+            multi.layer_data[i]
+                .attributes
+                .other
+                .keys()
+                .filter(|k| k.to_string().starts_with("cryptomatte/"))
+                .count()
+        };
+        assert_eq!(crypto_attributes(0), 12);
+        assert!((1..names.len()).all(|i| crypto_attributes(i) == 0));
+    }
+}

@@ -1272,3 +1272,46 @@ fn invalid_scene_settings_name_the_file_and_the_key() {
     let e = load_err(&write_json(dir.path(), "notobj.gltf", &doc));
     assert!(matches!(e, LoadError::Invalid { .. }), "{e}");
 }
+
+#[test]
+fn each_root_node_is_an_asset_holding_its_subtree() {
+    // Cryptomatte's CryptoAsset groups objects by the file's root nodes: MetalRoughSpheres has
+    // three ("Gray Spheres", "Golden Spheres", "Labels"), each with many mesh nodes below it.
+    let rel = "MetalRoughSpheresNoTextures/glTF/MetalRoughSpheresNoTextures.gltf";
+    let gltf = read_json(rel);
+    let s = load(rel);
+    let roots: Vec<usize> = gltf["scenes"][0]["nodes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|n| n.as_u64().unwrap() as usize)
+        .collect();
+    let names: Vec<&str> = roots
+        .iter()
+        .map(|&r| gltf["nodes"][r]["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(s.assets, names);
+    // Which root each mesh node hangs under, from the JSON.
+    fn under(gltf: &Value, node: usize, root: usize, out: &mut Vec<usize>) {
+        if gltf["nodes"][node].get("mesh").is_some() {
+            out.push(root);
+        }
+        for c in gltf["nodes"][node]
+            .get("children")
+            .and_then(Value::as_array)
+            .into_iter()
+            .flatten()
+        {
+            under(gltf, c.as_u64().unwrap() as usize, root, out);
+        }
+    }
+    let mut expected = Vec::new();
+    for (i, &r) in roots.iter().enumerate() {
+        under(&gltf, r, i, &mut expected);
+    }
+    let actual: Vec<usize> = s.instances.iter().map(|i| i.asset).collect();
+    assert_eq!(actual, expected);
+    assert!(expected.contains(&0) && expected.contains(&1));
+    // A single unnamed root is the file.
+    assert_eq!(load("Box/glTF/Box.gltf").assets, ["Box.gltf"]);
+}

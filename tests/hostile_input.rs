@@ -151,7 +151,10 @@ const CASES: &[(&str, &[&str])] = &[
         "index-past-isize.obj",
         &["line 4", "'99999999999999999999' is not an integer"],
     ),
-    ("zero-index.obj", &["line 4", "vertex index 0 out of range"]),
+    (
+        "zero-index.obj",
+        &["line 4", "vertex index 0 (OBJ counts from 1)"],
+    ),
     (
         "negative-texcoord-index.obj",
         &["line 5", "texture coordinate index -5"],

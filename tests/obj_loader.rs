@@ -110,9 +110,10 @@ fn every_cornell_box_with_its_materials() {
             .count();
         assert_eq!(s.materials.len(), declared, "{name}");
         // Every primitive names one of the file's materials.
-        let unnamed = s.meshes[0]
-            .primitives
+        let unnamed = s
+            .meshes
             .iter()
+            .flat_map(|m| &m.primitives)
             .filter(|p| p.material.is_none())
             .count();
         assert_eq!(unnamed, usize::from(undeclared_light), "{name}");
@@ -150,4 +151,36 @@ fn teapot_texture_is_decoded() {
     assert_eq!((t.width, t.height), (img.width(), img.height()));
     assert_eq!(s.materials[0].diffuse_texture, Some(0));
     assert!(!s.meshes[0].primitives[0].uvs.is_empty());
+}
+
+#[test]
+fn each_group_name_is_one_named_object() {
+    // Compositors pick OBJ objects by their `g`/`o` names in Cryptomatte: each name is one
+    // mesh, placed once, in the order the file first uses it.
+    let rel = "obj/cornell-box/CornellBox-Original.obj";
+    let s = Scene::load(&common::scene_path(rel)).unwrap();
+    // This file names each box's group after its faces (`g tallBox` follows the tall box's
+    // faces), so as in every OBJ reader the short box's faces belong to `leftWall`, the tall
+    // box's to `shortBox`, and `tallBox` has none.
+    let names = [
+        "floor",
+        "ceiling",
+        "backWall",
+        "rightWall",
+        "leftWall",
+        "shortBox",
+        "light",
+    ];
+    let meshes: Vec<&str> = s.meshes.iter().map(|m| m.name.as_str()).collect();
+    assert_eq!(meshes, names);
+    assert_eq!(s.instances.len(), names.len());
+    assert!(s
+        .instances
+        .iter()
+        .enumerate()
+        .all(|(i, inst)| inst.mesh == i && inst.transform == glam::Mat4::IDENTITY));
+    // A file without groups is one object named after the file.
+    let bunny = Scene::load(&common::scene_path("obj/stanford-bunny/stanford-bunny.obj")).unwrap();
+    assert_eq!(bunny.meshes.len(), 1);
+    assert_eq!(bunny.meshes[0].name, "stanford-bunny");
 }

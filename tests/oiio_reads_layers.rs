@@ -27,11 +27,55 @@ fn run(cmd: &str, args: &[&str]) -> String {
     String::from_utf8_lossy(&o.stdout).into_owned()
 }
 
-/// `Stats Avg:` of one channel as oiiotool computes it.
+/// Whether iinfo and oiiotool are there; without them outside CI the test says so and passes.
+fn judges_present() -> bool {
+    if tool("iinfo") && tool("oiiotool") {
+        return true;
+    }
+    assert!(
+        std::env::var_os("CI").is_none(),
+        "CI must install openimageio-tools (.ci/run does)"
+    );
+    println!("skipped: iinfo/oiiotool not found (apt-get install openimageio-tools)");
+    false
+}
+
+/// Renders the bunny at 96×64 into `file` with `extra` options.
+fn render_bunny(file: &Path, extra: &[&str]) {
+    let bunny = common::scene_path("obj/stanford-bunny/stanford-bunny.obj");
+    let mut args = vec![
+        "render",
+        bunny.to_str().unwrap(),
+        "--width",
+        "96",
+        "--height",
+        "64",
+        "--quiet",
+        "-o",
+        file.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let o = common::raytree(&args);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+}
+
+/// `Stats Avg:` of one channel as oiiotool computes it (in the first part).
 fn oiio_mean(file: &Path, channel: &str) -> f64 {
+    oiio_part_mean(file, "0", channel)
+}
+
+/// `Stats Avg:` of one channel of part (subimage) `part`, a name or an index.
+fn oiio_part_mean(file: &Path, part: &str, channel: &str) -> f64 {
     let out = run(
         "oiiotool",
-        &[file.to_str().unwrap(), "--ch", channel, "--printstats"],
+        &[
+            file.to_str().unwrap(),
+            "--subimage",
+            part,
+            "--ch",
+            channel,
+            "--printstats",
+        ],
     );
     let line = out
         .lines()
@@ -42,33 +86,12 @@ fn oiio_mean(file: &Path, channel: &str) -> f64 {
 
 #[test]
 fn openimageio_sees_the_layers_types_and_cryptomatte() {
-    if !tool("iinfo") || !tool("oiiotool") {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI must install openimageio-tools (.ci/run does)"
-        );
-        println!("skipped: iinfo/oiiotool not found (apt-get install openimageio-tools)");
+    if !judges_present() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("all.exr");
-    let bunny = common::scene_path("obj/stanford-bunny/stanford-bunny.obj");
-    let o = common::raytree(&[
-        "render",
-        bunny.to_str().unwrap(),
-        "--width",
-        "96",
-        "--height",
-        "64",
-        "--spp",
-        "4",
-        "--aov",
-        "all",
-        "--quiet",
-        "-o",
-        file.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", common::stderr(&o));
+    render_bunny(&file, &["--spp", "4", "--aov", "all"]);
 
     let info = run("iinfo", &["-v", file.to_str().unwrap()]);
     let list = info
@@ -145,4 +168,42 @@ fn openimageio_sees_the_layers_types_and_cryptomatte() {
     assert!(mean("A") > 0.05, "the bunny covers part of the frame");
     // One object: its matte is the alpha.
     assert!((mean("CryptoObject00.G") - mean("A")).abs() < 1e-6);
+}
+
+#[test]
+fn openimageio_reads_the_multipart_file_part_by_part() {
+    if !judges_present() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("parts.exr");
+    render_bunny(&file, &["--aov", "depth,normal,crypto", "--multipart"]);
+    let info = run("iinfo", &["-v", "-a", file.to_str().unwrap()]);
+    assert!(info.contains("6 subimages"), "{info}");
+    let names: Vec<&str> = info
+        .lines()
+        .filter_map(|l| l.trim().strip_prefix("oiio:subimagename: "))
+        .map(|n| n.trim_matches('"'))
+        .collect();
+    assert_eq!(
+        names,
+        [
+            "rgba",
+            "depth",
+            "N",
+            "CryptoObject",
+            "CryptoMaterial",
+            "CryptoAsset"
+        ]
+    );
+    // The beauty is subimage 0; the Cryptomatte metadata sit in its header.
+    let first = info.split("subimage  1").next().unwrap_or(&info);
+    assert!(first.contains("cryptomatte/") && first.contains("channel list: R, G, B, A"));
+    // A layer read from its own part: the object's first-rank coverage is the beauty's alpha.
+    let alpha = oiio_mean(&file, "A");
+    let coverage = oiio_part_mean(&file, "CryptoObject", "CryptoObject00.G");
+    assert!(
+        alpha > 0.05 && (alpha - coverage).abs() < 1e-6,
+        "{alpha} vs {coverage}"
+    );
 }

@@ -209,6 +209,12 @@ pub struct RenderArgs {
     #[arg(long = "aov", value_name = "LIST", value_parser = crate::film::Aovs::parse)]
     pub aovs: Option<crate::film::Aovs>,
 
+    /// Write a multi-part EXR: the beauty (RGBA) in the first part, each AOV layer in its own
+    /// part (rgba, depth, N, albedo, ids, treeDepth, CryptoObject, …), so readers such as Nuke
+    /// load only the layers a script uses.
+    #[arg(long)]
+    pub multipart: bool,
+
     /// No progress bar, no warnings and no summary line.
     #[arg(short, long)]
     pub quiet: bool,

@@ -94,6 +94,7 @@ pub(super) fn run(a: &RenderArgs) -> Result<(), CliError> {
         float_aovs: a.float_aovs,
         compression: a.compression.into(),
         aovs,
+        multipart: a.multipart,
     };
     let writing = Instant::now();
     film::write_exr(&film, &a.output, &options, &meta)?;
@@ -159,7 +160,8 @@ pub(super) fn run(a: &RenderArgs) -> Result<(), CliError> {
 }
 
 /// The names Cryptomatte shows for the scene's ids: objects by node name (else mesh name, else
-/// `object N`), materials by name (the default material `default`), one asset per file.
+/// `object N`), materials by name (the default material `default`), assets by glTF root node
+/// (one asset per file for OBJ).
 fn crypto_names(scene: &crate::scene::Scene, file: &str) -> film::cryptomatte::CryptoNames {
     use film::cryptomatte::unique_names;
     let objects: Vec<String> = scene
@@ -192,14 +194,26 @@ fn crypto_names(scene: &crate::scene::Scene, file: &str) -> film::cryptomatte::C
         })
         .collect();
     materials.push("default".into());
-    let asset = std::path::Path::new(file)
+    // Assets: the file's root nodes (glTF), else the file itself.
+    let file_name = std::path::Path::new(file)
         .file_name()
         .map_or_else(|| file.to_string(), |n| n.to_string_lossy().into_owned());
+    let (assets, object_assets) = if scene.assets.is_empty() {
+        (vec![file_name], vec![0; objects.len()])
+    } else {
+        let assets = unique_names(&scene.assets);
+        let of = scene
+            .instances
+            .iter()
+            .map(|inst| inst.asset.min(assets.len() - 1))
+            .collect();
+        (assets, of)
+    };
     film::cryptomatte::CryptoNames {
-        object_assets: vec![0; objects.len()],
+        object_assets,
         objects: unique_names(&objects),
         materials: unique_names(&materials),
-        assets: vec![asset],
+        assets,
     }
 }
 

@@ -156,6 +156,45 @@ pub struct CryptoLayer {
     pub manifest: String,
 }
 
+/// A layer's names: the given ones (id `i` has `given[i − 1]`), then a generated `object N`
+/// for each id present beyond them (or 0), so a film with ids up to 2³² − 1 costs only the ids
+/// it has.
+struct LayerNames {
+    list: Vec<String>,
+    given: usize,
+    extra: HashMap<u32, usize>,
+}
+
+impl LayerNames {
+    fn new(given: &[String], present: impl Iterator<Item = u32>, fallback: &str) -> LayerNames {
+        let mut list = given.to_vec();
+        let mut extra = HashMap::new();
+        for id in present {
+            if id == 0 || id as usize > given.len() {
+                extra.entry(id).or_insert_with(|| {
+                    list.push(format!("{fallback} {id}"));
+                    list.len() - 1
+                });
+            }
+        }
+        LayerNames {
+            list,
+            given: given.len(),
+            extra,
+        }
+    }
+
+    /// The index in `list` of id `id` (present in the film, or given).
+    fn index(&self, id: u32) -> usize {
+        let i = id as usize;
+        if (1..=self.given).contains(&i) {
+            i - 1
+        } else {
+            self.extra.get(&id).copied().unwrap_or(0)
+        }
+    }
+}
+
 /// Which of a layer's names an (object id, material id) pair has.
 type NameIndex<'a> = dyn Fn(u32, u32) -> usize + 'a;
 
@@ -163,46 +202,30 @@ type NameIndex<'a> = dyn Fn(u32, u32) -> usize + 'a;
 /// `names` (an id without a name is called `object N` / `material N`, N the id). Each name is
 /// hashed once; a pixel costs a few table lookups per pair.
 pub fn layers(coverage: &[super::Coverage], names: &CryptoNames) -> Vec<CryptoLayer> {
-    let (mut max_object, mut max_material) = (0u32, 0u32);
-    for c in coverage {
-        for &(o, m) in &c.ids {
-            max_object = max_object.max(o);
-            max_material = max_material.max(m);
-        }
-    }
-    let named = |list: &[String], count: u32, fallback: &str| -> Vec<String> {
-        (1..=count.max(list.len() as u32))
-            .map(|id| {
-                list.get(id as usize - 1)
-                    .cloned()
-                    .unwrap_or_else(|| format!("{fallback} {id}"))
-            })
-            .collect()
-    };
-    let objects = named(&names.objects, max_object, "object");
-    let materials = named(&names.materials, max_material, "material");
+    let present =
+        |pick: fn(&(u32, u32)) -> u32| coverage.iter().flat_map(move |c| c.ids.iter().map(pick));
+    let objects = LayerNames::new(&names.objects, present(|p| p.0), "object");
+    let materials = LayerNames::new(&names.materials, present(|p| p.1), "material");
     let mut assets = names.assets.clone();
     if assets.is_empty() {
         assets.push("scene".into());
     }
-    // Per object id (index id − 1), its asset's index.
-    let object_asset: Vec<usize> = (0..objects.len())
-        .map(|i| {
-            names
-                .object_assets
-                .get(i)
-                .copied()
-                .filter(|&a| a < assets.len())
-                .unwrap_or(0)
-        })
-        .collect();
+    // The asset of object id `o`: its listed one, else the first.
+    let asset_of = |o: u32| {
+        names
+            .object_assets
+            .get(o as usize - 1)
+            .copied()
+            .filter(|&a| a < assets.len())
+            .unwrap_or(0)
+    };
+    let (objects, object_index) = (&objects.list, |o| objects.index(o));
+    let (materials, material_index) = (&materials.list, |m| materials.index(m));
     // Each layer: its names, and which name an (object, material) pair has.
     let kinds: [(&'static str, &[String], &NameIndex); 3] = [
-        ("CryptoObject", &objects, &|o, _| o as usize - 1),
-        ("CryptoMaterial", &materials, &|_, m| {
-            (m as usize).saturating_sub(1)
-        }),
-        ("CryptoAsset", &assets, &|o, _| object_asset[o as usize - 1]),
+        ("CryptoObject", objects, &|o, _| object_index(o)),
+        ("CryptoMaterial", materials, &|_, m| material_index(m)),
+        ("CryptoAsset", &assets, &|o, _| asset_of(o)),
     ];
     kinds
         .iter()
@@ -361,5 +384,32 @@ mod tests {
         let r = ranked(&[(a, 0.25), (b, 0.5), (c, 0.25), (a, 0.0), (CryptoId(7), 0.0)]);
         assert_eq!(r, [(b, 0.5), (c, 0.25), (a, 0.25)]);
         assert_eq!(ranked(&[(a, 0.5), (a, 0.25)]), [(a, 0.75)]);
+    }
+
+    /// Ids far past the names given (a library user's film, ids up to u32::MAX) cost only the
+    /// ids present: named `object N` / `material N`, listed in the manifests. This once
+    /// allocated a name for every id up to the largest (100 GB for u32::MAX).
+    #[test]
+    fn huge_ids_are_named_without_a_table_up_to_them() {
+        let mut c = super::super::Coverage::default();
+        c.ids[0] = (u32::MAX, u32::MAX - 1);
+        c.weights[0] = 1.0;
+        c.ids[1] = (3, 0);
+        c.weights[1] = 0.5;
+        let names = CryptoNames {
+            objects: vec!["a".into()],
+            ..CryptoNames::default()
+        };
+        let l = layers(&[c], &names);
+        assert!(l[0].manifest.contains(&format!("\"object {}\"", u32::MAX)));
+        assert!(l[0].manifest.contains("\"object 3\"") && !l[0].manifest.contains("\"a\""));
+        assert!(l[1]
+            .manifest
+            .contains(&format!("\"material {}\"", u32::MAX - 1)));
+        assert!(l[1].manifest.contains("\"material 0\""));
+        assert_eq!(
+            l[0].channels[0].1[0],
+            CryptoId::of(&format!("object {}", u32::MAX)).as_f32()
+        );
     }
 }

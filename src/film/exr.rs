@@ -146,6 +146,9 @@ pub struct ExrOptions {
     pub compression: ExrCompression,
     /// The AOV layers written besides the beauty; [`Aovs::DEFAULT`] by default.
     pub aovs: Aovs,
+    /// One part per layer (beauty first) instead of one part with every channel: readers
+    /// such as Nuke then load only the parts a script uses.
+    pub multipart: bool,
 }
 
 /// Header attributes describing how the image was made. Everything is optional; `software`
@@ -370,20 +373,12 @@ pub fn write_exr(
     // OpenEXR requires channels sorted by name, byte-wise (A B G N.X N.Y N.Z R Z albedo.B
     // albedo.G albedo.R materialId objectId treeDepth).
     channels.sort_by(|a, b| a.name.as_bytes().cmp(b.name.as_bytes()));
+    let parts = if options.multipart {
+        parts_by_layer(channels)
+    } else {
+        vec![(None, channels)]
+    };
     let zip = options.compression == ExrCompression::Zip;
-    // With ZIP the blocks are made here from the film, so the `exr` crate only needs each
-    // channel's type for the header; its own encoders need the samples.
-    let samples: Vec<AnyChannel<FlatSamples>> = channels
-        .iter()
-        .map(|c| {
-            let samples = if zip {
-                c.empty_samples()
-            } else {
-                c.flat_samples(pixels)
-            };
-            AnyChannel::new(utf8_text(&c.name), samples)
-        })
-        .collect();
     let size = Vec2(film.width() as usize, film.height() as usize);
     let encoding = Encoding {
         compression: options.compression.to_exr(),
@@ -391,22 +386,47 @@ pub fn write_exr(
         // Top to bottom, matching the film and what every reader expects.
         line_order: LineOrder::Increasing,
     };
-    let layer = Layer::new(
-        size,
-        attributes,
-        encoding,
-        AnyChannels::sort(samples.into()),
+    let mut first = Some(attributes);
+    let layers: Vec<Layer<AnyChannels<FlatSamples>>> = parts
+        .iter()
+        .map(|(name, channels)| {
+            // With ZIP the blocks are made here from the film, so the `exr` crate only needs
+            // each channel's type for the header; its own encoders need the samples.
+            let samples: Vec<AnyChannel<FlatSamples>> = channels
+                .iter()
+                .map(|c| {
+                    let samples = if zip {
+                        c.empty_samples()
+                    } else {
+                        c.flat_samples(pixels)
+                    };
+                    AnyChannel::new(utf8_text(&c.name), samples)
+                })
+                .collect();
+            // The first part carries the attributes (Cryptomatte's included, as readers look
+            // for them there); the others only their names.
+            let mut attributes = first.take().unwrap_or_default();
+            attributes.layer_name = name.as_deref().map(utf8_text);
+            Layer::new(
+                size,
+                attributes,
+                encoding,
+                AnyChannels::sort(samples.into()),
+            )
+        })
+        .collect();
+    let image = Image::from_layers(
+        ImageAttributes {
+            chromaticities: Some(Chromaticities {
+                red: Vec2(0.64, 0.33),
+                green: Vec2(0.30, 0.60),
+                blue: Vec2(0.15, 0.06),
+                white: Vec2(0.3127, 0.3290),
+            }),
+            ..ImageAttributes::with_size(size)
+        },
+        layers,
     );
-    let mut image = Image::from_layer(layer);
-    image.attributes = ImageAttributes {
-        chromaticities: Some(Chromaticities {
-            red: Vec2(0.64, 0.33),
-            green: Vec2(0.30, 0.60),
-            blue: Vec2(0.15, 0.06),
-            white: Vec2(0.3127, 0.3290),
-        }),
-        ..image.attributes
-    };
 
     let exr_error = |source| FilmError::Exr {
         path: path.to_path_buf(),
@@ -418,29 +438,87 @@ pub fn write_exr(
         }
         // ZIP: the `exr` crate writes the file, its blocks compressed here in parallel.
         let headers = image.layer_data.infer_headers(&image.attributes);
-        let in_header: Vec<&[u8]> = headers[0]
-            .channels
-            .list
-            .iter()
-            .map(|c| c.name.bytes())
-            .collect();
-        let ours: Vec<&[u8]> = channels.iter().map(|c| c.name.as_bytes()).collect();
-        if in_header != ours {
-            return Err(exr_error(::exr::error::Error::Invalid(
-                "channel order of the header differs from the blocks' (a bug in raytree)".into(),
-            )));
+        for (header, (_, channels)) in headers.iter().zip(&parts) {
+            let in_header: Vec<&[u8]> = header
+                .channels
+                .list
+                .iter()
+                .map(|c| c.name.bytes())
+                .collect();
+            let ours: Vec<&[u8]> = channels.iter().map(|c| c.name.as_bytes()).collect();
+            if in_header != ours {
+                return Err(exr_error(::exr::error::Error::Invalid(
+                    "channel order of the header differs from the blocks' (a bug in raytree)"
+                        .into(),
+                )));
+            }
         }
-        let part = Part {
-            pixels,
-            channels: &channels,
-            width: size.0,
-            height: size.1,
-        };
         ::exr::block::write(writer, headers, true, |_, chunks| {
-            super::exr_zip::write_blocks(chunks, &part)
+            for (index, (_, channels)) in parts.iter().enumerate() {
+                let part = Part {
+                    pixels,
+                    channels,
+                    width: size.0,
+                    height: size.1,
+                };
+                super::exr_zip::write_blocks(chunks, &part, index)?;
+            }
+            Ok(())
         })
         .map_err(exr_error)
     })
+}
+
+/// The layer a channel belongs to, as `--multipart` names its part: `rgba` for the beauty,
+/// `depth` for `Z`, `ids` for the object and material ids, the prefix before the dot
+/// otherwise (`N`, `albedo`, and a Cryptomatte layer's ranks together: `CryptoObject`).
+fn layer_of(channel: &str) -> &str {
+    match channel {
+        "R" | "G" | "B" | "A" => "rgba",
+        "Z" => "depth",
+        "objectId" | "materialId" => "ids",
+        _ => {
+            let prefix = channel.split_once('.').map_or(channel, |(layer, _)| layer);
+            if prefix.starts_with("Crypto") {
+                prefix.trim_end_matches(|c: char| c.is_ascii_digit())
+            } else {
+                prefix
+            }
+        }
+    }
+}
+
+/// The parts of a `--multipart` file in file order: the beauty, the AOVs as `--aov` lists
+/// them, the Cryptomatte layers.
+const PART_ORDER: [&str; 9] = [
+    "rgba",
+    "depth",
+    "N",
+    "albedo",
+    "ids",
+    "treeDepth",
+    "CryptoObject",
+    "CryptoMaterial",
+    "CryptoAsset",
+];
+
+/// `channels` (sorted by name) grouped into one part per layer in [`PART_ORDER`]; each part's
+/// channels stay sorted.
+fn parts_by_layer(channels: Vec<Channel<'_>>) -> Vec<(Option<String>, Vec<Channel<'_>>)> {
+    let mut parts: Vec<(String, Vec<Channel<'_>>)> = vec![("rgba".into(), Vec::new())];
+    for c in channels {
+        let layer = layer_of(&c.name).to_string();
+        match parts.iter_mut().find(|(name, _)| *name == layer) {
+            Some((_, list)) => list.push(c),
+            None => parts.push((layer, vec![c])),
+        }
+    }
+    let rank = |name: &str| PART_ORDER.iter().position(|&p| p == name);
+    parts.sort_by_key(|(name, _)| rank(name).unwrap_or(PART_ORDER.len()));
+    parts
+        .into_iter()
+        .map(|(name, list)| (Some(name), list))
+        .collect()
 }
 
 #[cfg(test)]

@@ -169,11 +169,12 @@ fn predict(split: &[u8], out: &mut Vec<u8>) {
     }
 }
 
-/// Writes every block of the single scan-line `part` through `writer`, compressed in
-/// parallel.
+/// Writes every block of the scan-line `part`, the file's part number `layer_index`, through
+/// `writer`, compressed in parallel.
 pub(super) fn write_blocks(
     writer: &mut impl ChunksWriter,
     part: &Part,
+    layer_index: usize,
 ) -> ::exr::error::UnitResult {
     let count = part.height.div_ceil(LINES_PER_BLOCK);
     let distances = part.distances();
@@ -208,7 +209,7 @@ pub(super) fn write_blocks(
             None => compressed.next().unwrap_or_default(),
         };
         let chunk = Chunk {
-            layer_index: 0,
+            layer_index,
             compressed_block: CompressedBlock::ScanLine(CompressedScanLineBlock {
                 y_coordinate: (b * LINES_PER_BLOCK) as i32,
                 compressed_pixels_le: pixels,

@@ -65,6 +65,15 @@ mod tests {
         assert!(s.warnings.is_empty(), "{:?}", s.warnings);
         let names: Vec<_> = s.materials.iter().map(|m| m.name.as_str()).collect();
         assert_eq!(names, ["red", "yellow", "mirror", "glass"]);
-        assert_eq!(s.meshes[0].primitives.len(), 4);
+        // One object per `o`: the checkered floor (two materials) and the two spheres.
+        let objects: Vec<_> = s
+            .meshes
+            .iter()
+            .map(|m| (m.name.as_str(), m.primitives.len()))
+            .collect();
+        assert_eq!(
+            objects,
+            [("floor", 2), ("mirror_sphere", 1), ("glass_sphere", 1)]
+        );
     }
 }

@@ -12,6 +12,7 @@ pub mod error;
 pub mod gltf;
 pub mod material;
 pub mod obj;
+mod obj_parse;
 pub mod tangents;
 pub mod validate;
 
@@ -79,6 +80,8 @@ pub struct Instance {
     /// own (`None`: the primitives' materials). glTF meshes that differ only in their
     /// materials share one mesh this way, their geometry decoded and stored once.
     pub materials: Option<std::sync::Arc<[Option<usize>]>>,
+    /// Index into [`Scene::assets`]: the asset (glTF root node) the placement belongs to.
+    pub asset: usize,
 }
 
 impl Instance {
@@ -89,6 +92,7 @@ impl Instance {
             transform,
             name,
             materials: None,
+            asset: 0,
         }
     }
 
@@ -181,6 +185,10 @@ pub struct Scene {
     pub materials: Vec<Material>,
     /// Decoded textures referenced by materials.
     pub textures: Vec<Texture>,
+    /// The assets instances belong to, as compositors group objects (Cryptomatte's
+    /// `CryptoAsset`): a glTF file's root nodes; empty for files without hierarchy (OBJ), which
+    /// are one asset.
+    pub assets: Vec<String>,
     /// Punctual lights.
     pub lights: Vec<Light>,
     /// Cameras defined by the file, with world transforms.

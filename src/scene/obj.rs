@@ -1,9 +1,10 @@
-//! OBJ + MTL loader (tobj).
+//! OBJ + MTL loader: the geometry by the own parallel parser ([`obj_parse`](super::obj_parse)),
+//! material libraries by tobj.
 //!
 //! Faces are triangulated (fans), vertices are re-indexed so positions, normals and texture
-//! coordinates share one index, and each tobj model (an object or group, split at every
-//! `usemtl`) becomes one [`Primitive`]. All models together form one mesh placed once at the
-//! identity: OBJ has no hierarchy or instancing. MTL's Phong/Whitted fields are kept verbatim;
+//! coordinates share one index, and the faces of each (group, material) pair become one
+//! [`Primitive`]. The faces of one object or group name (`o`, `g`) form one mesh placed once
+//! at the identity: OBJ has no hierarchy or instancing. MTL's Phong/Whitted fields are kept verbatim;
 //! a missing `.mtl` is a warning (the default material is used), a missing `map_Kd` texture is
 //! an error.
 
@@ -14,7 +15,7 @@ use std::path::{Path, PathBuf};
 use glam::{Mat4, Vec2, Vec3};
 
 use super::material::{Material, Texture};
-use super::{Instance, LoadError, Mesh, Primitive, Scene, SceneSettings};
+use super::{obj_parse, Instance, LoadError, Mesh, Primitive, Scene, SceneSettings};
 
 /// Loads an `.obj` file with the material libraries and textures it names.
 pub fn load(path: &Path) -> Result<Scene, LoadError> {
@@ -36,185 +37,206 @@ pub fn load_with(
     bytes: &[u8],
     read: impl Fn(&Path) -> std::io::Result<Vec<u8>>,
 ) -> Result<Scene, LoadError> {
-    check_face_indices(bytes, path)?;
-    // tobj takes an `Fn` loader, so the missing libraries are collected through a RefCell.
-    let missing_mtl: std::cell::RefCell<Vec<String>> = Default::default();
-    // Why a library failed to parse, naming it (tobj's error does not).
-    let bad_mtl: std::cell::RefCell<Option<String>> = Default::default();
-    let options = tobj::LoadOptions {
-        triangulate: true,
-        single_index: true,
-        ignore_points: true,
-        ignore_lines: true,
+    let obj_error = |message: String| LoadError::Obj {
+        path: path.to_path_buf(),
+        message,
     };
-    // Libraries already read: `mtllib a.mtl` repeated ten thousand times would otherwise add all
-    // of a.mtl's materials ten thousand times.
-    let loaded_mtl: std::cell::RefCell<std::collections::HashSet<PathBuf>> = Default::default();
-    let (models, materials) = tobj::load_obj_buf(&mut Cursor::new(bytes), &options, |mtl| {
-        if !loaded_mtl.borrow_mut().insert(same_file_key(mtl)) {
-            return Ok((Vec::new(), Default::default()));
+    let geometry = obj_parse::parse(bytes)
+        .map_err(|e| obj_error(format!("line {}: {}", e.line, e.message)))?;
+    let mut scene = Scene::default();
+    // Each library once: `mtllib a.mtl` repeated ten thousand times would otherwise add all of
+    // a.mtl's materials ten thousand times.
+    let mut seen = std::collections::HashSet::new();
+    let mut mtl_materials = Vec::new();
+    for library in &geometry.libraries {
+        let mtl = Path::new(library);
+        if !seen.insert(same_file_key(mtl)) {
+            continue;
         }
         match read(mtl) {
             Ok(data) => {
-                let parsed = match colours_for_tobj(&data) {
-                    Ok(text) => tobj::load_mtl_buf(&mut BufReader::new(Cursor::new(&text[..]))),
-                    Err(why) => {
-                        bad_mtl
-                            .borrow_mut()
-                            .get_or_insert_with(|| format!("{}: {why}", mtl.display()));
-                        return Err(tobj::LoadError::MaterialParseError);
-                    }
-                };
-                if let Err(e) = &parsed {
-                    bad_mtl
-                        .borrow_mut()
-                        .get_or_insert_with(|| format!("{}: {e}", mtl.display()));
-                }
-                parsed
+                let text = colours_for_tobj(&data).map_err(|why| {
+                    obj_error(format!("material library {}: {why}", mtl.display()))
+                })?;
+                let (materials, _) = tobj::load_mtl_buf(&mut BufReader::new(Cursor::new(
+                    &text[..],
+                )))
+                .map_err(|e| obj_error(format!("material library {}: {e}", mtl.display())))?;
+                mtl_materials.extend(materials);
             }
-            Err(e) => {
-                missing_mtl
-                    .borrow_mut()
-                    .push(format!("material library {}: {e}", mtl.display()));
-                Err(tobj::LoadError::OpenFileFailed)
-            }
+            Err(e) => scene.warnings.messages.push(format!(
+                "{}: material library {}: {e}; using the default material",
+                path.display(),
+                mtl.display()
+            )),
         }
-    })
-    .map_err(|e| LoadError::Obj {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-    })?;
-
-    let mut scene = Scene::default();
-    for m in missing_mtl.into_inner() {
-        scene.warnings.messages.push(format!(
-            "{}: {m}; using the default material",
-            path.display()
-        ));
     }
-    let tobj_materials = match materials {
-        Ok(m) => m,
-        Err(tobj::LoadError::OpenFileFailed) => Vec::new(),
-        Err(e) => {
-            return Err(LoadError::Obj {
-                path: path.to_path_buf(),
-                message: match bad_mtl.into_inner() {
-                    Some(why) => format!("material library {why}"),
-                    None => format!("material library: {e}"),
-                },
-            })
-        }
-    };
     let mut textures = TextureCache::default();
-    for m in &tobj_materials {
+    for m in &mtl_materials {
         let mut mat = convert_material(m, path)?;
         if let Some(tex) = &m.diffuse_texture {
             mat.diffuse_texture = Some(textures.load(&read, tex, path, &mut scene.textures)?);
         }
         scene.materials.push(mat);
     }
-
-    warn_unknown_materials(bytes, &scene.materials, path, &mut scene.warnings.messages);
-    scene.settings = directives(bytes, path)?;
-    let mut mesh = Mesh {
-        name: path
-            .file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_default(),
-        primitives: Vec::new(),
-    };
-    for model in &models {
-        if let Some(prim) = convert_model(model, scene.materials.len()) {
-            mesh.primitives.push(prim);
-        }
-    }
-    scene.meshes.push(mesh);
-    scene
-        .instances
-        .push(Instance::new(0, Mat4::IDENTITY, String::new()));
-    Ok(scene)
-}
-
-/// Checks every index of every `f` and `l` line before tobj sees it. tobj resolves an index
-/// with unchecked arithmetic (`vt * 2`, `vn * 3`): a relative texture-coordinate or normal index
-/// reaching before the first one (`f 1/-5 ...` with one `vt`), or one near 2⁶³, overflows (a
-/// panic with overflow checks, a wrapped, in-range index without them). The rules are tobj's,
-/// stated where they can be checked: a negative index counts back from the elements defined so
-/// far, a positive one must exist in the file, index 0 is invalid for positions, and texture
-/// coordinate and normal indices are ignored when the file has none of that kind (or 0).
-fn check_face_indices(bytes: &[u8], path: &Path) -> Result<(), LoadError> {
-    const KINDS: [(&str, &str); 3] = [
-        ("vertex", "vertices"),
-        ("texture coordinate", "texture coordinates"),
-        ("normal", "normals"),
-    ];
-    // Lines as tobj reads them (split at '\n'); a line that is not UTF-8 is tobj's to refuse.
-    let lines = || {
-        bytes
-            .split(|&b| b == b'\n')
-            .map(|l| std::str::from_utf8(l).unwrap_or(""))
-    };
-    let count = |line: &str, counts: &mut [usize; 3]| match line.split_whitespace().next() {
-        Some("v") => counts[0] += 1,
-        Some("vt") => counts[1] += 1,
-        Some("vn") => counts[2] += 1,
-        _ => {}
-    };
-    let mut total = [0usize; 3];
-    lines().for_each(|l| count(l, &mut total));
-    let mut so_far = [0usize; 3];
-    for (n, line) in lines().enumerate() {
-        count(line, &mut so_far);
-        let mut words = line.split_whitespace();
-        if !matches!(words.next(), Some("f") | Some("l")) {
-            continue;
-        }
-        // Points and two-point lines are skipped by tobj (ignore_points, ignore_lines) unread.
-        if words.clone().count() < 3 {
-            continue;
-        }
-        for corner in words {
-            for (kind, part) in corner.split('/').enumerate().take(3) {
-                if part.is_empty() {
-                    continue; // `1//3`: no texture coordinate
-                }
-                // tobj refuses these too, but without saying where.
-                let Ok(x) = part.parse::<i64>() else {
-                    return Err(LoadError::Obj {
-                        path: path.to_path_buf(),
-                        message: format!(
-                            "line {}: face {} index '{part}' is not an integer",
-                            n + 1,
-                            KINDS[kind].0
-                        ),
-                    });
-                };
-                if kind > 0 && (total[kind] == 0 || x == 0) {
-                    continue;
-                }
-                let (resolved, available, which) = if x < 0 {
-                    (
-                        so_far[kind] as i64 + x,
-                        so_far[kind],
-                        "defined before the line",
-                    )
-                } else {
-                    (x - 1, total[kind], "in the file")
-                };
-                if resolved < 0 || resolved >= available as i64 {
-                    let (one, many) = KINDS[kind];
-                    return Err(LoadError::Obj {
-                        path: path.to_path_buf(),
-                        message: format!(
-                            "line {}: face {one} index {x} out of range ({many} {which}: {available})",
-                            n + 1
-                        ),
-                    });
-                }
+    // By name; a later library's material of the same name wins, as in tobj.
+    let by_name: HashMap<&str, usize> = scene
+        .materials
+        .iter()
+        .enumerate()
+        .map(|(i, m)| (m.name.as_str(), i))
+        .collect();
+    let mut unknown = std::collections::HashSet::new();
+    for group in &geometry.groups {
+        if let Some(name) = group.material.as_deref() {
+            if !name.is_empty() && !by_name.contains_key(name) && unknown.insert(name) {
+                scene.warnings.messages.push(format!(
+                    "{}: usemtl {name}: no material of that name in the material libraries; using the default material",
+                    path.display()
+                ));
             }
         }
     }
-    Ok(())
+    scene.settings = directives(&geometry.directives, path)?;
+    scene.warnings.skipped_non_triangle_primitives += geometry.skipped;
+    // One mesh per object/group name (`o`/`g`), in order of first use, each placed once: they
+    // are the objects compositors pick in Cryptomatte. Meshes used once are baked into the
+    // top-level BVH, so splitting costs nothing in tracing.
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let mut mesh_of: HashMap<&str, usize> = HashMap::new();
+    let mut indexer = Indexer::new(geometry.positions.len());
+    for group in &geometry.groups {
+        let material = group
+            .material
+            .as_deref()
+            .and_then(|n| by_name.get(n).copied());
+        let Some(prim) = indexer.primitive(&geometry, group, material) else {
+            continue;
+        };
+        let next = scene.meshes.len();
+        let m = *mesh_of.entry(group.name.as_str()).or_insert(next);
+        if m == next {
+            let name = if group.name.is_empty() {
+                stem.clone()
+            } else {
+                group.name.clone()
+            };
+            scene.meshes.push(Mesh {
+                name,
+                primitives: Vec::new(),
+            });
+            scene
+                .instances
+                .push(Instance::new(m, Mat4::IDENTITY, String::new()));
+        }
+        scene.meshes[m].primitives.push(prim);
+    }
+    Ok(scene)
+}
+
+/// Gives each distinct (position, texture coordinate, normal) of a group one vertex, as the
+/// renderer's single-index meshes need. Most files use one index for all three (or only
+/// positions): then a table indexed by position does it, stamped per group so it is never
+/// cleared; other files go through a hash map.
+struct Indexer {
+    stamp: Vec<u32>,
+    local: Vec<u32>,
+    group: u32,
+}
+
+impl Indexer {
+    fn new(positions: usize) -> Indexer {
+        Indexer {
+            stamp: vec![0; positions],
+            local: vec![0; positions],
+            group: 0,
+        }
+    }
+
+    fn primitive(
+        &mut self,
+        g: &obj_parse::ObjGeometry,
+        group: &obj_parse::Group,
+        material: Option<usize>,
+    ) -> Option<Primitive> {
+        use obj_parse::NONE;
+        if group.corners.is_empty() {
+            return None;
+        }
+        // Texture coordinates and normals only where every corner has them.
+        let uv = group.corners.iter().all(|c| c.vt != NONE);
+        let normal = group.corners.iter().all(|c| c.vn != NONE);
+        let key = |c: &obj_parse::Corner| {
+            (
+                c.v,
+                if uv { c.vt } else { NONE },
+                if normal { c.vn } else { NONE },
+            )
+        };
+        let aligned = group
+            .corners
+            .iter()
+            .all(|c| (!uv || c.vt == c.v) && (!normal || c.vn == c.v));
+        let mut order: Vec<(u32, u32, u32)> = Vec::new();
+        let mut indices: Vec<u32> = Vec::with_capacity(group.corners.len());
+        if aligned {
+            self.group += 1;
+            for c in &group.corners {
+                let v = c.v as usize;
+                if self.stamp[v] != self.group {
+                    self.stamp[v] = self.group;
+                    self.local[v] = order.len() as u32;
+                    order.push(key(c));
+                }
+                indices.push(self.local[v]);
+            }
+        } else {
+            let mut seen: HashMap<(u32, u32, u32), u32> = HashMap::new();
+            for c in &group.corners {
+                let k = key(c);
+                let next = order.len() as u32;
+                let i = *seen.entry(k).or_insert(next);
+                if i == next {
+                    order.push(k);
+                }
+                indices.push(i);
+            }
+        }
+        let positions = order.iter().map(|k| g.positions[k.0 as usize]).collect();
+        let normals = if normal {
+            order.iter().map(|k| g.normals[k.2 as usize]).collect()
+        } else {
+            Vec::new()
+        };
+        // OBJ's v axis points up from the image's bottom row; textures are stored top row first.
+        let uvs = if uv {
+            order
+                .iter()
+                .map(|k| {
+                    let t = g.texcoords[k.1 as usize];
+                    Vec2::new(t.x, 1.0 - t.y)
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
+        Some(Primitive {
+            positions,
+            normals,
+            uvs,
+            uvs1: Vec::new(),
+            colors: Vec::new(),
+            tangents: Vec::new(),
+            triangles: indices
+                .chunks_exact(3)
+                .map(|t| [t[0], t[1], t[2]])
+                .collect(),
+            material,
+        })
+    }
 }
 
 /// MTL text as tobj can take it. tobj reads `Ka`/`Kd`/`Ks`/`Ke` with `take(3)` and unwraps the
@@ -265,20 +287,17 @@ fn colours_for_tobj(data: &[u8]) -> Result<std::borrow::Cow<'_, [u8]>, String> {
 
 /// Rendering defaults in comment lines: `# raytree: attenuation a0 a1 a2`, `# raytree:
 /// background r g b`, `# raytree: ambient r g b` (other OBJ readers ignore comments).
-fn directives(bytes: &[u8], path: &Path) -> Result<SceneSettings, LoadError> {
+/// `lines` are the parser's (line number, text after `# raytree:`).
+fn directives(lines: &[(usize, String)], path: &Path) -> Result<SceneSettings, LoadError> {
     let mut settings = SceneSettings::default();
-    let text = String::from_utf8_lossy(bytes);
-    for (n, line) in text.lines().enumerate() {
-        let Some(rest) = line.trim_start().strip_prefix("# raytree:") else {
-            continue;
-        };
+    for (n, rest) in lines {
         let mut words = rest.split_whitespace();
         let key = words.next().unwrap_or("");
         let values: Vec<f32> = words.filter_map(|w| w.parse().ok()).collect();
         let bad = |why: &str| {
             LoadError::invalid(
                 path,
-                format!("line {}: '# raytree: {}': {why}", n + 1, rest.trim()),
+                format!("line {n}: '# raytree: {}': {why}", rest.trim()),
             )
         };
         let [a, b, c] = values[..] else {
@@ -296,79 +315,6 @@ fn directives(bytes: &[u8], path: &Path) -> Result<SceneSettings, LoadError> {
         }
     }
     Ok(settings)
-}
-
-/// tobj silently gives faces after `usemtl NAME` no material when NAME is not in any library;
-/// say so, since the default material then shows up in the render.
-fn warn_unknown_materials(
-    bytes: &[u8],
-    materials: &[Material],
-    path: &Path,
-    out: &mut Vec<String>,
-) {
-    let text = String::from_utf8_lossy(bytes);
-    // Sets, not lists: a file with 100 000 different names must not take 10¹⁰ comparisons.
-    let known: std::collections::HashSet<&str> =
-        materials.iter().map(|m| m.name.as_str()).collect();
-    let mut reported = std::collections::HashSet::new();
-    for line in text.lines() {
-        let Some(name) = line.trim_start().strip_prefix("usemtl") else {
-            continue;
-        };
-        let name = name.trim();
-        if name.is_empty() || known.contains(name) || !reported.insert(name) {
-            continue;
-        }
-        out.push(format!(
-            "{}: usemtl {name}: no material of that name in the material libraries; using the default material",
-            path.display()
-        ));
-    }
-}
-
-fn convert_model(model: &tobj::Model, material_count: usize) -> Option<Primitive> {
-    let m = &model.mesh;
-    if m.indices.is_empty() {
-        return None;
-    }
-    let positions: Vec<Vec3> = m
-        .positions
-        .chunks_exact(3)
-        .map(|c| Vec3::new(c[0], c[1], c[2]))
-        .collect();
-    let normals: Vec<Vec3> = if m.normals.len() == m.positions.len() {
-        m.normals
-            .chunks_exact(3)
-            .map(|c| Vec3::new(c[0], c[1], c[2]))
-            .collect()
-    } else {
-        Vec::new()
-    };
-    // OBJ's v axis points up from the image's bottom row; textures are stored top row first.
-    let uvs: Vec<Vec2> = if m.texcoords.len() / 2 == positions.len() {
-        m.texcoords
-            .chunks_exact(2)
-            .map(|c| Vec2::new(c[0], 1.0 - c[1]))
-            .collect()
-    } else {
-        Vec::new()
-    };
-    let triangles = m
-        .indices
-        .chunks_exact(3)
-        .map(|c| [c[0], c[1], c[2]])
-        .collect();
-    Some(Primitive {
-        positions,
-        normals,
-        uvs,
-        uvs1: Vec::new(),
-        colors: Vec::new(),
-        tangents: Vec::new(),
-        triangles,
-        // An id past the material list would be a tobj bug; fall back to the default material.
-        material: m.material_id.filter(|&id| id < material_count),
-    })
 }
 
 fn parse_floats<const N: usize>(text: &str) -> Option<[f32; N]> {
@@ -565,32 +511,32 @@ mod tests {
     }
 
     #[test]
-    fn face_indices_are_checked_with_tobj_rules_before_tobj_sees_them() {
+    fn face_indices_out_of_range_are_errors_naming_the_line() {
         let dir = tempfile::tempdir().unwrap();
         let tri = "v 0 0 0\nv 1 0 0\nv 0 1 0\n";
         // Relative texture-coordinate/normal indices before the first one overflowed tobj.
         for (body, needle) in [
             (
                 "vt 0 0\nf 1/-5 2/-5 3/-5\n",
-                "line 5: face texture coordinate index -5",
+                "line 5: texture coordinate index -5 out of range",
             ),
             (
                 "vn 0 0 1\nf 1//-9 2//1 3//1\n",
-                "line 5: face normal index -9",
+                "line 5: normal index -9 out of range",
             ),
             (
                 "vn 0 0 1\nf 1//9223372036854775807 2//1 3//1\n",
                 "normal index 9223372036854775807",
             ),
-            ("f -4 1 2\n", "vertex index -4 out of range"),
-            ("f 1 2 4\n", "vertex index 4 out of range"),
+            ("f -4 1 2\n", "line 4: vertex index -4 out of range"),
+            ("f 1 2 4\n", "line 4: face index past the end"),
             ("f 1 2 x\n", "'x' is not an integer"),
         ] {
             let obj = write(dir.path(), "i.obj", &format!("{tri}{body}"));
             let e = load(&obj).unwrap_err().to_string();
             assert!(e.contains(needle) && e.contains("i.obj"), "{body}: {e}");
         }
-        // What tobj accepts still loads: a face before its vertices (exported at the end), `vt`
+        // What other readers accept still loads: a face before its vertices (exported at the end), `vt`
         // indices in a file without texture coordinates (ignored), points and lines (skipped).
         for body in [
             "f 1 2 4\nv 1 1 0\n",

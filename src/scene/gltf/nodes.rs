@@ -29,13 +29,30 @@ pub(super) fn place(
     let node_count = cx.document.nodes().len();
     let budget = node_count.saturating_mul(VISITS_PER_NODE).max(1024);
     let mut visits = 0usize;
-    // (node, parent's world transform, depth); popped in pre-order.
-    let mut stack: Vec<(gltf::Node<'_>, Mat4, usize)> = root_nodes(cx.document)
+    let roots = root_nodes(cx.document);
+    // Each root node is an asset, named by the node; an unnamed root by the file where it is
+    // the only one, else `node N`.
+    let file = cx
+        .path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let first_asset = scene.assets.len();
+    scene.assets.extend(roots.iter().map(|n| {
+        match n.name().map(super::bounded_name).filter(|s| !s.is_empty()) {
+            Some(name) => name,
+            None if roots.len() == 1 && !file.is_empty() => file.clone(),
+            None => format!("node {}", n.index()),
+        }
+    }));
+    // (node, parent's world transform, depth, asset); popped in pre-order.
+    let mut stack: Vec<(gltf::Node<'_>, Mat4, usize, usize)> = roots
         .into_iter()
+        .enumerate()
         .rev()
-        .map(|n| (n, Mat4::IDENTITY, 1))
+        .map(|(i, n)| (n, Mat4::IDENTITY, 1, first_asset + i))
         .collect();
-    while let Some((node, parent, depth)) = stack.pop() {
+    while let Some((node, parent, depth, asset)) = stack.pop() {
         // A path longer than the node count repeats a node: the hierarchy has a cycle.
         if depth > node_count {
             return Err(LoadError::invalid(
@@ -51,9 +68,14 @@ pub(super) fn place(
             ));
         }
         let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
-        visit(cx, uses, &node, world, scene)?;
+        visit(cx, uses, &node, world, asset, scene)?;
         let children: Vec<_> = node.children().collect();
-        stack.extend(children.into_iter().rev().map(|c| (c, world, depth + 1)));
+        stack.extend(
+            children
+                .into_iter()
+                .rev()
+                .map(|c| (c, world, depth + 1, asset)),
+        );
     }
     Ok(())
 }
@@ -78,6 +100,7 @@ fn visit(
     uses: &[MeshUse],
     node: &gltf::Node<'_>,
     world: Mat4,
+    asset: usize,
     scene: &mut Scene,
 ) -> Result<(), LoadError> {
     let name = super::bounded_name(node.name().unwrap_or_default());
@@ -105,13 +128,21 @@ fn visit(
                 ),
             )
         })?;
+        // What compositors list the placement as: the node's name, else the mesh's (taken
+        // from the mesh where it is shown), else `node N`.
+        let shown = if name.is_empty() && mesh.name().is_none_or(str::is_empty) {
+            format!("node {}", node.index())
+        } else {
+            name.clone()
+        };
         scene
             .instances
             .extend(placements.into_iter().map(|transform| Instance {
                 mesh: used.mesh,
                 transform,
-                name: name.clone(),
+                name: shown.clone(),
                 materials: used.materials.clone(),
+                asset,
             }));
     }
     if let Some(camera) = node.camera() {
