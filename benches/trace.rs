@@ -13,7 +13,8 @@
 //! `cargo bench --bench trace -- dragon/rays`. `raytree bench SCENE` measures the same at any
 //! size, with medians and the Embree/obvhs ratios in one table.
 
-use std::path::Path;
+mod common;
+
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -22,8 +23,7 @@ use raytree::accel::embree::{Device, EmbreeScene};
 use raytree::accel::obvhs::ObvhsScene;
 use raytree::accel::{Accelerator, BuildOptions};
 use raytree::bench::{QueryKind, RaySets};
-use raytree::render::lights::build_lights;
-use raytree::render::{render, Attenuation, RenderCamera, RenderLight, RenderSettings};
+use raytree::render::{render, RenderCamera, RenderLight, RenderSettings};
 use raytree::scene::Scene;
 
 const MESHES: [(&str, &str); 3] = [
@@ -47,37 +47,8 @@ struct Fixture {
     sets: RaySets,
 }
 
-/// `rel` (from the crate's root) loaded, with the frame the CLI would render of it at the
-/// benches' size: its camera, its lights or the default rig, the default settings.
 fn load(rel: &str) -> (Scene, RenderCamera, Vec<RenderLight>, RenderSettings) {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(rel);
-    let scene = Scene::load(&path).expect("the scene loads");
-    let bounds = scene.bounds();
-    let camera = RenderCamera::resolve(
-        &scene.cameras,
-        &bounds,
-        WIDTH as f32 / HEIGHT as f32,
-        &Default::default(),
-    )
-    .expect("camera");
-    let attenuation = Attenuation::scene_default(&bounds);
-    let lights = build_lights(
-        &scene.lights,
-        &[],
-        None,
-        attenuation,
-        &camera,
-        &bounds,
-        true,
-    );
-    let mut settings = RenderSettings {
-        width: WIDTH,
-        height: HEIGHT,
-        threads: THREADS,
-        ..Default::default()
-    };
-    settings.trace.edge_attenuation = attenuation;
-    (scene, camera, lights, settings)
+    common::load(rel, WIDTH, HEIGHT, THREADS)
 }
 
 fn fixture(rel: &str, pool: &rayon::ThreadPool) -> Fixture {

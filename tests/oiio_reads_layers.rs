@@ -207,3 +207,71 @@ fn openimageio_reads_the_multipart_file_part_by_part() {
         "{alpha} vs {coverage}"
     );
 }
+
+#[test]
+fn openimageio_decodes_every_block_of_a_full_hd_close_up() {
+    // OpenEXR's own zlib checks each block's checksum. This close-up filled blocks with long
+    // Huffman codes, of which raytree's deflate once lost bits: the `exr` crate (no checksum)
+    // read wrong pixels and OpenImageIO refused 9 of its 68 blocks.
+    if !judges_present() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("close-up.exr");
+    let bunny = common::scene_path("obj/stanford-bunny/stanford-bunny.obj");
+    let o = common::raytree(&[
+        "render",
+        bunny.to_str().unwrap(),
+        "--width",
+        "1920",
+        "--height",
+        "1080",
+        "--max-depth",
+        "0",
+        "--look-from=-0.017,0.13,0.33",
+        "--look-at=-0.017,0.11,0",
+        "--fov",
+        "30",
+        "--light",
+        "point:0.3,0.5,0.5:0.4,0.4,0.4",
+        "--attenuation",
+        "0,0,1",
+        "--quiet",
+        "-o",
+        file.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    // One pass of OpenEXR's decoder over every block and channel (it fails on a bad block),
+    // and its means agree with the `exr` crate's.
+    let stats = run("oiiotool", &[file.to_str().unwrap(), "--printstats"]);
+    let means: Vec<f64> = stats
+        .lines()
+        .find_map(|l| l.trim().strip_prefix("Stats Avg:"))
+        .unwrap_or_else(|| panic!("no means in {stats}"))
+        .split_whitespace()
+        .filter_map(|v| v.parse().ok())
+        .collect();
+    let info = run("iinfo", &["-v", file.to_str().unwrap()]);
+    let order: Vec<&str> = info
+        .lines()
+        .find_map(|l| l.trim().strip_prefix("channel list: "))
+        .unwrap()
+        .split(", ")
+        .map(|c| c.split(' ').next().unwrap())
+        .collect();
+    assert_eq!(means.len(), order.len(), "{stats}");
+    let image = exr::prelude::read_all_flat_layers_from_file(&file).unwrap();
+    for c in &image.layer_data[0].channel_data.list {
+        let name = c.name.to_string();
+        let v: Vec<f32> = c.sample_data.values_as_f32().collect();
+        let ours = v.iter().map(|&x| f64::from(x)).sum::<f64>() / v.len() as f64;
+        if !ours.is_finite() {
+            continue; // Z: +inf where nothing was hit
+        }
+        let oiio = means[order.iter().position(|&o| o == name).unwrap()];
+        assert!(
+            (ours - oiio).abs() <= 1e-5 * ours.abs().max(1.0),
+            "{name}: exr crate {ours}, oiiotool {oiio}"
+        );
+    }
+}

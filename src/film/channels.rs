@@ -79,8 +79,8 @@ impl Kind {
 pub(super) enum Data<'a> {
     /// A field of every film pixel (floats converted to the channel's kind).
     Pixel(Field),
-    /// Precomputed f32 values, one per pixel (Cryptomatte ranks).
-    Floats(&'a [f32]),
+    /// Channel `slot` of a Cryptomatte layer.
+    Ranks(&'a super::cryptomatte::CryptoLayer, usize),
 }
 
 /// One channel of the file.
@@ -110,10 +110,13 @@ impl Channel<'_> {
             (Data::Pixel(f), Kind::F16) => {
                 halves(out, |k| f.float(&pixels[start + k]));
             }
-            (Data::Floats(v), Kind::F16) => halves(out, |k| v[start + k]),
-            (Data::Floats(v), _) => {
-                for (o, &x) in out.iter_mut().zip(&v[start..start + n]) {
-                    *o = x.to_bits();
+            (Data::Ranks(l, slot), Kind::F16) => halves(out, |k| l.value(start + k, slot)),
+            (Data::Ranks(l, slot), _) => {
+                for (o, &i) in out.iter_mut().zip(&l.index[start..start + n]) {
+                    *o = match i {
+                        0 => 0,
+                        i => l.values[i as usize - 1][slot].to_bits(),
+                    };
                 }
             }
         }
@@ -123,7 +126,7 @@ impl Channel<'_> {
     pub(super) fn flat_samples(&self, pixels: &[PixelSample]) -> FlatSamples {
         let n = match self.data {
             Data::Pixel(_) => pixels.len(),
-            Data::Floats(v) => v.len(),
+            Data::Ranks(l, _) => l.index.len(),
         };
         let mut bits = vec![0u32; n];
         bits.par_chunks_mut(1 << 14)

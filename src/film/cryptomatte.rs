@@ -14,6 +14,8 @@
 
 use std::collections::{BTreeMap, HashMap};
 
+use rayon::prelude::*;
+
 /// MurmurHash3_x86_32 of `bytes` with `seed` (Austin Appleby's reference `MurmurHash3_x86_32`).
 pub fn murmur3_x86_32(bytes: &[u8], seed: u32) -> u32 {
     const C1: u32 = 0xcc9e_2d51;
@@ -121,16 +123,35 @@ pub fn unique_names(names: &[String]) -> Vec<String> {
 /// equal coverages by id bits ascending (deterministic); ids with zero coverage dropped; the
 /// same id given twice merged.
 pub fn ranked(pairs: &[(CryptoId, f32)]) -> Vec<(CryptoId, f32)> {
-    let mut merged: Vec<(CryptoId, f32)> = Vec::with_capacity(pairs.len());
-    for &(id, c) in pairs {
-        match merged.iter_mut().find(|(i, _)| *i == id) {
-            Some((_, sum)) => *sum += c,
-            None => merged.push((id, c)),
+    let mut buf = pairs.to_vec();
+    let k = rank_in_place(&mut buf);
+    buf.truncate(k);
+    buf
+}
+
+/// [`ranked`] without allocating: `buf`'s pairs merged, filtered and sorted into its first
+/// elements; their count.
+fn rank_in_place(buf: &mut [(CryptoId, f32)]) -> usize {
+    let mut k = 0;
+    for j in 0..buf.len() {
+        let (id, c) = buf[j];
+        match buf[..k].iter().position(|(i, _)| *i == id) {
+            Some(at) => buf[at].1 += c,
+            None => {
+                buf[k] = (id, c);
+                k += 1;
+            }
         }
     }
-    merged.retain(|&(_, c)| c > 0.0);
-    merged.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
-    merged
+    let mut kept = 0;
+    for j in 0..k {
+        if buf[j].1 > 0.0 {
+            buf[kept] = buf[j];
+            kept += 1;
+        }
+    }
+    buf[..kept].sort_unstable_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
+    kept
 }
 
 /// The names a render's ids stand for: `objects[id − 1]` for object id `id`,
@@ -147,13 +168,34 @@ pub struct CryptoNames {
 /// Id ranks written per layer (`<layer>00`, `01`, `02`: RGBA = id, coverage, id, coverage).
 pub const RANKS: usize = 3;
 
-/// One Cryptomatte layer of the file: its name, its rank channels (`CryptoObject00.R` …, f32
-/// values row-major) and the manifest of the names present in it.
+/// Values per pixel of one layer's rank channels: `[k]` is channel `k` of
+/// [`CryptoLayer::channels`] (id, coverage, id, coverage of rank 00, then 01, 02).
+pub type RankValues = [f32; RANKS * 4];
+
+/// One Cryptomatte layer of the file: its name, the names of its rank channels
+/// (`CryptoObject00.R` …), their values and the manifest of the names present in it.
+///
+/// The values are stored for the pixels with an id only (usually a fraction of the frame):
+/// `index[p]` is 0 for a pixel without one (all its channels 0), else 1 + its place in
+/// `values`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CryptoLayer {
     pub name: &'static str,
-    pub channels: Vec<(String, Vec<f32>)>,
+    pub channels: Vec<String>,
+    pub index: Vec<u32>,
+    pub values: Vec<RankValues>,
     pub manifest: String,
+}
+
+impl CryptoLayer {
+    /// Value `slot` (a channel of [`CryptoLayer::channels`]) of pixel `p`.
+    #[inline]
+    pub fn value(&self, p: usize, slot: usize) -> f32 {
+        match self.index[p] {
+            0 => 0.0,
+            i => self.values[i as usize - 1][slot],
+        }
+    }
 }
 
 /// A layer's names: the given ones (id `i` has `given[i − 1]`), then a generated `object N`
@@ -196,16 +238,67 @@ impl LayerNames {
 }
 
 /// Which of a layer's names an (object id, material id) pair has.
-type NameIndex<'a> = dyn Fn(u32, u32) -> usize + 'a;
+type NameIndex<'a> = dyn Fn(u32, u32) -> usize + Sync + 'a;
 
 /// The object, material and asset layers of a film whose pixels have `coverage`, named by
 /// `names` (an id without a name is called `object N` / `material N`, N the id). Each name is
 /// hashed once; a pixel costs a few table lookups per pair.
 pub fn layers(coverage: &[super::Coverage], names: &CryptoNames) -> Vec<CryptoLayer> {
-    let present =
-        |pick: fn(&(u32, u32)) -> u32| coverage.iter().flat_map(move |c| c.ids.iter().map(pick));
-    let objects = LayerNames::new(&names.objects, present(|p| p.0), "object");
-    let materials = LayerNames::new(&names.materials, present(|p| p.1), "material");
+    layers_with(coverage.len(), |p| coverage[p], names)
+}
+
+/// [`layers`] of a film's pixels, without a copy of their coverage.
+pub fn film_layers(film: &super::Film, names: &CryptoNames) -> Vec<CryptoLayer> {
+    layers_with(film.pixel_count(), |p| film.coverage_at(p), names)
+}
+
+/// Pixels per parallel task.
+const CHUNK: usize = 1 << 12;
+
+/// The distinct values `f` gives over pixels `0..n`'s counted slots, in parallel; neighbours
+/// repeat, so each task drops repeats of the value before and the few left are merged.
+fn distinct<T: Copy + Ord + Send>(
+    n: usize,
+    each: impl Fn(usize, &mut dyn FnMut(T)) + Sync,
+) -> Vec<T> {
+    let mut all: Vec<T> = (0..n.div_ceil(CHUNK))
+        .into_par_iter()
+        .map(|k| {
+            let mut found: Vec<T> = Vec::new();
+            for p in k * CHUNK..((k + 1) * CHUNK).min(n) {
+                each(p, &mut |v| {
+                    if found.last() != Some(&v) {
+                        found.push(v);
+                    }
+                });
+            }
+            found.sort_unstable();
+            found.dedup();
+            found
+        })
+        .flatten()
+        .collect();
+    all.sort_unstable();
+    all.dedup();
+    all
+}
+
+fn layers_with(
+    n: usize,
+    coverage: impl Fn(usize) -> super::Coverage + Sync,
+    names: &CryptoNames,
+) -> Vec<CryptoLayer> {
+    let slots = |p: usize, out: &mut dyn FnMut((u32, u32))| {
+        let c = coverage(p);
+        for (&pair, &w) in c.ids.iter().zip(&c.weights) {
+            if pair.0 != 0 && w > 0.0 {
+                out(pair);
+            }
+        }
+    };
+    let pairs = distinct(n, slots);
+    let objects = LayerNames::new(&names.objects, pairs.iter().map(|p| p.0), "object");
+    let materials = LayerNames::new(&names.materials, pairs.iter().map(|p| p.1), "material");
     let mut assets = names.assets.clone();
     if assets.is_empty() {
         assets.push("scene".into());
@@ -231,40 +324,67 @@ pub fn layers(coverage: &[super::Coverage], names: &CryptoNames) -> Vec<CryptoLa
         .iter()
         .map(|&(layer, list, name_of)| {
             let ids: Vec<CryptoId> = list.iter().map(|n| CryptoId::of(n)).collect();
+            // The names present: those of the film's distinct pairs.
             let mut present = vec![false; list.len()];
-            let mut values = vec![vec![0f32; coverage.len()]; RANKS * 4];
-            let mut pairs = Vec::with_capacity(super::COVERAGE_PAIRS);
-            for (p, c) in coverage.iter().enumerate() {
-                pairs.clear();
-                for (&(o, m), &w) in c.ids.iter().zip(&c.weights) {
-                    if o == 0 || w <= 0.0 {
-                        continue;
-                    }
-                    let n = name_of(o, m);
-                    present[n] = true;
-                    pairs.push((ids[n], w));
-                }
-                if pairs.is_empty() {
-                    continue;
-                }
-                for (slot, (id, w)) in ranked(&pairs).into_iter().take(RANKS * 2).enumerate() {
-                    values[slot * 2][p] = id.as_f32();
-                    values[slot * 2 + 1][p] = w;
-                }
+            for &(o, m) in &pairs {
+                present[name_of(o, m)] = true;
             }
-            let channels = values
-                .into_iter()
-                .enumerate()
-                .map(|(i, v)| {
-                    (
-                        format!("{layer}{:02}.{}", i / 4, ["R", "G", "B", "A"][i % 4]),
-                        v,
-                    )
+            // Each pixel's ranks, in parallel: the ids of its pairs merged and sorted by
+            // coverage, without allocating; kept for pixels with an id only.
+            let ranks = |p: usize| {
+                let c = coverage(p);
+                let mut merged = [(CryptoId(0), 0f32); super::COVERAGE_PAIRS];
+                let mut k = 0;
+                for (&(o, m), &w) in c.ids.iter().zip(&c.weights) {
+                    if o != 0 && w > 0.0 {
+                        merged[k] = (ids[name_of(o, m)], w);
+                        k += 1;
+                    }
+                }
+                let k = rank_in_place(&mut merged[..k]);
+                if k == 0 {
+                    return None;
+                }
+                let merged = &merged[..k];
+                let mut v = [0f32; RANKS * 4];
+                for (slot, &(id, w)) in merged.iter().take(RANKS * 2).enumerate() {
+                    v[slot * 2] = id.as_f32();
+                    v[slot * 2 + 1] = w;
+                }
+                Some(v)
+            };
+            let pieces: Vec<(Vec<u32>, Vec<RankValues>)> = (0..n.div_ceil(CHUNK))
+                .into_par_iter()
+                .map(|k| {
+                    let range = k * CHUNK..((k + 1) * CHUNK).min(n);
+                    let mut index = Vec::with_capacity(range.len());
+                    let mut values = Vec::new();
+                    for p in range {
+                        match ranks(p) {
+                            Some(v) => {
+                                values.push(v);
+                                index.push(values.len() as u32);
+                            }
+                            None => index.push(0),
+                        }
+                    }
+                    (index, values)
                 })
                 .collect();
+            let mut index = Vec::with_capacity(n);
+            let mut values = Vec::new();
+            for (local, v) in pieces {
+                let base = values.len() as u32;
+                index.extend(local.iter().map(|&i| if i == 0 { 0 } else { base + i }));
+                values.extend_from_slice(&v);
+            }
             CryptoLayer {
                 name: layer,
-                channels,
+                channels: (0..RANKS * 4)
+                    .map(|i| format!("{layer}{:02}.{}", i / 4, ["R", "G", "B", "A"][i % 4]))
+                    .collect(),
+                index,
+                values,
                 manifest: manifest(
                     list.iter()
                         .zip(&present)
@@ -408,7 +528,7 @@ mod tests {
             .contains(&format!("\"material {}\"", u32::MAX - 1)));
         assert!(l[1].manifest.contains("\"material 0\""));
         assert_eq!(
-            l[0].channels[0].1[0],
+            l[0].value(0, 0),
             CryptoId::of(&format!("object {}", u32::MAX)).as_f32()
         );
     }

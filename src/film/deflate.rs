@@ -161,15 +161,21 @@ impl Encoder {
                 let (length, distance) = unpack(t);
                 let ls = length_symbol(length);
                 let ds = distance_symbol(distance);
-                let mut value = literal_codes[257 + ls] as u64;
-                let mut n = literal_lengths[257 + ls] as u32;
-                value |= ((length - LENGTH_BASE[ls] as usize) as u64) << n;
-                n += LENGTH_EXTRA[ls] as u32;
-                value |= (distance_codes[ds] as u64) << n;
-                n += distance_lengths[ds] as u32;
-                value |= ((distance - DISTANCE_BASE[ds] as usize) as u64) << n;
-                n += DISTANCE_EXTRA[ds] as u32;
-                bits.put(value, n);
+                // Length (code ≤ 15 bits + 5 extra) and distance (≤ 15 + 13) as two puts of at
+                // most 28 bits each: a match is up to 48 bits, more than the writer's 64-bit
+                // accumulator takes on top of the 31 bits it may hold.
+                let length_bits = literal_codes[257 + ls] as u64
+                    | ((length - LENGTH_BASE[ls] as usize) as u64) << literal_lengths[257 + ls];
+                bits.put(
+                    length_bits,
+                    literal_lengths[257 + ls] as u32 + LENGTH_EXTRA[ls] as u32,
+                );
+                let distance_bits = distance_codes[ds] as u64
+                    | ((distance - DISTANCE_BASE[ds] as usize) as u64) << distance_lengths[ds];
+                bits.put(
+                    distance_bits,
+                    distance_lengths[ds] as u32 + DISTANCE_EXTRA[ds] as u32,
+                );
             }
         }
         bits.put(
@@ -382,10 +388,12 @@ struct BitWriter {
 }
 
 impl BitWriter {
-    /// Appends the low `n` (≤ 48) bits of `value`.
+    /// Appends the low `n` (≤ 32) bits of `value`. The accumulator holds up to 31 bits
+    /// between calls, so 33 more would push bits out of its 64.
     #[inline]
     fn put(&mut self, value: u64, n: u32) {
-        debug_assert!(n <= 48 && (n == 64 || value >> n == 0));
+        assert!(n <= 32, "at most 32 bits at a time");
+        debug_assert!(value >> n == 0);
         self.acc |= value << self.n;
         self.n += n;
         if self.n >= 32 {
@@ -435,6 +443,60 @@ mod tests {
                 (z >> 24) as u8
             })
             .collect()
+    }
+
+    /// Matches whose length and distance codes are both 15 bits long, with the most extra bits
+    /// (a 48-bit token), decode at every bit position the writer can be at. They once went
+    /// into the 64-bit accumulator in one piece, and where it held more than 16 bits already
+    /// the top bits were lost: OpenEXR's zlib refused the bunny's blocks ("incorrect data
+    /// check") while readers that skip the checksum read wrong pixels.
+    #[test]
+    fn longest_codes_with_most_extra_bits_decode() {
+        // Distance symbols used 1, 2, 4, … times make Huffman's tree a chain, so the rarest
+        // distance symbol's code is 15 bits long (clamped from 16); a length symbol used once
+        // among many literals and matches gets a 15-bit code too.
+        let base = noise(40_000, 11);
+        for offset in 0..40 {
+            let mut enc = Encoder::default();
+            let mut data = base[..32_768 + offset].to_vec();
+            enc.tokens = data.iter().map(|&b| u32::from(b)).collect();
+            let mut add_match = |enc: &mut Encoder, length: usize, distance: usize| {
+                for _ in 0..length {
+                    data.push(data[data.len() - distance]);
+                }
+                enc.tokens
+                    .push(MATCH | (length as u32) << 16 | (distance as u32 - 1));
+            };
+            for (symbol, &distance) in DISTANCE_BASE.iter().enumerate().take(29).skip(13) {
+                for _ in 0..1usize << (28 - symbol) {
+                    add_match(&mut enc, 3, distance as usize);
+                }
+            }
+            // The rarest: length 257 (symbol 284, 5 extra bits), distance 32768 (symbol 29,
+            // 13 extra bits).
+            add_match(&mut enc, 257, 32_768);
+            enc.bits.out.clear();
+            enc.write_block(true);
+            enc.bits.flush_to_byte();
+            let lengths = code_lengths(
+                &{
+                    let mut f = [0u32; 30];
+                    for &t in &enc.tokens {
+                        if t & MATCH != 0 {
+                            f[distance_symbol(unpack(t).1)] += 1;
+                        }
+                    }
+                    f
+                },
+                MAX_CODE_BITS,
+            );
+            assert_eq!(lengths[29], 15, "the case this test is for: {lengths:?}");
+            let mut out = vec![0u8; data.len()];
+            let n = libdeflater::Decompressor::new()
+                .deflate_decompress(&enc.bits.out, &mut out)
+                .expect("libdeflate decodes it");
+            assert!(n == data.len() && out == data, "offset {offset}");
+        }
     }
 
     /// Empty, tiny, constant, periodic, noisy, skewed and mixed inputs decode to themselves,

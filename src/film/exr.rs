@@ -344,7 +344,7 @@ pub fn write_exr(
     let mut attributes = layer_attributes(meta);
     let crypto = if aovs.crypto {
         let names = meta.crypto_names.clone().unwrap_or_default();
-        super::cryptomatte::layers(&film.coverage(), &names)
+        super::cryptomatte::film_layers(film, &names)
     } else {
         Vec::new()
     };
@@ -362,11 +362,11 @@ pub fn write_exr(
             );
         }
         // Ids are always f32 (half would round them to other ids).
-        for (name, values) in &layer.channels {
+        for (slot, name) in layer.channels.iter().enumerate() {
             channels.push(Channel {
                 name: name.clone(),
                 kind: Kind::F32,
-                data: Data::Floats(values),
+                data: Data::Ranks(layer, slot),
             });
         }
     }

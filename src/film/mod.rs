@@ -518,13 +518,23 @@ impl Film {
         Ok(())
     }
 
+    /// Pixel `p`'s coverage (row-major index): what the renderer stored, or for a film without
+    /// it (one sample a pixel) the pixel's own ids with weight alpha.
+    #[inline]
+    pub fn coverage_at(&self, p: usize) -> Coverage {
+        match self.coverage.get(p) {
+            Some(c) if self.coverage.len() == self.pixels.len() => *c,
+            _ => Coverage::of_single_sample(&self.pixels[p]),
+        }
+    }
+
     /// Every pixel's coverage, row-major: what the renderer stored, or for a film without it
     /// (one sample a pixel) each pixel's own ids with weight alpha.
-    pub fn coverage(&self) -> Vec<Coverage> {
+    pub fn coverage(&self) -> std::borrow::Cow<'_, [Coverage]> {
         if self.coverage.len() == self.pixels.len() {
-            self.coverage.clone()
+            std::borrow::Cow::Borrowed(&self.coverage)
         } else {
-            self.pixels.iter().map(Coverage::of_single_sample).collect()
+            std::borrow::Cow::Owned(self.pixels.iter().map(Coverage::of_single_sample).collect())
         }
     }
 
