@@ -250,6 +250,9 @@ fn render_json_reports_stage_times_rays_and_files() {
         sum += t;
     }
     assert!(s["total"].as_f64().unwrap() >= sum * 0.999, "{v}");
+    // The tracing is part of the render phase, which also counts the film's allocation.
+    let trace = s["trace"].as_f64().expect("seconds.trace");
+    assert!(trace > 0.0 && trace <= s["render"].as_f64().unwrap(), "{v}");
     assert_eq!(v["rays"]["primary"], 48 * 32);
     assert!(
         v["rays"]["reflection"].as_u64().unwrap() > 0,

@@ -219,8 +219,9 @@ pub struct RenderArgs {
     #[arg(short, long)]
     pub quiet: bool,
 
-    /// Print the summary as JSON on stdout: each stage's seconds (load, bvh, render, write,
-    /// total), ray counts, the files written and their sizes.
+    /// Print the summary as JSON on stdout: each stage's seconds (load, bvh, render — the
+    /// film's allocation included —, of it the tracing alone as trace, write, total), ray
+    /// counts, the files written and their sizes.
     #[arg(long)]
     pub json: bool,
 }

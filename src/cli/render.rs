@@ -21,6 +21,9 @@ pub(super) fn run(a: &RenderArgs) -> Result<(), CliError> {
     let loaded = load_and_build(&f.scene, a.quiet)?;
     let mut fr = frame(f, &loaded, !a.quiet)?;
     fr.settings.coverage = aovs.crypto;
+    // The render phase as users pay it: the film's allocation and the set-up included (the
+    // tracing alone is `stats.seconds`, the base of the rays per second).
+    let rendering = Instant::now();
     let (film, stats) = with_accel!(&loaded.accel, |accel| render(
         &loaded.scene,
         accel,
@@ -28,6 +31,7 @@ pub(super) fn run(a: &RenderArgs) -> Result<(), CliError> {
         &fr.lights,
         &fr.settings,
     ))?;
+    let render_seconds = rendering.elapsed().as_secs_f64();
     let t = &fr.settings.trace;
     let r = &stats.rays;
     let camera = &fr.camera;
@@ -115,7 +119,8 @@ pub(super) fn run(a: &RenderArgs) -> Result<(), CliError> {
             "seconds": {
                 "load": loaded.load_seconds,
                 "bvh": loaded.build_seconds,
-                "render": stats.seconds,
+                "render": render_seconds,
+                "trace": stats.seconds,
                 "write": write_seconds,
                 "total": total.elapsed().as_secs_f64(),
             },
@@ -142,7 +147,7 @@ pub(super) fn run(a: &RenderArgs) -> Result<(), CliError> {
             f.width,
             f.height,
             fr.settings.spp,
-            stats.seconds,
+            render_seconds,
             write_seconds,
             total.elapsed().as_secs_f64(),
             a.output.display(),

@@ -494,7 +494,10 @@ impl Film {
         pixels
             .try_reserve_exact(n)
             .map_err(|_| FilmError::OutOfMemory { width, height })?;
-        pixels.resize(n, PixelSample::EMPTY);
+        // Filled on every core: the first touch of each page (a page fault) is most of the
+        // cost, ~0.05 s for 1080p on one core.
+        use rayon::prelude::*;
+        pixels.par_extend(rayon::iter::repeat_n(PixelSample::EMPTY, n));
         Ok(Film {
             width,
             height,
