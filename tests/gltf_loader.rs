@@ -1315,3 +1315,132 @@ fn each_root_node_is_an_asset_holding_its_subtree() {
     // A single unnamed root is the file.
     assert_eq!(load("Box/glTF/Box.gltf").assets, ["Box.gltf"]);
 }
+
+#[test]
+fn interpolation_test_clips_sample_as_computed_by_hand_from_the_keyframes() {
+    // InterpolationTest: 9 clips, STEP / LINEAR / CUBICSPLINE on scale, rotation and
+    // translation. The keyframes are read here from the .bin; the expected values between them
+    // are computed here from glTF's Appendix C (glam's slerp for rotations).
+    use raytree::scene::animation::{Interpolation, Property};
+    let rel = "InterpolationTest/glTF/InterpolationTest.gltf";
+    let gltf = read_json(rel);
+    let bin = fs::read(scene_path("InterpolationTest/glTF/interpolation.bin")).unwrap();
+    let s = load(rel);
+    let clips = gltf["animations"].as_array().unwrap();
+    assert_eq!(s.animations.len(), clips.len());
+    assert_eq!(s.animations.len(), 9);
+    for (a, clip) in s.animations.iter().zip(clips) {
+        assert_eq!(a.name, clip["name"].as_str().unwrap());
+        assert_eq!(a.channels.len(), clip["channels"].as_array().unwrap().len());
+        for (c, json) in a.channels.iter().zip(clip["channels"].as_array().unwrap()) {
+            let sampler = &clip["samplers"][json["sampler"].as_u64().unwrap() as usize];
+            let path = json["target"]["path"].as_str().unwrap();
+            let n = if path == "rotation" { 4 } else { 3 };
+            assert_eq!(c.node as u64, json["target"]["node"].as_u64().unwrap());
+            let times: Vec<f32> = raw_floats(&gltf, &bin, &sampler["input"], 1)
+                .into_iter()
+                .map(|t| t[0])
+                .collect();
+            let values = raw_floats(&gltf, &bin, &sampler["output"], n);
+            let v4 = |v: &Vec<f32>| Vec4::new(v[0], v[1], v[2], if n == 4 { v[3] } else { 0.0 });
+            assert_eq!(c.times, times, "{}", a.name);
+            let cubic = sampler["interpolation"] == "CUBICSPLINE";
+            assert_eq!(c.interpolation == Interpolation::CubicSpline, cubic);
+            assert_eq!(
+                c.property,
+                match path {
+                    "rotation" => Property::Rotation,
+                    "scale" => Property::Scale,
+                    _ => Property::Translation,
+                }
+            );
+            let key = |k: usize| v4(&values[if cubic { 3 * k + 1 } else { k }]);
+            let unit = |v: Vec4| if n == 4 { v.normalize() } else { v };
+            for k in 0..times.len() - 1 {
+                let (t0, t1) = (times[k], times[k + 1]);
+                for s_ in [0.0f32, 0.25, 0.5, 0.8] {
+                    let t = t0 + s_ * (t1 - t0);
+                    let want = match sampler["interpolation"].as_str().unwrap() {
+                        "STEP" => key(k),
+                        "LINEAR" if n == 4 => Vec4::from(
+                            Quat::from_vec4(key(k)).slerp(Quat::from_vec4(key(k + 1)), s_),
+                        ),
+                        "LINEAR" => key(k) + (key(k + 1) - key(k)) * s_,
+                        _ => {
+                            let dt = t1 - t0;
+                            let (b0, a1) = (v4(&values[3 * k + 2]), v4(&values[3 * (k + 1)]));
+                            let (s2, s3) = (s_ * s_, s_ * s_ * s_);
+                            key(k) * (2.0 * s3 - 3.0 * s2 + 1.0)
+                                + b0 * dt * (s3 - 2.0 * s2 + s_)
+                                + key(k + 1) * (-2.0 * s3 + 3.0 * s2)
+                                + a1 * dt * (s3 - s2)
+                        }
+                    };
+                    let got = c.sample(t);
+                    assert!(
+                        (got - unit(want)).abs().max_element() < 1e-4,
+                        "{} at {t}: {got} vs {}",
+                        a.name,
+                        unit(want)
+                    );
+                }
+            }
+            // Clamped outside the keyframes.
+            assert_eq!(c.sample(times[0] - 1.0), unit(key(0)));
+            assert_eq!(
+                c.sample(times[times.len() - 1] + 1.0),
+                unit(key(times.len() - 1))
+            );
+        }
+        assert!(a.duration() > 0.0);
+    }
+    assert!(s.warnings.messages.is_empty(), "{:?}", s.warnings.messages);
+}
+
+#[test]
+fn unreadable_and_morph_channels_are_skipped_with_a_warning() {
+    // A broken animation must not stop the rest pose from loading: times that go backwards
+    // and morph weights (raytree has none) are warnings naming the channel; a good channel in
+    // the same clip stays.
+    let dir = tempfile::tempdir().unwrap();
+    let keys = le_f32(&[0.0, 1.0, 0.5, 0.0, 0.0, 0.0, 1.0, 2.0, 3.0]);
+    let mut doc =
+        quad_document(json!({"meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}]}));
+    doc["buffers"]
+        .as_array_mut()
+        .unwrap()
+        .push(json!({"byteLength": keys.len(), "uri": data_uri(&keys)}));
+    doc["bufferViews"]
+        .as_array_mut()
+        .unwrap()
+        .push(json!({"buffer": 1, "byteLength": keys.len()}));
+    doc["accessors"].as_array_mut().unwrap().extend([
+        // 1: times 0, 1 (good); 2: times 0, 1, 0.5 (backwards); 3: two VEC3 values
+        json!({"bufferView": 1, "componentType": 5126, "count": 2, "type": "SCALAR", "min": [0], "max": [1]}),
+        json!({"bufferView": 1, "componentType": 5126, "count": 3, "type": "SCALAR", "min": [0], "max": [1]}),
+        json!({"bufferView": 1, "byteOffset": 12, "componentType": 5126, "count": 2, "type": "VEC3"}),
+        json!({"bufferView": 1, "componentType": 5126, "count": 2, "type": "SCALAR"}),
+    ]);
+    doc["animations"] = json!([{"name": "clip", "samplers": [
+        {"input": 1, "output": 3},
+        {"input": 2, "output": 3},
+        {"input": 1, "output": 4}
+    ], "channels": [
+        {"sampler": 0, "target": {"node": 0, "path": "translation"}},
+        {"sampler": 1, "target": {"node": 0, "path": "translation"}},
+        {"sampler": 2, "target": {"node": 0, "path": "weights"}}
+    ]}]);
+    let path = write_json(dir.path(), "anim.gltf", &doc);
+    let s = Scene::load(&path).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(s.animations.len(), 1);
+    assert_eq!(s.animations[0].channels.len(), 1);
+    let c = &s.animations[0].channels[0];
+    assert_eq!(c.sample(0.5), Vec4::new(0.5, 1.0, 1.5, 0.0));
+    let m = &s.warnings.messages;
+    assert!(
+        m.iter()
+            .any(|w| w.contains("channel 1 skipped") && w.contains("increasing")),
+        "{m:?}"
+    );
+    assert!(m.iter().any(|w| w.contains("morph target weight")), "{m:?}");
+}

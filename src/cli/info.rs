@@ -23,6 +23,8 @@ struct Report {
     textures: usize,
     lights: Vec<LightInfo>,
     cameras: Vec<CameraInfo>,
+    /// The file's animations (glTF), with their length; not yet applied by `render`.
+    animations: Vec<AnimationInfo>,
     bounds: Option<Bounds>,
     load_seconds: f64,
     bvh_build_seconds: f64,
@@ -87,6 +89,14 @@ struct CameraInfo {
     projection: Projection,
     position: [f32; 3],
     forward: [f32; 3],
+}
+
+#[derive(Debug, Serialize)]
+struct AnimationInfo {
+    name: String,
+    channels: usize,
+    /// The time of the last keyframe.
+    seconds: f32,
 }
 
 fn report(
@@ -163,6 +173,15 @@ fn report(
                 projection: c.projection,
                 position: c.position().to_array(),
                 forward: c.forward().to_array(),
+            })
+            .collect(),
+        animations: scene
+            .animations
+            .iter()
+            .map(|a| AnimationInfo {
+                name: a.name.clone(),
+                channels: a.channels.len(),
+                seconds: a.duration(),
             })
             .collect(),
         bounds: (!bounds.is_empty()).then_some(bounds),
@@ -263,6 +282,20 @@ fn write_text(out: &mut impl Write, r: &Report) -> std::io::Result<()> {
             "  {:<24} {:<11} intensity {}",
             l.name, l.kind, l.intensity
         )?;
+    }
+    if !r.animations.is_empty() {
+        writeln!(
+            out,
+            "animations   {} (not yet rendered: the rest pose is)",
+            r.animations.len()
+        )?;
+        for a in &r.animations {
+            writeln!(
+                out,
+                "  {:<24} {} channels, {:.3} s",
+                a.name, a.channels, a.seconds
+            )?;
+        }
     }
     writeln!(out, "cameras      {}", r.cameras.len())?;
     for c in &r.cameras {

@@ -4,6 +4,7 @@
 //! This module knows nothing of Embree or of rendering; the loaders ([`obj`], [`gltf`]) fill it,
 //! [`validate::clean`] checks it, and later stages only read it.
 
+pub mod animation;
 pub mod bounds;
 pub mod builtin;
 pub mod camera;
@@ -189,6 +190,9 @@ pub struct Scene {
     /// `CryptoAsset`): a glTF file's root nodes; empty for files without hierarchy (OBJ), which
     /// are one asset.
     pub assets: Vec<String>,
+    /// Keyframe animations of node transforms (glTF), in file order; not yet applied by the
+    /// renderer, which draws the nodes' rest transforms.
+    pub animations: Vec<animation::Animation>,
     /// Punctual lights.
     pub lights: Vec<Light>,
     /// Cameras defined by the file, with world transforms.

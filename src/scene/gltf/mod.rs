@@ -27,6 +27,7 @@
 //! Index ranges, NaNs and normals are checked afterwards by `validate::clean`.
 
 mod accessor;
+mod animations;
 mod document;
 mod geometry;
 mod materials;
@@ -90,6 +91,7 @@ pub fn load(path: &Path) -> Result<Scene, LoadError> {
     scene.meshes = meshes;
     scene.materials = materials::materials(&cx, &mut scene.textures, &mut scene.warnings)?;
     nodes::place(&cx, &uses, &mut scene)?;
+    scene.animations = animations::animations(&cx, &mut scene.warnings);
     scene.settings = settings::settings(&cx, &mut scene.warnings)?;
     Ok(scene)
 }

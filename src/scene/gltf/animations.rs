@@ -1,0 +1,105 @@
+//! glTF animations as [`Animation`]s: each channel's keyframe times and values read from its
+//! sampler's accessors and checked, so that sampling them later cannot fail. A channel that
+//! cannot be read (bad accessor, times not increasing, non-finite values) is skipped with a
+//! warning naming it, as are channels that drive morph target weights (raytree has no morph
+//! targets): a broken animation does not stop the file's rest pose from rendering.
+
+use glam::Vec4;
+use gltf::animation::{Interpolation as GltfInterpolation, Property as GltfProperty};
+
+use super::{accessor, bounded_name, Context};
+use crate::scene::animation::{Animation, Channel, Interpolation, Property};
+use crate::scene::Warnings;
+
+/// Every animation of the file, in file order, named by the file (else `animation N`).
+pub(super) fn animations(cx: &Context<'_>, warnings: &mut Warnings) -> Vec<Animation> {
+    let mut out = Vec::new();
+    for animation in cx.document.animations() {
+        let name = match animation.name() {
+            Some(n) if !n.is_empty() => bounded_name(n),
+            _ => format!("animation {}", animation.index()),
+        };
+        let bad = |c: usize, why: String| {
+            format!(
+                "{}: animation {} '{name}' channel {c} skipped: {why}",
+                cx.path.display(),
+                animation.index()
+            )
+        };
+        let mut channels = Vec::new();
+        let mut morphs = 0;
+        // One warning per clip however many channels fail: the first reason and the count.
+        let (mut skipped, mut first) = (0usize, None);
+        for (c, channel) in animation.channels().enumerate() {
+            let property = match channel.target().property() {
+                GltfProperty::Translation => Property::Translation,
+                GltfProperty::Rotation => Property::Rotation,
+                GltfProperty::Scale => Property::Scale,
+                GltfProperty::MorphTargetWeights => {
+                    morphs += 1;
+                    continue;
+                }
+            };
+            let read = || -> Result<Channel, String> {
+                let sampler = channel.sampler();
+                let interpolation = match sampler.interpolation() {
+                    GltfInterpolation::Step => Interpolation::Step,
+                    GltfInterpolation::Linear => Interpolation::Linear,
+                    GltfInterpolation::CubicSpline => Interpolation::CubicSpline,
+                };
+                let times: Vec<f32> =
+                    accessor::read_floats::<1>(&sampler.input(), cx.buffers, &cx.budget)
+                        .map_err(|e| format!("keyframe times: {e}"))?
+                        .into_iter()
+                        .map(|[t]| t)
+                        .collect();
+                let output = sampler.output();
+                let values: Vec<Vec4> = match property {
+                    Property::Rotation => {
+                        accessor::read_floats::<4>(&output, cx.buffers, &cx.budget)
+                            .map_err(|e| format!("rotations: {e}"))?
+                            .into_iter()
+                            .map(Vec4::from)
+                            .collect()
+                    }
+                    _ => accessor::read_floats::<3>(&output, cx.buffers, &cx.budget)
+                        .map_err(|e| format!("values: {e}"))?
+                        .into_iter()
+                        .map(|[x, y, z]| Vec4::new(x, y, z, 0.0))
+                        .collect(),
+                };
+                let channel = Channel {
+                    node: channel.target().node().index(),
+                    property,
+                    interpolation,
+                    times,
+                    values,
+                };
+                channel.validate().map_err(|e| e.to_string())?;
+                Ok(channel)
+            };
+            match read() {
+                Ok(ch) => channels.push(ch),
+                Err(why) => {
+                    skipped += 1;
+                    first.get_or_insert_with(|| bad(c, why));
+                }
+            }
+        }
+        if let Some(first) = first {
+            let more = match skipped {
+                1 => String::new(),
+                n => format!(" ({} more channels of this clip skipped too)", n - 1),
+            };
+            warnings.messages.push(format!("{first}{more}"));
+        }
+        if morphs > 0 {
+            warnings.messages.push(format!(
+                "{}: animation '{name}': {morphs} morph target weight channel(s) ignored (no morph targets)",
+                cx.path.display()
+            ));
+        }
+        out.push(Animation { name, channels });
+    }
+    out
+}
