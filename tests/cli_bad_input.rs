@@ -281,3 +281,24 @@ fn bad_camera_options_name_the_problem() {
         &["parallel"],
     );
 }
+
+#[test]
+fn animation_options_name_the_problem() {
+    let c = Case::new();
+    let interpolation = common::scene_path("gltf/InterpolationTest/glTF/InterpolationTest.gltf");
+    c.assert_fails(
+        &interpolation,
+        &["--time", "1", "--animation", "nope"],
+        2,
+        &["--animation nope", "no such animation", "Step Scale"],
+    );
+    c.assert_fails(
+        &interpolation,
+        &["--animation", "9"],
+        2,
+        &["no such animation"],
+    );
+    c.assert_fails(&interpolation, &["--time", "inf"], 2, &["--time"]);
+    let bunny = common::scene_path("obj/stanford-bunny/stanford-bunny.obj");
+    c.assert_fails(&bunny, &["--time", "1"], 2, &["no animations"]);
+}

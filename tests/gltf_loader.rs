@@ -1444,3 +1444,55 @@ fn unreadable_and_morph_channels_are_skipped_with_a_warning() {
     );
     assert!(m.iter().any(|w| w.contains("morph target weight")), "{m:?}");
 }
+
+#[test]
+fn posing_at_a_time_moves_exactly_the_animated_nodes() {
+    // Every clip of InterpolationTest at a few times: each mesh node's placement is its JSON
+    // TRS with the clip's sampled property in place (all its nodes are roots), other nodes
+    // stay at rest.
+    let rel = "InterpolationTest/glTF/InterpolationTest.gltf";
+    let gltf = read_json(rel);
+    let rest = load(rel);
+    let mesh_node: Vec<usize> = mesh_nodes(&gltf).iter().map(|m| m.2).collect();
+    assert_eq!(mesh_node.len(), rest.instances.len());
+    for (k, clip) in rest.animations.iter().enumerate() {
+        for t in [0.3f32, 1.1, 5.0] {
+            let mut s = rest.clone();
+            assert_eq!(s.pose(k, t), 0);
+            for (inst, &n) in s.instances.iter().zip(&mesh_node) {
+                let node = &gltf["nodes"][n];
+                let mut translation = node.get("translation").map_or(Vec3::ZERO, vec3);
+                let mut rotation = node
+                    .get("rotation")
+                    .map_or(Quat::IDENTITY, |r| Quat::from_slice(&floats(r)));
+                let mut scale = node.get("scale").map_or(Vec3::ONE, vec3);
+                for c in clip.channels.iter().filter(|c| c.node == n) {
+                    let v = c.sample(t);
+                    match c.property {
+                        raytree::scene::animation::Property::Translation => {
+                            translation = v.truncate()
+                        }
+                        raytree::scene::animation::Property::Rotation => {
+                            rotation = Quat::from_vec4(v)
+                        }
+                        raytree::scene::animation::Property::Scale => scale = v.truncate(),
+                    }
+                }
+                let want = Mat4::from_scale_rotation_translation(scale, rotation, translation);
+                assert!(
+                    inst.transform.abs_diff_eq(want, 1e-5),
+                    "{} at {t}: node {n}",
+                    clip.name
+                );
+            }
+        }
+    }
+    // The rest pose is the loaded scene.
+    let mut again = rest.clone();
+    again.pose(usize::MAX, 1.0);
+    assert!(again
+        .instances
+        .iter()
+        .zip(&rest.instances)
+        .all(|(a, b)| a.transform == b.transform));
+}

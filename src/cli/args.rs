@@ -102,6 +102,15 @@ pub struct SceneArgs {
 
     #[command(flatten)]
     pub environment: EnvironmentArgs,
+
+    /// Pose the scene at this time of its animation, seconds (glTF node translation, rotation
+    /// and scale; cameras and lights keep their rest pose for now). Default: the rest pose.
+    #[arg(long, value_name = "SECONDS", allow_hyphen_values = true, value_parser = parse_finite)]
+    pub time: Option<f32>,
+
+    /// Which animation --time plays: its name or its index (default 0).
+    #[arg(long, value_name = "NAME|INDEX")]
+    pub animation: Option<String>,
 }
 
 /// The surroundings: an environment map.

@@ -170,6 +170,8 @@ pub(super) fn run(a: &BenchArgs) -> Result<(), CliError> {
         backend: Backend::Embree,
         embree: a.embree.clone(),
         environment: Default::default(),
+        time: None,
+        animation: None,
     };
     let options = scene_args.build_options();
     let loaded = load_and_build(&scene_args, a.json)?;
@@ -190,6 +192,7 @@ pub(super) fn run(a: &BenchArgs) -> Result<(), CliError> {
         accel,
         load_seconds,
         build_seconds,
+        ..
     } = loaded;
     let Built::Embree(embree) = accel else {
         return Err(CliError::Usage("internal: expected an Embree BVH".into()));

@@ -20,7 +20,8 @@ pub(crate) struct Frame {
 /// Resolves the frame `a` describes for the loaded scene.
 pub(crate) fn frame(a: &FrameArgs, loaded: &Loaded, progress: bool) -> Result<Frame, CliError> {
     let scene = &loaded.scene;
-    let bounds = scene.bounds();
+    // Fitted to the rest pose, so that an animation's frames share one camera and rig.
+    let bounds = loaded.rest_bounds;
     let camera = RenderCamera::resolve(
         &scene.cameras,
         &bounds,

@@ -92,6 +92,41 @@ pub(crate) struct Loaded {
     pub accel: Built,
     pub load_seconds: f64,
     pub build_seconds: f64,
+    /// The bounds of the scene at rest (before `--time` posed it): what the default camera,
+    /// light rig and attenuation are fitted to, so that they hold still through an animation.
+    pub rest_bounds: crate::scene::Bounds,
+}
+
+/// The animation `--animation` names (a name, else an index; default the first).
+fn pick_animation(
+    scene: &crate::scene::Scene,
+    name: &str,
+    choice: Option<&str>,
+) -> Result<usize, CliError> {
+    let list = &scene.animations;
+    if list.is_empty() {
+        return Err(CliError::Usage(format!(
+            "{name}: --time/--animation: the scene has no animations"
+        )));
+    }
+    let Some(choice) = choice else {
+        return Ok(0);
+    };
+    if let Some(i) = list.iter().position(|a| a.name == choice) {
+        return Ok(i);
+    }
+    match choice.parse::<usize>() {
+        Ok(i) if i < list.len() => Ok(i),
+        _ => Err(CliError::Usage(format!(
+            "{name}: --animation {choice}: no such animation (the scene has {}: {})",
+            list.len(),
+            list.iter()
+                .take(10)
+                .map(|a| a.name.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ))),
+    }
 }
 
 /// Loads the scene file (or the built-in scene) and builds its BVH with the backend, quality
@@ -113,6 +148,17 @@ pub(crate) fn load_and_build(a: &SceneArgs, quiet: bool) -> Result<Loaded, CliEr
         env.rotation = a.environment.environment_rotate.to_radians();
         env.intensity = a.environment.environment_intensity;
         scene.environment = Some(env);
+    }
+    let rest_bounds = scene.bounds();
+    if a.time.is_some() || a.animation.is_some() {
+        let index = pick_animation(&scene, &name, a.animation.as_deref())?;
+        let ignored = scene.pose(index, a.time.unwrap_or(0.0));
+        if ignored > 0 && !quiet {
+            eprintln!(
+                "warning: {name}: {ignored} channel(s) of animation '{}' drive nodes given as a matrix; left at rest",
+                scene.animations[index].name
+            );
+        }
     }
     let load_seconds = start.elapsed().as_secs_f64();
     if !quiet {
@@ -141,6 +187,7 @@ pub(crate) fn load_and_build(a: &SceneArgs, quiet: bool) -> Result<Loaded, CliEr
         accel,
         load_seconds,
         build_seconds,
+        rest_bounds,
     })
 }
 

@@ -217,6 +217,24 @@ impl Trs {
     }
 }
 
+/// A node's local transform as the file gives it: a matrix (which glTF does not let
+/// animations drive) or TRS parts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Local {
+    Matrix(glam::Mat4),
+    Trs(Trs),
+}
+
+impl Local {
+    /// The local matrix.
+    pub fn matrix(&self) -> glam::Mat4 {
+        match self {
+            Local::Matrix(m) => *m,
+            Local::Trs(t) => t.matrix(),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

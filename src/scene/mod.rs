@@ -83,6 +83,28 @@ pub struct Instance {
     pub materials: Option<std::sync::Arc<[Option<usize>]>>,
     /// Index into [`Scene::assets`]: the asset (glTF root node) the placement belongs to.
     pub asset: usize,
+    /// Where the transform comes from in the file's node hierarchy, for posing the scene at a
+    /// time of an animation; `None` for files without hierarchy (OBJ).
+    pub placement: Option<Placement>,
+}
+
+/// What places an instance in the node hierarchy: `transform` = the world transform of
+/// [`Scene::visits`]`[visit]` times `local` (an `EXT_mesh_gpu_instancing` transform, else the
+/// identity).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Placement {
+    pub visit: usize,
+    pub local: Mat4,
+}
+
+/// One visit of a node in the traversal of the hierarchy (pre-order: a parent's visit comes
+/// before its children's).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NodeVisit {
+    /// The node (glTF node index, into [`Scene::nodes`]).
+    pub node: usize,
+    /// The visit of its parent; `None` for a root.
+    pub parent: Option<usize>,
 }
 
 impl Instance {
@@ -94,6 +116,7 @@ impl Instance {
             name,
             materials: None,
             asset: 0,
+            placement: None,
         }
     }
 
@@ -190,9 +213,13 @@ pub struct Scene {
     /// `CryptoAsset`): a glTF file's root nodes; empty for files without hierarchy (OBJ), which
     /// are one asset.
     pub assets: Vec<String>,
-    /// Keyframe animations of node transforms (glTF), in file order; not yet applied by the
-    /// renderer, which draws the nodes' rest transforms.
+    /// Keyframe animations of node transforms (glTF), in file order; [`Scene::pose`] applies
+    /// one at a time (the loaded scene is the rest pose).
     pub animations: Vec<animation::Animation>,
+    /// Every node's local transform at rest (glTF node index), for [`Scene::pose`].
+    pub nodes: Vec<animation::Local>,
+    /// The traversal of the node hierarchy that placed the instances.
+    pub visits: Vec<NodeVisit>,
     /// Punctual lights.
     pub lights: Vec<Light>,
     /// Cameras defined by the file, with world transforms.
@@ -207,6 +234,41 @@ pub struct Scene {
 }
 
 impl Scene {
+    /// Places the instances as animation `index` has them at `t` seconds: each node's rest
+    /// transform with the clip's channels applied, multiplied along every instance's node
+    /// path. Cameras and lights keep their rest pose. Returns how many channels drive nodes
+    /// that cannot be animated (given as a matrix, or not in the file) and were left alone.
+    pub fn pose(&mut self, index: usize, t: f32) -> usize {
+        let Some(animation) = self.animations.get(index) else {
+            return 0;
+        };
+        let mut locals = self.nodes.clone();
+        let mut ignored = 0;
+        for channel in &animation.channels {
+            match locals.get_mut(channel.node) {
+                Some(animation::Local::Trs(trs)) => *trs = trs.with(channel, t),
+                _ => ignored += 1,
+            }
+        }
+        // World transforms visit by visit: a parent's is ready before its children's.
+        let mut world: Vec<Mat4> = Vec::with_capacity(self.visits.len());
+        for v in &self.visits {
+            let local = locals
+                .get(v.node)
+                .map_or(Mat4::IDENTITY, animation::Local::matrix);
+            let parent = v.parent.and_then(|p| world.get(p).copied());
+            world.push(parent.unwrap_or(Mat4::IDENTITY) * local);
+        }
+        for inst in &mut self.instances {
+            if let Some(p) = &inst.placement {
+                if let Some(w) = world.get(p.visit) {
+                    inst.transform = *w * p.local;
+                }
+            }
+        }
+        ignored
+    }
+
     /// Loads a scene, choosing the loader by file extension (`.obj`, `.gltf`, `.glb`).
     pub fn load(path: &Path) -> Result<Scene, LoadError> {
         let ext = path

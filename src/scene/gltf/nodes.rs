@@ -13,7 +13,10 @@ use serde_json::Value;
 
 use super::geometry::MeshUse;
 use super::{accessor, Context};
-use crate::scene::{Camera, Instance, Light, LightKind, LoadError, Projection, Scene};
+use crate::scene::animation::{Local, Trs};
+use crate::scene::{
+    Camera, Instance, Light, LightKind, LoadError, NodeVisit, Placement, Projection, Scene,
+};
 
 /// A DAG (a node with several parents, which glTF forbids) can make the number of paths through
 /// the hierarchy exponential; past this many visits per node the file is refused.
@@ -45,14 +48,34 @@ pub(super) fn place(
             None => format!("node {}", n.index()),
         }
     }));
-    // (node, parent's world transform, depth, asset); popped in pre-order.
-    let mut stack: Vec<(gltf::Node<'_>, Mat4, usize, usize)> = roots
+    // Every node's rest transform, for posing the scene at a time of an animation.
+    scene.nodes = cx
+        .document
+        .nodes()
+        .map(|n| match n.transform() {
+            gltf::scene::Transform::Matrix { matrix } => {
+                Local::Matrix(Mat4::from_cols_array_2d(&matrix))
+            }
+            gltf::scene::Transform::Decomposed {
+                translation,
+                rotation,
+                scale,
+            } => Local::Trs(Trs {
+                translation: Vec3::from(translation),
+                rotation: Quat::from_array(rotation),
+                scale: Vec3::from(scale),
+            }),
+        })
+        .collect();
+    // (node, parent's world transform, depth, asset, the parent's visit); popped in
+    // pre-order.
+    let mut stack: Vec<(gltf::Node<'_>, Mat4, usize, usize, Option<usize>)> = roots
         .into_iter()
         .enumerate()
         .rev()
-        .map(|(i, n)| (n, Mat4::IDENTITY, 1, first_asset + i))
+        .map(|(i, n)| (n, Mat4::IDENTITY, 1, first_asset + i, None))
         .collect();
-    while let Some((node, parent, depth, asset)) = stack.pop() {
+    while let Some((node, parent, depth, asset, parent_visit)) = stack.pop() {
         // A path longer than the node count repeats a node: the hierarchy has a cycle.
         if depth > node_count {
             return Err(LoadError::invalid(
@@ -68,13 +91,18 @@ pub(super) fn place(
             ));
         }
         let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
-        visit(cx, uses, &node, world, asset, scene)?;
+        let this = scene.visits.len();
+        scene.visits.push(NodeVisit {
+            node: node.index(),
+            parent: parent_visit,
+        });
+        visit(cx, uses, &node, world, asset, this, scene)?;
         let children: Vec<_> = node.children().collect();
         stack.extend(
             children
                 .into_iter()
                 .rev()
-                .map(|c| (c, world, depth + 1, asset)),
+                .map(|c| (c, world, depth + 1, asset, Some(this))),
         );
     }
     Ok(())
@@ -101,6 +129,7 @@ fn visit(
     node: &gltf::Node<'_>,
     world: Mat4,
     asset: usize,
+    visit: usize,
     scene: &mut Scene,
 ) -> Result<(), LoadError> {
     let name = super::bounded_name(node.name().unwrap_or_default());
@@ -115,8 +144,8 @@ fn visit(
         // transform is kept as is; the renderer flips the geometric normal back for such
         // instances (render/surface.rs).
         let placements = match gpu_instances(cx, node)? {
-            Some(locals) => locals.into_iter().map(|local| world * local).collect(),
-            None => vec![world],
+            Some(locals) => locals,
+            None => vec![Mat4::IDENTITY],
         };
         let used = uses.get(mesh.index()).ok_or_else(|| {
             LoadError::invalid(
@@ -137,12 +166,13 @@ fn visit(
         };
         scene
             .instances
-            .extend(placements.into_iter().map(|transform| Instance {
+            .extend(placements.into_iter().map(|local| Instance {
                 mesh: used.mesh,
-                transform,
+                transform: world * local,
                 name: shown.clone(),
                 materials: used.materials.clone(),
                 asset,
+                placement: Some(Placement { visit, local }),
             }));
     }
     if let Some(camera) = node.camera() {
