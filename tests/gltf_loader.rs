@@ -1496,3 +1496,56 @@ fn posing_at_a_time_moves_exactly_the_animated_nodes() {
         .zip(&rest.instances)
         .all(|(a, b)| a.transform == b.transform));
 }
+
+#[test]
+fn posing_moves_cameras_and_lights_with_their_nodes() {
+    // A camera under an animated parent and an animated point light: after posing, the camera
+    // sits at parent translation + its own offset, the light at its sampled translation.
+    let dir = tempfile::tempdir().unwrap();
+    let keys = le_f32(&[0.0, 2.0, 0.0, 0.0, 0.0, 10.0, 0.0, 0.0]);
+    let mut doc = quad_document(json!({
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
+        "cameras": [{"type": "perspective", "perspective": {"yfov": 0.8, "znear": 0.1}}],
+        "extensionsUsed": ["KHR_lights_punctual"],
+        "extensions": {"KHR_lights_punctual": {"lights": [{"type": "point"}]}}
+    }));
+    doc["nodes"] = json!([
+        {"mesh": 0},
+        {"children": [2]},
+        {"camera": 0, "translation": [0, 1, 5]},
+        {"extensions": {"KHR_lights_punctual": {"light": 0}}}
+    ]);
+    doc["scenes"] = json!([{"nodes": [0, 1, 3]}]);
+    doc["buffers"]
+        .as_array_mut()
+        .unwrap()
+        .push(json!({"byteLength": keys.len(), "uri": data_uri(&keys)}));
+    doc["bufferViews"]
+        .as_array_mut()
+        .unwrap()
+        .push(json!({"buffer": 1, "byteLength": keys.len()}));
+    doc["accessors"].as_array_mut().unwrap().extend([
+        json!({"bufferView": 1, "componentType": 5126, "count": 2, "type": "SCALAR", "min": [0], "max": [2]}),
+        json!({"bufferView": 1, "byteOffset": 8, "componentType": 5126, "count": 2, "type": "VEC3"}),
+    ]);
+    doc["animations"] = json!([{"samplers": [{"input": 1, "output": 2}], "channels": [
+        {"sampler": 0, "target": {"node": 1, "path": "translation"}},
+        {"sampler": 0, "target": {"node": 3, "path": "translation"}}
+    ]}]);
+    let path = write_json(dir.path(), "rig.gltf", &doc);
+    let mut s = Scene::load(&path).unwrap_or_else(|e| panic!("{e}"));
+    assert!(s.cameras[0]
+        .position()
+        .abs_diff_eq(Vec3::new(0.0, 1.0, 5.0), 1e-6));
+    s.pose(0, 1.0);
+    assert!(s.cameras[0]
+        .position()
+        .abs_diff_eq(Vec3::new(5.0, 1.0, 5.0), 1e-6));
+    match s.lights[0].kind {
+        LightKind::Point { position } => {
+            assert!(position.abs_diff_eq(Vec3::new(5.0, 0.0, 0.0), 1e-6))
+        }
+        ref other => panic!("{other:?}"),
+    }
+    assert_eq!(s.animations[0].name, "animation 0");
+}

@@ -104,7 +104,7 @@ pub struct SceneArgs {
     pub environment: EnvironmentArgs,
 
     /// Pose the scene at this time of its animation, seconds (glTF node translation, rotation
-    /// and scale; cameras and lights keep their rest pose for now). Default: the rest pose.
+    /// and scale, meshes, cameras and lights alike). Default: the rest pose.
     #[arg(long, value_name = "SECONDS", allow_hyphen_values = true, value_parser = parse_finite)]
     pub time: Option<f32>,
 

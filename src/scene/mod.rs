@@ -97,6 +97,15 @@ pub struct Placement {
     pub local: Mat4,
 }
 
+/// A camera or light of the file and the node visit that placed it, for posing.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Attached {
+    /// `Scene::cameras[index]`.
+    Camera { index: usize, visit: usize },
+    /// `Scene::lights[index]`.
+    Light { index: usize, visit: usize },
+}
+
 /// One visit of a node in the traversal of the hierarchy (pre-order: a parent's visit comes
 /// before its children's).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -144,6 +153,37 @@ pub enum LightKind {
         inner_cone: f32,
         outer_cone: f32,
     },
+}
+
+impl LightKind {
+    /// The light as a node with world transform `world` places it: at its origin, shining
+    /// along its −Z (a direction that a degenerate transform loses stays as it was).
+    pub fn placed(&self, world: &Mat4) -> LightKind {
+        let position = world.transform_point3(Vec3::ZERO);
+        let direction = |old: Vec3| {
+            world
+                .transform_vector3(Vec3::NEG_Z)
+                .try_normalize()
+                .unwrap_or(old)
+        };
+        match *self {
+            LightKind::Point { .. } => LightKind::Point { position },
+            LightKind::Directional { direction: d } => LightKind::Directional {
+                direction: direction(d),
+            },
+            LightKind::Spot {
+                direction: d,
+                inner_cone,
+                outer_cone,
+                ..
+            } => LightKind::Spot {
+                position,
+                direction: direction(d),
+                inner_cone,
+                outer_cone,
+            },
+        }
+    }
 }
 
 /// A light source: glTF `KHR_lights_punctual`, or one given on the command line.
@@ -220,6 +260,8 @@ pub struct Scene {
     pub nodes: Vec<animation::Local>,
     /// The traversal of the node hierarchy that placed the instances.
     pub visits: Vec<NodeVisit>,
+    /// The file's cameras and lights with the visits that placed them.
+    pub attached: Vec<Attached>,
     /// Punctual lights.
     pub lights: Vec<Light>,
     /// Cameras defined by the file, with world transforms.
@@ -234,10 +276,10 @@ pub struct Scene {
 }
 
 impl Scene {
-    /// Places the instances as animation `index` has them at `t` seconds: each node's rest
-    /// transform with the clip's channels applied, multiplied along every instance's node
-    /// path. Cameras and lights keep their rest pose. Returns how many channels drive nodes
-    /// that cannot be animated (given as a matrix, or not in the file) and were left alone.
+    /// Places the instances, cameras and lights as animation `index` has them at `t` seconds:
+    /// each node's rest transform with the clip's channels applied, multiplied along the
+    /// hierarchy. Returns how many channels drive nodes that cannot be animated (given as a
+    /// matrix, or not in the file) and were left alone.
     pub fn pose(&mut self, index: usize, t: f32) -> usize {
         let Some(animation) = self.animations.get(index) else {
             return 0;
@@ -263,6 +305,20 @@ impl Scene {
             if let Some(p) = &inst.placement {
                 if let Some(w) = world.get(p.visit) {
                     inst.transform = *w * p.local;
+                }
+            }
+        }
+        for a in &self.attached {
+            match *a {
+                Attached::Camera { index, visit } => {
+                    if let (Some(c), Some(w)) = (self.cameras.get_mut(index), world.get(visit)) {
+                        c.world_from_camera = *w;
+                    }
+                }
+                Attached::Light { index, visit } => {
+                    if let (Some(l), Some(w)) = (self.lights.get_mut(index), world.get(visit)) {
+                        l.kind = l.kind.placed(w);
+                    }
                 }
             }
         }

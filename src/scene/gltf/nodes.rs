@@ -15,7 +15,8 @@ use super::geometry::MeshUse;
 use super::{accessor, Context};
 use crate::scene::animation::{Local, Trs};
 use crate::scene::{
-    Camera, Instance, Light, LightKind, LoadError, NodeVisit, Placement, Projection, Scene,
+    Attached, Camera, Instance, Light, LightKind, LoadError, NodeVisit, Placement, Projection,
+    Scene,
 };
 
 /// A DAG (a node with several parents, which glTF forbids) can make the number of paths through
@@ -178,10 +179,20 @@ fn visit(
     if let Some(camera) = node.camera() {
         let camera = convert_camera(cx, camera.index(), &name, world)?;
         scene.cameras.push(camera);
+        scene.attached.push(Attached::Camera {
+            index: scene.cameras.len() - 1,
+            visit,
+        });
     }
     if let Some(light) = node.light() {
         match convert_light(&light, &name, world) {
-            Some(l) => scene.lights.push(l),
+            Some(l) => {
+                scene.lights.push(l);
+                scene.attached.push(Attached::Light {
+                    index: scene.lights.len() - 1,
+                    visit,
+                });
+            }
             None => scene.warnings.messages.push(format!(
                 "node {} '{name}': light skipped, its transform has no direction",
                 node.index()
