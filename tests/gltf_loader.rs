@@ -521,6 +521,18 @@ fn merge(doc: &mut Value, extra: Value) {
     }
 }
 
+/// Adds `bytes` as buffer 1 with one buffer view (1) over all of it.
+fn append_buffer(doc: &mut Value, bytes: &[u8]) {
+    doc["buffers"]
+        .as_array_mut()
+        .unwrap()
+        .push(json!({"byteLength": bytes.len(), "uri": data_uri(bytes)}));
+    doc["bufferViews"]
+        .as_array_mut()
+        .unwrap()
+        .push(json!({"buffer": 1, "byteLength": bytes.len()}));
+}
+
 fn write_json(dir: &Path, name: &str, doc: &Value) -> PathBuf {
     let path = dir.join(name);
     fs::write(&path, serde_json::to_vec_pretty(doc).unwrap()).unwrap();
@@ -1406,14 +1418,7 @@ fn unreadable_and_morph_channels_are_skipped_with_a_warning() {
     let keys = le_f32(&[0.0, 1.0, 0.5, 0.0, 0.0, 0.0, 1.0, 2.0, 3.0]);
     let mut doc =
         quad_document(json!({"meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}]}));
-    doc["buffers"]
-        .as_array_mut()
-        .unwrap()
-        .push(json!({"byteLength": keys.len(), "uri": data_uri(&keys)}));
-    doc["bufferViews"]
-        .as_array_mut()
-        .unwrap()
-        .push(json!({"buffer": 1, "byteLength": keys.len()}));
+    append_buffer(&mut doc, &keys);
     doc["accessors"].as_array_mut().unwrap().extend([
         // 1: times 0, 1 (good); 2: times 0, 1, 0.5 (backwards); 3: two VEC3 values
         json!({"bufferView": 1, "componentType": 5126, "count": 2, "type": "SCALAR", "min": [0], "max": [1]}),
@@ -1516,14 +1521,7 @@ fn posing_moves_cameras_and_lights_with_their_nodes() {
         {"extensions": {"KHR_lights_punctual": {"light": 0}}}
     ]);
     doc["scenes"] = json!([{"nodes": [0, 1, 3]}]);
-    doc["buffers"]
-        .as_array_mut()
-        .unwrap()
-        .push(json!({"byteLength": keys.len(), "uri": data_uri(&keys)}));
-    doc["bufferViews"]
-        .as_array_mut()
-        .unwrap()
-        .push(json!({"buffer": 1, "byteLength": keys.len()}));
+    append_buffer(&mut doc, &keys);
     doc["accessors"].as_array_mut().unwrap().extend([
         json!({"bufferView": 1, "componentType": 5126, "count": 2, "type": "SCALAR", "min": [0], "max": [2]}),
         json!({"bufferView": 1, "byteOffset": 8, "componentType": 5126, "count": 2, "type": "VEC3"}),
