@@ -197,6 +197,25 @@ pub struct RenderArgs {
     #[arg(long, value_name = "FILE.png")]
     pub preview: Option<PathBuf>,
 
+    /// Render frames A to B (every STEP-th) of the animation in one process, the scene loaded
+    /// once: frame F is at F / --fps seconds. -o (and --preview) must hold a run of `#`, the
+    /// frame number zero-padded to its length (`shot.####.exr`).
+    #[arg(long, value_name = "A..B[:STEP]", value_parser = parse_frames, conflicts_with_all = ["time", "frame_number"])]
+    pub frames: Option<Frames>,
+
+    /// Render frame F of the animation, at F / --fps seconds.
+    #[arg(
+        long = "frame",
+        id = "frame_number",
+        value_name = "F",
+        conflicts_with = "time"
+    )]
+    pub frame_number: Option<u32>,
+
+    /// Frames per second of --frames and --frame.
+    #[arg(long, value_name = "R", default_value_t = 24.0, value_parser = parse_positive)]
+    pub fps: f32,
+
     /// Store colour and alpha as 16-bit half floats too (normals and albedo are half unless
     /// --float-aovs; Z, ids and Cryptomatte stay 32-bit).
     #[arg(long)]
@@ -546,6 +565,14 @@ pub fn parse_finite(s: &str) -> Result<f32, String> {
     }
 }
 
+/// Parses a finite number > 0.
+pub fn parse_positive(s: &str) -> Result<f32, String> {
+    match parse_finite(s) {
+        Ok(v) if v > 0.0 => Ok(v),
+        _ => Err(format!("expected a finite number > 0, got '{s}'")),
+    }
+}
+
 /// Parses a finite number ≥ 0.
 pub fn parse_non_negative(s: &str) -> Result<f32, String> {
     match parse_finite(s) {
@@ -634,4 +661,48 @@ mod tests {
         assert!(parse_ray_offset("-1").is_err());
         assert!(parse_ray_offset("inf").is_err());
     }
+}
+
+/// An inclusive range of frame numbers with a step (`--frames A..B[:STEP]`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Frames {
+    pub first: u32,
+    pub last: u32,
+    pub step: u32,
+}
+
+impl Frames {
+    /// The frame numbers, in order.
+    pub fn numbers(&self) -> impl Iterator<Item = u32> {
+        (self.first..=self.last).step_by(self.step as usize)
+    }
+}
+
+/// Most frames one `--frames` range may hold.
+const MAX_FRAMES: u32 = 1_000_000;
+
+fn parse_frames(text: &str) -> Result<Frames, String> {
+    let (range, step) = match text.split_once(':') {
+        Some((r, s)) => (r, s),
+        None => (text, "1"),
+    };
+    let (a, b) = range
+        .split_once("..")
+        .ok_or_else(|| format!("'{text}': expected A..B or A..B:STEP"))?;
+    let number = |s: &str, what: &str| {
+        s.trim()
+            .parse::<u32>()
+            .map_err(|_| format!("'{text}': {what} '{s}' is not a whole number ≥ 0"))
+    };
+    let (first, last, step) = (number(a, "A")?, number(b, "B")?, number(step, "STEP")?);
+    if last < first {
+        return Err(format!("'{text}': B must not be less than A"));
+    }
+    if step == 0 {
+        return Err(format!("'{text}': STEP must be at least 1"));
+    }
+    if (last - first) / step >= MAX_FRAMES {
+        return Err(format!("'{text}': more than {MAX_FRAMES} frames"));
+    }
+    Ok(Frames { first, last, step })
 }

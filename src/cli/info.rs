@@ -23,7 +23,7 @@ struct Report {
     textures: usize,
     lights: Vec<LightInfo>,
     cameras: Vec<CameraInfo>,
-    /// The file's animations (glTF), with their length; not yet applied by `render`.
+    /// The file's animations (glTF), with their length.
     animations: Vec<AnimationInfo>,
     bounds: Option<Bounds>,
     load_seconds: f64,
@@ -286,7 +286,7 @@ fn write_text(out: &mut impl Write, r: &Report) -> std::io::Result<()> {
     if !r.animations.is_empty() {
         writeln!(
             out,
-            "animations   {} (not yet rendered: the rest pose is)",
+            "animations   {} (render --time, --frame or --frames poses them)",
             r.animations.len()
         )?;
         for a in &r.animations {

@@ -98,7 +98,7 @@ pub(crate) struct Loaded {
 }
 
 /// The animation `--animation` names (a name, else an index; default the first).
-fn pick_animation(
+pub(crate) fn pick_animation(
     scene: &crate::scene::Scene,
     name: &str,
     choice: Option<&str>,
@@ -136,7 +136,7 @@ pub(crate) fn load_and_build(a: &SceneArgs, quiet: bool) -> Result<Loaded, CliEr
     // after it (a device starts Embree's thread pool, which a file refused on loading does not
     // need).
     a.embree.config()?;
-    let (path, options) = (a.scene.as_deref(), a.build_options());
+    let path = a.scene.as_deref();
     let start = Instant::now();
     let (scene, name) = match path {
         Some(p) => (Scene::load(p)?, p.display().to_string()),
@@ -164,23 +164,7 @@ pub(crate) fn load_and_build(a: &SceneArgs, quiet: bool) -> Result<Loaded, CliEr
     if !quiet {
         print_warnings(&scene, &name);
     }
-    let start = Instant::now();
-    let accel = match a.backend {
-        Backend::Embree => {
-            let device = Arc::new(a.embree.device()?);
-            Built::Embree(EmbreeScene::build(device, &scene, options)?)
-        }
-        Backend::Obvhs => {
-            if options.robust && !quiet {
-                eprintln!("warning: --robust has no effect with --backend obvhs");
-            }
-            // Only a scene past 2³² triangles fails, which is a usage limit of this backend.
-            let built = ObvhsScene::build(&scene, options)
-                .map_err(|e| CliError::Usage(format!("{name}: {e}")))?;
-            Built::Obvhs(built)
-        }
-    };
-    let build_seconds = start.elapsed().as_secs_f64();
+    let (accel, build_seconds) = build(a, &scene, &name, quiet)?;
     Ok(Loaded {
         scene,
         name,
@@ -189,6 +173,37 @@ pub(crate) fn load_and_build(a: &SceneArgs, quiet: bool) -> Result<Loaded, CliEr
         build_seconds,
         rest_bounds,
     })
+}
+
+/// The BVH of `scene` as `a` asks (backend, quality, Embree configuration), and its build
+/// seconds.
+fn build(a: &SceneArgs, scene: &Scene, name: &str, quiet: bool) -> Result<(Built, f64), CliError> {
+    let options = a.build_options();
+    let start = Instant::now();
+    let accel = match a.backend {
+        Backend::Embree => {
+            let device = Arc::new(a.embree.device()?);
+            Built::Embree(EmbreeScene::build(device, scene, options)?)
+        }
+        Backend::Obvhs => {
+            if options.robust && !quiet {
+                eprintln!("warning: --robust has no effect with --backend obvhs");
+            }
+            // Only a scene past 2³² triangles fails, which is a usage limit of this backend.
+            let built = ObvhsScene::build(scene, options)
+                .map_err(|e| CliError::Usage(format!("{name}: {e}")))?;
+            Built::Obvhs(built)
+        }
+    };
+    Ok((accel, start.elapsed().as_secs_f64()))
+}
+
+/// Rebuilds `loaded`'s BVH for its scene as it is now (posed at another time).
+pub(crate) fn rebuild(a: &SceneArgs, loaded: &mut Loaded) -> Result<(), CliError> {
+    let (accel, seconds) = build(a, &loaded.scene, &loaded.name, true)?;
+    loaded.accel = accel;
+    loaded.build_seconds = seconds;
+    Ok(())
 }
 
 /// A usage error when a `width × height` image has more pixels than the film supports (checked

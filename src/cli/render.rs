@@ -1,5 +1,6 @@
 //! `raytree render`.
 
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use super::args::RenderArgs;
@@ -11,15 +12,84 @@ use crate::render::{render, CameraProjection};
 pub(super) fn run(a: &RenderArgs) -> Result<(), CliError> {
     let total = Instant::now();
     let f = &a.frame;
-    let aovs = a.aovs.unwrap_or_default();
     super::check_pixels(f.width, f.height)?;
-    // Fail on an unwritable output before spending time on loading and rendering.
-    film::check_writable(&a.output)?;
-    if let Some(p) = &a.preview {
-        film::check_writable(p)?;
+    let mut scene_args = f.scene.clone();
+    if let Some(n) = a.frame_number {
+        scene_args.time = Some(n as f32 / a.fps);
     }
-    let loaded = load_and_build(&f.scene, a.quiet)?;
-    let mut fr = frame(f, &loaded, !a.quiet)?;
+    let Some(frames) = a.frames else {
+        // Fail on an unwritable output before spending time on loading and rendering.
+        film::check_writable(&a.output)?;
+        if let Some(p) = &a.preview {
+            film::check_writable(p)?;
+        }
+        let loaded = load_and_build(&scene_args, a.quiet)?;
+        return render_one(a, &loaded, &a.output, a.preview.as_deref(), total);
+    };
+    // A sequence: the scene loaded once, posed and its BVH rebuilt per frame.
+    let output = |n: u32, p: &Path| {
+        frame_path(p, n).ok_or_else(|| {
+            CliError::Usage(format!(
+                "--frames: {} needs a run of '#' for the frame number (e.g. shot.####.exr)",
+                p.display()
+            ))
+        })
+    };
+    let numbers: Vec<u32> = frames.numbers().collect();
+    for &n in &numbers {
+        film::check_writable(&output(n, &a.output)?)?;
+        if let Some(p) = &a.preview {
+            film::check_writable(&output(n, p)?)?;
+        }
+    }
+    scene_args.time = Some(numbers[0] as f32 / a.fps);
+    let mut loaded = load_and_build(&scene_args, a.quiet)?;
+    let index = super::pick_animation(&loaded.scene, &loaded.name, f.scene.animation.as_deref())?;
+    for (k, &n) in numbers.iter().enumerate() {
+        let start = Instant::now();
+        if k > 0 {
+            let posing = Instant::now();
+            loaded.scene.pose(index, n as f32 / a.fps);
+            loaded.load_seconds = posing.elapsed().as_secs_f64();
+            super::rebuild(&f.scene, &mut loaded)?;
+        }
+        let preview = match &a.preview {
+            Some(p) => Some(output(n, p)?),
+            None => None,
+        };
+        render_one(
+            a,
+            &loaded,
+            &output(n, &a.output)?,
+            preview.as_deref(),
+            start,
+        )?;
+    }
+    Ok(())
+}
+
+/// `path` with its last run of `#` replaced by `n`, zero-padded to the run's length; `None`
+/// when the file name has no `#`.
+fn frame_path(path: &Path, n: u32) -> Option<PathBuf> {
+    let name = path.file_name()?.to_str()?;
+    let end = name.rfind('#')? + 1;
+    let start = name[..end].trim_end_matches('#').len();
+    let digits = format!("{n:0width$}", width = end - start);
+    Some(path.with_file_name(format!("{}{digits}{}", &name[..start], &name[end..])))
+}
+
+/// Renders and writes one image of `loaded` (posed and built) to `output` (and `preview`);
+/// `total` is when its work began, for the summary.
+fn render_one(
+    a: &RenderArgs,
+    loaded: &super::Loaded,
+    output: &Path,
+    preview: Option<&Path>,
+    total: Instant,
+) -> Result<(), CliError> {
+    let f = &a.frame;
+    let aovs = a.aovs.unwrap_or_default();
+    let mut fr = frame(f, loaded, !a.quiet)?;
     fr.settings.coverage = aovs.crypto;
     // The render phase as users pay it: the film's allocation and the set-up included (the
     // tracing alone is `stats.seconds`, the base of the rays per second).
@@ -101,9 +171,9 @@ pub(super) fn run(a: &RenderArgs) -> Result<(), CliError> {
         multipart: a.multipart,
     };
     let writing = Instant::now();
-    film::write_exr(&film, &a.output, &options, &meta)?;
+    film::write_exr(&film, output, &options, &meta)?;
     let write_seconds = writing.elapsed().as_secs_f64();
-    if let Some(p) = &a.preview {
+    if let Some(p) = preview {
         film::write_preview_png(&film, p)?;
     }
     if a.json {
@@ -130,8 +200,8 @@ pub(super) fn run(a: &RenderArgs) -> Result<(), CliError> {
                 "refraction": r.refraction,
                 "shadow": r.shadow,
             },
-            "output": { "path": a.output, "bytes": size(&a.output) },
-            "preview": a.preview.as_ref().map(|p| serde_json::json!({ "path": p, "bytes": size(p) })),
+            "output": { "path": output, "bytes": size(output) },
+            "preview": preview.map(|p| serde_json::json!({ "path": p, "bytes": size(p) })),
         });
         super::print_report(true, &summary, |_, _| Ok(()))?;
     }
@@ -150,9 +220,8 @@ pub(super) fn run(a: &RenderArgs) -> Result<(), CliError> {
             render_seconds,
             write_seconds,
             total.elapsed().as_secs_f64(),
-            a.output.display(),
-            a.preview
-                .as_ref()
+            output.display(),
+            preview
                 .map(|p| format!(" + {}", p.display()))
                 .unwrap_or_default(),
         );
