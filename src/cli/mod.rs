@@ -164,7 +164,7 @@ pub(crate) fn load_and_build(a: &SceneArgs, quiet: bool) -> Result<Loaded, CliEr
     if !quiet {
         print_warnings(&scene, &name);
     }
-    let (accel, build_seconds) = build(a, &scene, &name, quiet)?;
+    let (accel, build_seconds) = build(a, &scene, &name, quiet, None)?;
     Ok(Loaded {
         scene,
         name,
@@ -177,12 +177,22 @@ pub(crate) fn load_and_build(a: &SceneArgs, quiet: bool) -> Result<Loaded, CliEr
 
 /// The BVH of `scene` as `a` asks (backend, quality, Embree configuration), and its build
 /// seconds.
-fn build(a: &SceneArgs, scene: &Scene, name: &str, quiet: bool) -> Result<(Built, f64), CliError> {
+/// `device`: an Embree device to build on (else a new one from `a`'s configuration).
+fn build(
+    a: &SceneArgs,
+    scene: &Scene,
+    name: &str,
+    quiet: bool,
+    device: Option<Arc<Device>>,
+) -> Result<(Built, f64), CliError> {
     let options = a.build_options();
     let start = Instant::now();
     let accel = match a.backend {
         Backend::Embree => {
-            let device = Arc::new(a.embree.device()?);
+            let device = match device {
+                Some(d) => d,
+                None => Arc::new(a.embree.device()?),
+            };
             Built::Embree(EmbreeScene::build(device, scene, options)?)
         }
         Backend::Obvhs => {
@@ -198,9 +208,14 @@ fn build(a: &SceneArgs, scene: &Scene, name: &str, quiet: bool) -> Result<(Built
     Ok((accel, start.elapsed().as_secs_f64()))
 }
 
-/// Rebuilds `loaded`'s BVH for its scene as it is now (posed at another time).
+/// Rebuilds `loaded`'s BVH for its scene as it is now (posed at another time), on the same
+/// Embree device (one per process, as `accel::embree` intends).
 pub(crate) fn rebuild(a: &SceneArgs, loaded: &mut Loaded) -> Result<(), CliError> {
-    let (accel, seconds) = build(a, &loaded.scene, &loaded.name, true)?;
+    let device = match &loaded.accel {
+        Built::Embree(e) => Some(e.shared_device()),
+        Built::Obvhs(_) => None,
+    };
+    let (accel, seconds) = build(a, &loaded.scene, &loaded.name, true, device)?;
     loaded.accel = accel;
     loaded.build_seconds = seconds;
     Ok(())

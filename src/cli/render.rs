@@ -36,10 +36,14 @@ pub(super) fn run(a: &RenderArgs) -> Result<(), CliError> {
         })
     };
     let numbers: Vec<u32> = frames.numbers().collect();
-    for &n in &numbers {
-        film::check_writable(&output(n, &a.output)?)?;
-        if let Some(p) = &a.preview {
-            film::check_writable(&output(n, p)?)?;
+    // Every frame's file is in one folder: one probe of it suffices; the other frames' names
+    // are checked only for being folders (each probe creates and deletes a file).
+    for (k, &n) in numbers.iter().enumerate() {
+        for pattern in std::iter::once(&a.output).chain(&a.preview) {
+            let path = output(n, pattern)?;
+            if k == 0 || path.is_dir() {
+                film::check_writable(&path)?;
+            }
         }
     }
     scene_args.time = Some(numbers[0] as f32 / a.fps);

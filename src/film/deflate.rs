@@ -58,7 +58,8 @@ const DISTANCE_EXTRA: [u8; 30] = [
     13,
 ];
 
-/// Reusable state of one encoding thread (token and output buffers).
+/// Reusable state of one encoding thread (the token buffer; each stream's output is a new
+/// buffer handed to the caller).
 #[derive(Default)]
 pub(super) struct Encoder {
     tokens: Vec<u32>,

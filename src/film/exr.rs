@@ -301,27 +301,31 @@ fn film_channels<'a>(options: &ExrOptions) -> Vec<Channel<'a>> {
 }
 
 /// Writes `film` as an OpenEXR file at `path`, atomically (see
-/// [`write_atomic`](super::write_atomic)): one single-part scan-line file with the channels
+/// [`write_atomic`](super::write_atomic)): a scan-line file (one part, or one per layer with
+/// [`ExrOptions::multipart`]) with the channels
 ///
 /// | channel             | contents                                    | type                  |
 /// |---------------------|---------------------------------------------|-----------------------|
 /// | `R`, `G`, `B`       | scene-linear colour (Rec.709 primaries)     | f32, or f16 with [`ExrOptions::half`] |
 /// | `A`                 | coverage: fraction of samples that hit      | f32, or f16 with `half` |
 /// | `Z`                 | camera-space depth, `+inf` for misses       | always f32            |
-/// | `N.X`, `N.Y`, `N.Z` | world-space shading normal, 0 for misses    | f32, or f16 with `half` |
-/// | `albedo.R`, `albedo.G`, `albedo.B` | diffuse reflectance, mean over all samples (misses 0) | f32, or f16 with `half` |
+/// | `N.X`, `N.Y`, `N.Z` | world-space shading normal, 0 for misses    | f16, or f32 with [`ExrOptions::float_aovs`] |
+/// | `albedo.R`, `albedo.G`, `albedo.B` | diffuse reflectance, mean over all samples (misses 0) | f16, or f32 with `float_aovs` |
 /// | `objectId`          | object id of the nearest hit, 0 = no hit    | always u32            |
 /// | `materialId`        | material id of the nearest hit, 0 = no hit  | always u32            |
 /// | `treeDepth`         | deepest ray-tree level over the samples     | always u32            |
+/// | `CryptoObject00.R` … | Cryptomatte ranks (`cryptomatte`)          | always f32            |
 ///
 /// The beauty (`R G B A`) is always written; the other layers only as [`ExrOptions::aovs`]
-/// asks. With ZIP compression the blocks are compressed in parallel by libdeflate
-/// (`exr_zip`); PIZ and uncompressed files are written by the `exr` crate alone.
+/// asks. With ZIP compression the blocks are made from the film and compressed in parallel by
+/// the own encoder (`exr_zip`, `deflate`); PIZ and uncompressed files are written by the `exr`
+/// crate alone.
 ///
 /// See the [film](super) for the exact meaning of each buffer. The channels are stored in
 /// OpenEXR's (byte-wise) name order: `A B G N.X N.Y N.Z R Z albedo.B albedo.G albedo.R
-/// materialId objectId treeDepth`. The part has no `name` attribute, so readers see the channel
-/// names exactly as above (multi-part readers would otherwise prefix them with the part name).
+/// materialId objectId treeDepth`. A single part has no `name` attribute, so readers see the
+/// channel names exactly as above; with `multipart` each part is named after its layer and the
+/// channels keep their full names.
 ///
 /// `Z` stays f32 even with `half`: f16 has only 11 significant bits, so depths of a few hundred
 /// units would be quantized to whole units or worse, which breaks depth-based compositing

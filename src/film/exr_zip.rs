@@ -1,10 +1,11 @@
-//! OpenEXR ZIP scan-line blocks compressed by libdeflate on every core, handed to the `exr`
-//! crate's block writer as finished chunks.
+//! OpenEXR ZIP scan-line blocks made straight from the film on every core, compressed by the
+//! own zlib encoder (`deflate.rs`) and handed to the `exr` crate's block writer as finished
+//! chunks.
 //!
 //! The `exr` crate stays the format's implementation (headers, offset table, validation); only
-//! the compression of each 16-line block is done here: its miniz_oxide deflate (level 4, on
-//! rayon's pool) was 44 % of a 1080p bunny render's whole run (perf); libdeflate's fastest level
-//! is quicker for a file 1.6 % larger, and blocks of pure background are compressed once.
+//! the compression of each 16-line block is done here: its miniz_oxide deflate (level 4) was
+//! 44 % of a 1080p bunny render's whole run (perf); blocks of pure background are compressed
+//! once.
 //! A block is what OpenEXR's `ZIP_COMPRESSION` stores (ImfZip.cpp): the block's scan lines,
 //! each holding every channel's samples for the line in the header's channel order, little
 //! endian; its bytes split into the even-indexed then the odd-indexed ones; each byte replaced

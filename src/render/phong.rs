@@ -260,13 +260,6 @@ impl Phong {
     pub fn coefficients(&self) -> Coefficients {
         self.c
     }
-
-    /// Whether its local term has a highlight, ks (V·R)^ns: the model has one and ks is not
-    /// zero.
-    #[inline]
-    pub fn shines(&self) -> bool {
-        self.highlight && any_positive(self.c.ks)
-    }
 }
 
 /// The coefficients of `m`.

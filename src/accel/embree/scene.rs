@@ -123,6 +123,11 @@ impl EmbreeScene {
         &self.device
     }
 
+    /// The device, shared: for building another scene on it.
+    pub fn shared_device(&self) -> Arc<Device> {
+        self.device.clone()
+    }
+
     /// Number of top-level geometries (baked primitives plus instances).
     pub fn top_level_geometries(&self) -> usize {
         self.geom_map.len()
