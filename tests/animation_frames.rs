@@ -19,6 +19,13 @@ fn pixels(path: &std::path::Path) -> Vec<(String, Vec<f32>)> {
 }
 
 fn render(extra: &[&str]) -> std::process::Output {
+    let mut args = vec!["--animation", "Linear Translation"];
+    args.extend_from_slice(extra);
+    render_scene(&args)
+}
+
+/// `raytree render` of the scene at 64×36, quietly, with `extra`.
+fn render_scene(extra: &[&str]) -> std::process::Output {
     let scene = common::scene_path(SCENE);
     let mut args = vec![
         "render",
@@ -27,8 +34,6 @@ fn render(extra: &[&str]) -> std::process::Output {
         "64",
         "--height",
         "36",
-        "--animation",
-        "Linear Translation",
         "-q",
     ];
     args.extend_from_slice(extra);
@@ -90,4 +95,181 @@ fn frame_options_are_checked_before_rendering() {
         );
     }
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+}
+
+/// A sequence moves only the animated instances (Embree instances re-placed per frame, the
+/// rest of the BVH kept): every frame is still, bit for bit, what a fresh build of that frame
+/// traces — and a fresh build of a posed frame uses the same layout.
+#[test]
+fn moved_instances_trace_as_a_fresh_build_of_the_frame() {
+    use raytree::accel::embree::EmbreeScene;
+    use raytree::accel::{Accelerator, BuildOptions, Ray};
+    let path = common::scene_path(SCENE);
+    let mut scene = raytree::scene::Scene::load(&path).unwrap();
+    let clip = scene
+        .animations
+        .iter()
+        .position(|a| a.name == "Linear Translation")
+        .unwrap();
+    let moving = scene.moving_instances(clip);
+    let moved = moving.iter().filter(|&&m| m).count();
+    assert_eq!(moved, 1, "one cube moves in this clip: {moving:?}");
+    // Clips of every interpolation move exactly their own cube.
+    for (i, a) in scene.animations.iter().enumerate() {
+        let n = scene.moving_instances(i).iter().filter(|&&m| m).count();
+        assert_eq!(n, 1, "clip {}", a.name);
+    }
+    let options = BuildOptions::default();
+    scene.pose(clip, 0.0);
+    let mut sequence =
+        EmbreeScene::build_animated(common::device(), &scene, options, &moving).unwrap();
+    assert_eq!(sequence.moving_instances(), 1);
+    let bounds = scene.bounds();
+    let (c, r) = (bounds.center(), bounds.diagonal());
+    for t in [0.4f32, 0.9, 1.5] {
+        scene.pose(clip, t);
+        sequence.move_instances(&scene).unwrap();
+        let fresh =
+            EmbreeScene::build_animated(common::device(), &scene, options, &moving).unwrap();
+        // Rays from a ring of eyes at every part of the scene.
+        let mut hits = 0;
+        for k in 0..4000u32 {
+            let a = k as f32 * 0.618_034 * std::f32::consts::TAU;
+            let eye = c + glam::Vec3::new(a.cos(), 0.3, a.sin()) * r;
+            let target = c + glam::Vec3::new(
+                ((k * 37 % 101) as f32 / 101.0 - 0.5) * r * 0.8,
+                ((k * 53 % 97) as f32 / 97.0 - 0.5) * r * 0.5,
+                0.0,
+            );
+            let ray = Ray {
+                origin: eye,
+                dir: (target - eye).normalize(),
+                tmin: 0.0,
+                tmax: f32::INFINITY,
+            };
+            let (a, b) = (sequence.intersect(&ray), fresh.intersect(&ray));
+            assert_eq!(a, b, "t {t} ray {k}");
+            hits += usize::from(a.is_some());
+        }
+        assert!(hits > 500, "the rays see the cubes ({hits})");
+    }
+}
+
+#[test]
+fn a_turntable_orbits_the_camera_and_its_frames_render_alone_alike() {
+    let dir = tempfile::tempdir().unwrap();
+    let bunny = common::scene_path("obj/stanford-bunny/stanford-bunny.obj");
+    let run = |extra: &[&str]| {
+        let mut args = vec![
+            "render",
+            bunny.to_str().unwrap(),
+            "--width",
+            "48",
+            "--height",
+            "32",
+            "-q",
+        ];
+        args.extend_from_slice(extra);
+        let o = common::raytree(&args);
+        assert!(o.status.success(), "{extra:?}: {}", common::stderr(&o));
+    };
+    let pattern = dir.path().join("turn.#.exr");
+    run(&["--turntable", "4", "-o", pattern.to_str().unwrap()]);
+    let turn = |k: u32| dir.path().join(format!("turn.{k}.exr"));
+    for k in 0..4 {
+        assert!(turn(k).exists(), "frame {k}");
+    }
+    // Frame 0 is the plain render; frame 2 alone is frame 2 of the sequence.
+    let plain = dir.path().join("plain.exr");
+    run(&["-o", plain.to_str().unwrap()]);
+    assert!(pixels(&plain) == pixels(&turn(0)));
+    let alone = dir.path().join("alone.##.exr");
+    run(&[
+        "--turntable",
+        "4",
+        "--frame",
+        "2",
+        "-o",
+        alone.to_str().unwrap(),
+    ]);
+    assert!(pixels(&dir.path().join("alone.02.exr")) == pixels(&turn(2)));
+    assert!(pixels(&turn(1)) != pixels(&turn(0)));
+    // Half a turn puts the eye opposite, across the vertical axis through the centre.
+    let eye = |p: &std::path::Path| {
+        let image = read_all_flat_layers_from_file(p).unwrap();
+        match image.layer_data[0]
+            .attributes
+            .other
+            .get(&exr::prelude::Text::from("cameraPosition"))
+        {
+            Some(exr::prelude::AttributeValue::FloatVec3((x, y, z))) => glam::Vec3::new(*x, *y, *z),
+            other => panic!("cameraPosition {other:?}"),
+        }
+    };
+    let scene = raytree::scene::Scene::load(&bunny).unwrap();
+    let c = scene.bounds().center();
+    let (e0, e2) = (eye(&turn(0)), eye(&turn(2)));
+    assert!((e0.y - e2.y).abs() < 1e-5);
+    assert!(((e0 - c) + (e2 - c)).with_y(0.0).length() < 1e-4 * (e0 - c).length());
+    // Without a '#' there is nowhere to put the frames.
+    let o = common::raytree(&[
+        "render",
+        bunny.to_str().unwrap(),
+        "--turntable",
+        "3",
+        "-o",
+        dir.path().join("flat.exr").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        common::stderr(&o).contains("--turntable"),
+        "{}",
+        common::stderr(&o)
+    );
+}
+
+/// `--animation all` plays every clip at once (InterpolationTest's nine cubes all move, as in
+/// its reference screenshot): each instance is where its own clip alone puts it.
+#[test]
+fn all_clips_play_together() {
+    let path = common::scene_path(SCENE);
+    let rest = raytree::scene::Scene::load(&path).unwrap();
+    let clips: Vec<usize> = (0..rest.animations.len()).collect();
+    assert_eq!(clips.len(), 9);
+    let t = 0.7;
+    let mut all = rest.clone();
+    all.pose_clips(&clips, t);
+    assert_eq!(
+        all.moving_instances_of(&clips)
+            .iter()
+            .filter(|&&m| m)
+            .count(),
+        9
+    );
+    let mut moved = 0;
+    for i in &clips {
+        let mut one = rest.clone();
+        one.pose(*i, t);
+        for (k, inst) in one.instances.iter().enumerate() {
+            if inst.transform != rest.instances[k].transform {
+                assert_eq!(
+                    inst.transform, all.instances[k].transform,
+                    "clip {i} instance {k}"
+                );
+                moved += 1;
+            }
+        }
+    }
+    assert!(moved >= 8, "the clips move their cubes at {t} s ({moved})");
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("all.exr"), dir.path().join("rest.exr"));
+    let run = |extra: &[&str], out: &std::path::Path| {
+        let mut args = vec!["-o", out.to_str().unwrap()];
+        args.extend_from_slice(extra);
+        let o = render_scene(&args);
+        assert!(o.status.success(), "{extra:?}: {}", common::stderr(&o));
+    };
+    run(&["--animation", "all", "--time", "0.7"], &a);
+    run(&[], &b);
+    assert!(pixels(&a) != pixels(&b));
 }

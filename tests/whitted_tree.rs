@@ -587,29 +587,9 @@ fn explain_equals_the_rendered_pixel() {
     // same lanes active), so even where Embree's packet kernels round a lane differently from
     // a lone ray, the pixel's tree is the render's. An odd size puts partial packets at the
     // right and bottom edges.
-    let scene = raytree::scene::builtin::default_scene().unwrap();
-    let a = accel(&scene);
     let (w, h) = (63, 35);
-    let cam = RenderCamera::resolve(
-        &scene.cameras,
-        &scene.bounds(),
-        w as f32 / h as f32,
-        &Default::default(),
-    )
-    .unwrap();
-    let lights = raytree::render::lights::build_lights(
-        &scene.lights,
-        &[],
-        Some(Attenuation::new(1.0, 0.0, 0.004).unwrap()),
-        Attenuation::NONE,
-        &cam,
-        &scene.bounds(),
-        true,
-    );
-    let trace = TraceSettings {
-        background: Vec3::new(0.18, 0.38, 0.78),
-        ..Default::default()
-    };
+    let (scene, cam, lights, trace) = common::builtin_view(w, h);
+    let a = accel(&scene);
     let s = settings(w, h, trace);
     let (film, stats) = render(&scene, &a, &cam, &lights, &s).unwrap();
     let mut deep = 0;

@@ -52,6 +52,32 @@ pub enum Command {
     /// and write a report (CSV, Markdown summary, plots, reference and difference images).
     #[command(after_help = super::study::STUDY_EXAMPLES)]
     Study(super::study::StudyArgs),
+    /// Join the parts of one render (`render --tile I/N` or `--crop` files) into the full
+    /// frame: checks they belong to the same job and cover the frame exactly once, and writes
+    /// every channel (Cryptomatte manifests joined, ray counts summed) bit for bit as one
+    /// process would have.
+    #[command(after_help = MERGE_EXAMPLES)]
+    Merge(MergeArgs),
+}
+
+const MERGE_EXAMPLES: &str = "Examples:
+  for i in 0 1 2 3; do raytree render scene.glb --tile $i/4 -o part.$i.exr; done
+  raytree merge part.*.exr -o frame.exr";
+
+/// Options of `raytree merge`.
+#[derive(Debug, Clone, Args)]
+pub struct MergeArgs {
+    /// The parts: EXR files written by `raytree render --tile` or `--crop` for one job.
+    #[arg(required = true, value_name = "PART.exr")]
+    pub parts: Vec<PathBuf>,
+
+    /// The full frame's file (written atomically).
+    #[arg(short, long, value_name = "FULL.exr")]
+    pub output: PathBuf,
+
+    /// No summary line.
+    #[arg(short, long)]
+    pub quiet: bool,
 }
 
 const BENCH_EXAMPLES: &str = "Examples:
@@ -108,7 +134,8 @@ pub struct SceneArgs {
     #[arg(long, value_name = "SECONDS", allow_hyphen_values = true, value_parser = parse_finite)]
     pub time: Option<f32>,
 
-    /// Which animation --time plays: its name or its index (default 0).
+    /// Which animation --time plays: its name or its index (default 0), or `all` of them
+    /// together.
     #[arg(long, value_name = "NAME|INDEX")]
     pub animation: Option<String>,
 }
@@ -203,6 +230,14 @@ pub struct RenderArgs {
     #[arg(long, value_name = "A..B[:STEP]", value_parser = parse_frames, conflicts_with_all = ["time", "frame_number"])]
     pub frames: Option<Frames>,
 
+    /// Render a turntable of N frames: the camera (the file's, or the one framing the scene)
+    /// orbits the scene's up axis (--up, else +Y) through the centre of its bounds, frame F
+    /// turned F × 360° / N, the default lights turning with it. Alone it renders frames 0 to
+    /// N−1 into a `#` pattern (`-o turn.###.exr`); with --frame F or --frames A..B just those.
+    /// The scene stays at its rest pose (or --time).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+    pub turntable: Option<u32>,
+
     /// Render frame F of the animation, at F / --fps seconds.
     #[arg(
         long = "frame",
@@ -211,6 +246,18 @@ pub struct RenderArgs {
         conflicts_with = "time"
     )]
     pub frame_number: Option<u32>,
+
+    /// Render only this window of the frame: columns X0..X1, rows Y0..Y1 (X1, Y1 exclusive;
+    /// 0,0 is the top-left). The EXR holds it as its data window inside the full frame's
+    /// display window, each pixel bit-identical to the full render's.
+    #[arg(long, value_name = "X0,Y0,X1,Y1", value_parser = crate::film::Window::parse, conflicts_with = "tile")]
+    pub crop: Option<crate::film::Window>,
+
+    /// Render tile I of N (I from 0 to N−1) of the frame, for a render farm: N bands of
+    /// whole rows, equal to within two rows. `raytree merge` joins the N files into the full
+    /// frame, bit for bit the single-process render.
+    #[arg(long, value_name = "I/N", value_parser = crate::film::Window::parse_tile)]
+    pub tile: Option<(u32, u32)>,
 
     /// Frames per second of --frames and --frame.
     #[arg(long, value_name = "R", default_value_t = 24.0, value_parser = parse_positive)]

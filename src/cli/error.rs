@@ -26,18 +26,23 @@ pub enum CliError {
     /// The renderer failed.
     #[error(transparent)]
     Render(#[from] RenderError),
+    /// The parts given to `merge` do not make one frame.
+    #[error(transparent)]
+    Merge(#[from] crate::film::merge::MergeError),
     /// Writing to stdout failed (e.g. `--json` to a closed pipe).
     #[error("cannot write to standard output: {0}")]
     Stdout(#[from] std::io::Error),
 }
 
 impl CliError {
-    /// The process exit code: 2 bad usage (as clap's), 3 bad scene or camera, 4 output
+    /// The process exit code: 2 bad usage (as clap's), 3 bad scene, camera or parts, 4 output
     /// failure, 5 Embree or render failure.
     pub fn exit_code(&self) -> i32 {
         match self {
             CliError::Usage(_) => 2,
             CliError::Scene(_) | CliError::Camera(_) => 3,
+            CliError::Merge(crate::film::merge::MergeError::Write(_)) => 4,
+            CliError::Merge(_) => 3,
             CliError::Output(_) | CliError::Stdout(_) => 4,
             CliError::Render(RenderError::Film(_)) => 2,
             CliError::Embree(_) | CliError::Render(_) => 5,

@@ -19,15 +19,32 @@ pub(crate) struct Frame {
 
 /// Resolves the frame `a` describes for the loaded scene.
 pub(crate) fn frame(a: &FrameArgs, loaded: &Loaded, progress: bool) -> Result<Frame, CliError> {
+    frame_orbited(a, loaded, progress, None)
+}
+
+/// [`frame`] with the camera carried `orbit` degrees around the scene's up axis (`--up`, else
+/// +Y) through the centre of its rest bounds, before the light rig is placed (so the default
+/// lights turn with the camera, as the light of a real turntable stays with its camera while
+/// the object turns; the scene's own lights and environment stay put).
+pub(crate) fn frame_orbited(
+    a: &FrameArgs,
+    loaded: &Loaded,
+    progress: bool,
+    orbit: Option<f32>,
+) -> Result<Frame, CliError> {
     let scene = &loaded.scene;
     // Fitted to the rest pose, so that an animation's frames share one camera and rig.
     let bounds = loaded.rest_bounds;
-    let camera = RenderCamera::resolve(
+    let mut camera = RenderCamera::resolve(
         &scene.cameras,
         &bounds,
         a.width as f32 / a.height as f32,
         &a.camera.overrides(),
     )?;
+    if let Some(degrees) = orbit {
+        let axis = a.camera.up.unwrap_or(Vec3::Y);
+        camera = camera.orbited(bounds.center(), axis, degrees);
+    }
     let declared = match scene.settings.attenuation {
         Some([a0, a1, a2]) => Some(
             Attenuation::new(a0, a1, a2)
@@ -76,6 +93,7 @@ pub(crate) fn frame(a: &FrameArgs, loaded: &Loaded, progress: bool) -> Result<Fr
             progress,
             trace,
             coverage: false,
+            crop: None,
         },
     })
 }

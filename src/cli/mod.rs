@@ -20,6 +20,8 @@ mod error;
 mod explain;
 mod frame;
 mod info;
+mod job;
+mod merge;
 mod render;
 mod study;
 
@@ -47,6 +49,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Explain(a) => explain::run(&a),
         Command::Bench(a) => bench::run(&a),
         Command::Study(a) => study::run(&a),
+        Command::Merge(a) => merge::run(&a),
     }
 }
 
@@ -95,10 +98,26 @@ pub(crate) struct Loaded {
     /// The bounds of the scene at rest (before `--time` posed it): what the default camera,
     /// light rig and attenuation are fitted to, so that they hold still through an animation.
     pub rest_bounds: crate::scene::Bounds,
+    /// The animations posed (`--time`, `--frame`, `--animation`; several for `all`), whose
+    /// moving instances the BVH places as Embree instances; `None` at rest.
+    pub animation: Option<Vec<usize>>,
 }
 
-/// The animation `--animation` names (a name, else an index; default the first).
+/// The animations `--animation` names: one by name, else by index (default the first), or
+/// `all` of them played together (unless a clip is named `all`).
 pub(crate) fn pick_animation(
+    scene: &crate::scene::Scene,
+    name: &str,
+    choice: Option<&str>,
+) -> Result<Vec<usize>, CliError> {
+    let list = &scene.animations;
+    if choice == Some("all") && !list.iter().any(|a| a.name == "all") && !list.is_empty() {
+        return Ok((0..list.len()).collect());
+    }
+    pick_one_animation(scene, name, choice).map(|i| vec![i])
+}
+
+fn pick_one_animation(
     scene: &crate::scene::Scene,
     name: &str,
     choice: Option<&str>,
@@ -150,13 +169,18 @@ pub(crate) fn load_and_build(a: &SceneArgs, quiet: bool) -> Result<Loaded, CliEr
         scene.environment = Some(env);
     }
     let rest_bounds = scene.bounds();
+    let mut animation = None;
     if a.time.is_some() || a.animation.is_some() {
-        let index = pick_animation(&scene, &name, a.animation.as_deref())?;
-        let ignored = scene.pose(index, a.time.unwrap_or(0.0));
+        let clips = pick_animation(&scene, &name, a.animation.as_deref())?;
+        let ignored = scene.pose_clips(&clips, a.time.unwrap_or(0.0));
+        let label = match clips[..] {
+            [one] => scene.animations[one].name.clone(),
+            _ => "all".into(),
+        };
+        animation = Some(clips);
         if ignored > 0 && !quiet {
             eprintln!(
-                "warning: {name}: {ignored} channel(s) of animation '{}' drive nodes given as a matrix; left at rest",
-                scene.animations[index].name
+                "warning: {name}: {ignored} channel(s) of animation '{label}' drive nodes given as a matrix; left at rest"
             );
         }
     }
@@ -164,7 +188,10 @@ pub(crate) fn load_and_build(a: &SceneArgs, quiet: bool) -> Result<Loaded, CliEr
     if !quiet {
         print_warnings(&scene, &name);
     }
-    let (accel, build_seconds) = build(a, &scene, &name, quiet, None)?;
+    let moving = animation
+        .as_ref()
+        .map_or_else(Vec::new, |clips| scene.moving_instances_of(clips));
+    let (accel, build_seconds) = build(a, &scene, &name, quiet, None, &moving)?;
     Ok(Loaded {
         scene,
         name,
@@ -172,18 +199,21 @@ pub(crate) fn load_and_build(a: &SceneArgs, quiet: bool) -> Result<Loaded, CliEr
         load_seconds,
         build_seconds,
         rest_bounds,
+        animation,
     })
 }
 
 /// The BVH of `scene` as `a` asks (backend, quality, Embree configuration), and its build
 /// seconds.
-/// `device`: an Embree device to build on (else a new one from `a`'s configuration).
+/// `device`: an Embree device to build on (else a new one from `a`'s configuration);
+/// `moving`: the instances an animation moves (Embree places them by instances).
 fn build(
     a: &SceneArgs,
     scene: &Scene,
     name: &str,
     quiet: bool,
     device: Option<Arc<Device>>,
+    moving: &[bool],
 ) -> Result<(Built, f64), CliError> {
     let options = a.build_options();
     let start = Instant::now();
@@ -193,7 +223,7 @@ fn build(
                 Some(d) => d,
                 None => Arc::new(a.embree.device()?),
             };
-            Built::Embree(EmbreeScene::build(device, scene, options)?)
+            Built::Embree(EmbreeScene::build_animated(device, scene, options, moving)?)
         }
         Backend::Obvhs => {
             if options.robust && !quiet {
@@ -211,11 +241,22 @@ fn build(
 /// Rebuilds `loaded`'s BVH for its scene as it is now (posed at another time), on the same
 /// Embree device (one per process, as `accel::embree` intends).
 pub(crate) fn rebuild(a: &SceneArgs, loaded: &mut Loaded) -> Result<(), CliError> {
+    // Embree: the animation's moving instances re-placed, the rest of the BVH kept.
+    if let (Built::Embree(e), Some(_)) = (&mut loaded.accel, &loaded.animation) {
+        let start = Instant::now();
+        e.move_instances(&loaded.scene)?;
+        loaded.build_seconds = start.elapsed().as_secs_f64();
+        return Ok(());
+    }
     let device = match &loaded.accel {
         Built::Embree(e) => Some(e.shared_device()),
         Built::Obvhs(_) => None,
     };
-    let (accel, seconds) = build(a, &loaded.scene, &loaded.name, true, device)?;
+    let moving = loaded
+        .animation
+        .as_ref()
+        .map_or_else(Vec::new, |clips| loaded.scene.moving_instances_of(clips));
+    let (accel, seconds) = build(a, &loaded.scene, &loaded.name, true, device, &moving)?;
     loaded.accel = accel;
     loaded.build_seconds = seconds;
     Ok(())

@@ -4,9 +4,9 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use super::args::RenderArgs;
-use super::frame::frame;
-use super::{load_and_build, CliError};
-use crate::film::{self, ExrMetadata, ExrOptions};
+use super::frame::frame_orbited;
+use super::{job, load_and_build, CliError};
+use crate::film::{self, ExrMetadata, ExrOptions, Window};
 use crate::render::{render, CameraProjection};
 
 pub(super) fn run(a: &RenderArgs) -> Result<(), CliError> {
@@ -14,28 +14,54 @@ pub(super) fn run(a: &RenderArgs) -> Result<(), CliError> {
     let f = &a.frame;
     super::check_pixels(f.width, f.height)?;
     let mut scene_args = f.scene.clone();
-    if let Some(n) = a.frame_number {
+    // A turntable's frame numbers choose the camera's angle; the scene stays posed at --time.
+    let turntable = a.turntable;
+    let orbit = |n: u32| turntable.map(|t| 360.0 * (n % t) as f32 / t as f32);
+    if let (Some(n), None) = (a.frame_number, turntable) {
         scene_args.time = Some(n as f32 / a.fps);
     }
-    let Some(frames) = a.frames else {
+    let window = part_window(a)?;
+    let numbers: Option<Vec<u32>> = match (a.frames, turntable, a.frame_number) {
+        (Some(frames), _, _) => Some(frames.numbers().collect()),
+        (None, Some(t), None) => Some((0..t).collect()),
+        _ => None,
+    };
+    let Some(numbers) = numbers else {
+        // `--frame F` fills a `#` pattern too, so a farm's task names its own frame.
+        let named = |p: &Path| match a.frame_number {
+            Some(n) => frame_path(p, n).unwrap_or_else(|| p.to_path_buf()),
+            None => p.to_path_buf(),
+        };
+        let (output, preview) = (named(&a.output), a.preview.as_deref().map(named));
         // Fail on an unwritable output before spending time on loading and rendering.
-        film::check_writable(&a.output)?;
-        if let Some(p) = &a.preview {
+        film::check_writable(&output)?;
+        if let Some(p) = &preview {
             film::check_writable(p)?;
         }
         let loaded = load_and_build(&scene_args, a.quiet)?;
-        return render_one(a, &loaded, &a.output, a.preview.as_deref(), total);
+        let job = Job {
+            window,
+            files: job::files_digest(a)?,
+            time: scene_args.time,
+            orbit: a.frame_number.and_then(orbit),
+        };
+        return render_one(a, &loaded, &job, &output, preview.as_deref(), total);
     };
-    // A sequence: the scene loaded once, posed and its BVH rebuilt per frame.
+    // A sequence: the scene loaded once; an animation's frames posed and its BVH rebuilt per
+    // frame, a turntable's only seen from elsewhere.
+    let option = if a.frames.is_some() {
+        "--frames"
+    } else {
+        "--turntable"
+    };
     let output = |n: u32, p: &Path| {
         frame_path(p, n).ok_or_else(|| {
             CliError::Usage(format!(
-                "--frames: {} needs a run of '#' for the frame number (e.g. shot.####.exr)",
+                "{option}: {} needs a run of '#' for the frame number (e.g. shot.####.exr)",
                 p.display()
             ))
         })
     };
-    let numbers: Vec<u32> = frames.numbers().collect();
     // Every frame's file is in one folder: one probe of it suffices; the other frames' names
     // are checked only for being folders (each probe creates and deletes a file).
     for (k, &n) in numbers.iter().enumerate() {
@@ -46,14 +72,27 @@ pub(super) fn run(a: &RenderArgs) -> Result<(), CliError> {
             }
         }
     }
-    scene_args.time = Some(numbers[0] as f32 / a.fps);
+    let posed_at = scene_args.time;
+    let time = |n: u32| match turntable {
+        Some(_) => posed_at,
+        None => Some(n as f32 / a.fps),
+    };
+    scene_args.time = time(numbers[0]);
     let mut loaded = load_and_build(&scene_args, a.quiet)?;
-    let index = super::pick_animation(&loaded.scene, &loaded.name, f.scene.animation.as_deref())?;
+    let files = job::files_digest(a)?;
+    let clips = match turntable {
+        Some(_) => None,
+        None => Some(super::pick_animation(
+            &loaded.scene,
+            &loaded.name,
+            f.scene.animation.as_deref(),
+        )?),
+    };
     for (k, &n) in numbers.iter().enumerate() {
         let start = Instant::now();
-        if k > 0 {
+        if let (true, Some(index), Some(t)) = (k > 0, clips.as_deref(), time(n)) {
             let posing = Instant::now();
-            loaded.scene.pose(index, n as f32 / a.fps);
+            loaded.scene.pose_clips(index, t);
             loaded.load_seconds = posing.elapsed().as_secs_f64();
             super::rebuild(&f.scene, &mut loaded)?;
         }
@@ -61,9 +100,16 @@ pub(super) fn run(a: &RenderArgs) -> Result<(), CliError> {
             Some(p) => Some(output(n, p)?),
             None => None,
         };
+        let job = Job {
+            window: window.clone(),
+            files,
+            time: time(n),
+            orbit: orbit(n),
+        };
         render_one(
             a,
             &loaded,
+            &job,
             &output(n, &a.output)?,
             preview.as_deref(),
             start,
@@ -82,19 +128,52 @@ fn frame_path(path: &Path, n: u32) -> Option<PathBuf> {
     Some(path.with_file_name(format!("{}{digits}{}", &name[..start], &name[end..])))
 }
 
+/// A crop or tile, and the header attribute (name, value) that records it.
+type PartWindow = (Window, (&'static str, String));
+
+/// Which part of which render a process makes.
+struct Job {
+    /// The crop or tile, with the attribute naming it; `None`: the whole frame.
+    window: Option<PartWindow>,
+    /// [`job::files_digest`] of the inputs.
+    files: u64,
+    /// The animation time posed, if any.
+    time: Option<f32>,
+    /// A turntable frame's camera turn, degrees.
+    orbit: Option<f32>,
+}
+
+/// The window `--crop` or `--tile` asks for, checked against the frame, with the header
+/// attribute that records it.
+fn part_window(a: &RenderArgs) -> Result<Option<PartWindow>, CliError> {
+    let (w, h) = (a.frame.width, a.frame.height);
+    if let Some(c) = a.crop {
+        c.check_inside(w, h)
+            .map_err(|e| CliError::Usage(format!("--crop: {e}")))?;
+        return Ok(Some((c, ("raytreeCrop", c.to_string()))));
+    }
+    if let Some((i, n)) = a.tile {
+        let t = Window::tile(w, h, i, n).map_err(|e| CliError::Usage(format!("--tile: {e}")))?;
+        return Ok(Some((t, ("raytreeTile", format!("{i}/{n}")))));
+    }
+    Ok(None)
+}
+
 /// Renders and writes one image of `loaded` (posed and built) to `output` (and `preview`);
 /// `total` is when its work began, for the summary.
 fn render_one(
     a: &RenderArgs,
     loaded: &super::Loaded,
+    job: &Job,
     output: &Path,
     preview: Option<&Path>,
     total: Instant,
 ) -> Result<(), CliError> {
     let f = &a.frame;
     let aovs = a.aovs.unwrap_or_default();
-    let mut fr = frame(f, loaded, !a.quiet)?;
+    let mut fr = frame_orbited(f, loaded, !a.quiet, job.orbit)?;
     fr.settings.coverage = aovs.crypto;
+    fr.settings.crop = job.window.as_ref().map(|(w, _)| *w);
     // The render phase as users pay it: the film's allocation and the set-up included (the
     // tracing alone is `stats.seconds`, the base of the rays per second).
     let rendering = Instant::now();
@@ -164,7 +243,16 @@ fn render_one(
                 "raytreeBuildSeconds".into(),
                 format!("{:.6}", loaded.build_seconds),
             ),
+            (
+                film::merge::JOB_ATTRIBUTE.into(),
+                job::job_id(a, job.time, job.orbit, job.files),
+            ),
         ])
+        .chain(
+            job.window
+                .as_ref()
+                .map(|(_, (name, value))| (name.to_string(), value.clone())),
+        )
         .collect(),
     };
     let options = ExrOptions {

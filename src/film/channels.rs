@@ -65,6 +65,15 @@ pub(super) enum Kind {
 }
 
 impl Kind {
+    /// The kind of `samples`.
+    pub(super) fn of(samples: &FlatSamples) -> Kind {
+        match samples {
+            FlatSamples::F16(_) => Kind::F16,
+            FlatSamples::F32(_) => Kind::F32,
+            FlatSamples::U32(_) => Kind::U32,
+        }
+    }
+
     /// Bytes per sample.
     pub(super) fn size(self) -> usize {
         match self {
@@ -81,6 +90,8 @@ pub(super) enum Data<'a> {
     Pixel(Field),
     /// Channel `slot` of a Cryptomatte layer.
     Ranks(&'a super::cryptomatte::CryptoLayer, usize),
+    /// Samples read from files (a merge): already of the channel's kind.
+    Flat(&'a FlatSamples),
 }
 
 /// One channel of the file.
@@ -110,6 +121,19 @@ impl Channel<'_> {
             (Data::Pixel(f), Kind::F16) => {
                 halves(out, |k| f.float(&pixels[start + k]));
             }
+            (Data::Flat(samples), _) => match samples {
+                FlatSamples::F16(v) => {
+                    for (o, x) in out.iter_mut().zip(&v[start..start + n]) {
+                        *o = u32::from(x.to_bits());
+                    }
+                }
+                FlatSamples::F32(v) => {
+                    for (o, x) in out.iter_mut().zip(&v[start..start + n]) {
+                        *o = x.to_bits();
+                    }
+                }
+                FlatSamples::U32(v) => out.copy_from_slice(&v[start..start + n]),
+            },
             (Data::Ranks(l, slot), Kind::F16) => halves(out, |k| l.value(start + k, slot)),
             (Data::Ranks(l, slot), _) => {
                 for (o, &i) in out.iter_mut().zip(&l.index[start..start + n]) {
@@ -127,6 +151,7 @@ impl Channel<'_> {
         let n = match self.data {
             Data::Pixel(_) => pixels.len(),
             Data::Ranks(l, _) => l.index.len(),
+            Data::Flat(samples) => return samples.clone(),
         };
         let mut bits = vec![0u32; n];
         bits.par_chunks_mut(1 << 14)

@@ -24,6 +24,9 @@ pub enum FilmError {
         tile.x0, tile.y0, tile.width, tile.height
     )]
     TileOutOfBounds { tile: Tile, width: u32, height: u32 },
+    /// A crop or tile window that is empty or leaves the frame.
+    #[error(transparent)]
+    Window(#[from] super::WindowError),
     /// The output path cannot be used (missing parent directory, is a directory, ...).
     #[error("{path}: {problem}")]
     InvalidPath { path: PathBuf, problem: String },

@@ -14,7 +14,7 @@ use glam::{Mat4, Vec3};
 
 use super::channels::{Channel, Data, Field, Kind};
 use super::exr_zip::Part;
-use super::{atomic::write_atomic, Film, FilmError};
+use super::{atomic::write_atomic, Film, FilmError, PixelSample, Window};
 
 /// The `software` attribute written into every file.
 pub const SOFTWARE: &str = concat!("raytree ", env!("CARGO_PKG_VERSION"));
@@ -219,7 +219,8 @@ fn exr_world_to_camera(world_to_camera: Mat4) -> [f32; 16] {
 
 /// Text attribute value from UTF-8. `exr::Text::from(&str)` would panic on characters above
 /// U+00FF and store the rest as Latin-1, while OpenEXR tools read strings as UTF-8 bytes.
-fn utf8_text(value: &str) -> Text {
+/// `value`'s UTF-8 bytes as an attribute text.
+pub(super) fn utf8_text(value: &str) -> Text {
     Text::from_slice_unchecked(value.as_bytes())
 }
 
@@ -382,14 +383,49 @@ pub fn write_exr(
     } else {
         vec![(None, channels)]
     };
-    let zip = options.compression == ExrCompression::Zip;
-    let size = Vec2(film.width() as usize, film.height() as usize);
+    let source = Source {
+        pixels,
+        display: film.display_size(),
+        window: film.data_window(),
+    };
+    write_parts(path, &source, &parts, options.compression, attributes)
+}
+
+/// Where a file's samples come from and where they lie in the frame.
+pub(super) struct Source<'a> {
+    /// The film's pixels, for channels of [`Data::Pixel`] (empty when every channel brings
+    /// its own samples).
+    pub pixels: &'a [PixelSample],
+    /// The full frame (the display window).
+    pub display: (u32, u32),
+    /// The pixels the file holds (the data window).
+    pub window: Window,
+}
+
+/// One part of a file: its name (multi-part files) and channels, sorted by name.
+pub(super) type PartChannels<'a> = (Option<String>, Vec<Channel<'a>>);
+
+/// Writes `parts` (channels sorted by name) of `source` to `path` atomically, `attributes` in
+/// the first part's header.
+pub(super) fn write_parts(
+    path: &Path,
+    source: &Source<'_>,
+    parts: &[PartChannels<'_>],
+    compression: ExrCompression,
+    attributes: LayerAttributes,
+) -> Result<(), FilmError> {
+    let pixels = source.pixels;
+    let zip = compression == ExrCompression::Zip;
+    let window = source.window;
+    let size = Vec2(window.width() as usize, window.height() as usize);
     let encoding = Encoding {
-        compression: options.compression.to_exr(),
+        compression: compression.to_exr(),
         blocks: Blocks::ScanLines,
         // Top to bottom, matching the film and what every reader expects.
         line_order: LineOrder::Increasing,
     };
+    // Frame coordinates fit i32: MAX_DIMENSION is 65536.
+    let position = Vec2(window.x0 as i32, window.y0 as i32);
     let mut first = Some(attributes);
     let layers: Vec<Layer<AnyChannels<FlatSamples>>> = parts
         .iter()
@@ -411,6 +447,7 @@ pub fn write_exr(
             // for them there); the others only their names.
             let mut attributes = first.take().unwrap_or_default();
             attributes.layer_name = name.as_deref().map(utf8_text);
+            attributes.layer_position = position;
             Layer::new(
                 size,
                 attributes,
@@ -419,6 +456,7 @@ pub fn write_exr(
             )
         })
         .collect();
+    let display = Vec2(source.display.0 as usize, source.display.1 as usize);
     let image = Image::from_layers(
         ImageAttributes {
             chromaticities: Some(Chromaticities {
@@ -427,7 +465,7 @@ pub fn write_exr(
                 blue: Vec2(0.15, 0.06),
                 white: Vec2(0.3127, 0.3290),
             }),
-            ..ImageAttributes::with_size(size)
+            ..ImageAttributes::with_size(display)
         },
         layers,
     );
@@ -442,7 +480,7 @@ pub fn write_exr(
         }
         // ZIP: the `exr` crate writes the file, its blocks compressed here in parallel.
         let headers = image.layer_data.infer_headers(&image.attributes);
-        for (header, (_, channels)) in headers.iter().zip(&parts) {
+        for (header, (_, channels)) in headers.iter().zip(parts) {
             let in_header: Vec<&[u8]> = header
                 .channels
                 .list
@@ -464,6 +502,7 @@ pub fn write_exr(
                     channels,
                     width: size.0,
                     height: size.1,
+                    y0: window.y0 as usize,
                 };
                 super::exr_zip::write_blocks(chunks, &part, index)?;
             }

@@ -34,6 +34,9 @@ pub(super) struct Part<'a> {
     pub channels: &'a [Channel<'a>],
     pub width: usize,
     pub height: usize,
+    /// The frame row of the part's first line (the data window's top): blocks are numbered
+    /// by frame rows.
+    pub y0: usize,
 }
 
 impl Part<'_> {
@@ -212,7 +215,7 @@ pub(super) fn write_blocks(
         let chunk = Chunk {
             layer_index,
             compressed_block: CompressedBlock::ScanLine(CompressedScanLineBlock {
-                y_coordinate: (b * LINES_PER_BLOCK) as i32,
+                y_coordinate: (part.y0 + b * LINES_PER_BLOCK) as i32,
                 compressed_pixels_le: pixels,
             }),
         };
@@ -289,6 +292,7 @@ mod tests {
             channels: &channels,
             width,
             height,
+            y0: 0,
         };
         let mut scratch = Scratch::default();
         for b in 0..2 {
@@ -317,6 +321,7 @@ mod tests {
             channels: &channels,
             width,
             height,
+            y0: 0,
         };
         let mut scratch = Scratch::default();
         let stored = part.compress(0, &part.distances(), &mut scratch);
@@ -340,6 +345,7 @@ mod tests {
             channels: &channels,
             width: 100,
             height: 16,
+            y0: 0,
         };
         // Half-space offsets: A 0 (f16), B 100, G 300, R 500, objectId 700, line 900.
         assert_eq!(part.distances(), [1, 2, 4, 200, 400, 600, 900]);

@@ -79,14 +79,17 @@ mod deflate;
 mod error;
 mod exr;
 mod exr_zip;
+pub mod merge;
 mod preview;
 mod rows;
+mod window;
 
 pub use self::atomic::{check_writable, write_atomic};
 pub use self::error::FilmError;
 pub use self::exr::{write_exr, Aovs, ExrCompression, ExrMetadata, ExrOptions, SOFTWARE};
 pub use self::preview::{linear_to_srgb, linear_to_srgb8, write_preview_png};
 pub use self::rows::FilmRows;
+pub use self::window::{Window, WindowError};
 
 /// Largest accepted width or height, in pixels.
 pub const MAX_DIMENSION: u32 = 65_536;
@@ -451,8 +454,13 @@ impl FilmTile {
 /// The pixels of a rendered image; see the [module documentation](self).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Film {
+    /// Size of the data window (the pixels held).
     width: u32,
     height: u32,
+    /// Where the data window lies in the full frame (OpenEXR's display window), and its size:
+    /// `(0, 0)` and `(width, height)` unless the film holds a crop or tile of the frame.
+    origin: (u32, u32),
+    display: (u32, u32),
     /// Row-major from the top left.
     pixels: Vec<PixelSample>,
     /// Per pixel, the (object, material) pairs its samples hit (empty unless
@@ -501,9 +509,82 @@ impl Film {
         Ok(Film {
             width,
             height,
+            origin: (0, 0),
+            display: (width, height),
             pixels,
             coverage: Vec::new(),
         })
+    }
+
+    /// A film holding `window` of a `display_width × display_height` frame (a crop or tile of
+    /// it), every pixel [`PixelSample::EMPTY`]; coordinates of its pixels are relative to the
+    /// window's corner. Fails as [`Film::new`] does, and with [`FilmError::Window`] for a
+    /// window that is empty or leaves the frame.
+    pub fn windowed(
+        display_width: u32,
+        display_height: u32,
+        window: Window,
+    ) -> Result<Film, FilmError> {
+        if display_width > MAX_DIMENSION || display_height > MAX_DIMENSION {
+            return Err(FilmError::InvalidSize {
+                width: display_width,
+                height: display_height,
+                reason: format!("width and height must be at most {MAX_DIMENSION} pixels"),
+            });
+        }
+        window.check_inside(display_width, display_height)?;
+        let mut film = Film::new(window.width(), window.height())?;
+        film.origin = (window.x0, window.y0);
+        film.display = (display_width, display_height);
+        Ok(film)
+    }
+
+    /// The pixels of `window` (in frame coordinates, inside this film's data window) as a
+    /// film of their own, coverage included.
+    pub fn cropped(&self, window: Window) -> Result<Film, FilmError> {
+        if !self.data_window().contains(&window) {
+            return Err(FilmError::Window(WindowError::Outside {
+                window,
+                width: self.display.0,
+                height: self.display.1,
+            }));
+        }
+        let mut out = Film::windowed(self.display.0, self.display.1, window)?;
+        let (dx, w) = (
+            (window.x0 - self.origin.0) as usize,
+            window.width() as usize,
+        );
+        let rows = (window.y0 - self.origin.1) as usize..(window.y1 - self.origin.1) as usize;
+        let stride = self.width as usize;
+        for (k, y) in rows.enumerate() {
+            let from = y * stride + dx;
+            out.pixels[k * w..(k + 1) * w].copy_from_slice(&self.pixels[from..from + w]);
+        }
+        if self.coverage.len() == self.pixels.len() {
+            out.keep_coverage()?;
+            let rows = (window.y0 - self.origin.1) as usize..(window.y1 - self.origin.1) as usize;
+            for (k, y) in rows.enumerate() {
+                let from = y * stride + dx;
+                out.coverage[k * w..(k + 1) * w].copy_from_slice(&self.coverage[from..from + w]);
+            }
+        }
+        Ok(out)
+    }
+
+    /// The full frame's size (OpenEXR's display window): the film's own size unless it
+    /// holds a crop or tile.
+    pub fn display_size(&self) -> (u32, u32) {
+        self.display
+    }
+
+    /// The pixels this film holds, in frame coordinates (OpenEXR's data window).
+    pub fn data_window(&self) -> Window {
+        Window {
+            x0: self.origin.0,
+            y0: self.origin.1,
+            x1: self.origin.0 + self.width,
+            y1: self.origin.1 + self.height,
+        }
     }
 
     /// Keeps per-pixel [`Coverage`] as the renderer stores it (for Cryptomatte at several

@@ -164,6 +164,23 @@ impl RenderCamera {
         RenderCamera::from_frame(eye, forward, up, projection)
     }
 
+    /// This camera carried `degrees` around the line through `centre` along `axis`
+    /// (right-handed: positive turns counter-clockwise seen from the axis's tip), its view
+    /// turning with it: a turntable's frame. A zero turn is this camera exactly.
+    pub fn orbited(&self, centre: Vec3, axis: Vec3, degrees: f32) -> RenderCamera {
+        let Some(axis) = axis.try_normalize().filter(|_| degrees != 0.0) else {
+            return *self;
+        };
+        let q = glam::Quat::from_axis_angle(axis, degrees.to_radians());
+        RenderCamera {
+            eye: centre + q * (self.eye - centre),
+            forward: (q * self.forward).normalize(),
+            right: (q * self.right).normalize(),
+            up: (q * self.up).normalize(),
+            projection: self.projection,
+        }
+    }
+
     fn from_frame(
         eye: Vec3,
         forward: Vec3,

@@ -29,7 +29,7 @@ use rayon::prelude::*;
 
 use crate::accel::embree::enable_flush_to_zero;
 use crate::accel::{lanes, Accelerator, Hit, LaneMask, Ray};
-use crate::film::{Film, FilmError, FilmRows, HitSample, PixelAccumulator, PixelSample};
+use crate::film::{Film, FilmError, FilmRows, HitSample, PixelAccumulator, PixelSample, Window};
 use crate::scene::Scene;
 pub use camera::{CameraError, CameraOverrides, CameraProjection, Raster, RenderCamera};
 pub use lights::{Attenuation, RenderLight};
@@ -77,6 +77,10 @@ pub struct RenderSettings {
     /// Keep per-pixel coverage of (object, material) pairs for Cryptomatte (needed only at
     /// several samples per pixel: one sample's ids are its coverage).
     pub coverage: bool,
+    /// Render only this window of the `width × height` frame (a crop, or a tile of a farm
+    /// job); the film holds just it, and each of its pixels is bit-identical to the same pixel
+    /// of the full render. `None`: the whole frame.
+    pub crop: Option<Window>,
 }
 
 impl Default for RenderSettings {
@@ -90,6 +94,7 @@ impl Default for RenderSettings {
             progress: false,
             trace: TraceSettings::default(),
             coverage: false,
+            crop: None,
         }
     }
 }
@@ -181,7 +186,20 @@ pub fn render<A: Accelerator>(
     lights: &[RenderLight],
     settings: &RenderSettings,
 ) -> Result<(Film, RenderStats), RenderError> {
-    let mut film = Film::new(settings.width, settings.height)?;
+    let (width, height) = (settings.width, settings.height);
+    // A crop is traced widened to the full frame's 4×2 packets (a pixel's bits can depend on
+    // the packet Embree answers it in) and cut to size afterwards.
+    let crop = match settings.crop {
+        Some(c) => {
+            c.check_inside(width, height).map_err(FilmError::from)?;
+            Some(c)
+        }
+        None => None,
+    };
+    let traced = crop.map_or(Window::full(width, height), |c| {
+        c.on_packet_grid(width, height)
+    });
+    let mut film = Film::windowed(width, height, traced)?;
     if settings.coverage && settings.spp > 1 {
         film.keep_coverage()?;
     }
@@ -189,14 +207,15 @@ pub fn render<A: Accelerator>(
     let plan = plan_prepared(&prepared, lights.len(), &settings.trace);
     let pool = thread_pool(settings.threads)?;
     let threads = pool.current_num_threads();
-    let bands = film.rows_mut(band_rows(settings.height, threads));
+    let bands = film.rows_mut(band_rows(traced.height(), threads));
     let bar = if settings.progress {
         indicatif::ProgressBar::new(bands.len() as u64)
     } else {
         indicatif::ProgressBar::hidden()
     };
     let start = Instant::now();
-    let tracer = Tracer::new(&prepared, accel, camera, lights, settings, &plan);
+    let mut tracer = Tracer::new(&prepared, accel, camera, lights, settings, &plan);
+    tracer.origin = (traced.x0, traced.y0);
     let rays = pool.install(|| {
         bands
             .into_par_iter()
@@ -212,6 +231,9 @@ pub fn render<A: Accelerator>(
     });
     bar.finish_and_clear();
     let seconds = start.elapsed().as_secs_f64();
+    if let Some(c) = crop.filter(|&c| c != traced) {
+        film = film.cropped(c)?;
+    }
     Ok((
         film,
         RenderStats {
@@ -267,6 +289,9 @@ struct Tracer<'a, A> {
     skips_black_misses: bool,
     settings: &'a RenderSettings,
     default_material_id: u32,
+    /// The frame position of the film's pixel (0, 0): packets are traced at frame
+    /// coordinates, stored at film ones.
+    origin: (u32, u32),
 }
 
 /// The lanes of a 4×2 packet whose pixels lie within `columns` columns and `rows` rows of its
@@ -348,6 +373,7 @@ impl<'a, A: Accelerator> Tracer<'a, A> {
                     && settings.trace.camera_sees_environment),
             settings,
             default_material_id: prepared.scene.materials.len() as u32 + 1,
+            origin: (0, 0),
         }
     }
 
@@ -410,7 +436,8 @@ impl<'a, A: Accelerator> Tracer<'a, A> {
                     Err(_) => {}
                 }
             };
-            self.trace_packet(bx, by, active, k, counts, &mut NoObserver, each);
+            let (fx, fy) = (bx + self.origin.0, by + self.origin.1);
+            self.trace_packet(fx, fy, active, k, counts, &mut NoObserver, each);
         }
         if let Some(acc) = acc {
             let coverage = rows.keeps_coverage();

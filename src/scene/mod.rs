@@ -281,15 +281,21 @@ impl Scene {
     /// hierarchy. Returns how many channels drive nodes that cannot be animated (given as a
     /// matrix, or not in the file) and were left alone.
     pub fn pose(&mut self, index: usize, t: f32) -> usize {
-        let Some(animation) = self.animations.get(index) else {
-            return 0;
-        };
+        self.pose_clips(&[index], t)
+    }
+
+    /// [`Scene::pose`] with the channels of every animation in `clips` applied together (in
+    /// order, so where two drive the same property the later wins): `--animation all` plays
+    /// a file's clips at once, as viewers do.
+    pub fn pose_clips(&mut self, clips: &[usize], t: f32) -> usize {
         let mut locals = self.nodes.clone();
         let mut ignored = 0;
-        for channel in &animation.channels {
-            match locals.get_mut(channel.node) {
-                Some(animation::Local::Trs(trs)) => *trs = trs.with(channel, t),
-                _ => ignored += 1,
+        for animation in clips.iter().filter_map(|&i| self.animations.get(i)) {
+            for channel in &animation.channels {
+                match locals.get_mut(channel.node) {
+                    Some(animation::Local::Trs(trs)) => *trs = trs.with(channel, t),
+                    _ => ignored += 1,
+                }
             }
         }
         // World transforms visit by visit: a parent's is ready before its children's.
@@ -323,6 +329,45 @@ impl Scene {
             }
         }
         ignored
+    }
+
+    /// Which instances animation `index` moves: those placed under a node (the placing node
+    /// or an ancestor) that one of its channels drives. A sequence keeps the others where they
+    /// are and needs to move only these.
+    pub fn moving_instances(&self, index: usize) -> Vec<bool> {
+        self.moving_instances_of(&[index])
+    }
+
+    /// [`Scene::moving_instances`] of the animations `clips` played together.
+    pub fn moving_instances_of(&self, clips: &[usize]) -> Vec<bool> {
+        let mut driven = vec![false; self.nodes.len()];
+        for animation in clips.iter().filter_map(|&i| self.animations.get(i)) {
+            for channel in &animation.channels {
+                if let (Some(d), Some(animation::Local::Trs(_))) =
+                    (driven.get_mut(channel.node), self.nodes.get(channel.node))
+                {
+                    *d = true;
+                }
+            }
+        }
+        // A visit moves when its node is driven or its parent's visit moves; parents come
+        // first in `visits`.
+        let mut moves: Vec<bool> = Vec::with_capacity(self.visits.len());
+        for v in &self.visits {
+            let parent = v
+                .parent
+                .and_then(|p| moves.get(p).copied())
+                .unwrap_or(false);
+            moves.push(parent || driven.get(v.node).copied().unwrap_or(false));
+        }
+        self.instances
+            .iter()
+            .map(|inst| {
+                inst.placement
+                    .as_ref()
+                    .is_some_and(|p| moves.get(p.visit).copied().unwrap_or(false))
+            })
+            .collect()
     }
 
     /// Loads a scene, choosing the loader by file extension (`.obj`, `.gltf`, `.glb`).

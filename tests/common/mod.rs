@@ -278,3 +278,39 @@ pub fn run_blender_script(script: &str, args: &[&std::ffi::OsStr]) {
         String::from_utf8_lossy(&run.stderr)
     );
 }
+
+/// The built-in scene as the render tests view it at `width × height`: its framing camera,
+/// its lights with f(d) = 1/(1 + 0.004 d²), a sky-blue background.
+pub fn builtin_view(
+    width: u32,
+    height: u32,
+) -> (
+    Scene,
+    raytree::render::RenderCamera,
+    Vec<raytree::render::RenderLight>,
+    raytree::render::TraceSettings,
+) {
+    use raytree::render::{Attenuation, RenderCamera, TraceSettings};
+    let scene = raytree::scene::builtin::default_scene().unwrap();
+    let cam = RenderCamera::resolve(
+        &scene.cameras,
+        &scene.bounds(),
+        width as f32 / height as f32,
+        &Default::default(),
+    )
+    .unwrap();
+    let lights = raytree::render::lights::build_lights(
+        &scene.lights,
+        &[],
+        Some(Attenuation::new(1.0, 0.0, 0.004).unwrap()),
+        Attenuation::NONE,
+        &cam,
+        &scene.bounds(),
+        true,
+    );
+    let trace = TraceSettings {
+        background: Vec3::new(0.18, 0.38, 0.78),
+        ..Default::default()
+    };
+    (scene, cam, lights, trace)
+}

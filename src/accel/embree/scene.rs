@@ -40,6 +40,8 @@ pub struct EmbreeScene {
     /// Child scenes of instanced meshes; kept alive while instances reference them.
     _children: Vec<RawScene>,
     geom_map: Vec<GeomRef>,
+    /// Top-level geometry ids of the instances an animation moves ([`EmbreeScene::build_animated`]).
+    moving: Vec<u32>,
     device: Arc<Device>,
 }
 
@@ -68,7 +70,22 @@ impl EmbreeScene {
         scene: &Scene,
         options: BuildOptions,
     ) -> Result<EmbreeScene, EmbreeError> {
+        EmbreeScene::build_animated(device, scene, options, &[])
+    }
+
+    /// [`EmbreeScene::build`] with the instances `moving` marks (an animation's, from
+    /// [`Scene::moving_instances`]) placed by Embree instances even when their mesh is placed
+    /// once, so that [`EmbreeScene::move_instances`] re-places them for another frame without
+    /// rebuilding any triangle's BVH. Every frame of an animation, in a sequence or alone,
+    /// builds this layout, so each traces the same bits either way.
+    pub fn build_animated(
+        device: Arc<Device>,
+        scene: &Scene,
+        options: BuildOptions,
+        moving: &[bool],
+    ) -> Result<EmbreeScene, EmbreeError> {
         let top = new_scene(&device, options)?;
+        let mut moving_geoms = Vec::new();
         let mut children: Vec<Option<usize>> = vec![None; scene.meshes.len()];
         let mut child_scenes = Vec::new();
         let mut geom_map = Vec::new();
@@ -76,7 +93,8 @@ impl EmbreeScene {
         for (ii, inst) in scene.instances.iter().enumerate() {
             let instance = to_u32(ii, "instances")?;
             let mesh = &scene.meshes[inst.mesh];
-            if counts[inst.mesh] <= 1 {
+            let moves = moving.get(ii).copied().unwrap_or(false);
+            if counts[inst.mesh] <= 1 && !moves {
                 for (pi, prim) in mesh.primitives.iter().enumerate() {
                     let geom = triangle_geometry(&device, prim, Some(&inst.transform), options)?;
                     attach(&device, &top, geom, geom_map.len())?;
@@ -104,6 +122,9 @@ impl EmbreeScene {
                 }
             };
             let geom = instance_geometry(&device, &child_scenes[child], &inst.transform)?;
+            if moves {
+                moving_geoms.push(to_u32(geom_map.len(), "geometries")?);
+            }
             attach(&device, &top, geom, geom_map.len())?;
             geom_map.push(GeomRef::Instance { instance });
         }
@@ -114,8 +135,49 @@ impl EmbreeScene {
             top,
             _children: child_scenes,
             geom_map,
+            moving: moving_geoms,
             device,
         })
+    }
+
+    /// Re-places the moving instances ([`EmbreeScene::build_animated`]) at `scene`'s
+    /// transforms (the same scene, posed at another time) and recommits: only the top-level
+    /// BVH over the placements is rebuilt, from the same inputs a fresh build would take.
+    pub fn move_instances(&mut self, scene: &Scene) -> Result<(), EmbreeError> {
+        for &geom_id in &self.moving {
+            let Some(GeomRef::Instance { instance }) = self.geom_map.get(geom_id as usize) else {
+                continue;
+            };
+            let Some(inst) = scene.instances.get(*instance as usize) else {
+                return Err(EmbreeError::Operation {
+                    during: "moving instances".into(),
+                    message: format!("the scene has no instance {instance}"),
+                });
+            };
+            let xfm = embree_transform(&inst.transform);
+            // SAFETY: the top scene is live and `geom_id` is one of its attached instance
+            // geometries (it stays attached as long as the scene lives); Embree copies the
+            // 12 floats and the geometry is recommitted before the scene.
+            unsafe {
+                let geom = sys::rtcGetGeometry(self.top.0, geom_id);
+                sys::rtcSetGeometryTransform(
+                    geom,
+                    0,
+                    sys::RTC_FORMAT_FLOAT3X4_COLUMN_MAJOR,
+                    xfm.as_ptr().cast(),
+                );
+                sys::rtcCommitGeometry(geom);
+            }
+            self.device.check("moving an instance")?;
+        }
+        // SAFETY: the scene is live and every geometry attached to it is committed.
+        unsafe { sys::rtcCommitScene(self.top.0) };
+        self.device.check("rebuilding the top-level BVH")
+    }
+
+    /// How many instances [`EmbreeScene::move_instances`] moves.
+    pub fn moving_instances(&self) -> usize {
+        self.moving.len()
     }
 
     /// The device the scene was built on.
@@ -264,18 +326,23 @@ fn triangle_geometry(
     Ok(geom)
 }
 
+/// `transform` as Embree's column-major 3×4: the first three rows of each of the four
+/// columns.
+fn embree_transform(transform: &Mat4) -> [f32; 12] {
+    let c = transform.to_cols_array_2d();
+    [
+        c[0][0], c[0][1], c[0][2], c[1][0], c[1][1], c[1][2], c[2][0], c[2][1], c[2][2], c[3][0],
+        c[3][1], c[3][2],
+    ]
+}
+
 fn instance_geometry(
     device: &Device,
     child: &RawScene,
     transform: &Mat4,
 ) -> Result<RawGeometry, EmbreeError> {
     let geom = new_geometry(device, sys::RTC_GEOMETRY_TYPE_INSTANCE)?;
-    // Column-major 3×4: the first three rows of each of the four columns.
-    let c = transform.to_cols_array_2d();
-    let xfm: [f32; 12] = [
-        c[0][0], c[0][1], c[0][2], c[1][0], c[1][1], c[1][2], c[2][0], c[2][1], c[2][2], c[3][0],
-        c[3][1], c[3][2],
-    ];
+    let xfm = embree_transform(transform);
     // SAFETY: live geometry and committed child scene; Embree copies the 12 floats.
     unsafe {
         sys::rtcSetGeometryInstancedScene(geom.0, child.0);

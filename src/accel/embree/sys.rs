@@ -175,6 +175,8 @@ extern "C" {
     pub fn rtcSetSceneBuildQuality(scene: RTCScene, quality: RTCBuildQuality);
     pub fn rtcSetSceneFlags(scene: RTCScene, flags: RTCSceneFlags);
     pub fn rtcGetSceneBounds(scene: RTCScene, bounds: *mut RTCBounds);
+    /// The geometry attached as `geom_id` (no reference taken: valid while attached).
+    pub fn rtcGetGeometry(scene: RTCScene, geom_id: c_uint) -> RTCGeometry;
 
     pub fn rtcNewGeometry(device: RTCDevice, kind: RTCGeometryType) -> RTCGeometry;
     pub fn rtcReleaseGeometry(geometry: RTCGeometry);
