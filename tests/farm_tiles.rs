@@ -383,6 +383,17 @@ fn missing_overlapping_and_foreign_parts_are_refused_naming_the_file() {
         common::stderr(&o)
     );
     assert!(!farm.path("merged.exr").exists());
+    // A forged header: frame and data window 60000×3000, in a file of a few kilobytes.
+    let mut forged = std::fs::read(&t[0]).unwrap();
+    for name in [&b"dataWindow\0box2i\0"[..], b"displayWindow\0box2i\0"] {
+        let at = forged.windows(name.len()).position(|w| w == name).unwrap() + name.len() + 4;
+        for (k, v) in [0i32, 0, 59_999, 2_999].iter().enumerate() {
+            forged[at + 4 * k..at + 4 * k + 4].copy_from_slice(&v.to_le_bytes());
+        }
+    }
+    let forged_path = farm.path("forged.exr");
+    std::fs::write(&forged_path, &forged).unwrap();
+    refuse(&[&forged_path], &["forged.exr", "cannot hold"]);
     let o = farm.merge(&[&t[0], &farm.path("absent.exr")], "merged.exr");
     assert!(
         common::stderr(&o).contains("absent.exr"),

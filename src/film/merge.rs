@@ -123,6 +123,9 @@ pub fn merge_exr(parts: &[PathBuf], output: &Path) -> Result<MergeSummary, Merge
     }
     let (width, height) = first.display;
     check_coverage(&headers)?;
+    for h in &headers {
+        check_plausible(h)?;
+    }
 
     // The full frame's samples, part by part of the file, channel by channel.
     let n = width as usize * height as usize;
@@ -286,6 +289,59 @@ fn read_header(path: &Path) -> Result<PartHeader, MergeError> {
         compression,
         layout,
     })
+}
+
+/// Most channels a part may have (raytree writes at most 50).
+const MAX_CHANNELS: usize = 256;
+
+/// Most bytes of samples a merge holds for the frame (every AOV of a frame at the film's
+/// pixel limit is ~40 GB; this refuses absurd headers before anything is allocated).
+const MAX_FRAME_BYTES: u64 = 16 << 30;
+
+/// Whether part `h`'s header can describe its file: the samples it claims fit
+/// [`MAX_FRAME_BYTES`] and, for ZIP and uncompressed parts, the file is large enough to hold
+/// them (deflate cannot compress more than 1032:1), so a forged header is refused before its
+/// pixels are allocated.
+fn check_plausible(h: &PartHeader) -> Result<(), MergeError> {
+    let not_a_part = |problem: String| MergeError::NotAPart {
+        path: h.path.clone(),
+        problem,
+    };
+    let channels: Vec<&(String, SampleType)> = h.layout.iter().flat_map(|(_, c)| c).collect();
+    if channels.len() > MAX_CHANNELS {
+        return Err(not_a_part(format!(
+            "it has {} channels (at most {MAX_CHANNELS})",
+            channels.len()
+        )));
+    }
+    let per_pixel: u64 = channels
+        .iter()
+        .map(|(_, t)| match t {
+            SampleType::F16 => 2,
+            SampleType::F32 | SampleType::U32 => 4,
+        })
+        .sum();
+    let (w, hh) = h.display;
+    let frame = per_pixel.saturating_mul(u64::from(w) * u64::from(hh));
+    if frame > MAX_FRAME_BYTES {
+        return Err(not_a_part(format!(
+            "its {w}×{hh} frame of {} channels is {frame} bytes of samples (at most {MAX_FRAME_BYTES})",
+            channels.len()
+        )));
+    }
+    let claimed = per_pixel.saturating_mul(h.window.pixel_count());
+    let file = std::fs::metadata(&h.path).map_or(0, |m| m.len());
+    let ratio = match h.compression {
+        ExrCompression::Zip => 1032,
+        ExrCompression::None => 1,
+        ExrCompression::Piz => u64::MAX,
+    };
+    if claimed / ratio > file {
+        return Err(not_a_part(format!(
+            "its header claims {claimed} bytes of samples, which its {file} bytes cannot hold (truncated or forged)"
+        )));
+    }
+    Ok(())
 }
 
 /// Whether part `h` belongs to the same render as `first`.
