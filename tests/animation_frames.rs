@@ -121,16 +121,23 @@ fn moved_instances_trace_as_a_fresh_build_of_the_frame() {
     }
     let options = BuildOptions::default();
     scene.pose(clip, 0.0);
-    let mut sequence =
-        EmbreeScene::build_animated(common::device(), &scene, options, &moving).unwrap();
+    assert_eq!(
+        scene
+            .instances
+            .iter()
+            .map(|i| i.animated)
+            .collect::<Vec<_>>(),
+        moving,
+        "posing marks what the clip moves"
+    );
+    let mut sequence = EmbreeScene::build(common::device(), &scene, options).unwrap();
     assert_eq!(sequence.moving_instances(), 1);
     let bounds = scene.bounds();
     let (c, r) = (bounds.center(), bounds.diagonal());
     for t in [0.4f32, 0.9, 1.5] {
         scene.pose(clip, t);
         sequence.move_instances(&scene).unwrap();
-        let fresh =
-            EmbreeScene::build_animated(common::device(), &scene, options, &moving).unwrap();
+        let fresh = EmbreeScene::build(common::device(), &scene, options).unwrap();
         // Rays from a ring of eyes at every part of the scene.
         let mut hits = 0;
         for k in 0..4000u32 {

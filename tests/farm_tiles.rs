@@ -368,6 +368,24 @@ fn missing_overlapping_and_foreign_parts_are_refused_naming_the_file() {
     ]);
     assert!(o.status.success());
     refuse(&[&t[0], &small, &t[2]], &["small.exr", "40×22"]);
+    // Parts traced by other Embree kernels (a farm of mixed CPUs) round differently: the
+    // message says so and how to pin one family.
+    let sse2 = farm.render(
+        "sse2.exr",
+        &["--tile", "1/3", "--embree-config", "isa=sse2"],
+    );
+    let sse4 = farm.render(
+        "sse4.exr",
+        &["--tile", "2/3", "--embree-config", "isa=sse4.2"],
+    );
+    let t0_sse2 = farm.render(
+        "t0sse2.exr",
+        &["--tile", "0/3", "--embree-config", "isa=sse2"],
+    );
+    refuse(
+        &[&t0_sse2, &sse2, &sse4],
+        &["sse4.exr", "sse4.2 kernels", "isa="],
+    );
     // Not a raytree part, and a truncated one.
     let plain = farm.path("plain.exr");
     exr::prelude::write_rgb_file(&plain, 40, 20, |_, _| (0.5f32, 0.5f32, 0.5f32)).unwrap();

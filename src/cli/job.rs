@@ -44,11 +44,19 @@ pub(super) fn files_digest(a: &RenderArgs) -> Result<u64, CliError> {
 }
 
 /// The job id of the image `a` renders at `time` (seconds of the animation, if posed) with
-/// the camera turned `orbit` degrees (a turntable's frame): the
+/// the camera turned `orbit` degrees (a turntable's frame) on `engine` (the BVH library, its
+/// version and, for Embree, the kernel family: they round differently, so the parts of a farm
+/// of mixed CPUs are refused unless an `isa=` pins one family): the
 /// raytree version, `files` ([`files_digest`]) and every option that can change a pixel or
 /// the file's layout. Threads, output names, `--quiet`, `--json` and which tile or crop the
 /// process renders are left out: they do not change a pixel.
-pub(super) fn job_id(a: &RenderArgs, time: Option<f32>, orbit: Option<f32>, files: u64) -> String {
+pub(super) fn job_id(
+    a: &RenderArgs,
+    time: Option<f32>,
+    orbit: Option<f32>,
+    files: u64,
+    engine: &str,
+) -> String {
     let mut canonical = a.clone();
     canonical.frame.threads = 0;
     canonical.frame.scene.scene = None;
@@ -65,7 +73,7 @@ pub(super) fn job_id(a: &RenderArgs, time: Option<f32>, orbit: Option<f32>, file
     let mut h = Fnv::new();
     h.write(crate::film::SOFTWARE.as_bytes());
     h.write_u64(files);
-    h.write(format!("{canonical:?} {orbit:?}").as_bytes());
+    h.write(format!("{canonical:?} {orbit:?} {engine}").as_bytes());
     format!("{:016x}", h.finish())
 }
 

@@ -188,10 +188,7 @@ pub(crate) fn load_and_build(a: &SceneArgs, quiet: bool) -> Result<Loaded, CliEr
     if !quiet {
         print_warnings(&scene, &name);
     }
-    let moving = animation
-        .as_ref()
-        .map_or_else(Vec::new, |clips| scene.moving_instances_of(clips));
-    let (accel, build_seconds) = build(a, &scene, &name, quiet, None, &moving)?;
+    let (accel, build_seconds) = build(a, &scene, &name, quiet, None)?;
     Ok(Loaded {
         scene,
         name,
@@ -205,15 +202,13 @@ pub(crate) fn load_and_build(a: &SceneArgs, quiet: bool) -> Result<Loaded, CliEr
 
 /// The BVH of `scene` as `a` asks (backend, quality, Embree configuration), and its build
 /// seconds.
-/// `device`: an Embree device to build on (else a new one from `a`'s configuration);
-/// `moving`: the instances an animation moves (Embree places them by instances).
+/// `device`: an Embree device to build on (else a new one from `a`'s configuration).
 fn build(
     a: &SceneArgs,
     scene: &Scene,
     name: &str,
     quiet: bool,
     device: Option<Arc<Device>>,
-    moving: &[bool],
 ) -> Result<(Built, f64), CliError> {
     let options = a.build_options();
     let start = Instant::now();
@@ -223,7 +218,7 @@ fn build(
                 Some(d) => d,
                 None => Arc::new(a.embree.device()?),
             };
-            Built::Embree(EmbreeScene::build_animated(device, scene, options, moving)?)
+            Built::Embree(EmbreeScene::build(device, scene, options)?)
         }
         Backend::Obvhs => {
             if options.robust && !quiet {
@@ -252,11 +247,7 @@ pub(crate) fn rebuild(a: &SceneArgs, loaded: &mut Loaded) -> Result<(), CliError
         Built::Embree(e) => Some(e.shared_device()),
         Built::Obvhs(_) => None,
     };
-    let moving = loaded
-        .animation
-        .as_ref()
-        .map_or_else(Vec::new, |clips| loaded.scene.moving_instances_of(clips));
-    let (accel, seconds) = build(a, &loaded.scene, &loaded.name, true, device, &moving)?;
+    let (accel, seconds) = build(a, &loaded.scene, &loaded.name, true, device)?;
     loaded.accel = accel;
     loaded.build_seconds = seconds;
     Ok(())

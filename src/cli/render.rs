@@ -187,6 +187,15 @@ fn render_one(
     let render_seconds = rendering.elapsed().as_secs_f64();
     let t = &fr.settings.trace;
     let r = &stats.rays;
+    // What traced the rays, to the kernel family: parts must agree on it to the last bit.
+    let engine = match loaded.accel.embree_device() {
+        Some(d) => format!(
+            "{} {} kernels",
+            loaded.accel.backend_text(),
+            d.kernels().name()
+        ),
+        None => loaded.accel.backend_text(),
+    };
     let camera = &fr.camera;
     let meta = ExrMetadata {
         camera_position: Some(camera.eye),
@@ -243,9 +252,10 @@ fn render_one(
                 "raytreeBuildSeconds".into(),
                 format!("{:.6}", loaded.build_seconds),
             ),
+            (film::merge::KERNELS_ATTRIBUTE.into(), engine.clone()),
             (
                 film::merge::JOB_ATTRIBUTE.into(),
-                job::job_id(a, job.time, job.orbit, job.files),
+                job::job_id(a, job.time, job.orbit, job.files, &engine),
             ),
         ])
         .chain(

@@ -24,6 +24,10 @@ use super::{ExrCompression, FilmError, Window, MAX_PIXELS};
 /// The header attribute naming the render a part belongs to.
 pub const JOB_ATTRIBUTE: &str = "raytreeJob";
 
+/// The header attribute naming what traced the rays (BVH library, version, Embree's kernel
+/// family), which the job id includes: a merge names it when parts differ by it.
+pub const KERNELS_ATTRIBUTE: &str = "raytreeKernels";
+
 /// Attributes that describe one part only (which tile or crop it is); a merge drops them.
 pub const PART_ATTRIBUTES: [&str; 2] = ["raytreeTile", "raytreeCrop"];
 
@@ -100,6 +104,8 @@ struct PartHeader {
     path: PathBuf,
     window: Window,
     job: String,
+    /// [`KERNELS_ATTRIBUTE`], if the part has it.
+    kernels: Option<String>,
     display: (u32, u32),
     compression: ExrCompression,
     /// Per file part: its name and channels (name, sample type), sorted by name.
@@ -217,6 +223,10 @@ fn read_header(path: &Path) -> Result<PartHeader, MergeError> {
         )))
         }
     };
+    let kernels = match h.own_attributes.other.get(&utf8_text(KERNELS_ATTRIBUTE)) {
+        Some(AttributeValue::Text(t)) => Some(text(t)),
+        _ => None,
+    };
     let d = h.shared_attributes.display_window;
     let (dw, dh) = (d.size.0, d.size.1);
     if d.position.0 != 0 || d.position.1 != 0 || dw == 0 || dh == 0 {
@@ -285,6 +295,7 @@ fn read_header(path: &Path) -> Result<PartHeader, MergeError> {
         path: path.to_path_buf(),
         window,
         job,
+        kernels,
         display: (dw, dh),
         compression,
         layout,
@@ -356,6 +367,13 @@ fn check_same_render(first: &PartHeader, h: &PartHeader) -> Result<(), MergeErro
             "its frame is {}×{}, not {}×{}",
             h.display.0, h.display.1, first.display.0, first.display.1
         )));
+    }
+    if let (Some(a), Some(b)) = (&h.kernels, &first.kernels) {
+        if a != b {
+            return Err(differ(format!(
+                "it was traced by {a}, not {b}, which round differently (pin one kernel family on every node, e.g. RAYTREE_EMBREE_CONFIG=isa=avx2)"
+            )));
+        }
     }
     if h.job != first.job {
         return Err(differ(format!(

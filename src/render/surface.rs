@@ -31,8 +31,9 @@ struct PreparedInstance {
     /// Whether it mirrors (negative determinant), which reverses the winding of the
     /// world-space vertices.
     mirrored: bool,
-    /// For a mesh placed several times with a transform other than the identity (Embree
-    /// intersects those in object space, after transforming the ray): how much the
+    /// For a mesh placed several times or moved by the animation posed, with a transform
+    /// other than the identity (Embree intersects those in object space, after transforming
+    /// the ray): how much the
     /// transforms' rounding adds to the hit point's error. obvhs flattens every instance into
     /// world space and needs none of it; the bound is kept for it too (the renderer does not
     /// know the backend), a few ULPs more than it needs.
@@ -158,7 +159,8 @@ impl<'s> PreparedScene<'s> {
             .map(|i| {
                 let linear = Mat3::from_mat4(i.transform);
                 let identity = i.transform == glam::Mat4::IDENTITY;
-                let shared = counts.get(i.mesh).is_some_and(|&c| c > 1);
+                // Embree instances: meshes placed several times, and those an animation moves.
+                let shared = counts.get(i.mesh).is_some_and(|&c| c > 1) || i.animated;
                 PreparedInstance {
                     normal_matrix: linear.inverse().transpose(),
                     identity,

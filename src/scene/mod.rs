@@ -86,6 +86,10 @@ pub struct Instance {
     /// Where the transform comes from in the file's node hierarchy, for posing the scene at a
     /// time of an animation; `None` for files without hierarchy (OBJ).
     pub placement: Option<Placement>,
+    /// Whether the animation the scene is posed at moves it ([`Scene::pose`] sets it): the
+    /// BVH then places it so that it can be moved per frame (an Embree instance), and the
+    /// renderer bounds its hit points' error as an instance's.
+    pub animated: bool,
 }
 
 /// What places an instance in the node hierarchy: `transform` = the world transform of
@@ -126,6 +130,7 @@ impl Instance {
             materials: None,
             asset: 0,
             placement: None,
+            animated: false,
         }
     }
 
@@ -307,7 +312,9 @@ impl Scene {
             let parent = v.parent.and_then(|p| world.get(p).copied());
             world.push(parent.unwrap_or(Mat4::IDENTITY) * local);
         }
-        for inst in &mut self.instances {
+        let moving = self.moving_instances_of(clips);
+        for (inst, moves) in self.instances.iter_mut().zip(moving) {
+            inst.animated = moves;
             if let Some(p) = &inst.placement {
                 if let Some(w) = world.get(p.visit) {
                     inst.transform = *w * p.local;

@@ -22,6 +22,9 @@ enum GeomRef {
     Baked { instance: u32, primitive: u32 },
     /// An Embree instance; the hit's geomID (in the child scene) is the primitive index.
     Instance { instance: u32 },
+    /// The identity instance of an animated scene's static part: the hit's geomID indexes
+    /// `EmbreeScene::static_map`.
+    Static,
 }
 
 /// An owned `RTCScene`.
@@ -40,8 +43,11 @@ pub struct EmbreeScene {
     /// Child scenes of instanced meshes; kept alive while instances reference them.
     _children: Vec<RawScene>,
     geom_map: Vec<GeomRef>,
-    /// Top-level geometry ids of the instances an animation moves ([`EmbreeScene::build_animated`]).
+    /// Top-level geometry ids of the instances the posed animation moves.
     moving: Vec<u32>,
+    /// For a posed scene, what each geometry of the static child scene is (its baked
+    /// primitives): (instance, primitive).
+    static_map: Vec<(u32, u32)>,
     device: Arc<Device>,
 }
 
@@ -65,26 +71,27 @@ fn to_u32(n: usize, what: &str) -> Result<u32, EmbreeError> {
 
 impl EmbreeScene {
     /// Builds and commits the scene's BVH.
+    ///
+    /// A scene posed at a time of an animation ([`crate::scene::Instance::animated`]) is laid
+    /// out for moving: what the animation moves is placed by Embree instances (even a mesh
+    /// placed once), and everything baked goes into one child scene under an identity
+    /// instance, so [`EmbreeScene::move_instances`] rebuilds only a top-level BVH of a few
+    /// instances per frame. Every frame of the animation, in a sequence or alone, builds this
+    /// layout, so each traces the same bits either way.
     pub fn build(
         device: Arc<Device>,
         scene: &Scene,
         options: BuildOptions,
     ) -> Result<EmbreeScene, EmbreeError> {
-        EmbreeScene::build_animated(device, scene, options, &[])
-    }
-
-    /// [`EmbreeScene::build`] with the instances `moving` marks (an animation's, from
-    /// [`Scene::moving_instances`]) placed by Embree instances even when their mesh is placed
-    /// once, so that [`EmbreeScene::move_instances`] re-places them for another frame without
-    /// rebuilding any triangle's BVH. Every frame of an animation, in a sequence or alone,
-    /// builds this layout, so each traces the same bits either way.
-    pub fn build_animated(
-        device: Arc<Device>,
-        scene: &Scene,
-        options: BuildOptions,
-        moving: &[bool],
-    ) -> Result<EmbreeScene, EmbreeError> {
         let top = new_scene(&device, options)?;
+        let posed = scene.instances.iter().any(|i| i.animated);
+        // Where baked primitives go: the top level, or a posed scene's static child.
+        let static_scene = if posed {
+            Some(new_scene(&device, options)?)
+        } else {
+            None
+        };
+        let mut static_map = Vec::new();
         let mut moving_geoms = Vec::new();
         let mut children: Vec<Option<usize>> = vec![None; scene.meshes.len()];
         let mut child_scenes = Vec::new();
@@ -93,15 +100,23 @@ impl EmbreeScene {
         for (ii, inst) in scene.instances.iter().enumerate() {
             let instance = to_u32(ii, "instances")?;
             let mesh = &scene.meshes[inst.mesh];
-            let moves = moving.get(ii).copied().unwrap_or(false);
-            if counts[inst.mesh] <= 1 && !moves {
+            if counts[inst.mesh] <= 1 && !inst.animated {
                 for (pi, prim) in mesh.primitives.iter().enumerate() {
                     let geom = triangle_geometry(&device, prim, Some(&inst.transform), options)?;
-                    attach(&device, &top, geom, geom_map.len())?;
-                    geom_map.push(GeomRef::Baked {
-                        instance,
-                        primitive: to_u32(pi, "primitives")?,
-                    });
+                    let primitive = to_u32(pi, "primitives")?;
+                    match &static_scene {
+                        Some(child) => {
+                            attach(&device, child, geom, static_map.len())?;
+                            static_map.push((instance, primitive));
+                        }
+                        None => {
+                            attach(&device, &top, geom, geom_map.len())?;
+                            geom_map.push(GeomRef::Baked {
+                                instance,
+                                primitive,
+                            });
+                        }
+                    }
                 }
                 continue;
             }
@@ -122,11 +137,22 @@ impl EmbreeScene {
                 }
             };
             let geom = instance_geometry(&device, &child_scenes[child], &inst.transform)?;
-            if moves {
+            if inst.animated {
                 moving_geoms.push(to_u32(geom_map.len(), "geometries")?);
             }
             attach(&device, &top, geom, geom_map.len())?;
             geom_map.push(GeomRef::Instance { instance });
+        }
+        if let Some(child) = static_scene {
+            if !static_map.is_empty() {
+                // SAFETY: the scene is live; committing builds its BVH.
+                unsafe { sys::rtcCommitScene(child.0) };
+                device.check("building the BVH of the scene's static part")?;
+                let geom = instance_geometry(&device, &child, &Mat4::IDENTITY)?;
+                attach(&device, &top, geom, geom_map.len())?;
+                geom_map.push(GeomRef::Static);
+            }
+            child_scenes.push(child);
         }
         // SAFETY: the scene is live and every geometry attached to it is committed.
         unsafe { sys::rtcCommitScene(top.0) };
@@ -136,11 +162,12 @@ impl EmbreeScene {
             _children: child_scenes,
             geom_map,
             moving: moving_geoms,
+            static_map,
             device,
         })
     }
 
-    /// Re-places the moving instances ([`EmbreeScene::build_animated`]) at `scene`'s
+    /// Re-places the instances the posed animation moves ([`EmbreeScene::build`]) at `scene`'s
     /// transforms (the same scene, posed at another time) and recommits: only the top-level
     /// BVH over the placements is rebuilt, from the same inputs a fresh build would take.
     pub fn move_instances(&mut self, scene: &Scene) -> Result<(), EmbreeError> {
@@ -201,6 +228,10 @@ impl EmbreeScene {
         if inst_id != sys::RTC_INVALID_GEOMETRY_ID {
             match self.geom_map.get(inst_id as usize)? {
                 GeomRef::Instance { instance } => Some((*instance, geom_id, prim_id)),
+                GeomRef::Static => {
+                    let &(instance, primitive) = self.static_map.get(geom_id as usize)?;
+                    Some((instance, primitive, prim_id))
+                }
                 GeomRef::Baked { .. } => None,
             }
         } else {
@@ -209,7 +240,7 @@ impl EmbreeScene {
                     instance,
                     primitive,
                 } => Some((*instance, *primitive, prim_id)),
-                GeomRef::Instance { .. } => None,
+                GeomRef::Instance { .. } | GeomRef::Static => None,
             }
         }
     }

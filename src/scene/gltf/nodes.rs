@@ -174,6 +174,7 @@ fn visit(
                 materials: used.materials.clone(),
                 asset,
                 placement: Some(Placement { visit, local }),
+                animated: false,
             }));
     }
     if let Some(camera) = node.camera() {
