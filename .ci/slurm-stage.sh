@@ -101,7 +101,7 @@ wait_jobs() { # LABEL LOG_DIR JOB_ID...
   )
   t0=$(now)
   while :; do
-    cur=$(squeue -h -r -t all -j "$ids" -o '%i %T' | sort -V | awk '{ printf "%s%s %s", sep, $1, $2; sep = ", " }') || {
+    cur=$(timeout 10 squeue -h -r -t all -j "$ids" -o '%i %T' | sort -V | awk '{ printf "%s%s %s", sep, $1, $2; sep = ", " }') || {
       echo "   [$label] squeue failed"
       return 1
     }

@@ -342,10 +342,19 @@ fn missing_overlapping_and_foreign_parts_are_refused_naming_the_file() {
         &[&t[0], &t[2]],
         &["no part holds pixel 0,6", "t0.exr 0,0,40,6"],
     );
-    // The same tile twice, and a full render among the tiles: overlaps name both files.
+    // The same tile twice: the overlap names both files. A crop over two tiles too.
     refuse(&[&t[0], &t[1], &t[1], &t[2]], &["t1.exr", "overlap"]);
+    let crop = farm.render("crop.exr", &["--crop", "5,5,9,9"]);
+    refuse(
+        &[&t[0], &t[1], &t[2], &crop],
+        &["crop.exr", "5,5,9,9", "overlap"],
+    );
+    // A full render is no part (it has no job id).
     let full = farm.render("full.exr", &[]);
-    refuse(&[&t[0], &t[1], &t[2], &full], &["full.exr", "overlap"]);
+    refuse(
+        &[&t[0], &t[1], &t[2], &full],
+        &["full.exr", "no raytreeJob"],
+    );
     // Another render's tile: other options, another frame size.
     let other = farm.render("other.exr", &["--tile", "1/3", "--max-depth", "2"]);
     refuse(
@@ -459,4 +468,44 @@ fn a_frame_number_fills_the_output_pattern() {
     );
     assert!(o.status.success(), "{}", common::stderr(&o));
     assert!(farm.path("shot.0012.exr").exists());
+}
+
+/// What does not change a pixel does not change the job: Embree's thread count and logging,
+/// naming a clip by index or by name, a frame number or its time.
+#[test]
+fn parts_named_differently_but_rendering_the_same_pixels_merge() {
+    let farm = Farm::new(
+        "gltf/InterpolationTest/glTF/InterpolationTest.gltf",
+        &["--width", "48", "--height", "30"],
+    );
+    let scene = raytree::scene::Scene::load(&farm.scene).unwrap();
+    let clip = scene.animations[1].name.clone();
+    // Under CI's per-ISA runs the environment pins a kernel family; keep it.
+    let env = std::env::var("RAYTREE_EMBREE_CONFIG").unwrap_or_default();
+    let config = if env.is_empty() {
+        "threads=1,verbose=0".to_string()
+    } else {
+        format!("{env},threads=1")
+    };
+    let a = farm.render(
+        "a.exr",
+        &[
+            "--tile",
+            "0/2",
+            "--animation",
+            "1",
+            "--frame",
+            "12",
+            "--embree-config",
+            &config,
+        ],
+    );
+    let b = farm.render(
+        "b.exr",
+        &["--tile", "1/2", "--animation", &clip, "--time", "0.5"],
+    );
+    let o = farm.merge(&[&a, &b], "merged.exr");
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let single = farm.render("single.exr", &["--animation", "1", "--time", "0.5"]);
+    assert!(channels(&farm.path("merged.exr")) == channels(&single));
 }

@@ -63,7 +63,7 @@ running() { # PID: alive and not a zombie (a daemon's exit is reaped by pid 1, m
   kill -0 "$1" 2>/dev/null && [ "$(awk '{ print $3 }' "/proc/$1/stat" 2>/dev/null)" != Z ]
 }
 
-node_state() { sinfo -h -n localhost -o %T 2>/dev/null | head -1; }
+node_state() { timeout 5 sinfo -h -n localhost -o %T 2>/dev/null | head -1 || true; }
 
 # --- install --------------------------------------------------------------------------------
 install_missing() {
@@ -78,10 +78,10 @@ install_missing() {
   [ "$(id -u)" -ne 0 ] && sudo=sudo
   say "installing ${need[*]}"
   local t0=$SECONDS
-  $sudo apt-get update -qq
+  timeout 300 $sudo apt-get update -qq
   # slurm-wlm's recommends are ~30 optional plugin and -dev packages; the daemons, clients and
   # the plugins used here (slurm-wlm-basic-plugins) are its dependencies.
-  DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "${need[@]}" >/dev/null
+  DEBIAN_FRONTEND=noninteractive timeout 600 $sudo apt-get install -y -qq --no-install-recommends "${need[@]}" >/dev/null
   say "installed in $((SECONDS - t0)) s"
 }
 
@@ -89,8 +89,12 @@ install_missing() {
 port_listening() { # PORT: is anything listening on TCP PORT (IPv4 or IPv6)?
   local hex
   hex=$(printf '%04X' "$1")
+  local tables=() t
+  # /proc/net/tcp6 is missing where IPv6 is off: awk must read only the tables there are.
+  for t in /proc/net/tcp /proc/net/tcp6; do [ -r "$t" ] && tables+=("$t"); done
+  [ ${#tables[@]} -gt 0 ] || return 1
   awk -v p=":$hex" 'NR > 1 && $4 == "0A" && substr($2, length($2) - 4) == p { found = 1 } END { exit !found }' \
-    /proc/net/tcp /proc/net/tcp6 2>/dev/null
+    "${tables[@]}" 2>/dev/null
 }
 pick_ports() { # two consecutive free ports, away from Slurm's defaults (6817/6818)
   local p
@@ -148,6 +152,8 @@ KillWait=2
 # Pending batch jobs are scheduled every second (default every 3 s): array tasks on a node with
 # room for one at a time start ~1 s apart instead of ~3.
 SchedulerParameters=batch_sched_delay=0
+# Clients give up on an unreachable daemon after 3 s rather than 10.
+MessageTimeout=3
 MailProg=/bin/true
 NodeName=localhost NodeAddr=127.0.0.1 CPUs=$cpus RealMemory=$mem_mb State=UNKNOWN
 PartitionName=local Nodes=localhost Default=YES MaxTime=INFINITE State=UP
@@ -176,10 +182,13 @@ start_munged() {
   wait_for "munged's socket" 10 test -S "$socket"
 }
 
-wait_for() { # WHAT SECONDS COMMAND...: poll COMMAND every 0.1 s
-  local what=$1 secs=$2 i
+wait_for() { # WHAT SECONDS COMMAND...: poll COMMAND every 0.1 s until SECONDS have passed
+  # A deadline in seconds, not a count of polls: a Slurm client asking a dead controller
+  # retries for MessageTimeout, so each poll can take seconds.
+  local what=$1 secs=$2 deadline
   shift 2
-  for ((i = 0; i < secs * 10; i++)); do
+  deadline=$((SECONDS + secs))
+  while [ "$SECONDS" -lt "$deadline" ]; do
     "$@" >/dev/null 2>&1 && return 0
     sleep 0.1
   done
@@ -203,7 +212,7 @@ start() {
   write_config
   if ! start_munged ||
     ! slurmctld -f "$conf" </dev/null >>"$state/log/slurmctld.out" 2>&1 ||
-    ! wait_for "slurmctld" 10 sinfo -h ||
+    ! wait_for "slurmctld" 10 timeout 5 sinfo -h ||
     ! slurmd -f "$conf" -N localhost </dev/null >>"$state/log/slurmd.out" 2>&1 ||
     ! wait_for "the node to be idle" 30 node_idle; then
     say "start failed; the logs in $state/log:"
@@ -261,7 +270,8 @@ cancel_jobs() {
   # first and wait until none is left and the node has finished cleaning up after them.
   pid_of slurmctld >/dev/null || return 0
   local jobs
-  jobs=$(squeue -h -o %A 2>/dev/null | sort -u | tr '\n' ' ')
+  # A controller that cannot answer (munged gone, wedged) must not stop the stop.
+  jobs=$(timeout 10 squeue -h -o %A 2>/dev/null | sort -u | tr '\n' ' ' || true)
   [ -n "${jobs// /}" ] || return 0
   say "cancelling jobs $jobs"
   # shellcheck disable=SC2086
@@ -269,7 +279,7 @@ cancel_jobs() {
   wait_for "the cancelled jobs to end" 30 no_jobs_left || true
 }
 no_jobs_left() {
-  [ -z "$(squeue -h -o %A 2>/dev/null)" ] || return 1
+  [ -z "$(timeout 5 squeue -h -o %A 2>/dev/null || true)" ] || return 1
   case "$(node_state)" in *completing* | *mix* | *alloc*) return 1 ;; esac
 }
 

@@ -21,6 +21,8 @@
 #   frames: OUT      output pattern with a run of '#' in the file name, replaced by the frame
 #                    number zero-padded to the run's length (shot.####.exr -> shot.0042.exr)
 #           FPS      frames per second (optional; raytree's default is 24)
+#           FIRST    the frame of array index 0 (default 0): task I renders frame FIRST + I,
+#                    so sequences numbered past Slurm's MaxArraySize (1001) fit an array
 #   RENDER_ARGS  further `raytree render` options, split at whitespace (so no value may contain
 #                spaces; commas are fine), e.g. "--width 1920 --height 1080 --spp 16 -q".
 #                Every task of one job must get the same ones (merge refuses mixed parts).
@@ -77,15 +79,17 @@ case "$MODE" in
     ;;
   frames)
     need OUT
+    [[ ${FIRST:-0} =~ ^[0-9]+$ ]] || fail "FIRST=$FIRST is not a frame number"
+    frame=$((10#${FIRST:-0} + task))
     name=${OUT##*/}
     [[ $name =~ ^(.*[^#]|)(#+)([^#]*)$ ]] ||
       fail "OUT=$OUT needs a run of '#' in its file name for the frame number (e.g. shot.####.exr)"
     # The last run of '#' in the file name becomes the frame number, zero-padded to the run's
     # length, as raytree's own --frames does.
-    frame_name=$(printf '%s%0*d%s' "${BASH_REMATCH[1]}" "${#BASH_REMATCH[2]}" "$task" "${BASH_REMATCH[3]}")
+    frame_name=$(printf '%s%0*d%s' "${BASH_REMATCH[1]}" "${#BASH_REMATCH[2]}" "$frame" "${BASH_REMATCH[3]}")
     if [[ $OUT == */* ]]; then out=${OUT%/*}/$frame_name; else out=$frame_name; fi
     mkdir -p "$(dirname -- "$out")"
-    what=(--frame "$task")
+    what=(--frame "$frame")
     if [ -n "${FPS:-}" ]; then
       has_arg --fps && fail "FPS=$FPS and --fps in RENDER_ARGS: give one of them"
       what+=(--fps "$FPS")

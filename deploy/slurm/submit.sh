@@ -7,12 +7,13 @@
 #       go to OUT.parts/ beside OUT (OUT without .exr, plus .parts)
 #   submit.sh frames SCENE A-B[:STEP] OUT_PATTERN [render options...]
 #       frames A, A+STEP, ..., up to B of the scene's animation, one task each (array index =
-#       frame number); OUT_PATTERN has a run of '#' for the zero-padded frame number
-#       (shot.####.exr)
+#       frame number − A, so frames past Slurm's MaxArraySize fit); OUT_PATTERN has a run of
+#       '#' for the zero-padded frame number (shot.####.exr)
 #
 # Render options are raytree render's (--width 1920 --height 1080 --spp 16 --fps 24 -q ...),
 # the same for every task; none may contain whitespace, and -o, --tile, --frame, --frames and
-# --preview are set by the recipe. Environment:
+# --preview are set by the recipe. The jobs run in the log directory: give files in options
+# (--environment sky.hdr) as absolute paths on the shared filesystem. Environment:
 #   RAYTREE        the raytree binary (default: raytree on PATH), on a path every node sees
 #   CPUS_PER_TASK  CPUs per render task (default: render.sbatch's --cpus-per-task=2)
 #   MAX_TASKS      at most this many tasks of the array running at once (sbatch --array=...%K)
@@ -83,7 +84,7 @@ case "$mode" in
     parts=${out%.exr}.parts
     mkdir -p "$parts"
     vars=(MODE=tiles "RAYTREE=$raytree" "SCENE=$scene" "TILES=$tiles" "OUT_DIR=$parts" "RENDER_ARGS=$render_args")
-    render_id=$(env "${vars[@]}" sbatch --parsable --export=ALL --array="0-$((tiles - 1))$throttle" \
+    render_id=$(env -u FPS "${vars[@]}" sbatch --parsable --export=ALL --array="0-$((tiles - 1))$throttle" \
       --chdir="$log_dir" --output="$log_dir/render-%A_%a.out" ${cpus[@]+"${cpus[@]}"} \
       "$here/render.sbatch" | job_id)
     # --kill-on-invalid-dep: if a tile fails, the merge is cancelled instead of waiting forever.
@@ -112,16 +113,20 @@ case "$mode" in
     ((10#$last >= 10#$first)) || fail "frames: $range ends before it starts"
     [[ ${out##*/} == *'#'* ]] || fail "frames: OUT_PATTERN=$out needs a run of '#' in its file name (shot.####.exr)"
     mkdir -p "$(dirname -- "$out")"
-    vars=(MODE=frames "RAYTREE=$raytree" "SCENE=$scene" "OUT=$out" "RENDER_ARGS=$render_args")
-    render_id=$(env "${vars[@]}" sbatch --parsable --export=ALL --array="$range$throttle" \
+    # Array index I is frame A + I: Slurm refuses indices above MaxArraySize − 1 (1000 by
+    # default), and sequences are often numbered from 1001.
+    span=$((10#$last - 10#$first))
+    step=${BASH_REMATCH[5]:-1}
+    vars=(MODE=frames "RAYTREE=$raytree" "SCENE=$scene" "OUT=$out" "FIRST=$((10#$first))" "RENDER_ARGS=$render_args")
+    render_id=$(env -u FPS "${vars[@]}" sbatch --parsable --export=ALL --array="0-$span:$step$throttle" \
       --chdir="$log_dir" --output="$log_dir/frame-%A_%a.out" ${cpus[@]+"${cpus[@]}"} \
       "$here/render.sbatch" | job_id)
     {
       echo "submit.sh: render job array $render_id: frames $range of $scene -> $out"
       echo "submit.sh: logs in $log_dir; watch: squeue -j $render_id"
-      echo "submit.sh: to re-run frame F alone:"
+      echo "submit.sh: to re-run frame F alone (array index F − $((10#$first))):"
       printf '  '; for v in "${vars[@]}"; do printf '%s=%s ' "${v%%=*}" "$(q "${v#*=}")"; done
-      echo "sbatch --export=ALL --array=F --chdir=$(q "$log_dir") --output=$(q "$log_dir/frame-%A_%a.out") ${cpus[*]:+${cpus[*]} }$(q "$here/render.sbatch")"
+      echo "sbatch --export=ALL --array=\$((F - $((10#$first)))) --chdir=$(q "$log_dir") --output=$(q "$log_dir/frame-%A_%a.out") ${cpus[*]:+${cpus[*]} }$(q "$here/render.sbatch")"
     } >&2
     echo "render_job=$render_id"
     ;;

@@ -29,39 +29,95 @@ impl Fnv {
 }
 
 /// A digest of the files the render reads by name: the scene and the environment map (their
-/// bytes, not their paths, so nodes that mount the share elsewhere agree). A glTF's buffers
-/// and textures are not read: edit them and re-render every part.
+/// bytes and file names, not their folders, so nodes that mount the share elsewhere agree; an
+/// OBJ's file name is its Cryptomatte asset). A glTF's buffers and textures and an OBJ's MTL
+/// are not read: edit them and re-render every part. Read in 1 MiB pieces, a word at a time.
 pub(super) fn files_digest(a: &RenderArgs) -> Result<u64, CliError> {
+    use std::io::Read;
     let mut h = Fnv::new();
     let scene = &a.frame.scene;
+    let mut buffer = vec![0u8; 1 << 20];
     for path in scene.scene.iter().chain(&scene.environment.environment) {
-        let bytes = std::fs::read(path)
-            .map_err(|e| CliError::Usage(format!("{}: cannot read: {e}", path.display())))?;
-        h.write_u64(bytes.len() as u64);
-        h.write(&bytes);
+        let fail =
+            |e: std::io::Error| CliError::Usage(format!("{}: cannot read: {e}", path.display()));
+        if let Some(name) = path.file_name() {
+            h.write(name.as_encoded_bytes());
+        }
+        let mut file = std::fs::File::open(path).map_err(fail)?;
+        let mut length = 0u64;
+        loop {
+            let n = file.read(&mut buffer).map_err(fail)?;
+            if n == 0 {
+                break;
+            }
+            length += n as u64;
+            let (words, rest) = buffer[..n].split_at(n & !7);
+            for w in words.chunks_exact(8) {
+                h.write_u64(u64::from_le_bytes([
+                    w[0], w[1], w[2], w[3], w[4], w[5], w[6], w[7],
+                ]));
+            }
+            h.write(rest);
+        }
+        h.write_u64(length);
     }
     Ok(h.finish())
 }
 
-/// The job id of the image `a` renders at `time` (seconds of the animation, if posed) with
-/// the camera turned `orbit` degrees (a turntable's frame) on `engine` (the BVH library, its
-/// version and, for Embree, the kernel family: they round differently, so the parts of a farm
-/// of mixed CPUs are refused unless an `isa=` pins one family): the
-/// raytree version, `files` ([`files_digest`]) and every option that can change a pixel or
-/// the file's layout. Threads, output names, `--quiet`, `--json` and which tile or crop the
-/// process renders are left out: they do not change a pixel.
+/// Embree configuration keys that cannot change a pixel (thread counts, logging, affinity)
+/// or whose effect the kernels string already carries (`isa`, `max_isa`).
+const CONFIG_KEYS_WITHOUT_EFFECT: [&str; 7] = [
+    "threads",
+    "user_threads",
+    "start_threads",
+    "set_affinity",
+    "verbose",
+    "isa",
+    "max_isa",
+];
+
+/// The job id of the image `a` renders with the clips `clips` posed at `time` seconds (if
+/// posed) and the camera turned `orbit` degrees (a turntable's frame) on `engine` (the BVH
+/// library, its version and, for Embree, the kernel family: they round differently, so the
+/// parts of a farm of mixed CPUs are refused unless an `isa=` pins one family): the raytree
+/// version, `files` ([`files_digest`]) and every option that can change a pixel or the file's
+/// layout. Threads, output names, `--quiet`, `--json`, how the clip or time was named
+/// (`--animation 0` or its name, `--frame` and `--fps` or `--time`) and which tile or crop
+/// the process renders are left out: they do not change a pixel.
 pub(super) fn job_id(
     a: &RenderArgs,
-    time: Option<f32>,
+    pose: (Option<&[usize]>, Option<f32>),
     orbit: Option<f32>,
     files: u64,
     engine: &str,
 ) -> String {
+    let (clips, time) = pose;
     let mut canonical = a.clone();
     canonical.frame.threads = 0;
     canonical.frame.scene.scene = None;
     canonical.frame.scene.environment.environment = None;
-    canonical.frame.scene.time = time;
+    // Posed without --time is posed at 0.
+    canonical.frame.scene.time = clips.map(|_| time.unwrap_or(0.0));
+    canonical.frame.scene.animation = None;
+    canonical.frame.scene.embree.embree_config = canonical
+        .frame
+        .scene
+        .embree
+        .embree_config
+        .as_deref()
+        .and_then(|text| {
+            let mut kept: Vec<&str> = text
+                .split(',')
+                .map(str::trim)
+                .filter(|kv| {
+                    let key = kv.split('=').next().unwrap_or("").trim();
+                    !kv.is_empty() && !CONFIG_KEYS_WITHOUT_EFFECT.contains(&key)
+                })
+                .collect();
+            kept.sort_unstable();
+            (!kept.is_empty()).then(|| kept.join(","))
+        });
+    canonical.fps = 1.0;
     canonical.output = Default::default();
     canonical.preview = None;
     canonical.frames = None;
@@ -73,7 +129,7 @@ pub(super) fn job_id(
     let mut h = Fnv::new();
     h.write(crate::film::SOFTWARE.as_bytes());
     h.write_u64(files);
-    h.write(format!("{canonical:?} {orbit:?} {engine}").as_bytes());
+    h.write(format!("{canonical:?} {clips:?} {orbit:?} {engine}").as_bytes());
     format!("{:016x}", h.finish())
 }
 

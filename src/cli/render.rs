@@ -40,8 +40,11 @@ pub(super) fn run(a: &RenderArgs) -> Result<(), CliError> {
         }
         let loaded = load_and_build(&scene_args, a.quiet)?;
         let job = Job {
+            files: match window {
+                Some(_) => Some(job::files_digest(a)?),
+                None => None,
+            },
             window,
-            files: job::files_digest(a)?,
             time: scene_args.time,
             orbit: a.frame_number.and_then(orbit),
         };
@@ -79,7 +82,11 @@ pub(super) fn run(a: &RenderArgs) -> Result<(), CliError> {
     };
     scene_args.time = time(numbers[0]);
     let mut loaded = load_and_build(&scene_args, a.quiet)?;
-    let files = job::files_digest(a)?;
+    // Only parts for `merge` carry a job id: a full frame pays no second read of its files.
+    let files = match window {
+        Some(_) => Some(job::files_digest(a)?),
+        None => None,
+    };
     let clips = match turntable {
         Some(_) => None,
         None => Some(super::pick_animation(
@@ -135,8 +142,8 @@ type PartWindow = (Window, (&'static str, String));
 struct Job {
     /// The crop or tile, with the attribute naming it; `None`: the whole frame.
     window: Option<PartWindow>,
-    /// [`job::files_digest`] of the inputs.
-    files: u64,
+    /// [`job::files_digest`] of the inputs, for a crop or tile.
+    files: Option<u64>,
     /// The animation time posed, if any.
     time: Option<f32>,
     /// A turntable frame's camera turn, degrees.
@@ -253,16 +260,20 @@ fn render_one(
                 format!("{:.6}", loaded.build_seconds),
             ),
             (film::merge::KERNELS_ATTRIBUTE.into(), engine.clone()),
-            (
-                film::merge::JOB_ATTRIBUTE.into(),
-                job::job_id(a, job.time, job.orbit, job.files, &engine),
-            ),
         ])
-        .chain(
-            job.window
-                .as_ref()
-                .map(|(_, (name, value))| (name.to_string(), value.clone())),
-        )
+        // A crop or tile: which, and the job it is part of.
+        .chain(job.window.as_ref().zip(job.files).into_iter().flat_map(
+            |((_, (name, value)), files)| {
+                let pose = (loaded.animation.as_deref(), job.time);
+                [
+                    (name.to_string(), value.clone()),
+                    (
+                        film::merge::JOB_ATTRIBUTE.into(),
+                        job::job_id(a, pose, job.orbit, files, &engine),
+                    ),
+                ]
+            },
+        ))
         .collect(),
     };
     let options = ExrOptions {

@@ -28,8 +28,9 @@ pub const JOB_ATTRIBUTE: &str = "raytreeJob";
 /// family), which the job id includes: a merge names it when parts differ by it.
 pub const KERNELS_ATTRIBUTE: &str = "raytreeKernels";
 
-/// Attributes that describe one part only (which tile or crop it is); a merge drops them.
-pub const PART_ATTRIBUTES: [&str; 2] = ["raytreeTile", "raytreeCrop"];
+/// Attributes that describe one part (which tile or crop it is, the job it is a part of); a
+/// merge drops them, as the full frame is no part.
+pub const PART_ATTRIBUTES: [&str; 3] = ["raytreeTile", "raytreeCrop", JOB_ATTRIBUTE];
 
 /// Text attributes holding whole numbers that a merge sums: the ray counts.
 const SUMMED_COUNTS: [&str; 4] = [
@@ -78,6 +79,13 @@ pub enum MergeError {
         width: u32,
         height: u32,
         held: String,
+    },
+    /// The frame's channels cannot be held in memory.
+    #[error("cannot allocate the {width}×{height} frame's {channels} channels")]
+    OutOfMemory {
+        width: u32,
+        height: u32,
+        channels: usize,
     },
     /// Writing the merged file failed.
     #[error(transparent)]
@@ -135,11 +143,18 @@ pub fn merge_exr(parts: &[PathBuf], output: &Path) -> Result<MergeSummary, Merge
 
     // The full frame's samples, part by part of the file, channel by channel.
     let n = width as usize * height as usize;
-    let mut frames: Vec<Vec<FlatSamples>> = first
-        .layout
-        .iter()
-        .map(|(_, channels)| channels.iter().map(|&(_, t)| zeros(t, n)).collect())
-        .collect();
+    let mut frames: Vec<Vec<FlatSamples>> = Vec::new();
+    for (_, channels) in &first.layout {
+        let mut part = Vec::new();
+        for &(_, t) in channels {
+            part.push(zeros(t, n).ok_or_else(|| MergeError::OutOfMemory {
+                width,
+                height,
+                channels: first.layout.iter().map(|(_, c)| c.len()).sum(),
+            })?);
+        }
+        frames.push(part);
+    }
     let mut attributes: Option<LayerAttributes> = None;
     let mut sums = Sums::default();
     for h in &headers {
@@ -311,8 +326,9 @@ const MAX_FRAME_BYTES: u64 = 16 << 30;
 
 /// Whether part `h`'s header can describe its file: the samples it claims fit
 /// [`MAX_FRAME_BYTES`] and, for ZIP and uncompressed parts, the file is large enough to hold
-/// them (deflate cannot compress more than 1032:1), so a forged header is refused before its
-/// pixels are allocated.
+/// them (deflate cannot compress more than 1032:1, PIZ's run-length Huffman not beyond a few
+/// hundred to one; 4096 is taken), so a forged header is refused before its pixels are
+/// allocated.
 fn check_plausible(h: &PartHeader) -> Result<(), MergeError> {
     let not_a_part = |problem: String| MergeError::NotAPart {
         path: h.path.clone(),
@@ -345,7 +361,8 @@ fn check_plausible(h: &PartHeader) -> Result<(), MergeError> {
     let ratio = match h.compression {
         ExrCompression::Zip => 1032,
         ExrCompression::None => 1,
-        ExrCompression::Piz => u64::MAX,
+        // PIZ's Huffman stage codes a run of up to 255 equal values in a few dozen bits.
+        ExrCompression::Piz => 4096,
     };
     if claimed / ratio > file {
         return Err(not_a_part(format!(
@@ -460,13 +477,19 @@ fn check_coverage(headers: &[PartHeader]) -> Result<(), MergeError> {
     Ok(())
 }
 
-/// `n` zero samples of type `t`.
-fn zeros(t: SampleType, n: usize) -> FlatSamples {
-    match t {
-        SampleType::F16 => FlatSamples::F16(vec![::exr::prelude::f16::ZERO; n]),
-        SampleType::F32 => FlatSamples::F32(vec![0.0; n]),
-        SampleType::U32 => FlatSamples::U32(vec![0; n]),
+/// `n` zero samples of type `t`; `None` if they cannot be allocated.
+fn zeros(t: SampleType, n: usize) -> Option<FlatSamples> {
+    fn filled<T: Copy>(value: T, n: usize) -> Option<Vec<T>> {
+        let mut v = Vec::new();
+        v.try_reserve_exact(n).ok()?;
+        v.resize(n, value);
+        Some(v)
     }
+    Some(match t {
+        SampleType::F16 => FlatSamples::F16(filled(::exr::prelude::f16::ZERO, n)?),
+        SampleType::F32 => FlatSamples::F32(filled(0.0, n)?),
+        SampleType::U32 => FlatSamples::U32(filled(0, n)?),
+    })
 }
 
 /// Copies a part's samples (its window's rows, row-major) into the frame's.
@@ -505,7 +528,8 @@ impl Sums {
         };
         for name in SUMMED_COUNTS {
             if let Some(v) = get(name).and_then(|t| t.parse::<u64>().ok()) {
-                *self.counts.entry(name).or_default() += v;
+                let sum = self.counts.entry(name).or_default();
+                *sum = sum.saturating_add(v);
             }
         }
         for name in SUMMED_SECONDS {

@@ -162,14 +162,16 @@ pub enum LightKind {
 
 impl LightKind {
     /// The light as a node with world transform `world` places it: at its origin, shining
-    /// along its −Z (a direction that a degenerate transform loses stays as it was).
+    /// along its −Z (world −Z where a degenerate transform, e.g. a scale animated to 0, loses
+    /// the direction: a function of this pose alone, so a frame of a sequence and the same
+    /// frame rendered alone agree).
     pub fn placed(&self, world: &Mat4) -> LightKind {
         let position = world.transform_point3(Vec3::ZERO);
-        let direction = |old: Vec3| {
+        let direction = |_: Vec3| {
             world
                 .transform_vector3(Vec3::NEG_Z)
                 .try_normalize()
-                .unwrap_or(old)
+                .unwrap_or(Vec3::NEG_Z)
         };
         match *self {
             LightKind::Point { .. } => LightKind::Point { position },
