@@ -196,8 +196,13 @@ fn file_name(rel: &str) -> String {
 const CORNELL: [&str; 5] = ["Original", "Mirror", "Empty-CO", "Empty-RG", "Empty-White"];
 
 /// glTF seeds: (JSON file, files it references).
-const GLTF: [(&str, &[&str]); 8] = [
+const GLTF: [(&str, &[&str]); 9] = [
     ("gltf/Box/glTF/Box.gltf", &["Box0.bin"]),
+    // Animated: a rotation channel (LINEAR), its keyframes in a second buffer.
+    (
+        "gltf/AnimatedTriangle/glTF/AnimatedTriangle.gltf",
+        &["simpleTriangle.bin", "animation.bin"],
+    ),
     ("gltf/Box/glTF-Embedded/Box.gltf", &[]),
     (
         "gltf/BoxInterleaved/glTF/BoxInterleaved.gltf",

@@ -1547,3 +1547,37 @@ fn posing_moves_cameras_and_lights_with_their_nodes() {
     }
     assert_eq!(s.animations[0].name, "animation 0");
 }
+
+/// The gltf crate does not validate animation channel targets, and its accessors panic on an
+/// unknown path or node (found by the fuzzer on AnimatedTriangle with `"path": "roTation"`):
+/// such channels are skipped with a warning, the rest pose loads, good channels still play.
+#[test]
+fn animation_channels_with_unknown_targets_are_skipped_not_panicked_on() {
+    let src = scene_path("AnimatedTriangle/glTF");
+    let mut gltf: Value =
+        serde_json::from_slice(&fs::read(src.join("AnimatedTriangle.gltf")).unwrap()).unwrap();
+    let good = gltf["animations"][0]["channels"][0].clone();
+    let mut bad_path = good.clone();
+    bad_path["target"]["path"] = json!("roTation");
+    let mut bad_node = good.clone();
+    bad_node["target"]["node"] = json!(99);
+    gltf["animations"][0]["channels"] = json!([bad_path, bad_node, good]);
+    let dir = tempfile::tempdir().unwrap();
+    for bin in ["simpleTriangle.bin", "animation.bin"] {
+        fs::copy(src.join(bin), dir.path().join(bin)).unwrap();
+    }
+    let path = dir.path().join("AnimatedTriangle.gltf");
+    fs::write(&path, serde_json::to_vec(&gltf).unwrap()).unwrap();
+    let scene = Scene::load(&path).unwrap();
+    let warnings = scene.warnings.messages.join("\n");
+    assert!(
+        warnings.contains("channel 0 skipped: target path"),
+        "{warnings}"
+    );
+    assert!(warnings.contains("1 more channels"), "{warnings}");
+    assert_eq!(
+        scene.animations[0].channels.len(),
+        1,
+        "the good channel plays"
+    );
+}

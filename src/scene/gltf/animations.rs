@@ -6,6 +6,7 @@
 
 use glam::Vec4;
 use gltf::animation::{Interpolation as GltfInterpolation, Property as GltfProperty};
+use gltf::json::validation::Checked;
 
 use super::{accessor, bounded_name, Context};
 use crate::scene::animation::{Animation, Channel, Interpolation, Property};
@@ -30,15 +31,40 @@ pub(super) fn animations(cx: &Context<'_>, warnings: &mut Warnings) -> Vec<Anima
         let mut morphs = 0;
         // One warning per clip however many channels fail: the first reason and the count.
         let (mut skipped, mut first) = (0usize, None);
+        let raw = &cx.document.as_json().animations[animation.index()].channels;
+        let node_count = cx.document.nodes().len();
         for (c, channel) in animation.channels().enumerate() {
-            let property = match channel.target().property() {
-                GltfProperty::Translation => Property::Translation,
-                GltfProperty::Rotation => Property::Rotation,
-                GltfProperty::Scale => Property::Scale,
-                GltfProperty::MorphTargetWeights => {
+            // The gltf crate's validation leaves channel targets unchecked, and its `property()`
+            // and `node()` panic on an unknown path or node: read them from the JSON.
+            let target = &raw[c].target;
+            let (property, node) = match (&target.path, target.node.value()) {
+                (_, n) if n >= node_count => {
+                    skipped += 1;
+                    first.get_or_insert_with(|| {
+                        bad(
+                            c,
+                            format!("target node {n} out of range ({node_count} nodes)"),
+                        )
+                    });
+                    continue;
+                }
+                (Checked::Invalid, _) => {
+                    skipped += 1;
+                    first.get_or_insert_with(|| {
+                        bad(
+                            c,
+                            "target path is not translation, rotation, scale or weights".into(),
+                        )
+                    });
+                    continue;
+                }
+                (Checked::Valid(GltfProperty::MorphTargetWeights), _) => {
                     morphs += 1;
                     continue;
                 }
+                (Checked::Valid(GltfProperty::Translation), n) => (Property::Translation, n),
+                (Checked::Valid(GltfProperty::Rotation), n) => (Property::Rotation, n),
+                (Checked::Valid(GltfProperty::Scale), n) => (Property::Scale, n),
             };
             let read = || -> Result<Channel, String> {
                 let sampler = channel.sampler();
@@ -69,7 +95,7 @@ pub(super) fn animations(cx: &Context<'_>, warnings: &mut Warnings) -> Vec<Anima
                         .collect(),
                 };
                 let channel = Channel {
-                    node: channel.target().node().index(),
+                    node,
                     property,
                     interpolation,
                     times,
