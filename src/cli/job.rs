@@ -64,6 +64,15 @@ pub(super) fn files_digest(a: &RenderArgs) -> Result<u64, CliError> {
     Ok(h.finish())
 }
 
+/// [`files_digest`] for a crop or tile (`window`), which carries a job id; `None` for a full
+/// frame, which does not read its files a second time.
+pub(super) fn part_digest<W>(a: &RenderArgs, window: &Option<W>) -> Result<Option<u64>, CliError> {
+    match window {
+        Some(_) => files_digest(a).map(Some),
+        None => Ok(None),
+    }
+}
+
 /// Embree configuration keys that cannot change a pixel (thread counts, logging, affinity)
 /// or whose effect the kernels string already carries (`isa`, `max_isa`).
 const CONFIG_KEYS_WITHOUT_EFFECT: [&str; 7] = [

@@ -40,10 +40,7 @@ pub(super) fn run(a: &RenderArgs) -> Result<(), CliError> {
         }
         let loaded = load_and_build(&scene_args, a.quiet)?;
         let job = Job {
-            files: match window {
-                Some(_) => Some(job::files_digest(a)?),
-                None => None,
-            },
+            files: job::part_digest(a, &window)?,
             window,
             time: scene_args.time,
             orbit: a.frame_number.and_then(orbit),
@@ -83,17 +80,11 @@ pub(super) fn run(a: &RenderArgs) -> Result<(), CliError> {
     scene_args.time = time(numbers[0]);
     let mut loaded = load_and_build(&scene_args, a.quiet)?;
     // Only parts for `merge` carry a job id: a full frame pays no second read of its files.
-    let files = match window {
-        Some(_) => Some(job::files_digest(a)?),
-        None => None,
-    };
+    let files = job::part_digest(a, &window)?;
+    // The clips the load posed (a turntable poses nothing per frame).
     let clips = match turntable {
         Some(_) => None,
-        None => Some(super::pick_animation(
-            &loaded.scene,
-            &loaded.name,
-            f.scene.animation.as_deref(),
-        )?),
+        None => loaded.animation.clone(),
     };
     for (k, &n) in numbers.iter().enumerate() {
         let start = Instant::now();

@@ -554,19 +554,18 @@ impl Film {
             (window.x0 - self.origin.0) as usize,
             window.width() as usize,
         );
-        let rows = (window.y0 - self.origin.1) as usize..(window.y1 - self.origin.1) as usize;
-        let stride = self.width as usize;
-        for (k, y) in rows.enumerate() {
-            let from = y * stride + dx;
-            out.pixels[k * w..(k + 1) * w].copy_from_slice(&self.pixels[from..from + w]);
+        let (y0, stride) = ((window.y0 - self.origin.1) as usize, self.width as usize);
+        // The window's rows of a per-pixel buffer of this film into `to`.
+        fn cut<T: Copy>(from: &[T], to: &mut [T], y0: usize, stride: usize, dx: usize, w: usize) {
+            for (k, row) in to.chunks_exact_mut(w).enumerate() {
+                let start = (y0 + k) * stride + dx;
+                row.copy_from_slice(&from[start..start + w]);
+            }
         }
+        cut(&self.pixels, &mut out.pixels, y0, stride, dx, w);
         if self.coverage.len() == self.pixels.len() {
             out.keep_coverage()?;
-            let rows = (window.y0 - self.origin.1) as usize..(window.y1 - self.origin.1) as usize;
-            for (k, y) in rows.enumerate() {
-                let from = y * stride + dx;
-                out.coverage[k * w..(k + 1) * w].copy_from_slice(&self.coverage[from..from + w]);
-            }
+            cut(&self.coverage, &mut out.coverage, y0, stride, dx, w);
         }
         Ok(out)
     }

@@ -189,13 +189,10 @@ pub fn render<A: Accelerator>(
     let (width, height) = (settings.width, settings.height);
     // A crop is traced widened to the full frame's 4×2 packets (a pixel's bits can depend on
     // the packet Embree answers it in) and cut to size afterwards.
-    let crop = match settings.crop {
-        Some(c) => {
-            c.check_inside(width, height).map_err(FilmError::from)?;
-            Some(c)
-        }
-        None => None,
-    };
+    let crop = settings.crop;
+    if let Some(c) = crop {
+        c.check_inside(width, height).map_err(FilmError::from)?;
+    }
     let traced = crop.map_or(Window::full(width, height), |c| {
         c.on_packet_grid(width, height)
     });

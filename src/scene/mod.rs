@@ -167,25 +167,20 @@ impl LightKind {
     /// frame rendered alone agree).
     pub fn placed(&self, world: &Mat4) -> LightKind {
         let position = world.transform_point3(Vec3::ZERO);
-        let direction = |_: Vec3| {
-            world
-                .transform_vector3(Vec3::NEG_Z)
-                .try_normalize()
-                .unwrap_or(Vec3::NEG_Z)
-        };
+        let direction = world
+            .transform_vector3(Vec3::NEG_Z)
+            .try_normalize()
+            .unwrap_or(Vec3::NEG_Z);
         match *self {
             LightKind::Point { .. } => LightKind::Point { position },
-            LightKind::Directional { direction: d } => LightKind::Directional {
-                direction: direction(d),
-            },
+            LightKind::Directional { .. } => LightKind::Directional { direction },
             LightKind::Spot {
-                direction: d,
                 inner_cone,
                 outer_cone,
                 ..
             } => LightKind::Spot {
                 position,
-                direction: direction(d),
+                direction,
                 inner_cone,
                 outer_cone,
             },
