@@ -196,12 +196,18 @@ fn file_name(rel: &str) -> String {
 const CORNELL: [&str; 5] = ["Original", "Mirror", "Empty-CO", "Empty-RG", "Empty-White"];
 
 /// glTF seeds: (JSON file, files it references).
-const GLTF: [(&str, &[&str]); 9] = [
+const GLTF: [(&str, &[&str]); 10] = [
     ("gltf/Box/glTF/Box.gltf", &["Box0.bin"]),
     // Animated: a rotation channel (LINEAR), its keyframes in a second buffer.
     (
         "gltf/AnimatedTriangle/glTF/AnimatedTriangle.gltf",
         &["simpleTriangle.bin", "animation.bin"],
+    ),
+    // Animated, nested: translation and rotation channels three nodes deep, interleaved
+    // vertices, keyframe times sharing one view at two offsets.
+    (
+        "gltf/BoxAnimated/glTF/BoxAnimated.gltf",
+        &["BoxAnimated0.bin"],
     ),
     ("gltf/Box/glTF-Embedded/Box.gltf", &[]),
     (

@@ -26,18 +26,33 @@ fn render(extra: &[&str]) -> std::process::Output {
 
 /// `raytree render` of the scene at 64×36, quietly, with `extra`.
 fn render_scene(extra: &[&str]) -> std::process::Output {
-    let scene = common::scene_path(SCENE);
+    render_at(SCENE, ["64", "36"], extra)
+}
+
+/// `raytree render` of the shipped scene `rel` at `size` (width, height), quietly, with `extra`.
+fn render_at(rel: &str, size: [&str; 2], extra: &[&str]) -> std::process::Output {
+    let scene = common::scene_path(rel);
     let mut args = vec![
         "render",
         scene.to_str().unwrap(),
         "--width",
-        "64",
+        size[0],
         "--height",
-        "36",
+        size[1],
         "-q",
     ];
     args.extend_from_slice(extra);
     common::raytree(&args)
+}
+
+/// [`render_at`], which must succeed.
+fn render_ok(rel: &str, size: [&str; 2], extra: &[&str]) {
+    let o = render_at(rel, size, extra);
+    assert!(
+        o.status.success(),
+        "{rel} {extra:?}: {}",
+        common::stderr(&o)
+    );
 }
 
 #[test]
@@ -103,7 +118,7 @@ fn frame_options_are_checked_before_rendering() {
 #[test]
 fn moved_instances_trace_as_a_fresh_build_of_the_frame() {
     use raytree::accel::embree::EmbreeScene;
-    use raytree::accel::{Accelerator, BuildOptions, Ray};
+    use raytree::accel::BuildOptions;
     let path = common::scene_path(SCENE);
     let mut scene = raytree::scene::Scene::load(&path).unwrap();
     let clip = scene
@@ -130,14 +145,27 @@ fn moved_instances_trace_as_a_fresh_build_of_the_frame() {
         moving,
         "posing marks what the clip moves"
     );
-    let mut sequence = EmbreeScene::build(common::device(), &scene, options).unwrap();
+    let sequence = EmbreeScene::build(common::device(), &scene, options).unwrap();
     assert_eq!(sequence.moving_instances(), 1);
+    trace_as_fresh_builds(scene, sequence, clip, &[0.4, 0.9, 1.5]);
+}
+
+/// Poses `scene` at each of `times` of `clip`, re-places `sequence`'s instances and checks that
+/// rays from a ring of eyes around the scene hit exactly what a fresh build of the frame hits.
+fn trace_as_fresh_builds(
+    mut scene: raytree::scene::Scene,
+    mut sequence: raytree::accel::embree::EmbreeScene,
+    clip: usize,
+    times: &[f32],
+) {
+    use raytree::accel::embree::EmbreeScene;
+    use raytree::accel::{Accelerator, BuildOptions, Ray};
     let bounds = scene.bounds();
     let (c, r) = (bounds.center(), bounds.diagonal());
-    for t in [0.4f32, 0.9, 1.5] {
+    for &t in times {
         scene.pose(clip, t);
         sequence.move_instances(&scene).unwrap();
-        let fresh = EmbreeScene::build(common::device(), &scene, options).unwrap();
+        let fresh = EmbreeScene::build(common::device(), &scene, BuildOptions::default()).unwrap();
         // Rays from a ring of eyes at every part of the scene.
         let mut hits = 0;
         for k in 0..4000u32 {
@@ -158,28 +186,113 @@ fn moved_instances_trace_as_a_fresh_build_of_the_frame() {
             assert_eq!(a, b, "t {t} ray {k}");
             hits += usize::from(a.is_some());
         }
-        assert!(hits > 500, "the rays see the cubes ({hits})");
+        assert!(hits > 500, "the rays see the scene ({hits})");
     }
+}
+
+/// Nested hierarchies: BoxAnimated's box turns under a translated parent beside a static box;
+/// CesiumMilkTruck's wheels turn under offset nodes under the static truck. The moving
+/// placements become instances, the rest one static part, and every frame traces as a fresh
+/// build of it.
+#[test]
+fn nested_animated_nodes_move_as_instances_under_static_parents() {
+    use raytree::accel::embree::EmbreeScene;
+    use raytree::accel::BuildOptions;
+    for (rel, moving, times) in [
+        (
+            "gltf/BoxAnimated/glTF/BoxAnimated.gltf",
+            1,
+            &[0.5f32, 1.6, 2.2, 3.5][..],
+        ),
+        (
+            "gltf/CesiumMilkTruck/glTF/CesiumMilkTruck.gltf",
+            2,
+            &[0.2, 0.7, 1.1][..],
+        ),
+    ] {
+        let mut scene = raytree::scene::Scene::load(&common::scene_path(rel)).unwrap();
+        let flags = scene.moving_instances(0);
+        assert_eq!(
+            flags.iter().filter(|&&m| m).count(),
+            moving,
+            "{rel}: {flags:?}"
+        );
+        assert!(flags.iter().any(|&m| !m), "{rel}: a static part stays");
+        scene.pose(0, 0.0);
+        let sequence =
+            EmbreeScene::build(common::device(), &scene, BuildOptions::default()).unwrap();
+        assert_eq!(sequence.moving_instances(), moving, "{rel}");
+        trace_as_fresh_builds(scene, sequence, 0, times);
+    }
+}
+
+/// A real animated asset through the binary: BoxAnimated's frames 0, 1, 2 and 3 s are lit (not
+/// a black picture), differ from each other as the box rises and turns, and each equals the
+/// same `--frame` rendered alone. The default camera is fitted to all the clip sweeps through:
+/// the pink inner box, which rises out of the blue one to three times its height, stays in
+/// the picture (fitted to the rest pose, it left the frame from 1 s on).
+#[test]
+fn box_animated_frames_show_the_box_moving() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |extra: &[&str]| {
+        render_ok(
+            "gltf/BoxAnimated/glTF/BoxAnimated.gltf",
+            ["48", "36"],
+            extra,
+        )
+    };
+    let pattern = dir.path().join("box.##.exr");
+    run(&["--frames", "0..72:24", "-o", pattern.to_str().unwrap()]);
+    let frame = |f: u32| pixels(&dir.path().join(format!("box.{f:02}.exr")));
+    let frames: Vec<_> = [0, 24, 48, 72].into_iter().map(frame).collect();
+    for (i, f) in frames.iter().enumerate() {
+        let (_, r) = f.iter().find(|c| c.0 == "R").unwrap();
+        let lit = r.iter().filter(|&&v| v > 0.05).count();
+        assert!(
+            lit > r.len() / 20,
+            "frame {i}: {lit} of {} pixels lit",
+            r.len()
+        );
+        for g in &frames[..i] {
+            assert!(g != f, "frame {i} equals an earlier one");
+        }
+    }
+    // The inner box's pixels (pink: base colour 0.8, 0.42, 0.8; the outer box is blue) and
+    // their mean row, from the top.
+    let pink = |f: &Vec<(String, Vec<f32>)>| {
+        let channel = |name: &str| &f.iter().find(|c| c.0 == name).unwrap().1;
+        let (r, g) = (channel("R"), channel("G"));
+        let rows: Vec<usize> = (0..r.len())
+            .filter(|&i| r[i] > 0.05 && r[i] > 1.3 * g[i])
+            .map(|i| i / 48)
+            .collect();
+        let mean = rows.iter().sum::<usize>() as f32 / rows.len().max(1) as f32;
+        (rows.len(), mean)
+    };
+    let rest = pink(&frames[0]);
+    for (i, f) in frames.iter().enumerate().skip(1) {
+        let (count, row) = pink(f);
+        assert!(
+            count > 20,
+            "{i} s: the inner box is out of the picture ({count} pixels)"
+        );
+        assert!(
+            row < rest.1 - 4.0,
+            "{i} s: the box has not risen (row {row} vs {})",
+            rest.1
+        );
+    }
+    let alone = dir.path().join("alone.##.exr");
+    run(&["--frame", "48", "-o", alone.to_str().unwrap()]);
+    assert!(pixels(&dir.path().join("alone.48.exr")) == frames[2]);
 }
 
 #[test]
 fn a_turntable_orbits_the_camera_and_its_frames_render_alone_alike() {
     let dir = tempfile::tempdir().unwrap();
     let bunny = common::scene_path("obj/stanford-bunny/stanford-bunny.obj");
-    let run = |extra: &[&str]| {
-        let mut args = vec![
-            "render",
-            bunny.to_str().unwrap(),
-            "--width",
-            "48",
-            "--height",
-            "32",
-            "-q",
-        ];
-        args.extend_from_slice(extra);
-        let o = common::raytree(&args);
-        assert!(o.status.success(), "{extra:?}: {}", common::stderr(&o));
-    };
+    let run =
+        |extra: &[&str]| render_ok("obj/stanford-bunny/stanford-bunny.obj", ["48", "32"], extra);
     let pattern = dir.path().join("turn.#.exr");
     run(&["--turntable", "4", "-o", pattern.to_str().unwrap()]);
     let turn = |k: u32| dir.path().join(format!("turn.{k}.exr"));

@@ -58,12 +58,19 @@ fn local_matrix(node: &Value) -> Mat4 {
     if let Some(m) = node.get("matrix") {
         return Mat4::from_cols_slice(&floats(m));
     }
-    let t = node.get("translation").map_or(Vec3::ZERO, vec3);
-    let r = node
-        .get("rotation")
-        .map_or(Quat::IDENTITY, |q| Quat::from_slice(&floats(q)));
-    let s = node.get("scale").map_or(Vec3::ONE, vec3);
+    let (t, r, s) = json_trs(node);
     Mat4::from_translation(t) * Mat4::from_quat(r) * Mat4::from_scale(s)
+}
+
+/// A node's translation, rotation and scale as the JSON gives them (glTF's defaults where
+/// absent).
+fn json_trs(node: &Value) -> (Vec3, Quat, Vec3) {
+    (
+        node.get("translation").map_or(Vec3::ZERO, vec3),
+        node.get("rotation")
+            .map_or(Quat::IDENTITY, |q| Quat::from_slice(&floats(q))),
+        node.get("scale").map_or(Vec3::ONE, vec3),
+    )
 }
 
 /// (mesh index, world transform) for every node with a mesh, depth first from the default
@@ -1409,6 +1416,150 @@ fn interpolation_test_clips_sample_as_computed_by_hand_from_the_keyframes() {
     assert!(s.warnings.messages.is_empty(), "{:?}", s.warnings.messages);
 }
 
+/// A LINEAR channel at `t` by hand (glTF Appendix C): lerp between the keys around `t`, slerp
+/// for rotations (`n == 4`), the first or last key outside them.
+fn linear_by_hand(times: &[f32], values: &[Vec<f32>], n: usize, t: f32) -> Vec4 {
+    let v4 = |v: &Vec<f32>| Vec4::new(v[0], v[1], v[2], if n == 4 { v[3] } else { 0.0 });
+    let last = times.len() - 1;
+    if t <= times[0] {
+        return v4(&values[0]);
+    }
+    if t >= times[last] {
+        return v4(&values[last]);
+    }
+    let k = times.iter().rposition(|&k| k <= t).unwrap();
+    let s = (t - times[k]) / (times[k + 1] - times[k]);
+    let (a, b) = (v4(&values[k]), v4(&values[k + 1]));
+    if n == 4 {
+        Vec4::from(Quat::from_vec4(a).slerp(Quat::from_vec4(b), s))
+    } else {
+        a + (b - a) * s
+    }
+}
+
+/// One animation channel as the file stores it.
+struct Keyed {
+    node: usize,
+    path: String,
+    times: Vec<f32>,
+    values: Vec<Vec<f32>>,
+}
+
+#[test]
+fn nested_animated_nodes_pose_as_computed_by_hand_from_the_keyframes() {
+    // BoxAnimated: a box turning under a translated parent, its rotation keyed from 1.25 s
+    // only (clamped before). CesiumMilkTruck: two wheels, each under an offset node under the
+    // truck under a Y-up-to-Z-up root. Each placement is the product down its node chain of
+    // the JSON TRS with the animated properties sampled here from the .bin's keyframes; exactly
+    // the placements under an animated node are marked animated (Embree instances), the rest
+    // are baked into the static part.
+    let cases: [(&str, &str, &[f32]); 2] = [
+        (
+            "BoxAnimated/glTF/BoxAnimated.gltf",
+            "BoxAnimated/glTF/BoxAnimated0.bin",
+            &[0.0, 0.6, 1.25, 1.6, 1.9, 2.5, 3.1, 3.70833, 5.0],
+        ),
+        (
+            "CesiumMilkTruck/glTF/CesiumMilkTruck.gltf",
+            "CesiumMilkTruck/glTF/CesiumMilkTruck_data.bin",
+            &[0.0, 0.1, 0.37, 0.9, 1.2, 1.25, 2.0],
+        ),
+    ];
+    for (rel, bin, times) in cases {
+        let gltf = read_json(rel);
+        let bin = fs::read(scene_path(bin)).unwrap();
+        let rest = load(rel);
+        assert!(
+            rest.warnings.messages.is_empty(),
+            "{rel}: {:?}",
+            rest.warnings.messages
+        );
+        let clip = &gltf["animations"][0];
+        // Each channel's node, path and keyframes, read from the .bin.
+        let keyed: Vec<Keyed> = clip["channels"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|c| {
+                let sampler = &clip["samplers"][c["sampler"].as_u64().unwrap() as usize];
+                assert_eq!(sampler["interpolation"], "LINEAR");
+                let path = c["target"]["path"].as_str().unwrap().to_string();
+                let n = if path == "rotation" { 4 } else { 3 };
+                let times = raw_floats(&gltf, &bin, &sampler["input"], 1)
+                    .into_iter()
+                    .map(|t| t[0])
+                    .collect();
+                let values = raw_floats(&gltf, &bin, &sampler["output"], n);
+                let node = c["target"]["node"].as_u64().unwrap() as usize;
+                Keyed {
+                    node,
+                    path,
+                    times,
+                    values,
+                }
+            })
+            .collect();
+        let animated_node = |n: usize| keyed.iter().any(|k| k.node == n);
+        let local_at = |n: usize, t: f32| -> Mat4 {
+            let (mut tr, mut r, mut sc) = json_trs(&gltf["nodes"][n]);
+            for Keyed {
+                path,
+                times,
+                values,
+                ..
+            } in keyed.iter().filter(|k| k.node == n)
+            {
+                match path.as_str() {
+                    "rotation" => {
+                        r = Quat::from_vec4(linear_by_hand(times, values, 4, t)).normalize()
+                    }
+                    "translation" => tr = linear_by_hand(times, values, 3, t).truncate(),
+                    _ => sc = linear_by_hand(times, values, 3, t).truncate(),
+                }
+            }
+            Mat4::from_translation(tr) * Mat4::from_quat(r) * Mat4::from_scale(sc)
+        };
+        // The placements are the JSON's mesh nodes, in traversal order.
+        let mesh_node: Vec<usize> = mesh_nodes(&gltf).iter().map(|m| m.2).collect();
+        assert_eq!(mesh_node.len(), rest.instances.len(), "{rel}");
+        let mut moved = false;
+        let swept = rest.swept_bounds(&[0]);
+        for &t in times {
+            let mut s = rest.clone();
+            assert_eq!(s.pose(0, t), 0, "{rel}");
+            // What the default camera is fitted to holds every pose (sampled: BoxAnimated's
+            // box is widest between two samples, by 0.3 % of the diagonal).
+            let slack = 0.01 * swept.diagonal();
+            let pose = s.bounds();
+            assert!(
+                swept.min.cmple(pose.min + slack).all() && swept.max.cmpge(pose.max - slack).all(),
+                "{rel} at {t}: {pose:?} outside {swept:?}"
+            );
+            for (i, (inst, &n)) in s.instances.iter().zip(&mesh_node).enumerate() {
+                let p = inst.placement.unwrap();
+                assert_eq!(s.visits[p.visit].node, n, "{rel}");
+                let (mut want, mut visit, mut under_animated) = (p.local, Some(p.visit), false);
+                while let Some(v) = visit {
+                    let node = s.visits[v].node;
+                    want = local_at(node, t) * want;
+                    under_animated |= animated_node(node);
+                    visit = s.visits[v].parent;
+                }
+                assert!(
+                    inst.transform.abs_diff_eq(want, 1e-5),
+                    "{rel} at {t}: node {n}\n{}\nvs\n{want}",
+                    inst.transform
+                );
+                assert_eq!(inst.animated, under_animated, "{rel}: node {n}");
+                moved |= !inst
+                    .transform
+                    .abs_diff_eq(rest.instances[i].transform, 1e-4);
+            }
+        }
+        assert!(moved, "{rel}: nothing moved");
+    }
+}
+
 #[test]
 fn unreadable_and_morph_channels_are_skipped_with_a_warning() {
     // A broken animation must not stop the rest pose from loading: times that go backwards
@@ -1465,12 +1616,7 @@ fn posing_at_a_time_moves_exactly_the_animated_nodes() {
             let mut s = rest.clone();
             assert_eq!(s.pose(k, t), 0);
             for (inst, &n) in s.instances.iter().zip(&mesh_node) {
-                let node = &gltf["nodes"][n];
-                let mut translation = node.get("translation").map_or(Vec3::ZERO, vec3);
-                let mut rotation = node
-                    .get("rotation")
-                    .map_or(Quat::IDENTITY, |r| Quat::from_slice(&floats(r)));
-                let mut scale = node.get("scale").map_or(Vec3::ONE, vec3);
+                let (mut translation, mut rotation, mut scale) = json_trs(&gltf["nodes"][n]);
                 for c in clip.channels.iter().filter(|c| c.node == n) {
                     let v = c.sample(t);
                     match c.property {

@@ -23,7 +23,7 @@ pub(crate) fn frame(a: &FrameArgs, loaded: &Loaded, progress: bool) -> Result<Fr
 }
 
 /// [`frame`] with the camera carried `orbit` degrees around the scene's up axis (`--up`, else
-/// +Y) through the centre of its rest bounds, before the light rig is placed (so the default
+/// +Y) through the centre of its framing bounds, before the light rig is placed (so the default
 /// lights turn with the camera, as the light of a real turntable stays with its camera while
 /// the object turns; the scene's own lights and environment stay put).
 pub(crate) fn frame_orbited(
@@ -33,8 +33,9 @@ pub(crate) fn frame_orbited(
     orbit: Option<f32>,
 ) -> Result<Frame, CliError> {
     let scene = &loaded.scene;
-    // Fitted to the rest pose, so that an animation's frames share one camera and rig.
-    let bounds = loaded.rest_bounds;
+    // Fitted to the rest pose or to an animation's whole sweep, so that its frames share one
+    // camera and rig and its motion stays in view.
+    let bounds = loaded.framing_bounds;
     let mut camera = RenderCamera::resolve(
         &scene.cameras,
         &bounds,

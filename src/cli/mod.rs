@@ -95,9 +95,11 @@ pub(crate) struct Loaded {
     pub accel: Built,
     pub load_seconds: f64,
     pub build_seconds: f64,
-    /// The bounds of the scene at rest (before `--time` posed it): what the default camera,
-    /// light rig and attenuation are fitted to, so that they hold still through an animation.
-    pub rest_bounds: crate::scene::Bounds,
+    /// What the default camera, light rig and attenuation are fitted to: the scene's bounds
+    /// at rest, or, when an animation is posed, all that it sweeps through
+    /// ([`Scene::swept_bounds`]), so that they hold still through the animation and keep its
+    /// motion in the picture.
+    pub framing_bounds: crate::scene::Bounds,
     /// The animations posed (`--time`, `--frame`, `--animation`; several for `all`), whose
     /// moving instances the BVH places as Embree instances; `None` at rest.
     pub animation: Option<Vec<usize>>,
@@ -168,10 +170,11 @@ pub(crate) fn load_and_build(a: &SceneArgs, quiet: bool) -> Result<Loaded, CliEr
         env.intensity = a.environment.environment_intensity;
         scene.environment = Some(env);
     }
-    let rest_bounds = scene.bounds();
+    let mut framing_bounds = scene.bounds();
     let mut animation = None;
     if a.time.is_some() || a.animation.is_some() {
         let clips = pick_animation(&scene, &name, a.animation.as_deref())?;
+        framing_bounds = scene.swept_bounds(&clips);
         let ignored = scene.pose_clips(&clips, a.time.unwrap_or(0.0));
         let label = match clips[..] {
             [one] => scene.animations[one].name.clone(),
@@ -195,7 +198,7 @@ pub(crate) fn load_and_build(a: &SceneArgs, quiet: bool) -> Result<Loaded, CliEr
         accel,
         load_seconds,
         build_seconds,
-        rest_bounds,
+        framing_bounds,
         animation,
     })
 }

@@ -14,6 +14,7 @@ pub mod gltf;
 pub mod material;
 pub mod obj;
 mod obj_parse;
+mod sweep;
 pub mod tangents;
 pub mod validate;
 
@@ -290,25 +291,7 @@ impl Scene {
     /// order, so where two drive the same property the later wins): `--animation all` plays
     /// a file's clips at once, as viewers do.
     pub fn pose_clips(&mut self, clips: &[usize], t: f32) -> usize {
-        let mut locals = self.nodes.clone();
-        let mut ignored = 0;
-        for animation in clips.iter().filter_map(|&i| self.animations.get(i)) {
-            for channel in &animation.channels {
-                match locals.get_mut(channel.node) {
-                    Some(animation::Local::Trs(trs)) => *trs = trs.with(channel, t),
-                    _ => ignored += 1,
-                }
-            }
-        }
-        // World transforms visit by visit: a parent's is ready before its children's.
-        let mut world: Vec<Mat4> = Vec::with_capacity(self.visits.len());
-        for v in &self.visits {
-            let local = locals
-                .get(v.node)
-                .map_or(Mat4::IDENTITY, animation::Local::matrix);
-            let parent = v.parent.and_then(|p| world.get(p).copied());
-            world.push(parent.unwrap_or(Mat4::IDENTITY) * local);
-        }
+        let (world, ignored) = self.visit_transforms(clips, t);
         let moving = self.moving_instances_of(clips);
         for (inst, moves) in self.instances.iter_mut().zip(moving) {
             inst.animated = moves;
@@ -333,6 +316,31 @@ impl Scene {
             }
         }
         ignored
+    }
+
+    /// The world transform of every visit of the hierarchy with the channels of `clips`
+    /// applied at `t` seconds, and how many channels drive nodes that cannot be animated.
+    pub(crate) fn visit_transforms(&self, clips: &[usize], t: f32) -> (Vec<Mat4>, usize) {
+        let mut locals = self.nodes.clone();
+        let mut ignored = 0;
+        for animation in clips.iter().filter_map(|&i| self.animations.get(i)) {
+            for channel in &animation.channels {
+                match locals.get_mut(channel.node) {
+                    Some(animation::Local::Trs(trs)) => *trs = trs.with(channel, t),
+                    _ => ignored += 1,
+                }
+            }
+        }
+        // World transforms visit by visit: a parent's is ready before its children's.
+        let mut world: Vec<Mat4> = Vec::with_capacity(self.visits.len());
+        for v in &self.visits {
+            let local = locals
+                .get(v.node)
+                .map_or(Mat4::IDENTITY, animation::Local::matrix);
+            let parent = v.parent.and_then(|p| world.get(p).copied());
+            world.push(parent.unwrap_or(Mat4::IDENTITY) * local);
+        }
+        (world, ignored)
     }
 
     /// Which instances animation `index` moves: those placed under a node (the placing node
