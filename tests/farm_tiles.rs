@@ -158,9 +158,14 @@ struct Farm {
 
 impl Farm {
     fn new(scene: &str, options: &[&str]) -> Farm {
+        Farm::at(common::scene_path(scene), options)
+    }
+
+    /// A farm rendering the scene file at `scene`.
+    fn at(scene: PathBuf, options: &[&str]) -> Farm {
         Farm {
             dir: tempfile::tempdir().unwrap(),
-            scene: common::scene_path(scene),
+            scene,
             options: options.iter().map(|s| s.to_string()).collect(),
         }
     }
@@ -569,4 +574,69 @@ fn mutated_parts_are_refused_without_panicking() {
     }
     // Measured when written: 6000 mutants, 4104 refused, 1896 merged (pixel bytes), no panic.
     assert!(refused > 100, "{refused} refused, {merged} merged");
+}
+
+/// The job id covers every file the scene names, not only the scene file: a tile rendered
+/// after a glTF's texture or an OBJ's material library changed belongs to another render, and
+/// re-rendering it makes the parts merge again.
+#[test]
+fn parts_rendered_after_a_texture_or_material_edit_are_foreign() {
+    let dir = tempfile::tempdir().unwrap();
+    // A glTF with its .bin and PNG texture, and an OBJ with its MTL, copied to edit them.
+    let gltf_src = common::scene_path("gltf/TextureCoordinateTest/glTF");
+    for f in [
+        "TextureCoordinateTest.gltf",
+        "TextureCoordinateTest.bin",
+        "TextureCoordinateTemplate.png",
+    ] {
+        std::fs::copy(gltf_src.join(f), dir.path().join(f)).unwrap();
+    }
+    let obj_src = common::scene_path("obj/cornell-box");
+    for f in ["CornellBox-Original.obj", "CornellBox-Original.mtl"] {
+        std::fs::copy(obj_src.join(f), dir.path().join(f)).unwrap();
+    }
+    type Edit = fn(&[u8]) -> Vec<u8>;
+    let cases: [(&str, &str, Edit); 2] = [
+        // One texel of the texture turned magenta; the floor's diffuse colour in the MTL.
+        (
+            "TextureCoordinateTest.gltf",
+            "TextureCoordinateTemplate.png",
+            |png| {
+                let mut img = image::load_from_memory(png).unwrap().to_rgba8();
+                img.put_pixel(0, 0, image::Rgba([255, 0, 255, 255]));
+                let mut out = std::io::Cursor::new(Vec::new());
+                img.write_to(&mut out, image::ImageFormat::Png).unwrap();
+                out.into_inner()
+            },
+        ),
+        (
+            "CornellBox-Original.obj",
+            "CornellBox-Original.mtl",
+            |mtl| {
+                String::from_utf8_lossy(mtl)
+                    .replacen("Kd 0.725 0.71 0.68", "Kd 0.7 0.7 0.7", 1)
+                    .into_bytes()
+            },
+        ),
+    ];
+    for (scene, named, edit) in cases {
+        let farm = Farm::at(dir.path().join(scene), &["--width", "32", "--height", "16"]);
+        let render = |out: &str, tile: &str| farm.render(out, &["--tile", tile]);
+        let before = render("before.exr", "0/2");
+        let file = dir.path().join(named);
+        let original = std::fs::read(&file).unwrap();
+        let edited = edit(&original);
+        assert_ne!(edited, original, "{named}: the edit changes the file");
+        std::fs::write(&file, &edited).unwrap();
+        let after = render("after.exr", "1/2");
+        let o = farm.merge(&[&before, &after], "merged.exr");
+        let err = common::stderr(&o);
+        assert_eq!(o.status.code(), Some(3), "{named}: {err}");
+        assert!(err.contains("belongs to another render"), "{named}: {err}");
+        assert!(!farm.path("merged.exr").exists());
+        // Tile 0 again, from the edited files: one render.
+        let again = render("again.exr", "0/2");
+        let o = farm.merge(&[&again, &after], "merged.exr");
+        assert!(o.status.success(), "{named}: {}", common::stderr(&o));
+    }
 }

@@ -1727,3 +1727,23 @@ fn animation_channels_with_unknown_targets_are_skipped_not_panicked_on() {
         "the good channel plays"
     );
 }
+
+#[test]
+fn sources_are_the_files_the_buffers_and_images_name() {
+    // What a farm's job id digests beside the scene file: each named file once, data URIs and
+    // GLB chunks none.
+    let folder = scene_path("TextureCoordinateTest/glTF");
+    assert_eq!(
+        load("TextureCoordinateTest/glTF/TextureCoordinateTest.gltf").sources,
+        [
+            folder.join("TextureCoordinateTest.bin"),
+            folder.join("TextureCoordinateTemplate.png")
+        ]
+    );
+    assert_eq!(
+        load("Box/glTF/Box.gltf").sources,
+        [scene_path("Box/glTF/Box0.bin")]
+    );
+    assert!(load("Box/glTF-Embedded/Box.gltf").sources.is_empty());
+    assert!(load("Box/glTF-Binary/Box.glb").sources.is_empty());
+}

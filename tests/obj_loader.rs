@@ -154,6 +154,19 @@ fn teapot_texture_is_decoded() {
 }
 
 #[test]
+fn sources_are_the_material_libraries_and_maps_named() {
+    // What a farm's job id digests beside the OBJ: its MTL and the MTL's maps, each once.
+    let folder = common::scene_path("obj/utah-teapot");
+    let s = Scene::load(&folder.join("teapot.obj")).unwrap();
+    assert_eq!(
+        s.sources,
+        [folder.join("default.mtl"), folder.join("default.png")]
+    );
+    let bunny = Scene::load(&common::scene_path("obj/stanford-bunny/stanford-bunny.obj")).unwrap();
+    assert!(bunny.sources.is_empty(), "{:?}", bunny.sources);
+}
+
+#[test]
 fn each_group_name_is_one_named_object() {
     // Compositors pick OBJ objects by their `g`/`o` names in Cryptomatte: each name is one
     // mesh, placed once, in the order the file first uses it.

@@ -2,6 +2,7 @@
 //! `raytree merge` joins only parts of the same render.
 
 use std::hash::Hasher;
+use std::path::{Path, PathBuf};
 
 use super::args::RenderArgs;
 use super::CliError;
@@ -28,47 +29,69 @@ impl Fnv {
     }
 }
 
-/// A digest of the files the render reads by name: the scene and the environment map (their
-/// bytes and file names, not their folders, so nodes that mount the share elsewhere agree; an
-/// OBJ's file name is its Cryptomatte asset). A glTF's buffers and textures and an OBJ's MTL
-/// are not read: edit them and re-render every part. Read in 1 MiB pieces, a word at a time.
-pub(super) fn files_digest(a: &RenderArgs) -> Result<u64, CliError> {
-    use std::io::Read;
+/// A digest of the files the render reads: the scene, the environment map and every file the
+/// scene names (`sources`: a glTF's buffers and images, an OBJ's material libraries and
+/// maps). Their bytes and names count, not their folders, so nodes that mount the share
+/// elsewhere agree: the scene and the map by file name (an OBJ's file name is its Cryptomatte
+/// asset), the scene's sources by their path below the scene's folder. A source that cannot
+/// be read (the loader warned and rendered without it) counts as missing.
+pub(super) fn files_digest(a: &RenderArgs, sources: &[PathBuf]) -> Result<u64, CliError> {
     let mut h = Fnv::new();
     let scene = &a.frame.scene;
     let mut buffer = vec![0u8; 1 << 20];
     for path in scene.scene.iter().chain(&scene.environment.environment) {
-        let fail =
-            |e: std::io::Error| CliError::Usage(format!("{}: cannot read: {e}", path.display()));
         if let Some(name) = path.file_name() {
             h.write(name.as_encoded_bytes());
         }
-        let mut file = std::fs::File::open(path).map_err(fail)?;
-        let mut length = 0u64;
-        loop {
-            let n = file.read(&mut buffer).map_err(fail)?;
-            if n == 0 {
-                break;
-            }
-            length += n as u64;
-            let (words, rest) = buffer[..n].split_at(n & !7);
-            for w in words.chunks_exact(8) {
-                h.write_u64(u64::from_le_bytes([
-                    w[0], w[1], w[2], w[3], w[4], w[5], w[6], w[7],
-                ]));
-            }
-            h.write(rest);
+        digest_file(&mut h, path, &mut buffer)
+            .map_err(|e| CliError::Usage(format!("{}: cannot read: {e}", path.display())))?;
+    }
+    let folder = scene.scene.as_deref().and_then(Path::parent);
+    for path in sources {
+        let below = folder.and_then(|f| path.strip_prefix(f).ok());
+        if let Some(name) = below.or_else(|| path.file_name().map(Path::new)) {
+            h.write(name.as_os_str().as_encoded_bytes());
         }
-        h.write_u64(length);
+        if digest_file(&mut h, path, &mut buffer).is_err() {
+            h.write(b"\0missing");
+        }
     }
     Ok(h.finish())
 }
 
+/// Adds the bytes of the file at `path` and its length to `h`, read in pieces of `buffer`'s
+/// size, a word at a time.
+fn digest_file(h: &mut Fnv, path: &Path, buffer: &mut [u8]) -> std::io::Result<()> {
+    use std::io::Read;
+    let mut file = std::fs::File::open(path)?;
+    let mut length = 0u64;
+    loop {
+        let n = file.read(buffer)?;
+        if n == 0 {
+            break;
+        }
+        length += n as u64;
+        let (words, rest) = buffer[..n].split_at(n & !7);
+        for w in words.chunks_exact(8) {
+            h.write_u64(u64::from_le_bytes([
+                w[0], w[1], w[2], w[3], w[4], w[5], w[6], w[7],
+            ]));
+        }
+        h.write(rest);
+    }
+    h.write_u64(length);
+    Ok(())
+}
+
 /// [`files_digest`] for a crop or tile (`window`), which carries a job id; `None` for a full
 /// frame, which does not read its files a second time.
-pub(super) fn part_digest<W>(a: &RenderArgs, window: &Option<W>) -> Result<Option<u64>, CliError> {
+pub(super) fn part_digest<W>(
+    a: &RenderArgs,
+    sources: &[PathBuf],
+    window: &Option<W>,
+) -> Result<Option<u64>, CliError> {
     match window {
-        Some(_) => files_digest(a).map(Some),
+        Some(_) => files_digest(a, sources).map(Some),
         None => Ok(None),
     }
 }

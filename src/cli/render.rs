@@ -40,7 +40,7 @@ pub(super) fn run(a: &RenderArgs) -> Result<(), CliError> {
         }
         let loaded = load_and_build(&scene_args, a.quiet)?;
         let job = Job {
-            files: job::part_digest(a, &window)?,
+            files: job::part_digest(a, &loaded.scene.sources, &window)?,
             window,
             time: scene_args.time,
             orbit: a.frame_number.and_then(orbit),
@@ -80,7 +80,7 @@ pub(super) fn run(a: &RenderArgs) -> Result<(), CliError> {
     scene_args.time = time(numbers[0]);
     let mut loaded = load_and_build(&scene_args, a.quiet)?;
     // Only parts for `merge` carry a job id: a full frame pays no second read of its files.
-    let files = job::part_digest(a, &window)?;
+    let files = job::part_digest(a, &loaded.scene.sources, &window)?;
     // The clips the load posed (a turntable poses nothing per frame).
     let clips = match turntable {
         Some(_) => None,

@@ -18,7 +18,7 @@ mod sweep;
 pub mod tangents;
 pub mod validate;
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use glam::{Mat4, Vec2, Vec3, Vec4};
 
@@ -269,6 +269,10 @@ pub struct Scene {
     pub lights: Vec<Light>,
     /// Cameras defined by the file, with world transforms.
     pub cameras: Vec<Camera>,
+    /// The other files the scene file names (glTF buffer and image URIs, an OBJ's material
+    /// libraries and texture maps), resolved against its folder, each once, in the order
+    /// named: with the scene file, what a farm's job id digests.
+    pub sources: Vec<PathBuf>,
     /// What the loader skipped or repaired.
     pub warnings: Warnings,
     /// Rendering defaults the file carries.

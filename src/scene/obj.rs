@@ -24,9 +24,20 @@ pub fn load(path: &Path) -> Result<Scene, LoadError> {
         source,
     })?;
     let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
-    load_with(path, &bytes, |name| {
-        super::read_referenced_file(&dir.join(name))
-    })
+    // The files named, in order, each once (a set beside the list: a hostile MTL may name
+    // a hundred thousand maps).
+    let named = std::cell::RefCell::new((Vec::new(), std::collections::HashSet::new()));
+    let mut scene = load_with(path, &bytes, |name| {
+        let file = dir.join(name);
+        let bytes = super::read_referenced_file(&file);
+        let (list, seen) = &mut *named.borrow_mut();
+        if seen.insert(file.clone()) {
+            list.push(file);
+        }
+        bytes
+    })?;
+    scene.sources = named.into_inner().0;
+    Ok(scene)
 }
 
 /// Loads OBJ text `bytes`; `read` fetches the files it references (material libraries,

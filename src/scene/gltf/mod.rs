@@ -93,6 +93,7 @@ pub fn load(path: &Path) -> Result<Scene, LoadError> {
     nodes::place(&cx, &uses, &mut scene)?;
     scene.animations = animations::animations(&cx, &mut scene.warnings);
     scene.settings = settings::settings(&cx, &mut scene.warnings)?;
+    scene.sources = uri::referenced_files(path, &parsed.document);
     Ok(scene)
 }
 

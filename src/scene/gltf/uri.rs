@@ -38,6 +38,30 @@ pub(super) fn read(base: &Path, uri: &str) -> Result<Vec<u8>, UriError> {
     crate::scene::read_referenced_file(&base.join(relative)).map_err(UriError::Unreadable)
 }
 
+/// The files the document's buffers and images name (not `data:` URIs, not URIs the safety
+/// check refuses), resolved against the folder of the scene file `path`, each once.
+pub(super) fn referenced_files(path: &Path, document: &gltf::Document) -> Vec<PathBuf> {
+    let buffers = document.buffers().filter_map(|b| match b.source() {
+        gltf::buffer::Source::Uri(u) => Some(u),
+        gltf::buffer::Source::Bin => None,
+    });
+    let images = document.images().filter_map(|i| match i.source() {
+        gltf::image::Source::Uri { uri, .. } => Some(uri),
+        gltf::image::Source::View { .. } => None,
+    });
+    let base = super::document::base_folder(path);
+    let (mut files, mut seen) = (Vec::new(), std::collections::HashSet::new());
+    for uri in buffers.chain(images).filter(|u| !is_data_uri(u)) {
+        if let Ok(relative) = relative_path(uri) {
+            let file = base.join(relative);
+            if seen.insert(file.clone()) {
+                files.push(file);
+            }
+        }
+    }
+    files
+}
+
 /// True for `data:` URIs (which carry their bytes inline and name no file).
 pub(super) fn is_data_uri(uri: &str) -> bool {
     uri.get(..5)
