@@ -196,7 +196,7 @@ fn file_name(rel: &str) -> String {
 const CORNELL: [&str; 5] = ["Original", "Mirror", "Empty-CO", "Empty-RG", "Empty-White"];
 
 /// glTF seeds: (JSON file, files it references).
-const GLTF: [(&str, &[&str]); 10] = [
+const GLTF: [(&str, &[&str]); 11] = [
     ("gltf/Box/glTF/Box.gltf", &["Box0.bin"]),
     // Animated: a rotation channel (LINEAR), its keyframes in a second buffer.
     (
@@ -208,6 +208,12 @@ const GLTF: [(&str, &[&str]); 10] = [
     (
         "gltf/BoxAnimated/glTF/BoxAnimated.gltf",
         &["BoxAnimated0.bin"],
+    ),
+    // Every interpolation (STEP, LINEAR, CUBICSPLINE) on every property: 34 KB as shipped,
+    // 13 KB compacted.
+    (
+        "gltf/InterpolationTest/glTF/InterpolationTest.gltf",
+        &["interpolation.bin", "l.jpg"],
     ),
     ("gltf/Box/glTF-Embedded/Box.gltf", &[]),
     (
@@ -412,6 +418,15 @@ fn glb_unpack(bytes: &[u8]) -> Option<(Vec<u8>, Option<Vec<u8>>)> {
     Some((json?, bin))
 }
 
+/// The JSON without its indentation (keys sorted, numbers as serde_json writes them): the
+/// same document in fewer bytes, so larger files fit [`MAX_SEED_BYTES`]. Bytes that are not
+/// JSON are kept as they are.
+fn compact_json(bytes: Vec<u8>) -> Vec<u8> {
+    serde_json::from_slice::<serde_json::Value>(&bytes)
+        .and_then(|v| serde_json::to_vec(&v))
+        .unwrap_or(bytes)
+}
+
 fn seeds_for(target: &str) -> Vec<Seed> {
     let mut seeds = Vec::new();
     let tex_png = read("obj/utah-teapot/default.png");
@@ -461,7 +476,7 @@ fn seeds_for(target: &str) -> Vec<Seed> {
         }
         "gltf" | "glb" | "bin" => {
             for (json_rel, refs) in GLTF {
-                let json = read(json_rel);
+                let json = compact_json(read(json_rel));
                 if json.len() > MAX_SEED_BYTES {
                     continue;
                 }
