@@ -3,11 +3,18 @@
 //! in the picture (BoxAnimated's inner box rises three times the height of the box it starts
 //! in: framed to the rest pose, it leaves the picture).
 
-use super::{Bounds, Scene};
+use glam::Vec3;
+
+use super::{Bounds, Instance, Scene};
 
 /// At most this many times of a clip are sampled (evenly over its keyframes' span beyond it):
 /// each costs one pass over the moving instances' vertices.
 const MAX_SAMPLES: usize = 256;
+
+/// At most this many vertex transforms in all: beyond it (a big animated mesh sampled at many
+/// times), each moving primitive is stood for by the 8 corners of its own bounds, which frames
+/// a turning mesh a little wider but costs 8 transforms per sample, not one per vertex.
+const MAX_VERTEX_TRANSFORMS: usize = 1 << 24;
 
 /// Times between two keyframes sampled besides the keyframes themselves: spherical and cubic
 /// interpolation can carry a vertex beyond where either key puts it. A sample short of a
@@ -19,32 +26,85 @@ impl Scene {
     /// The bounds of the scene at rest and at every sampled time of the animations `clips`
     /// played together: the keyframe times and [`BETWEEN_KEYS`] times between each pair (at
     /// most [`MAX_SAMPLES`], else evenly spaced over the keys' span). The instances the clips
-    /// do not move count once; the moving ones vertex by vertex at each time.
+    /// do not move count once; the moving ones vertex by vertex at each time, or, where that
+    /// would take more than [`MAX_VERTEX_TRANSFORMS`], by their primitives' bounds' corners.
     pub fn swept_bounds(&self, clips: &[usize]) -> Bounds {
         let mut bounds = self.bounds();
-        let moving = self.moving_instances_of(clips);
-        if !moving.contains(&true) {
+        let moving: Vec<&Instance> = self
+            .instances
+            .iter()
+            .zip(self.moving_instances_of(clips))
+            .filter_map(|(inst, m)| m.then_some(inst))
+            .collect();
+        if moving.is_empty() {
             return bounds;
         }
-        for t in sample_times(self, clips) {
+        let times = sample_times(self, clips);
+        // Each moving placement's points in its mesh's space: every vertex, or within budget
+        // only its primitives' corners.
+        let primitives = |inst: &Instance| {
+            self.meshes
+                .get(inst.mesh)
+                .map_or(&[][..], |m| &m.primitives[..])
+        };
+        let vertices: usize = moving
+            .iter()
+            .flat_map(|i| primitives(i))
+            .map(|p| p.positions.len())
+            .sum();
+        let corners_only = vertices.saturating_mul(times.len()) > MAX_VERTEX_TRANSFORMS;
+        let points: Vec<Vec<Vec3>> = moving
+            .iter()
+            .map(|inst| {
+                primitives(inst)
+                    .iter()
+                    .flat_map(|prim| {
+                        if corners_only {
+                            corners(&prim.positions)
+                        } else {
+                            prim.positions.clone()
+                        }
+                    })
+                    .collect()
+            })
+            .collect();
+        for t in times {
             let (world, _) = self.visit_transforms(clips, t);
-            for (inst, _) in self.instances.iter().zip(&moving).filter(|(_, &m)| m) {
-                let (Some(p), Some(mesh)) = (&inst.placement, self.meshes.get(inst.mesh)) else {
+            for (inst, points) in moving.iter().zip(&points) {
+                let Some(p) = &inst.placement else {
                     continue;
                 };
                 let Some(w) = world.get(p.visit) else {
                     continue;
                 };
                 let transform = *w * p.local;
-                for prim in &mesh.primitives {
-                    for q in &prim.positions {
-                        bounds.grow(transform.transform_point3(*q));
-                    }
+                for q in points {
+                    bounds.grow(transform.transform_point3(*q));
                 }
             }
         }
         bounds
     }
+}
+
+/// The 8 corners of the bounds of `positions` (none for none).
+fn corners(positions: &[Vec3]) -> Vec<Vec3> {
+    let mut b = Bounds::empty();
+    for &p in positions {
+        b.grow(p);
+    }
+    if b.is_empty() {
+        return Vec::new();
+    }
+    (0..8)
+        .map(|k| {
+            Vec3::new(
+                if k & 1 == 0 { b.min.x } else { b.max.x },
+                if k & 2 == 0 { b.min.y } else { b.max.y },
+                if k & 4 == 0 { b.min.z } else { b.max.z },
+            )
+        })
+        .collect()
 }
 
 /// The times [`Scene::swept_bounds`] poses the scene at, ascending.
@@ -80,7 +140,7 @@ mod tests {
     use super::*;
     use crate::scene::animation::{Animation, Channel, Interpolation, Local, Property, Trs};
     use crate::scene::{Instance, Mesh, NodeVisit, Placement, Primitive};
-    use glam::{Mat4, Vec3, Vec4};
+    use glam::{Mat4, Vec4};
 
     /// A unit triangle at a root node that a LINEAR translation carries from x = 0 to x = 10
     /// and back, and a static one at y = -5.
@@ -146,6 +206,24 @@ mod tests {
         // Rest bounds without a clip, or with one that moves nothing.
         assert_eq!(scene.swept_bounds(&[]), rest);
         assert_eq!(scene.swept_bounds(&[7]), rest);
+    }
+
+    #[test]
+    fn a_mesh_too_big_to_sweep_vertex_by_vertex_sweeps_its_corners() {
+        // The moving triangle with enough vertices (repeated) to exceed the budget at 17
+        // samples: its corners give the same bounds here, as the triangle only slides.
+        let mut scene = rising_scene();
+        let prim = &mut scene.meshes[0].primitives[0];
+        prim.positions = [Vec3::ZERO, Vec3::X, Vec3::Y]
+            .into_iter()
+            .cycle()
+            .take(MAX_VERTEX_TRANSFORMS / 16)
+            .collect();
+        let swept = scene.swept_bounds(&[0]);
+        assert_eq!(swept.min, Vec3::new(0.0, -5.0, 0.0));
+        assert_eq!(swept.max, Vec3::new(11.0, 1.0, 0.0));
+        assert_eq!(corners(&[]).len(), 0);
+        assert_eq!(corners(&[Vec3::ONE, -Vec3::ONE]).len(), 8);
     }
 
     #[test]
