@@ -640,3 +640,25 @@ fn parts_rendered_after_a_texture_or_material_edit_are_foreign() {
         assert!(o.status.success(), "{named}: {}", common::stderr(&o));
     }
 }
+
+/// A scene naming a device, a folder and a file that is not there renders its tiles (the
+/// loader warns and uses the default material): the job id counts them as missing instead of
+/// reading `/dev/zero` forever.
+#[test]
+fn tiles_of_a_scene_naming_devices_and_missing_files_render_and_merge() {
+    let dir = tempfile::tempdir().unwrap();
+    let obj = dir.path().join("odd.obj");
+    std::fs::create_dir(dir.path().join("folder.mtl")).unwrap();
+    std::fs::write(
+        &obj,
+        "mtllib /dev/zero\nmtllib folder.mtl\nmtllib gone.mtl\n\
+         v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+    )
+    .unwrap();
+    let farm = Farm::at(obj, &["--width", "16", "--height", "8"]);
+    let parts: Vec<PathBuf> = (0..2)
+        .map(|i| farm.render(&format!("t{i}.exr"), &["--tile", &format!("{i}/2")]))
+        .collect();
+    let o = farm.merge(&[&parts[0], &parts[1]], "merged.exr");
+    assert!(o.status.success(), "{}", common::stderr(&o));
+}

@@ -33,8 +33,9 @@ impl Fnv {
 /// scene names (`sources`: a glTF's buffers and images, an OBJ's material libraries and
 /// maps). Their bytes and names count, not their folders, so nodes that mount the share
 /// elsewhere agree: the scene and the map by file name (an OBJ's file name is its Cryptomatte
-/// asset), the scene's sources by their path below the scene's folder. A source that cannot
-/// be read (the loader warned and rendered without it) counts as missing.
+/// asset), the scene's sources by their path below the scene's folder. A source that is not
+/// a regular file or cannot be read (the loader warned and rendered without it) counts as
+/// missing: `mtllib /dev/zero` or a FIFO must not be read forever.
 pub(super) fn files_digest(a: &RenderArgs, sources: &[PathBuf]) -> Result<u64, CliError> {
     let mut h = Fnv::new();
     let scene = &a.frame.scene;
@@ -52,7 +53,8 @@ pub(super) fn files_digest(a: &RenderArgs, sources: &[PathBuf]) -> Result<u64, C
         if let Some(name) = below.or_else(|| path.file_name().map(Path::new)) {
             h.write(name.as_os_str().as_encoded_bytes());
         }
-        if digest_file(&mut h, path, &mut buffer).is_err() {
+        let regular = std::fs::metadata(path).is_ok_and(|m| m.is_file());
+        if !regular || digest_file(&mut h, path, &mut buffer).is_err() {
             h.write(b"\0missing");
         }
     }

@@ -170,11 +170,12 @@ pub(crate) fn load_and_build(a: &SceneArgs, quiet: bool) -> Result<Loaded, CliEr
         env.intensity = a.environment.environment_intensity;
         scene.environment = Some(env);
     }
-    let mut framing_bounds = scene.bounds();
+    let mut framing_bounds = None;
     let mut animation = None;
     if a.time.is_some() || a.animation.is_some() {
         let clips = pick_animation(&scene, &name, a.animation.as_deref())?;
-        framing_bounds = scene.swept_bounds(&clips);
+        // Before posing: the sweep starts from the rest pose.
+        framing_bounds = Some(scene.swept_bounds(&clips));
         let ignored = scene.pose_clips(&clips, a.time.unwrap_or(0.0));
         let label = match clips[..] {
             [one] => scene.animations[one].name.clone(),
@@ -187,6 +188,7 @@ pub(crate) fn load_and_build(a: &SceneArgs, quiet: bool) -> Result<Loaded, CliEr
             );
         }
     }
+    let framing_bounds = framing_bounds.unwrap_or_else(|| scene.bounds());
     let load_seconds = start.elapsed().as_secs_f64();
     if !quiet {
         print_warnings(&scene, &name);

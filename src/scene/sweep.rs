@@ -5,16 +5,17 @@
 
 use glam::Vec3;
 
-use super::{Bounds, Instance, Scene};
+use super::{Bounds, Instance, Mesh, Scene};
 
-/// At most this many times of a clip are sampled (evenly over its keyframes' span beyond it):
-/// each costs one pass over the moving instances' vertices.
+/// At most this many times of a clip are sampled: each costs one pass over the moving
+/// instances' points.
 const MAX_SAMPLES: usize = 256;
 
-/// At most this many vertex transforms in all: beyond it (a big animated mesh sampled at many
-/// times), each moving primitive is stood for by the 8 corners of its own bounds, which frames
-/// a turning mesh a little wider but costs 8 transforms per sample, not one per vertex.
-const MAX_VERTEX_TRANSFORMS: usize = 1 << 24;
+/// At most this many point transforms in all. Beyond it (a big animated mesh sampled at many
+/// times), each moving placement is stood for by the 8 corners of its mesh's bounds, which
+/// frames a turning mesh a little wider; and if even those exceed it (a hostile number of
+/// moving placements), fewer times are sampled.
+const MAX_POINT_TRANSFORMS: usize = 1 << 24;
 
 /// Times between two keyframes sampled besides the keyframes themselves: spherical and cubic
 /// interpolation can carry a vertex beyond where either key puts it. A sample short of a
@@ -23,11 +24,11 @@ const MAX_VERTEX_TRANSFORMS: usize = 1 << 24;
 const BETWEEN_KEYS: usize = 7;
 
 impl Scene {
-    /// The bounds of the scene at rest and at every sampled time of the animations `clips`
-    /// played together: the keyframe times and [`BETWEEN_KEYS`] times between each pair (at
-    /// most [`MAX_SAMPLES`], else evenly spaced over the keys' span). The instances the clips
-    /// do not move count once; the moving ones vertex by vertex at each time, or, where that
-    /// would take more than [`MAX_VERTEX_TRANSFORMS`], by their primitives' bounds' corners.
+    /// The bounds of the scene at rest and at sampled times of the animations `clips` played
+    /// together (see [`sample_times`]: every keyframe time while there are at most
+    /// [`MAX_SAMPLES`], and up to [`BETWEEN_KEYS`] times between each pair). The instances the
+    /// clips do not move count once; the moving ones vertex by vertex at each time, or, where
+    /// that would take more than [`MAX_POINT_TRANSFORMS`], by their meshes' bounds' corners.
     pub fn swept_bounds(&self, clips: &[usize]) -> Bounds {
         let mut bounds = self.bounds();
         let moving: Vec<&Instance> = self
@@ -39,47 +40,53 @@ impl Scene {
         if moving.is_empty() {
             return bounds;
         }
-        let times = sample_times(self, clips);
-        // Each moving placement's points in its mesh's space: every vertex, or within budget
-        // only its primitives' corners.
-        let primitives = |inst: &Instance| {
-            self.meshes
-                .get(inst.mesh)
-                .map_or(&[][..], |m| &m.primitives[..])
-        };
-        let vertices: usize = moving
-            .iter()
-            .flat_map(|i| primitives(i))
-            .map(|p| p.positions.len())
-            .sum();
-        let corners_only = vertices.saturating_mul(times.len()) > MAX_VERTEX_TRANSFORMS;
-        let points: Vec<Vec<Vec3>> = moving
-            .iter()
-            .map(|inst| {
-                primitives(inst)
+        let vertices = |inst: &Instance| {
+            self.meshes.get(inst.mesh).map_or(0, |m| {
+                m.primitives
                     .iter()
-                    .flat_map(|prim| {
-                        if corners_only {
-                            corners(&prim.positions)
-                        } else {
-                            prim.positions.clone()
-                        }
-                    })
-                    .collect()
+                    .map(|p| p.positions.len())
+                    .sum::<usize>()
             })
-            .collect();
+        };
+        let per_sample: usize = moving.iter().map(|i| vertices(i)).sum();
+        let mut times = sample_times(self, clips, MAX_SAMPLES);
+        let exact = per_sample.saturating_mul(times.len()) <= MAX_POINT_TRANSFORMS;
+        // Corners: one set per moving mesh (not per placement), computed once.
+        let mut corners: Vec<Option<[Vec3; 8]>> = Vec::new();
+        if !exact {
+            corners = vec![None; self.meshes.len()];
+            for inst in &moving {
+                if let (Some(slot), Some(mesh)) =
+                    (corners.get_mut(inst.mesh), self.meshes.get(inst.mesh))
+                {
+                    if slot.is_none() {
+                        *slot = mesh_corners(mesh);
+                    }
+                }
+            }
+            let per_sample = moving.len().saturating_mul(8);
+            if per_sample.saturating_mul(times.len()) > MAX_POINT_TRANSFORMS {
+                times = sample_times(self, clips, MAX_POINT_TRANSFORMS / per_sample.max(1));
+            }
+        }
         for t in times {
             let (world, _) = self.visit_transforms(clips, t);
-            for (inst, points) in moving.iter().zip(&points) {
-                let Some(p) = &inst.placement else {
+            for inst in &moving {
+                let (Some(p), Some(mesh)) = (&inst.placement, self.meshes.get(inst.mesh)) else {
                     continue;
                 };
                 let Some(w) = world.get(p.visit) else {
                     continue;
                 };
                 let transform = *w * p.local;
-                for q in points {
-                    bounds.grow(transform.transform_point3(*q));
+                if exact {
+                    for q in mesh.primitives.iter().flat_map(|prim| &prim.positions) {
+                        bounds.grow(transform.transform_point3(*q));
+                    }
+                } else if let Some(Some(c)) = corners.get(inst.mesh) {
+                    for q in c {
+                        bounds.grow(transform.transform_point3(*q));
+                    }
                 }
             }
         }
@@ -87,28 +94,30 @@ impl Scene {
     }
 }
 
-/// The 8 corners of the bounds of `positions` (none for none).
-fn corners(positions: &[Vec3]) -> Vec<Vec3> {
+/// The 8 corners of the bounds of a mesh's vertices; `None` for a mesh without any.
+fn mesh_corners(mesh: &Mesh) -> Option<[Vec3; 8]> {
     let mut b = Bounds::empty();
-    for &p in positions {
+    for &p in mesh.primitives.iter().flat_map(|prim| &prim.positions) {
         b.grow(p);
     }
     if b.is_empty() {
-        return Vec::new();
+        return None;
     }
-    (0..8)
-        .map(|k| {
-            Vec3::new(
-                if k & 1 == 0 { b.min.x } else { b.max.x },
-                if k & 2 == 0 { b.min.y } else { b.max.y },
-                if k & 4 == 0 { b.min.z } else { b.max.z },
-            )
-        })
-        .collect()
+    Some(std::array::from_fn(|k| {
+        Vec3::new(
+            if k & 1 == 0 { b.min.x } else { b.max.x },
+            if k & 2 == 0 { b.min.y } else { b.max.y },
+            if k & 4 == 0 { b.min.z } else { b.max.z },
+        )
+    }))
 }
 
-/// The times [`Scene::swept_bounds`] poses the scene at, ascending.
-fn sample_times(scene: &Scene, clips: &[usize]) -> Vec<f32> {
+/// The times [`Scene::swept_bounds`] poses the scene at, ascending, at most `max` (at least
+/// 2): every distinct keyframe time of `clips` (where linear and step motion reach their
+/// extremes) and up to [`BETWEEN_KEYS`] evenly spaced times between each pair, as many as
+/// `max` leaves room for; with more keys than `max`, `max` of them spread evenly by index,
+/// the first and last among them.
+fn sample_times(scene: &Scene, clips: &[usize], max: usize) -> Vec<f32> {
     let mut keys: Vec<f32> = clips
         .iter()
         .filter_map(|&i| scene.animations.get(i))
@@ -117,21 +126,21 @@ fn sample_times(scene: &Scene, clips: &[usize]) -> Vec<f32> {
         .collect();
     keys.sort_by(f32::total_cmp);
     keys.dedup();
-    let (Some(&first), Some(&last)) = (keys.first(), keys.last()) else {
-        return Vec::new();
-    };
-    let per_interval = BETWEEN_KEYS + 1;
-    if (keys.len() - 1) * per_interval + 1 > MAX_SAMPLES {
-        let step = (last - first) / (MAX_SAMPLES - 1) as f32;
-        return (0..MAX_SAMPLES).map(|i| first + step * i as f32).collect();
+    let (n, max) = (keys.len(), max.max(2));
+    if n <= 1 {
+        return keys;
     }
-    let mut times = Vec::with_capacity((keys.len() - 1) * per_interval + 1);
+    if n >= max {
+        return (0..max).map(|i| keys[i * (n - 1) / (max - 1)]).collect();
+    }
+    let between = BETWEEN_KEYS.min((max - n) / (n - 1));
+    let mut times = Vec::with_capacity(n + (n - 1) * between);
     for pair in keys.windows(2) {
-        for k in 0..per_interval {
-            times.push(pair[0] + (pair[1] - pair[0]) * k as f32 / per_interval as f32);
+        for k in 0..=between {
+            times.push(pair[0] + (pair[1] - pair[0]) * k as f32 / (between + 1) as f32);
         }
     }
-    times.push(last);
+    times.push(keys[n - 1]);
     times
 }
 
@@ -210,37 +219,52 @@ mod tests {
 
     #[test]
     fn a_mesh_too_big_to_sweep_vertex_by_vertex_sweeps_its_corners() {
-        // The moving triangle with enough vertices (repeated) to exceed the budget at 17
-        // samples: its corners give the same bounds here, as the triangle only slides.
+        // The moving triangle turned a quarter about +Z: its vertices never rise above y = 1,
+        // the corner (1, 1, 0) of its bounds reaches y = √2 at 45°. Repeated vertices push
+        // it over the budget at its 9 samples, where the corners stand for it.
         let mut scene = rising_scene();
+        let half = std::f32::consts::FRAC_1_SQRT_2;
+        scene.animations[0].channels[0] = Channel {
+            node: 0,
+            property: Property::Rotation,
+            interpolation: Interpolation::Linear,
+            times: vec![0.0, 1.0],
+            values: vec![Vec4::W, Vec4::new(0.0, 0.0, half, half)],
+        };
+        let exact = scene.swept_bounds(&[0]);
+        assert!((exact.max.y - 1.0).abs() < 1e-5, "{exact:?}");
         let prim = &mut scene.meshes[0].primitives[0];
         prim.positions = [Vec3::ZERO, Vec3::X, Vec3::Y]
             .into_iter()
             .cycle()
-            .take(MAX_VERTEX_TRANSFORMS / 16)
+            .take(MAX_POINT_TRANSFORMS / 8)
             .collect();
-        let swept = scene.swept_bounds(&[0]);
-        assert_eq!(swept.min, Vec3::new(0.0, -5.0, 0.0));
-        assert_eq!(swept.max, Vec3::new(11.0, 1.0, 0.0));
-        assert_eq!(corners(&[]).len(), 0);
-        assert_eq!(corners(&[Vec3::ONE, -Vec3::ONE]).len(), 8);
+        let cornered = scene.swept_bounds(&[0]);
+        assert!((cornered.max.y - 2f32.sqrt()).abs() < 1e-5, "{cornered:?}");
+        assert!(mesh_corners(&Mesh::default()).is_none());
     }
 
     #[test]
-    fn times_are_the_keys_and_between_them_capped_evenly() {
+    fn times_are_the_keys_and_as_many_between_them_as_fit() {
         let mut scene = rising_scene();
         assert_eq!(
-            sample_times(&scene, &[0]),
+            sample_times(&scene, &[0], MAX_SAMPLES),
             [
                 1.0, 1.125, 1.25, 1.375, 1.5, 1.625, 1.75, 1.875, 2.0, 2.125, 2.25, 2.375, 2.5,
                 2.625, 2.75, 2.875, 3.0
             ]
         );
+        // Fewer between the keys when the budget is small; the keys always, while they fit.
+        assert_eq!(sample_times(&scene, &[0], 5), [1.0, 1.5, 2.0, 2.5, 3.0]);
+        assert_eq!(sample_times(&scene, &[0], 4), [1.0, 2.0, 3.0]);
+        assert_eq!(sample_times(&scene, &[0], 0), [1.0, 3.0]);
+        // Many keys: spread by index, the first and last kept.
         let c = &mut scene.animations[0].channels[0];
         c.times = (0..1000).map(|i| i as f32).collect();
         c.values = vec![Vec4::ZERO; 1000];
-        let times = sample_times(&scene, &[0]);
+        let times = sample_times(&scene, &[0], MAX_SAMPLES);
         assert_eq!(times.len(), MAX_SAMPLES);
         assert_eq!((times[0], times[MAX_SAMPLES - 1]), (0.0, 999.0));
+        assert!(times.windows(2).all(|w| w[0] < w[1]));
     }
 }
