@@ -341,11 +341,7 @@ fn a_turntable_orbits_the_camera_and_its_frames_render_alone_alike() {
         dir.path().join("flat.exr").to_str().unwrap(),
     ]);
     assert_eq!(o.status.code(), Some(2));
-    assert!(
-        common::stderr(&o).contains("--turntable"),
-        "{}",
-        common::stderr(&o)
-    );
+    common::assert_stderr_contains(&o, "--turntable");
 }
 
 /// `--animation all` plays every clip at once (InterpolationTest's nine cubes all move, as in

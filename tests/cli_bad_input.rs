@@ -143,11 +143,7 @@ fn a_missing_mtl_is_a_warning_and_a_missing_texture_an_error() {
         "8",
     ]);
     assert!(o.status.success());
-    assert!(
-        common::stderr(&o).contains("gone.mtl"),
-        "{}",
-        common::stderr(&o)
-    );
+    common::assert_stderr_contains(&o, "gone.mtl");
     std::fs::remove_file(&out).unwrap();
 
     c.file("tex.mtl", "newmtl t\nmap_Kd missing.png\n");
@@ -207,11 +203,7 @@ fn unwritable_outputs_fail_before_rendering() {
         missing_dir.to_str().unwrap(),
     ]);
     assert_eq!(o.status.code(), Some(4), "{}", common::stderr(&o));
-    assert!(
-        common::stderr(&o).contains("no/such/dir"),
-        "{}",
-        common::stderr(&o)
-    );
+    common::assert_stderr_contains(&o, "no/such/dir");
     let o = common::raytree(&[
         "render",
         scene.to_str().unwrap(),

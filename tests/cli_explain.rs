@@ -67,11 +67,7 @@ fn explain_text_names_the_terms_and_rejects_pixels_outside() {
         "explain", "--pixel", "80,0", "--width", "80", "--height", "45",
     ]);
     assert_ne!(o.status.code(), Some(0));
-    assert!(
-        common::stderr(&o).contains("outside"),
-        "{}",
-        common::stderr(&o)
-    );
+    common::assert_stderr_contains(&o, "outside");
 }
 
 #[test]

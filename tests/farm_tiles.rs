@@ -409,11 +409,7 @@ fn missing_overlapping_and_foreign_parts_are_refused_naming_the_file() {
     std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
     let o = farm.merge(&[&t[0], &cut, &t[2]], "merged.exr");
     assert_ne!(o.status.code(), Some(0));
-    assert!(
-        common::stderr(&o).contains("cut.exr"),
-        "{}",
-        common::stderr(&o)
-    );
+    common::assert_stderr_contains(&o, "cut.exr");
     assert!(!farm.path("merged.exr").exists());
     // A forged header: frame and data window 60000×3000, in a file of a few kilobytes.
     let mut forged = std::fs::read(&t[0]).unwrap();
@@ -427,11 +423,7 @@ fn missing_overlapping_and_foreign_parts_are_refused_naming_the_file() {
     std::fs::write(&forged_path, &forged).unwrap();
     refuse(&[&forged_path], &["forged.exr", "cannot hold"]);
     let o = farm.merge(&[&t[0], &farm.path("absent.exr")], "merged.exr");
-    assert!(
-        common::stderr(&o).contains("absent.exr"),
-        "{}",
-        common::stderr(&o)
-    );
+    common::assert_stderr_contains(&o, "absent.exr");
 }
 
 #[test]

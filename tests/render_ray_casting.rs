@@ -213,11 +213,7 @@ fn the_default_scene_renders_with_no_arguments_but_the_output() {
         "36",
     ]);
     assert!(o.status.success(), "{}", common::stderr(&o));
-    assert!(
-        common::stderr(&o).contains("built-in"),
-        "{}",
-        common::stderr(&o)
-    );
+    common::assert_stderr_contains(&o, "built-in");
     let image = exr::prelude::read_all_flat_layers_from_file(&out).unwrap();
     assert_eq!(image.layer_data[0].size.0, 64);
 }

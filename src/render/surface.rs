@@ -33,10 +33,9 @@ struct PreparedInstance {
     mirrored: bool,
     /// For a mesh placed several times or moved by the animation posed, with a transform
     /// other than the identity (Embree intersects those in object space, after transforming
-    /// the ray): how much the
-    /// transforms' rounding adds to the hit point's error. obvhs flattens every instance into
-    /// world space and needs none of it; the bound is kept for it too (the renderer does not
-    /// know the backend), a few ULPs more than it needs.
+    /// the ray): how much the transforms' rounding adds to the hit point's error. obvhs
+    /// flattens every instance into world space and needs none of it; the bound is kept for it
+    /// too (the renderer does not know the backend), a few ULPs more than it needs.
     error: Option<InstanceError>,
 }
 

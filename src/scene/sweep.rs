@@ -100,16 +100,7 @@ fn mesh_corners(mesh: &Mesh) -> Option<[Vec3; 8]> {
     for &p in mesh.primitives.iter().flat_map(|prim| &prim.positions) {
         b.grow(p);
     }
-    if b.is_empty() {
-        return None;
-    }
-    Some(std::array::from_fn(|k| {
-        Vec3::new(
-            if k & 1 == 0 { b.min.x } else { b.max.x },
-            if k & 2 == 0 { b.min.y } else { b.max.y },
-            if k & 4 == 0 { b.min.z } else { b.max.z },
-        )
-    }))
+    (!b.is_empty()).then(|| b.corners())
 }
 
 /// The times [`Scene::swept_bounds`] poses the scene at, ascending, at most `max` (at least
