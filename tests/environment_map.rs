@@ -187,6 +187,8 @@ fn a_mirror_reflects_the_map_even_when_the_camera_sees_a_background() {
         background: Vec3::splat(0.25),
         camera_sees_environment: false,
         cutoff: 0.0,
+        // The map is what the mirror shows, not a light.
+        environment_lights: 0,
         ..Default::default()
     };
     let (film, _) = render(&scene, &accel(&scene), &cam, &[], &settings(2, 2, trace)).unwrap();

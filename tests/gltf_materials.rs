@@ -143,6 +143,16 @@ fn head_on_light() -> RenderLight {
 
 const SIZE: u32 = 40;
 
+/// The settings these tests render with: the seed's Phong formula with the glTF material
+/// mapped onto its coefficients (`--shading phong`), whose mapping they check term by term.
+/// The glTF BRDF has its own checks (tests/gltf_brdf.rs).
+fn phong() -> TraceSettings {
+    TraceSettings {
+        shading: raytree::render::Shading::Phong,
+        ..Default::default()
+    }
+}
+
 /// `scene` seen by the quad camera, lit by the head-on light, default settings.
 fn quad_render(scene: &Scene) -> (raytree::film::Film, raytree::render::RenderStats) {
     render(
@@ -150,7 +160,7 @@ fn quad_render(scene: &Scene) -> (raytree::film::Film, raytree::render::RenderSt
         &accel(scene),
         &quad_camera(),
         &[head_on_light()],
-        &settings(SIZE, SIZE, TraceSettings::default()),
+        &settings(SIZE, SIZE, phong()),
     )
     .unwrap()
 }
@@ -184,7 +194,7 @@ fn a_metallic_texture_half_0_half_1_makes_half_the_quad_metal() {
     let scene = Scene::load(&textured_quad(dir.path(), material, &[mr])).unwrap();
     // Only what the scene calls for: no normal map, no tangents.
     assert!(scene.meshes[0].primitives[0].tangents.is_empty());
-    let trace = TraceSettings::default();
+    let trace = phong();
     let (film, _) = render(
         &scene,
         &accel(&scene),
@@ -245,7 +255,7 @@ fn emission_is_added_to_a_shaded_surface_and_a_pure_emitter_is_a_light_source() 
         )]);
         let trace = TraceSettings {
             ambient: Vec3::ZERO,
-            ..Default::default()
+            ..phong()
         };
         let s = settings(SIZE, SIZE, trace);
         let a = accel(&scene);
@@ -279,7 +289,7 @@ fn occlusion_scales_the_ambient_term_only() {
     ] {
         let trace = TraceSettings {
             ambient: Vec3::splat(ia),
-            ..Default::default()
+            ..phong()
         };
         let (film, _) = render(
             &scene,
@@ -344,7 +354,7 @@ fn meshes_differing_only_in_material_share_their_geometry() {
         &accel(&scene),
         &cam,
         &[head_on_light()],
-        &settings(160, 160, TraceSettings::default()),
+        &settings(160, 160, phong()),
     )
     .unwrap();
     let mut ids = film.material_id();
@@ -416,7 +426,7 @@ fn centre_node(
 ) -> raytree::render::NodeRecord {
     let trace = TraceSettings {
         cutoff: 0.0,
-        ..Default::default()
+        ..phong()
     };
     let s = settings(SIZE, SIZE, trace);
     let (px, py) = pixel_over(0.5, 0.5);
@@ -448,7 +458,7 @@ fn an_unlit_material_shows_its_colour_whatever_the_lights() {
             &accel(&scene),
             &quad_camera(),
             &lights,
-            &settings(SIZE, SIZE, TraceSettings::default()),
+            &settings(SIZE, SIZE, phong()),
         )
         .unwrap();
         let (px, py) = pixel_over(0.5, 0.5);
@@ -591,7 +601,7 @@ fn a_volume_absorbs_along_the_refracted_segment_by_beer_lambert() {
     )]);
     let trace = TraceSettings {
         cutoff: 0.0,
-        ..Default::default()
+        ..phong()
     };
     let s = settings(SIZE, SIZE, trace);
     let (px, py) = pixel_over(0.5, 0.5);
@@ -743,7 +753,7 @@ fn framed_render(scene: &Scene, size: u32) -> (raytree::film::Film, raytree::ren
         &accel(scene),
         &cam,
         &lights,
-        &settings(size, size, TraceSettings::default()),
+        &settings(size, size, phong()),
     )
     .unwrap()
 }
@@ -1000,7 +1010,7 @@ fn a_bent_normal_never_lets_in_light_from_below_the_surface() {
             &accel(&scene),
             &quad_camera(),
             lights,
-            &settings(SIZE, SIZE, TraceSettings::default()),
+            &settings(SIZE, SIZE, phong()),
         )
         .unwrap();
         let mut out = Vec::new();
@@ -1055,7 +1065,7 @@ fn the_same_surface_in_specular_glossiness_and_metallic_roughness_shades_alike()
     ];
     let trace = TraceSettings {
         ambient: Vec3::splat(0.2),
-        ..Default::default()
+        ..phong()
     };
     for (mr, sg, tol) in cases {
         let seen = |material: Value| {

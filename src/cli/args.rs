@@ -395,6 +395,25 @@ pub struct TreeArgs {
     #[arg(long)]
     pub no_default_lights: bool,
 
+    /// What shades glTF materials: gltf (the glTF BRDF: Lambert diffuse, GGX specular with
+    /// Schlick Fresnel, lit by the lights and the environment) or phong (the seed's Phong
+    /// formula with the material mapped onto ka, kd, ks, ns, kr, kt). MTL materials and the
+    /// built-in scenes always shade with Phong.
+    #[arg(long, value_enum, default_value_t = crate::render::Shading::Gltf)]
+    pub shading: crate::render::Shading,
+
+    /// Directions drawn from the environment map per hit to light the scene, each with its
+    /// shadow ray (at the root of the tree; a quarter of them below it); with --spp S a pixel
+    /// gets S × N of them, stratified. 0: the map lights nothing (it is only the background
+    /// and what reflections see). Only with --environment.
+    #[arg(long, value_name = "N", default_value_t = crate::render::whitted::DEFAULT_ENVIRONMENT_LIGHTS, value_parser = clap::value_parser!(u32).range(0..=1024))]
+    pub environment_lights: u32,
+
+    /// Leave out the scene file's own lights (KHR_lights_punctual): the environment, the
+    /// --light lights or, with neither, the default rig light the scene instead.
+    #[arg(long)]
+    pub no_file_lights: bool,
+
     /// How far spawned rays start off their surface: error-bound (a bound on the hit point's
     /// rounding error, a few ULPs), ulps (Wächter & Binder's 256 ULPs of each coordinate), or a
     /// fixed distance in world units (naive: acne when too small, leaks when too large).

@@ -56,15 +56,35 @@ pub(crate) fn frame_orbited(
     let t = &a.tree;
     let chosen = t.attenuation.or(declared);
     let fallback = Attenuation::scene_default(&bounds);
-    let lights = build_lights(
-        &scene.lights,
+    // The environment lights the scene when it is given and draws directions: then the
+    // default rig (for scenes with no light at all) stays off, as in Blender.
+    let environment_lights = scene.environment.is_some() && t.environment_lights > 0;
+    let file_lights: &[crate::scene::Light] = if t.no_file_lights { &[] } else { &scene.lights };
+    let mut lights = build_lights(
+        file_lights,
         &t.light,
         chosen,
         fallback,
         &camera,
         &bounds,
-        !t.no_default_lights,
+        !t.no_default_lights && !environment_lights,
     );
+    // The rig's intensities are the Phong formula's (a white diffuse surface facing the key
+    // light shows its f(d)); the glTF BRDF's diffuse lobe is base/π, so for glTF materials the
+    // rig is π times as strong and a glTF file looks as bright as before.
+    let brdf = t.shading == crate::render::Shading::Gltf
+        && scene
+            .materials
+            .iter()
+            .any(|m| m.pbr.as_ref().is_some_and(|p| !p.unlit));
+    if brdf {
+        for l in lights
+            .iter_mut()
+            .filter(|l| l.source == crate::render::lights::LightSource::DefaultRig)
+        {
+            l.intensity *= std::f32::consts::PI;
+        }
+    }
     let trace = TraceSettings {
         max_depth: t.max_depth,
         cutoff: t.cutoff,
@@ -81,6 +101,8 @@ pub(crate) fn frame_orbited(
             .unwrap_or(Vec3::ZERO),
         edge_attenuation: chosen.unwrap_or(fallback),
         ray_offset: a.tree.ray_offset,
+        shading: t.shading,
+        environment_lights: t.environment_lights,
     };
     Ok(Frame {
         camera,

@@ -108,16 +108,17 @@ pub fn evaluate(textures: &[Texture], s: &SurfaceHit<'_>) -> Coefficients {
                 lookup_data(textures, r, s.uv_for(r))
                     .map_or(1.0, |o| 1.0 + f.occlusion_strength * (o.x - 1.0))
             });
-            let (metallic, roughness, f0) = match &pbr.specular_glossiness {
+            let (metallic, roughness, f0, specular_f0) = match &pbr.specular_glossiness {
                 // Specular colour sRGB in RGB, glossiness linear in A (`color` decodes RGB
                 // only).
                 Some(sg) => {
                     let t = color(&sg.texture);
-                    (0.0, 1.0 - sg.glossiness * t.w, f.f0 * t.truncate())
+                    let specular = f.f0 * t.truncate();
+                    (0.0, 1.0 - sg.glossiness * t.w, specular, specular)
                 }
                 None => {
                     let mr = data(&pbr.metallic_roughness_texture);
-                    (f.metallic * mr.z, f.roughness * mr.y, f.f0)
+                    (f.metallic * mr.z, f.roughness * mr.y, f.f0, f.specular_f0)
                 }
             };
             let (clearcoat, clearcoat_roughness) = match &pbr.clearcoat {
@@ -140,6 +141,8 @@ pub fn evaluate(textures: &[Texture], s: &SurfaceHit<'_>) -> Coefficients {
                     f0,
                     clearcoat,
                     clearcoat_roughness,
+                    specular_f0,
+                    specular_weight: f.specular_weight,
                 },
             )
         }

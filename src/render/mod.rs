@@ -10,6 +10,7 @@
 //! are a deterministic function of the pixel and sample index and the packets do not depend
 //! on the bands, so a render is the same for any number of threads.
 
+pub mod bsdf;
 pub mod camera;
 pub mod environment;
 pub mod hit_material;
@@ -17,6 +18,7 @@ pub mod lights;
 pub mod optics;
 pub mod phong;
 pub mod plan;
+pub mod sequence;
 pub mod surface;
 pub mod texture;
 mod texture_lookup;
@@ -32,8 +34,10 @@ use crate::accel::{lanes, Accelerator, Hit, LaneMask, Ray};
 use crate::film::{Film, FilmError, FilmRows, HitSample, PixelAccumulator, PixelSample, Window};
 use crate::scene::Scene;
 pub use camera::{CameraError, CameraOverrides, CameraProjection, Raster, RenderCamera};
+use lights::environment::EnvironmentLights;
 pub use lights::{Attenuation, RenderLight};
-pub use plan::{EffectsPlan, ShadowMode};
+pub use plan::{EffectsPlan, Shading, ShadowMode};
+use sequence::SampleSeed;
 use surface::PreparedScene;
 use whitted::{Integrator, NoObserver, Observer, SampleResult};
 pub use whitted::{NodeRecord, RayCounts, RayOffset, TraceSettings, TreeRecorder};
@@ -119,14 +123,23 @@ pub const TILE_SIZE: u32 = 32;
 impl EffectsPlan {
     /// The plan for `scene` lit by `lights` lights under `trace`.
     pub fn derive_for_scene(scene: &Scene, lights: usize, trace: &TraceSettings) -> EffectsPlan {
-        plan_prepared(&PreparedScene::new(scene), lights, trace)
+        let sky = environment_lights(scene, trace);
+        plan_prepared(&PreparedScene::new(scene), lights, trace, sky.as_ref())
     }
+}
+
+/// The scene's environment as a light, when it has one and the settings draw directions from
+/// it.
+fn environment_lights(scene: &Scene, trace: &TraceSettings) -> Option<EnvironmentLights> {
+    let env = scene.environment.as_ref()?;
+    (trace.environment_lights > 0).then(|| EnvironmentLights::new(env, trace.environment_lights))
 }
 
 fn plan_prepared(
     prepared: &PreparedScene<'_>,
     lights: usize,
     trace: &TraceSettings,
+    sky: Option<&EnvironmentLights>,
 ) -> EffectsPlan {
     let table = prepared.phong_table();
     let names = |i: usize| -> &str {
@@ -155,6 +168,31 @@ fn plan_prepared(
     slots.dedup();
     plan.texture_slots = slots;
     plan.environment = prepared.scene.environment.is_some();
+    plan.environment_lights = sky.map_or(0, |s| s.samples);
+    // The lobes the used materials shade with; under the glTF BRDF every lit glTF material
+    // reflects (its specular lobe), so the tree grows where it may.
+    let mut lobes: Vec<&'static str> = Vec::new();
+    for &i in &used {
+        let Some(p) = table.get(i) else { continue };
+        let gltf = trace.shading == Shading::Gltf && p.lit && p.c.lobes.is_some();
+        if !gltf {
+            lobes.push("phong");
+            continue;
+        }
+        lobes.extend(["lambert", "ggx"]);
+        if p.pbr.is_some_and(|f| f.clearcoat > 0.0) {
+            lobes.push("clearcoat");
+        }
+        if p.transmits() {
+            lobes.push("transmission");
+        }
+        if trace.max_depth > 0 {
+            plan.reflection = true;
+        }
+    }
+    lobes.sort_unstable();
+    lobes.dedup();
+    plan.lobes = lobes;
     plan.vertex_colors = prepared.scene.instances.iter().any(|inst| {
         prepared
             .scene
@@ -201,7 +239,8 @@ pub fn render<A: Accelerator>(
         film.keep_coverage()?;
     }
     let prepared = PreparedScene::new(scene);
-    let plan = plan_prepared(&prepared, lights.len(), &settings.trace);
+    let sky = environment_lights(scene, &settings.trace);
+    let plan = plan_prepared(&prepared, lights.len(), &settings.trace, sky.as_ref());
     let pool = thread_pool(settings.threads)?;
     let threads = pool.current_num_threads();
     let bands = film.rows_mut(band_rows(traced.height(), threads));
@@ -211,7 +250,15 @@ pub fn render<A: Accelerator>(
         indicatif::ProgressBar::hidden()
     };
     let start = Instant::now();
-    let mut tracer = Tracer::new(&prepared, accel, camera, lights, settings, &plan);
+    let mut tracer = Tracer::new(
+        &prepared,
+        accel,
+        camera,
+        lights,
+        settings,
+        &plan,
+        sky.as_ref(),
+    );
     tracer.origin = (traced.x0, traced.y0);
     let rays = pool.install(|| {
         bands
@@ -263,8 +310,17 @@ pub fn explain<A: Accelerator>(
     }
     enable_flush_to_zero();
     let prepared = PreparedScene::new(scene);
-    let plan = plan_prepared(&prepared, lights.len(), &settings.trace);
-    let tracer = Tracer::new(&prepared, accel, camera, lights, settings, &plan);
+    let sky = environment_lights(scene, &settings.trace);
+    let plan = plan_prepared(&prepared, lights.len(), &settings.trace, sky.as_ref());
+    let tracer = Tracer::new(
+        &prepared,
+        accel,
+        camera,
+        lights,
+        settings,
+        &plan,
+        sky.as_ref(),
+    );
     let mut counts = RayCounts::default();
     // The packet the render traces the pixel in, with the render's active lanes (bands start
     // on even rows and tile columns on multiples of 4, so packets end only at the image's
@@ -353,6 +409,7 @@ impl<'a, A: Accelerator> Tracer<'a, A> {
         lights: &'a [RenderLight],
         settings: &'a RenderSettings,
         plan: &'a EffectsPlan,
+        sky: Option<&'a EnvironmentLights>,
     ) -> Self {
         Tracer {
             integrator: Integrator {
@@ -361,6 +418,7 @@ impl<'a, A: Accelerator> Tracer<'a, A> {
                 lights,
                 settings: &settings.trace,
                 plan,
+                sky,
             },
             camera,
             raster: camera.raster(settings.width, settings.height),
@@ -501,10 +559,24 @@ impl<'a, A: Accelerator> Tracer<'a, A> {
             return;
         }
         let rays = rays8.to_rays();
-        self.integrator
-            .sample_packet(&rays, &hits, active, packets, counts, obs, |lane, r| {
-                each(lane, &rays[lane], r)
-            });
+        let seeds: [SampleSeed; 8] = std::array::from_fn(|lane| {
+            SampleSeed::new(
+                bx + lane as u32 % 4,
+                by + lane as u32 / 4,
+                k,
+                self.settings.spp,
+            )
+        });
+        self.integrator.sample_packet(
+            &rays,
+            &hits,
+            active,
+            packets,
+            &seeds,
+            counts,
+            obs,
+            |lane, r| each(lane, &rays[lane], r),
+        );
     }
 
     /// What the film records of a sample: its camera ray's hit, or the colour of a miss.

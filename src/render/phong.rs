@@ -26,6 +26,7 @@
 
 use glam::{Vec3, Vec4};
 
+use super::bsdf::GltfLobes;
 use crate::scene::{AlphaMode, Material};
 
 /// The shading coefficients of one material, at its factors (textures at 1). A material with
@@ -89,6 +90,11 @@ pub struct PbrFactors {
     /// `KHR_materials_clearcoat` factor and roughness (0, 0 without a coat).
     pub clearcoat: f32,
     pub clearcoat_roughness: f32,
+    /// The glTF BRDF's dielectric F0 = min(((η−1)/(η+1))² · specularColor, 1) (the specular
+    /// colour for specular-glossiness), and its specular weight w = specularFactor (1 for
+    /// specular-glossiness).
+    pub specular_f0: Vec3,
+    pub specular_weight: f32,
 }
 
 /// F0 of the clear coat: a dielectric of η 1.5, ((1.5 − 1)/(1.5 + 1))², as the extension
@@ -106,6 +112,9 @@ pub struct Coefficients {
     pub kr: Vec3,
     pub kt: Vec3,
     pub emission: Vec3,
+    /// The glTF BRDF's lobes at this hit (glTF materials that are lit; `None` for MTL and
+    /// unlit materials), which `--shading gltf` shades with instead of ka…kt.
+    pub lobes: Option<GltfLobes>,
 }
 
 impl Coefficients {
@@ -139,6 +148,9 @@ pub struct PbrSample {
     /// The clear coat's amount and roughness here.
     pub clearcoat: f32,
     pub clearcoat_roughness: f32,
+    /// The BRDF's dielectric F0 and specular weight here ([`PbrFactors::specular_f0`]).
+    pub specular_f0: Vec3,
+    pub specular_weight: f32,
 }
 
 /// The metallic-roughness → Phong mapping (README "Materials") of the sample `s` of a
@@ -157,6 +169,8 @@ pub fn map_pbr(f: &PbrFactors, s: &PbrSample) -> Coefficients {
         f0,
         clearcoat,
         clearcoat_roughness,
+        specular_f0,
+        specular_weight,
     } = *s;
     let base = base.clamp(Vec3::ZERO, Vec3::ONE);
     let a = alpha.clamp(0.0, 1.0);
@@ -196,12 +210,28 @@ pub fn map_pbr(f: &PbrFactors, s: &PbrSample) -> Coefficients {
         kr: ks * (1.0 - roughness).powi(2),
         kt: base * transmission * (1.0 - metallic),
         emission: emission.max(Vec3::ZERO),
+        lobes: None,
     };
     let coat = clearcoat.clamp(0.0, 1.0);
+    let coat_roughness = clearcoat_roughness.clamp(0.0, 1.0);
+    c.lobes = Some(GltfLobes {
+        base,
+        diffuse_color: base,
+        metallic,
+        roughness,
+        alpha: roughness * roughness,
+        f0: specular_f0.clamp(Vec3::ZERO, Vec3::ONE),
+        specular_weight: specular_weight.clamp(0.0, 1.0),
+        transmission,
+        opacity: if f.blend { a } else { 1.0 },
+        ao: ao.clamp(0.0, 1.0),
+        coat,
+        coat_roughness,
+        coat_alpha: coat_roughness * coat_roughness,
+    });
     if coat > 0.0 {
         // A clear coat on top reflects coat·F0 (η 1.5) with its own roughness; what lies
         // beneath gets the rest. Phong has one highlight: the coat's where it is the sharper.
-        let coat_roughness = clearcoat_roughness.clamp(0.0, 1.0);
         let reflected = coat * CLEARCOAT_F0;
         let below = 1.0 - reflected;
         c.ka *= below;
@@ -297,6 +327,7 @@ fn from_mtl(m: &Material) -> Phong {
             kr: if reflects { m.specular } else { Vec3::ZERO },
             kt,
             emission: m.emission.max(Vec3::ZERO),
+            lobes: None,
         },
         eta: if m.ior > 0.0 && m.ior.is_finite() {
             m.ior
@@ -353,6 +384,16 @@ fn from_gltf(m: &Material) -> Phong {
         specular_glossiness: sg.is_some(),
         clearcoat: coat.map_or(0.0, |c| c.factor.clamp(0.0, 1.0)),
         clearcoat_roughness: coat.map_or(0.0, |c| c.roughness.clamp(0.0, 1.0)),
+        specular_f0: match sg {
+            Some(sg) => sg.specular.clamp(Vec3::ZERO, Vec3::ONE),
+            None => (((eta - 1.0) / (eta + 1.0)).powi(2) * p.specular_color.max(Vec3::ZERO))
+                .min(Vec3::ONE),
+        },
+        specular_weight: if sg.is_some() {
+            1.0
+        } else {
+            p.specular_factor.clamp(0.0, 1.0)
+        },
     };
     let base = f.base.truncate();
     let c = map_pbr(&f, &f.sample());
@@ -443,6 +484,8 @@ impl PbrFactors {
             f0: self.f0,
             clearcoat: self.clearcoat,
             clearcoat_roughness: self.clearcoat_roughness,
+            specular_f0: self.specular_f0,
+            specular_weight: self.specular_weight,
         }
     }
 }

@@ -17,6 +17,18 @@ pub enum ShadowMode {
     Transmit,
 }
 
+/// What shades glTF materials (`--shading`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Shading {
+    /// The glTF BRDF (Lambert diffuse, GGX specular, Schlick Fresnel; the specification's
+    /// Appendix B) for glTF materials; MTL and the built-in scenes keep the seed's Phong.
+    #[default]
+    Gltf,
+    /// The seed's Phong formula for every material (glTF mapped onto ka, kd, ks, ns, kr, kt).
+    Phong,
+}
+
 /// Which effects a render simulates, and the facts that decided it.
 #[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
 pub struct EffectsPlan {
@@ -43,6 +55,12 @@ pub struct EffectsPlan {
     pub alpha_mask: bool,
     /// Number of lights.
     pub lights: usize,
+    /// Directions drawn from the environment per hit to light it (0: it lights nothing,
+    /// rays that leave the scene still see it).
+    pub environment_lights: u32,
+    /// The lobes the used materials shade with: `phong`, or the glTF BRDF's `lambert`,
+    /// `ggx`, `clearcoat`, `transmission`.
+    pub lobes: Vec<&'static str>,
     /// Names of the used materials that reflect, transmit, emit.
     pub reflective_materials: Vec<String>,
     pub transmissive_materials: Vec<String>,
@@ -88,6 +106,8 @@ impl EffectsPlan {
             vertex_colors: false,
             alpha_mask,
             lights,
+            environment_lights: 0,
+            lobes: Vec::new(),
             reflective_materials: reflective,
             transmissive_materials: transmissive,
             emissive_materials: emissive,

@@ -19,18 +19,24 @@
 
 use glam::Vec3;
 
+use super::bsdf::{Eval, GltfLobes};
 use super::hit_material;
+use super::lights::environment::EnvironmentLights;
 use super::lights::{Attenuation, LightSample, RenderLight};
 use super::optics::{
     offset_by_error_bound, offset_ray_origin, reflect, refract, schlick, schlick_r0,
 };
 use super::phong::{any_positive, Coefficients};
-use super::plan::{EffectsPlan, ShadowMode};
+use super::plan::{EffectsPlan, Shading as ShadingModel, ShadowMode};
+use super::sequence::SampleSeed;
 use super::surface::{PreparedScene, SurfaceHit};
 use crate::accel::{lanes, Accelerator, Hit, LaneMask, Ray};
 
+mod gltf_children;
 mod local;
+mod sky;
 use local::Local;
+pub use sky::SkyTerm;
 
 /// Settings of the ray tree.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -57,6 +63,11 @@ pub struct TraceSettings {
     /// How far spawned rays (shadow, reflection, refraction, past cut-outs) start from their
     /// surface.
     pub ray_offset: RayOffset,
+    /// What shades glTF materials: the glTF BRDF or the seed's Phong.
+    pub shading: ShadingModel,
+    /// Directions drawn from the scene's environment map per hit to light it, each with its
+    /// shadow ray (K at the tree's root, K/4 below it); 0: the map lights nothing.
+    pub environment_lights: u32,
 }
 
 /// How spawned rays start off their surface, always along the geometric normal on the side
@@ -103,9 +114,14 @@ impl Default for TraceSettings {
             camera_sees_environment: true,
             edge_attenuation: Attenuation::NONE,
             ray_offset: RayOffset::ErrorBound,
+            shading: ShadingModel::Gltf,
+            environment_lights: DEFAULT_ENVIRONMENT_LIGHTS,
         }
     }
 }
+
+/// Default number of directions an environment map lights a hit with.
+pub const DEFAULT_ENVIRONMENT_LIGHTS: u32 = 8;
 
 /// Default contribution cutoff: branches that can change the pixel by less than 1/1000 of
 /// their intensity are pruned.
@@ -183,8 +199,12 @@ pub struct LightTerm {
     pub diffuse: Vec3,
     /// ks (V·R)^ns.
     pub specular: Vec3,
-    /// f(d) Il visibility [kd (N·L) + ks (V·R)^ns].
+    /// f(d) Il visibility [kd (N·L) + ks (V·R)^ns] (glTF BRDF: f(d) Il visibility f (N·L)).
     pub contribution: Vec3,
+    /// Under the glTF BRDF: its terms for this light (D, Vis, F; `diffuse` and `specular`
+    /// above are then f·(N·L) of each lobe).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub brdf: Option<Eval>,
 }
 
 /// How a node ended or what it hit.
@@ -234,6 +254,15 @@ pub struct NodeRecord {
     pub emission: Vec3,
     /// Per light.
     pub lights: Vec<LightTerm>,
+    /// The environment's light (`None` where it lights nothing).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sky: Option<SkyTerm>,
+    /// The glTF BRDF's lobes at the hit, when it shades the node.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lobes: Option<GltfLobes>,
+    /// For a lobe-sampled reflection ray that leaves the scene: the share of the map's
+    /// radiance it keeps (multiple importance sampling against the environment's samples).
+    pub miss_weight: f32,
     /// The node's own intensity: local Phong, or the background / emission of a terminal.
     pub local: Vec3,
     /// The coefficient of its edge (kr or kt after Fresnel, TIR), 1 for the root.
@@ -484,6 +513,8 @@ pub struct Integrator<'a, A> {
     pub lights: &'a [RenderLight],
     pub settings: &'a TraceSettings,
     pub plan: &'a EffectsPlan,
+    /// The environment as a light (`None`: there is none, or it lights nothing).
+    pub sky: Option<&'a EnvironmentLights>,
 }
 
 /// A child edge of a node: its ray's kind, coefficient (kr or kt), the parent's weight and id,
@@ -495,6 +526,9 @@ struct Child {
     weight: Vec3,
     parent: usize,
     media: Media,
+    /// What the environment's radiance is worth if the ray leaves the scene (1, or the
+    /// importance-sampling weight of a lobe-sampled direction).
+    miss_weight: f32,
 }
 
 /// What a child sends up its edge.
@@ -516,6 +550,9 @@ struct Shading<'s> {
     ns: Vec3,
     /// The material's coefficients at this hit (its textures sampled).
     c: Coefficients,
+    /// The glTF BRDF's lobes, where they shade this hit (`--shading gltf`, a lit glTF
+    /// material).
+    lobes: Option<GltfLobes>,
     /// Whether the local term needs shadow rays: shadows are on and the surface is lit, not
     /// a light source, and has a diffuse or highlight term (without them every light's term
     /// is zero whatever a shadow ray would say).
@@ -538,6 +575,7 @@ impl<A: Accelerator> Integrator<'_, A> {
         hits: &[Option<Hit>; 8],
         active: LaneMask,
         shadow_packets: bool,
+        seeds: &[SampleSeed; 8],
         counts: &mut RayCounts,
         obs: &mut O,
         mut each: impl FnMut(usize, SampleResult),
@@ -590,6 +628,8 @@ impl<A: Accelerator> Integrator<'_, A> {
                 Vec3::ONE,
                 None,
                 Media::default(),
+                &seeds[lane],
+                1.0,
                 counts,
                 obs,
                 Some(&mut primary),
@@ -636,9 +676,16 @@ impl<A: Accelerator> Integrator<'_, A> {
             p.coefficients()
         };
         let (entering, ng, ns) = facing_normals(ray.dir, &s);
+        let lobes = match self.settings.shading {
+            ShadingModel::Gltf if p.lit => c.lobes,
+            _ => None,
+        };
         let shadow_rays = self.plan.shadows
             && p.lit
-            && (any_positive(c.kd) || (p.highlight && any_positive(c.ks)));
+            && match &lobes {
+                Some(l) => l.lit_by_lights(),
+                None => any_positive(c.kd) || (p.highlight && any_positive(c.ks)),
+            };
         let outside = self.spawn(&s, ng, ray.origin);
         Shading {
             hit,
@@ -647,6 +694,7 @@ impl<A: Accelerator> Integrator<'_, A> {
             ng,
             ns,
             c,
+            lobes,
             shadow_rays,
             outside,
         }
@@ -762,13 +810,16 @@ impl<A: Accelerator> Integrator<'_, A> {
         parent_weight: Vec3,
         parent: Option<usize>,
         media: Media,
+        seed: &SampleSeed,
+        miss_weight: f32,
         counts: &mut RayCounts,
         obs: &mut O,
         primary: Option<&mut Option<PrimaryHit>>,
     ) -> Up {
         let Some(sh) = hit else {
-            // Left the scene: the background (or the environment in its direction), f = 1.
-            let background = self.background(ray, depth);
+            // Left the scene: the background (or the environment in its direction), f = 1;
+            // a lobe-sampled ray keeps its share of the map's radiance.
+            let background = self.background(ray, depth) * miss_weight;
             let value = coefficient * background;
             if O::ENABLED {
                 obs.push(self.record(
@@ -783,6 +834,9 @@ impl<A: Accelerator> Integrator<'_, A> {
                     "background",
                     background,
                 ));
+                if let Some(r) = obs.get_mut(obs.next_id().wrapping_sub(1)) {
+                    r.miss_weight = miss_weight;
+                }
             }
             return Up { value, depth };
         };
@@ -860,11 +914,28 @@ impl<A: Accelerator> Integrator<'_, A> {
             value: local,
             lights: terms,
         } = local;
+        // The environment's light, through its shadow rays; with the glTF BRDF, weighed
+        // against the reflection child where that samples the specular lobes.
+        let child_specular = sh
+            .lobes
+            .as_ref()
+            .is_some_and(|l| self.child_takes_specular(l, depth));
+        let mut local = local;
+        let sky = match self.sky {
+            Some(sky) if p.lit => {
+                let term = self.sky_term(sky, ray, sh, seed, depth, child_specular, counts);
+                local += term.contribution;
+                Some(term)
+            }
+            _ => None,
+        };
         if O::ENABLED {
             if let Some(r) = obs.get_mut(id) {
                 r.ambient = ambient;
                 r.emission = emission;
                 r.lights = terms;
+                r.sky = sky;
+                r.lobes = sh.lobes;
                 r.local = local;
                 r.contribution = weight * local;
             }
@@ -873,7 +944,24 @@ impl<A: Accelerator> Integrator<'_, A> {
         // Children: reflection and refraction, when the tree may grow.
         let mut total = local;
         let mut deepest = depth;
-        if depth < self.settings.max_depth && (self.plan.reflection || self.plan.refraction) {
+        if let Some(l) = &sh.lobes {
+            if depth < self.settings.max_depth && (self.plan.reflection || self.plan.refraction) {
+                let up = self.gltf_children(
+                    ray,
+                    sh,
+                    l,
+                    child_specular,
+                    (id, weight, depth),
+                    media,
+                    seed,
+                    counts,
+                    obs,
+                );
+                total += up.value;
+                deepest = deepest.max(up.depth);
+            }
+        } else if depth < self.settings.max_depth && (self.plan.reflection || self.plan.refraction)
+        {
             let u = ray.dir.normalize();
             let (mut kr, mut kt) = (
                 c.kr,
@@ -937,8 +1025,9 @@ impl<A: Accelerator> Integrator<'_, A> {
                     weight,
                     parent: id,
                     media,
+                    miss_weight: 1.0,
                 };
-                let up = self.child(origin, dir, depth + 1, child, counts, obs);
+                let up = self.child(origin, dir, depth + 1, child, seed, counts, obs);
                 total += up.value;
                 deepest = deepest.max(up.depth);
             }
@@ -951,8 +1040,9 @@ impl<A: Accelerator> Integrator<'_, A> {
                         weight,
                         parent: id,
                         media: inner,
+                        miss_weight: 1.0,
                     };
-                    let up = self.child(origin, dir, depth + 1, child, counts, obs);
+                    let up = self.child(origin, dir, depth + 1, child, seed, counts, obs);
                     total += up.value;
                     deepest = deepest.max(up.depth);
                 }
@@ -985,12 +1075,14 @@ impl<A: Accelerator> Integrator<'_, A> {
 
     /// Traces a child ray (reflection or refraction) from `origin` along `dir` and evaluates
     /// its node: what it sends up the edge to its parent.
+    #[allow(clippy::too_many_arguments)]
     fn child<O: Observer>(
         &self,
         origin: Vec3,
         dir: Vec3,
         depth: u32,
         c: Child,
+        seed: &SampleSeed,
         counts: &mut RayCounts,
         obs: &mut O,
     ) -> Up {
@@ -1014,6 +1106,8 @@ impl<A: Accelerator> Integrator<'_, A> {
             c.weight,
             Some(c.parent),
             c.media,
+            seed,
+            c.miss_weight,
             counts,
             obs,
             None,
@@ -1137,6 +1231,9 @@ impl<A: Accelerator> Integrator<'_, A> {
             ambient: Vec3::ZERO,
             emission: Vec3::ZERO,
             lights: Vec::new(),
+            sky: None,
+            lobes: None,
+            miss_weight: 1.0,
             local,
             edge_coefficient: coefficient,
             edge_attenuation: f_edge,

@@ -48,6 +48,8 @@ struct Lanes<const N: usize> {
     shininess: [f32; N],
     /// Lanes with a highlight term.
     highlight: LaneMask,
+    /// Lanes the glTF BRDF shades (their terms come from their lobes, not kd and ks).
+    gltf: LaneMask,
 }
 
 /// One light as seen from every lane: unit direction to it, distance, f(d) (with the range
@@ -88,6 +90,7 @@ impl<A: Accelerator> Integrator<'_, A> {
             ks: [[0.0; N]; 3],
             shininess: [0.0; N],
             highlight: 0,
+            gltf: 0,
         };
         let mut value = [[0.0f32; N]; 3];
         for (lane, sh) in nodes.iter().enumerate() {
@@ -101,8 +104,14 @@ impl<A: Accelerator> Integrator<'_, A> {
                 out[lane].value = kd + c.emission;
                 continue;
             }
-            // Emission is a term of the local intensity: I = e + ka·Ia + Σ … (DESIGN §8).
-            let ambient = c.ka * self.settings.ambient;
+            // Emission is a term of the local intensity: I = e + ka·Ia + Σ … (DESIGN §8). Where
+            // the environment lights the surface, the ambient term (which stood in for it) is
+            // off.
+            let ambient = if self.sky.is_some() {
+                Vec3::ZERO
+            } else {
+                c.ka * self.settings.ambient
+            };
             out[lane].ambient = ambient;
             if !sh.shadow_rays {
                 out[lane].value = ambient + c.emission;
@@ -111,9 +120,11 @@ impl<A: Accelerator> Integrator<'_, A> {
             lit |= 1 << lane;
             // The hit's own ks (textures sampled), not the material's at its factors: a
             // metallic texture can give a highlight where the factors have none.
-            let highlight = p.highlight && super::any_positive(c.ks);
-            let view = if highlight {
-                v.highlight |= 1 << lane;
+            let gltf = sh.lobes.is_some();
+            v.gltf |= LaneMask::from(gltf) << lane;
+            let highlight = !gltf && p.highlight && super::any_positive(c.ks);
+            let view = if highlight || gltf {
+                v.highlight |= LaneMask::from(highlight) << lane;
                 -rays[lane].dir.normalize()
             } else {
                 Vec3::ZERO
@@ -162,6 +173,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                         diffuse: Vec3::ZERO,
                         specular: Vec3::ZERO,
                         contribution: Vec3::ZERO,
+                        brdf: None,
                     });
                 }
             }
@@ -200,10 +212,27 @@ impl<A: Accelerator> Integrator<'_, A> {
                         * intensity
                         * visibility[axis][i]
                         * (diffuse + specular[axis][i]);
-                    if traced & (1 << i) != 0 {
+                    if traced & !v.gltf & (1 << i) != 0 {
                         value[axis][i] += contribution[axis][i];
                     }
                 }
+            }
+            // The glTF BRDF's lanes: f·(N·L) of their lobes in place of the Phong terms.
+            let mut brdf = [None; N];
+            for lane in lanes(traced & v.gltf) {
+                let Some(lobes) = nodes[lane].as_ref().and_then(|sh| sh.lobes) else {
+                    continue;
+                };
+                let at = |a: &[[f32; N]; 3]| Vec3::new(a[0][lane], a[1][lane], a[2][lane]);
+                let cos = crate::render::bsdf::Cosines::of(at(&v.ns), at(&v.view), at(&l.to_light));
+                let e = lobes.eval(&cos);
+                let vis = at(&visibility);
+                let term = light.intensity * vis * (e.diffuse + e.specular) * l.attenuation[lane];
+                for axis in 0..3 {
+                    contribution[axis][lane] = term[axis];
+                    value[axis][lane] += term[axis];
+                }
+                brdf[lane] = Some(e);
             }
             if record {
                 for lane in lanes(traced) {
@@ -215,9 +244,10 @@ impl<A: Accelerator> Integrator<'_, A> {
                         n_dot_l: n_dot_l[lane],
                         visibility: at(&visibility),
                         shadow_ray: true,
-                        diffuse: at(&v.kd) * n_dot_l[lane],
-                        specular: at(&specular),
+                        diffuse: brdf[lane].map_or(at(&v.kd) * n_dot_l[lane], |e| e.diffuse),
+                        specular: brdf[lane].map_or(at(&specular), |e| e.specular),
                         contribution: at(&contribution),
+                        brdf: brdf[lane],
                     });
                 }
             }

@@ -14,6 +14,8 @@ use glam::Vec3;
 
 use crate::scene::{Bounds, Light, LightKind};
 
+pub mod environment;
+
 use super::camera::RenderCamera;
 
 /// f(d) = 1 / (a0 + a1 d + a2 d²), the distance attenuation of the course notes.

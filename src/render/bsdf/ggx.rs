@@ -1,0 +1,290 @@
+//! The GGX (Trowbridge–Reitz) specular microfacet lobe of the glTF BRDF (glTF 2.0
+//! specification, Appendix B), with α = roughness²:
+//!
+//! - D(H) = α² / (π ((N·H)²(α² − 1) + 1)²)
+//! - Vis = 0.5 / (N·L √((N·V)²(1 − α²) + α²) + N·V √((N·L)²(1 − α²) + α²)), the
+//!   height-correlated Smith G₂ already divided by 4 (N·L)(N·V)
+//! - F(V·H) = F0 + (F90 − F0)(1 − V·H)⁵ (Schlick)
+//!
+//! and the lobe's importance sampling: the distribution of visible normals (Heitz 2018,
+//! "Sampling the GGX Distribution of Visible Normals"), whose reflected direction L has the
+//! density p(L) = G₁(V) D(H) / (4 N·V) and whose estimator of ∫ F D Vis (N·L) dL is F·G₂/G₁.
+//!
+//! A single-scattering lobe loses the light that bounces between microfacets (a white metal of
+//! roughness 1 reflects a third of a uniform sky): [`energy_compensation`] scales it back by
+//! 1 + F0 (1/E(μ) − 1), E the lobe's directional albedo for F = 1, tabulated once (Fdez-Agüera
+//! 2019, as Filament and the Khronos sample viewer apply it; Blender's multiscatter GGX does
+//! the same job), so a white rough metal reflects all of it.
+
+use std::f32::consts::PI;
+use std::sync::OnceLock;
+
+use glam::Vec3;
+
+/// Smallest α used: below it the lobe is a mirror for every purpose, and D's peak would
+/// overflow.
+pub const MIN_ALPHA: f32 = 1e-4;
+
+/// D(H): the GGX normal distribution at N·H for α² = `alpha2`.
+#[inline]
+pub fn distribution(n_dot_h: f32, alpha2: f32) -> f32 {
+    let d = n_dot_h * n_dot_h * (alpha2 - 1.0) + 1.0;
+    alpha2 / (PI * d * d)
+}
+
+/// Vis: the height-correlated Smith masking-shadowing over 4 (N·L)(N·V).
+#[inline]
+pub fn visibility(n_dot_l: f32, n_dot_v: f32, alpha2: f32) -> f32 {
+    let gv = n_dot_l * (n_dot_v * n_dot_v * (1.0 - alpha2) + alpha2).sqrt();
+    let gl = n_dot_v * (n_dot_l * n_dot_l * (1.0 - alpha2) + alpha2).sqrt();
+    let s = gv + gl;
+    if s > 0.0 {
+        0.5 / s
+    } else {
+        0.0
+    }
+}
+
+/// G₁(V): Smith's masking of one direction, 2 N·V / (N·V + √(α² + (1 − α²)(N·V)²)).
+#[inline]
+pub fn masking(n_dot_v: f32, alpha2: f32) -> f32 {
+    2.0 * n_dot_v / (n_dot_v + (alpha2 + (1.0 - alpha2) * n_dot_v * n_dot_v).sqrt())
+}
+
+/// G₂(L, V), height-correlated: Vis · 4 (N·L)(N·V).
+#[inline]
+pub fn shadowing_masking(n_dot_l: f32, n_dot_v: f32, alpha2: f32) -> f32 {
+    4.0 * n_dot_l * n_dot_v * visibility(n_dot_l, n_dot_v, alpha2)
+}
+
+/// F(V·H) = F0 + (F90 − F0)(1 − V·H)⁵.
+#[inline]
+pub fn schlick(f0: Vec3, f90: f32, v_dot_h: f32) -> Vec3 {
+    let m = (1.0 - v_dot_h).clamp(0.0, 1.0);
+    let m2 = m * m;
+    f0 + (Vec3::splat(f90) - f0) * (m2 * m2 * m)
+}
+
+/// A microfacet normal H sampled from the visible normals seen from `v` (unit, in the frame
+/// whose z is the shading normal, v.z > 0) for α = `alpha`, from the uniform numbers u1, u2:
+/// Heitz 2018 (stretch the view into the hemisphere configuration, sample the projected disc,
+/// unstretch).
+#[inline]
+pub fn sample_visible_normal(v: Vec3, alpha: f32, u1: f32, u2: f32) -> Vec3 {
+    let vh = Vec3::new(alpha * v.x, alpha * v.y, v.z).normalize();
+    let len2 = vh.x * vh.x + vh.y * vh.y;
+    let t1 = if len2 > 0.0 {
+        Vec3::new(-vh.y, vh.x, 0.0) / len2.sqrt()
+    } else {
+        Vec3::X
+    };
+    let t2 = vh.cross(t1);
+    let r = u1.sqrt();
+    let phi = 2.0 * PI * u2;
+    let (s, c) = phi.sin_cos();
+    let p1 = r * c;
+    let mut p2 = r * s;
+    let blend = 0.5 * (1.0 + vh.z);
+    p2 = (1.0 - blend) * (1.0 - p1 * p1).max(0.0).sqrt() + blend * p2;
+    let nh = t1 * p1 + t2 * p2 + vh * (1.0 - p1 * p1 - p2 * p2).max(0.0).sqrt();
+    Vec3::new(alpha * nh.x, alpha * nh.y, nh.z.max(1e-6)).normalize()
+}
+
+/// The density (per solid angle) of the reflected direction the visible-normal sampling
+/// gives: G₁(V) D(H) / (4 N·V).
+#[inline]
+pub fn reflection_pdf(n_dot_v: f32, n_dot_h: f32, alpha2: f32) -> f32 {
+    if n_dot_v <= 0.0 {
+        return 0.0;
+    }
+    masking(n_dot_v, alpha2) * distribution(n_dot_h, alpha2) / (4.0 * n_dot_v)
+}
+
+/// Resolution of the directional-albedo table over (N·V, roughness).
+const ALBEDO_SIZE: usize = 32;
+
+/// E(μ, roughness): the albedo ∫ D Vis (N·L) dL of the lobe for F = 1, by the visible-normal
+/// estimator G₂/G₁ over a 32×32 grid of samples per entry.
+fn albedo_table() -> &'static [f32] {
+    static TABLE: OnceLock<Vec<f32>> = OnceLock::new();
+    TABLE.get_or_init(|| {
+        let n = ALBEDO_SIZE;
+        let mut t = vec![0.0f32; n * n];
+        for j in 0..n {
+            let roughness = j as f32 / (n - 1) as f32;
+            let alpha = (roughness * roughness).max(MIN_ALPHA);
+            let a2 = alpha * alpha;
+            for i in 0..n {
+                let mu = ((i as f32 + 0.5) / n as f32).max(1e-3);
+                let v = Vec3::new((1.0 - mu * mu).sqrt(), 0.0, mu);
+                let (m, mut sum) = (32u32, 0.0f64);
+                for k in 0..m * m {
+                    let u1 = ((k % m) as f32 + 0.5) / m as f32;
+                    let u2 = ((k / m) as f32 + 0.5) / m as f32;
+                    let h = sample_visible_normal(v, alpha, u1, u2);
+                    let l = 2.0 * v.dot(h) * h - v;
+                    if l.z > 0.0 {
+                        sum += f64::from(shadowing_masking(l.z, mu, a2) / masking(mu, a2));
+                    }
+                }
+                t[j * n + i] = (sum / f64::from(m * m)) as f32;
+            }
+        }
+        t
+    })
+}
+
+/// E(μ, roughness), bilinear in the table.
+#[inline]
+pub fn directional_albedo(n_dot_v: f32, roughness: f32) -> f32 {
+    let t = albedo_table();
+    let n = ALBEDO_SIZE;
+    let x = (n_dot_v.clamp(0.0, 1.0) * n as f32 - 0.5).clamp(0.0, (n - 1) as f32);
+    let y = (roughness.clamp(0.0, 1.0) * (n - 1) as f32).clamp(0.0, (n - 1) as f32);
+    let (x0, y0) = (x as usize, y as usize);
+    let (x1, y1) = ((x0 + 1).min(n - 1), (y0 + 1).min(n - 1));
+    let (fx, fy) = (x - x0 as f32, y - y0 as f32);
+    let at = |x: usize, y: usize| t[y * n + x];
+    let top = at(x0, y0) + (at(x1, y0) - at(x0, y0)) * fx;
+    let bottom = at(x0, y1) + (at(x1, y1) - at(x0, y1)) * fx;
+    top + (bottom - top) * fy
+}
+
+/// The multiple-scattering compensation of a lobe of F0 `f0` seen at N·V:
+/// 1 + F0 (1/E(μ) − 1).
+#[inline]
+pub fn energy_compensation(f0: Vec3, n_dot_v: f32, roughness: f32) -> Vec3 {
+    let e = directional_albedo(n_dot_v, roughness).max(0.05);
+    Vec3::ONE + f0 * (1.0 / e - 1.0)
+}
+
+/// An orthonormal frame (t, b) around unit `n` (Duff et al. 2017, branchless).
+#[inline]
+pub fn frame(n: Vec3) -> (Vec3, Vec3) {
+    let sign = 1f32.copysign(n.z);
+    let a = -1.0 / (sign + n.z);
+    let b = n.x * n.y * a;
+    (
+        Vec3::new(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x),
+        Vec3::new(b, sign + n.y * n.y * a, -n.y),
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A low-discrepancy grid of n×n points in [0, 1)².
+    fn grid(n: u32) -> impl Iterator<Item = (f32, f32)> {
+        (0..n * n).map(move |i| {
+            (
+                ((i % n) as f32 + 0.5) / n as f32,
+                ((i / n) as f32 + 0.5) / n as f32,
+            )
+        })
+    }
+
+    /// D is normalised: ∫ D(H) (N·H) dH = 1 over the hemisphere, for rough and sharp lobes.
+    #[test]
+    fn the_distribution_projects_to_one() {
+        for alpha in [0.05f32, 0.2, 0.5, 1.0] {
+            let a2 = alpha * alpha;
+            let n = 2000;
+            let mut sum = 0.0f64;
+            // Integrate over cos θ in (0, 1] with a substitution dense near the peak.
+            for i in 0..n {
+                let u = (i as f64 + 0.5) / n as f64;
+                let c = 1.0 - u * u; // cos θ
+                let dc = 2.0 * u / n as f64;
+                sum += f64::from(distribution(c as f32, a2)) * c * dc * 2.0 * std::f64::consts::PI;
+            }
+            assert!((sum - 1.0).abs() < 0.01, "α {alpha}: {sum}");
+        }
+    }
+
+    /// The visible-normal samples have the density `reflection_pdf` says: the mean of
+    /// f/p over the samples is the lobe's albedo computed by brute-force quadrature.
+    #[test]
+    fn sampled_estimator_matches_quadrature() {
+        for (alpha, nv) in [(0.3f32, 0.8f32), (0.6, 0.4), (0.9, 0.95)] {
+            let a2 = alpha * alpha;
+            let v = Vec3::new((1.0 - nv * nv).sqrt(), 0.0, nv);
+            // Estimator: G2/G1 per sample (F = 1).
+            let mut est = 0.0f64;
+            let mut count = 0;
+            let mut above = 0;
+            for (u1, u2) in grid(200) {
+                let h = sample_visible_normal(v, alpha, u1, u2);
+                let l = 2.0 * v.dot(h) * h - v;
+                count += 1;
+                if l.z <= 0.0 {
+                    continue;
+                }
+                above += 1;
+                est += f64::from(shadowing_masking(l.z, nv, a2) / masking(nv, a2));
+            }
+            est /= f64::from(count);
+            // Quadrature of ∫ D Vis (N·L) dL over the hemisphere.
+            let mut quad = 0.0f64;
+            let (nt, np) = (400, 400);
+            for i in 0..nt {
+                let theta = (i as f64 + 0.5) / nt as f64 * std::f64::consts::FRAC_PI_2;
+                for j in 0..np {
+                    let phi = (j as f64 + 0.5) / np as f64 * std::f64::consts::TAU;
+                    let l = Vec3::new(
+                        (theta.sin() * phi.cos()) as f32,
+                        (theta.sin() * phi.sin()) as f32,
+                        theta.cos() as f32,
+                    );
+                    let h = (l + v).normalize();
+                    let f = distribution(h.z, a2) * visibility(l.z, nv, a2) * l.z;
+                    quad += f64::from(f)
+                        * theta.sin()
+                        * (std::f64::consts::FRAC_PI_2 / nt as f64)
+                        * (std::f64::consts::TAU / np as f64);
+                }
+            }
+            assert!(
+                (est - quad).abs() < 0.01 + 0.02 * quad,
+                "α {alpha} N·V {nv}: sampled {est}, quadrature {quad}"
+            );
+            // And the pdf integrates to the fraction of samples above the horizon.
+            let mut pdf_sum = 0.0f64;
+            for i in 0..nt {
+                let theta = (i as f64 + 0.5) / nt as f64 * std::f64::consts::FRAC_PI_2;
+                for j in 0..np {
+                    let phi = (j as f64 + 0.5) / np as f64 * std::f64::consts::TAU;
+                    let l = Vec3::new(
+                        (theta.sin() * phi.cos()) as f32,
+                        (theta.sin() * phi.sin()) as f32,
+                        theta.cos() as f32,
+                    );
+                    let h = (l + v).normalize();
+                    pdf_sum += f64::from(reflection_pdf(nv, h.z, a2))
+                        * theta.sin()
+                        * (std::f64::consts::FRAC_PI_2 / nt as f64)
+                        * (std::f64::consts::TAU / np as f64);
+                }
+            }
+            let fraction = f64::from(above) / f64::from(count);
+            assert!(
+                (pdf_sum - fraction).abs() < 0.02,
+                "α {alpha}: ∫p = {pdf_sum}, fraction above the horizon {fraction}"
+            );
+        }
+    }
+
+    #[test]
+    fn frames_are_orthonormal() {
+        for n in [
+            Vec3::Z,
+            Vec3::NEG_Z,
+            Vec3::X,
+            Vec3::new(0.3, -0.4, 0.866).normalize(),
+        ] {
+            let (t, b) = frame(n);
+            assert!(t.dot(n).abs() < 1e-5 && b.dot(n).abs() < 1e-5 && t.dot(b).abs() < 1e-5);
+            assert!((t.length() - 1.0).abs() < 1e-5 && (b.length() - 1.0).abs() < 1e-5);
+        }
+    }
+}

@@ -1,0 +1,432 @@
+//! The material at a hit as a set of lobes, for glTF materials under `--shading gltf`: the
+//! glTF BRDF of the specification's Appendix B,
+//!
+//! f = mix(dielectric_brdf, metal_brdf, metallic), with
+//! - metal_brdf = F_metal · D · Vis, F_metal = F(base, 1, V·H) ([`ggx`]),
+//! - dielectric_brdf = (1 − w·max(F_d(N·V))) · mix(c_diff/π, btdf, transmission) plus
+//!   w · F_d · D · Vis, with F_d = F(F0, 1, V·H), F0 = min(((ior − 1)/(ior + 1))² ·
+//!   specularColor, 1) and the specular weight w = specularFactor × specularTexture.A
+//!   (`KHR_materials_specular`: w = 0 leaves pure Lambert), c_diff/π the [`lambert`] lobe,
+//! - a clear coat on top (`KHR_materials_clearcoat`): coat · F_c · D_c · Vis_c with
+//!   F_c = F(0.04, 1, V·H) and its own roughness, the material beneath scaled by
+//!   1 − coat · F_c(N·V) ([`clearcoat`]).
+//!
+//! Where this departs from the specification's text: the specification weighs what lies
+//! beneath a specular layer by that layer's Fresnel at V·H of the light's half vector, which
+//! at grazing views reflects more than it receives (a white dielectric of roughness 0.3 seen at
+//! N·V = 0.3 reflects 1.12 of a uniform sky). Here the layer beneath keeps 1 − F(N·V)·E(μ):
+//! the albedo scaling the KHR layering extensions use, the layer's directional albedo taken
+//! as its Fresnel at the view direction times what its microfacets let out
+//! ([`ggx::directional_albedo`], compensated), so no material gains energy (the furnace
+//! tests) and a rough dielectric is not darkened by a reflection it does not make.
+//!
+//! The tree uses it three ways: [`GltfLobes::eval`] for a light's direction (punctual lights
+//! and the environment's samples), [`GltfLobes::sample_reflection`] for the reflection child
+//! (the specular lobes' share, lobe-sampled; a mirror when smooth), and
+//! [`GltfLobes::transmitted`] for the refraction child's weight.
+
+pub mod clearcoat;
+pub mod ggx;
+pub mod lambert;
+
+use glam::Vec3;
+
+use ggx::{distribution, reflection_pdf, schlick, visibility, MIN_ALPHA};
+
+/// Below this roughness a lobe is a mirror: its reflection child goes along the mirror
+/// direction, weighted by F(N·V), and lights (points, the environment's samples) do not
+/// evaluate it (their chance to land in it is nil, and D's peak is out of f32's reach).
+pub const MIRROR_ROUGHNESS: f32 = 0.02;
+
+/// A glTF material's lobes at one hit (its textures sampled there).
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+pub struct GltfLobes {
+    /// The base colour, in [0, 1].
+    pub base: Vec3,
+    /// The diffuse colour c_diff of the dielectric part: the base colour, or for
+    /// specular-glossiness the diffuse colour.
+    pub diffuse_color: Vec3,
+    pub metallic: f32,
+    /// roughness, and α = roughness² (at least [`MIN_ALPHA`]).
+    pub roughness: f32,
+    pub alpha: f32,
+    /// F0 of the dielectric part (ior and specular colour), at most 1.
+    pub f0: Vec3,
+    /// The dielectric's specular weight w.
+    pub specular_weight: f32,
+    /// `KHR_materials_transmission`: the share of the dielectric's diffuse lobe that is
+    /// transmitted instead.
+    pub transmission: f32,
+    /// `BLEND` alpha: the lobes are scaled by it, 1 − opacity goes straight through.
+    pub opacity: f32,
+    /// Ambient occlusion (scales the environment's diffuse share only).
+    pub ao: f32,
+    /// Clear coat amount and its roughness, α (0 without a coat).
+    pub coat: f32,
+    pub coat_roughness: f32,
+    pub coat_alpha: f32,
+}
+
+/// The BRDF for one light direction, each term times N·L already.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+pub struct Eval {
+    /// The diffuse lobe's f·(N·L).
+    pub diffuse: Vec3,
+    /// The specular lobes' f·(N·L) (base specular and coat).
+    pub specular: Vec3,
+    /// D, Vis and F of the base specular lobe (for `explain`).
+    pub d: f32,
+    pub vis: f32,
+    pub f: Vec3,
+}
+
+/// Which cosines an evaluation needs.
+#[derive(Debug, Clone, Copy)]
+pub struct Cosines {
+    pub n_dot_l: f32,
+    pub n_dot_v: f32,
+    pub n_dot_h: f32,
+    pub v_dot_h: f32,
+}
+
+impl Cosines {
+    /// The cosines of directions `l` and `v` (unit, both away from the surface) about `n`.
+    #[inline]
+    pub fn of(n: Vec3, v: Vec3, l: Vec3) -> Cosines {
+        let h = (l + v).normalize_or(n);
+        Cosines {
+            n_dot_l: n.dot(l),
+            n_dot_v: n.dot(v).max(1e-4),
+            n_dot_h: n.dot(h).clamp(0.0, 1.0),
+            v_dot_h: v.dot(h).clamp(0.0, 1.0),
+        }
+    }
+}
+
+/// A sampled reflection direction and what the child's intensity is worth along it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Reflection {
+    pub dir: Vec3,
+    /// f·(N·L)/p: the child's coefficient.
+    pub weight: Vec3,
+    /// p, per solid angle (∞ for a mirror).
+    pub pdf: f32,
+}
+
+impl GltfLobes {
+    /// The Fresnel-weighted specular colour of the base layer at V·H: (1 − m)·w·F_d + m·F_metal.
+    #[inline]
+    pub fn specular_fresnel(&self, v_dot_h: f32) -> Vec3 {
+        let fd = schlick(self.f0, 1.0, v_dot_h);
+        let fm = schlick(self.base, 1.0, v_dot_h);
+        fd * ((1.0 - self.metallic) * self.specular_weight) + fm * self.metallic
+    }
+
+    /// What the dielectric's specular layer leaves to what lies beneath it (diffuse and
+    /// transmission) seen at N·V: 1 − w·max(F_d(N·V)).
+    #[inline]
+    fn dielectric_rest(&self, n_dot_v: f32) -> f32 {
+        // The layer's albedo: its Fresnel at N·V times what its microfacets let out, E(μ)
+        // (compensated for multiple scattering); a rough layer reflects less than F(N·V) and
+        // leaves the rest beneath.
+        let e = if self.base_is_mirror() {
+            1.0
+        } else {
+            let e = ggx::directional_albedo(n_dot_v, self.roughness);
+            let f0 = self.f0.max_element();
+            (e * (1.0 + f0 * (1.0 / e.max(0.05) - 1.0))).min(1.0)
+        };
+        1.0 - self.specular_weight * schlick(self.f0, 1.0, n_dot_v).max_element() * e
+    }
+
+    /// The coat's Fresnel at V·H, times its amount.
+    #[inline]
+    fn coat_fresnel(&self, v_dot_h: f32) -> f32 {
+        if self.coat > 0.0 {
+            self.coat * clearcoat::fresnel(v_dot_h)
+        } else {
+            0.0
+        }
+    }
+
+    /// The base specular lobe's multiple-scattering compensation at N·V
+    /// ([`ggx::energy_compensation`] with the lobe's F0 at normal incidence).
+    #[inline]
+    fn compensation(&self, n_dot_v: f32) -> Vec3 {
+        let f0 =
+            self.f0 * ((1.0 - self.metallic) * self.specular_weight) + self.base * self.metallic;
+        ggx::energy_compensation(f0, n_dot_v, self.roughness)
+    }
+
+    /// Whether the base specular lobe is a mirror.
+    #[inline]
+    pub fn base_is_mirror(&self) -> bool {
+        self.roughness < MIRROR_ROUGHNESS
+    }
+
+    /// Whether the coat is a mirror.
+    #[inline]
+    fn coat_is_mirror(&self) -> bool {
+        self.coat_roughness < MIRROR_ROUGHNESS
+    }
+
+    /// f·(N·L) for a light along unit `l` seen from `v` about `n`, each lobe apart. Mirror
+    /// lobes give nothing here (the reflection child carries them).
+    #[inline]
+    pub fn eval(&self, c: &Cosines) -> Eval {
+        if c.n_dot_l <= 0.0 {
+            return Eval::default();
+        }
+        let beneath = (1.0 - self.coat_fresnel(c.n_dot_v)) * self.opacity;
+        let diffuse = lambert::lambert(self.diffuse_color)
+            * ((1.0 - self.metallic) * (1.0 - self.transmission) * self.dielectric_rest(c.n_dot_v))
+            * c.n_dot_l
+            * beneath;
+        let mut out = Eval {
+            diffuse,
+            ..Eval::default()
+        };
+        if !self.base_is_mirror() {
+            let a2 = self.alpha * self.alpha;
+            out.d = distribution(c.n_dot_h, a2);
+            out.vis = visibility(c.n_dot_l, c.n_dot_v, a2);
+            out.f = self.specular_fresnel(c.v_dot_h);
+            out.specular =
+                out.f * self.compensation(c.n_dot_v) * (out.d * out.vis * c.n_dot_l * beneath);
+        }
+        if self.coat > 0.0 && !self.coat_is_mirror() {
+            let a2 = self.coat_alpha * self.coat_alpha;
+            let coat = self.coat_fresnel(c.v_dot_h)
+                * distribution(c.n_dot_h, a2)
+                * visibility(c.n_dot_l, c.n_dot_v, a2)
+                * c.n_dot_l
+                * self.opacity;
+            out.specular += Vec3::splat(coat);
+        }
+        out
+    }
+
+    /// The probability the reflection child samples the coat rather than the base lobe.
+    #[inline]
+    fn coat_probability(&self, n_dot_v: f32) -> f32 {
+        if self.coat <= 0.0 {
+            return 0.0;
+        }
+        let coat = self.coat_fresnel(n_dot_v);
+        let base = self.specular_fresnel(n_dot_v).max_element() * (1.0 - coat);
+        if coat + base <= 0.0 {
+            0.5
+        } else {
+            (coat / (coat + base)).clamp(0.1, 0.9)
+        }
+    }
+
+    /// The density (per solid angle) with which [`Self::sample_reflection`] picks `l`, for
+    /// weighing it against the environment's samples; 0 for mirror lobes.
+    #[inline]
+    pub fn reflection_pdf(&self, c: &Cosines) -> f32 {
+        let pc = self.coat_probability(c.n_dot_v);
+        let mut p = 0.0;
+        if !self.base_is_mirror() {
+            p += (1.0 - pc) * reflection_pdf(c.n_dot_v, c.n_dot_h, self.alpha * self.alpha);
+        }
+        if pc > 0.0 && !self.coat_is_mirror() {
+            let a2 = self.coat_alpha * self.coat_alpha;
+            p += pc * reflection_pdf(c.n_dot_v, c.n_dot_h, a2);
+        }
+        p
+    }
+
+    /// The reflection child: a direction of the specular lobes seen from unit `v` about the
+    /// shading normal `n`, from the uniform numbers `u` (and `pick` choosing between the coat
+    /// and the base), and the child's coefficient f·(N·L)/p — F·G₂/G₁ for one rough lobe, F(N·V)
+    /// along the mirror direction for a smooth one. `None` below the horizon.
+    pub fn sample_reflection(
+        &self,
+        n: Vec3,
+        v: Vec3,
+        u: (f32, f32),
+        pick: f32,
+    ) -> Option<Reflection> {
+        let n_dot_v = n.dot(v).max(1e-4);
+        let pc = self.coat_probability(n_dot_v);
+        let coat = pick < pc;
+        let (mirror, alpha) = if coat {
+            (self.coat_is_mirror(), self.coat_alpha)
+        } else {
+            (self.base_is_mirror(), self.alpha)
+        };
+        if mirror {
+            // A delta lobe: its own Fresnel at N·V, over the chance it was picked.
+            let dir = 2.0 * n_dot_v * n - v;
+            let coat_f = self.coat_fresnel(n_dot_v);
+            let w = if coat {
+                Vec3::splat(coat_f) / pc
+            } else {
+                self.specular_fresnel(n_dot_v) * (1.0 - coat_f) / (1.0 - pc)
+            };
+            return Some(Reflection {
+                dir,
+                weight: w * self.opacity,
+                pdf: f32::INFINITY,
+            });
+        }
+        let (t, b) = ggx::frame(n);
+        let vl = Vec3::new(v.dot(t), v.dot(b), n_dot_v);
+        let hl = ggx::sample_visible_normal(vl, alpha.max(MIN_ALPHA), u.0, u.1);
+        let h = t * hl.x + b * hl.y + n * hl.z;
+        let dir = 2.0 * v.dot(h) * h - v;
+        let c = Cosines::of(n, v, dir);
+        if c.n_dot_l <= 0.0 {
+            return None;
+        }
+        let pdf = self.reflection_pdf(&c);
+        if pdf.is_nan() || pdf <= 0.0 {
+            return None;
+        }
+        let mut f = self.eval(&c).specular;
+        // A mirror lobe beside the sampled one has no density here and adds nothing.
+        if pc <= 0.0 || pc >= 1.0 {
+            f = f.max(Vec3::ZERO);
+        }
+        Some(Reflection {
+            dir,
+            weight: f / pdf,
+            pdf,
+        })
+    }
+
+    /// The weight of the refraction child seen at N·V: the transmitted share of the
+    /// dielectric, (1 − m) · transmission · (1 − w·max(F_d)) · base, under the coat.
+    #[inline]
+    pub fn transmitted(&self, n_dot_v: f32) -> Vec3 {
+        let coat_f = self.coat_fresnel(n_dot_v);
+        self.base
+            * ((1.0 - self.metallic)
+                * self.transmission
+                * self.dielectric_rest(n_dot_v)
+                * (1.0 - coat_f)
+                * self.opacity)
+    }
+
+    /// Whether a light can shade the hit at all (a diffuse lobe, or a specular lobe that is
+    /// not a mirror): otherwise no shadow ray is worth tracing.
+    #[inline]
+    pub fn lit_by_lights(&self) -> bool {
+        let diffuse = self.diffuse_albedo().max_element() > 0.0;
+        let specular = !self.base_is_mirror()
+            && (self.specular_weight > 0.0 || self.metallic > 0.0)
+            && self.opacity > 0.0;
+        let coat = self.coat > 0.0 && !self.coat_is_mirror();
+        diffuse || specular || coat
+    }
+
+    /// The diffuse albedo the environment's diffuse share is weighted by in `explain`.
+    #[inline]
+    pub fn diffuse_albedo(&self) -> Vec3 {
+        self.diffuse_color * ((1.0 - self.metallic) * (1.0 - self.transmission) * self.opacity)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn white_lambert() -> GltfLobes {
+        GltfLobes {
+            base: Vec3::ONE,
+            diffuse_color: Vec3::ONE,
+            roughness: 1.0,
+            alpha: 1.0,
+            f0: Vec3::splat(0.04),
+            specular_weight: 0.0,
+            opacity: 1.0,
+            ao: 1.0,
+            ..GltfLobes::default()
+        }
+    }
+
+    /// The furnace by quadrature: a white material with no specular reflects exactly the
+    /// uniform sky; with specular it never reflects more than it receives.
+    #[test]
+    fn albedo_is_one_without_specular_and_at_most_one_with_it() {
+        let albedo = |m: &GltfLobes, nv: f32| {
+            let v = Vec3::new((1.0 - nv * nv).sqrt(), 0.0, nv);
+            let (nt, np) = (300, 300);
+            let mut sum = 0.0f64;
+            for i in 0..nt {
+                let theta = (i as f64 + 0.5) / nt as f64 * std::f64::consts::FRAC_PI_2;
+                for j in 0..np {
+                    let phi = (j as f64 + 0.5) / np as f64 * std::f64::consts::TAU;
+                    let l = Vec3::new(
+                        (theta.sin() * phi.cos()) as f32,
+                        (theta.sin() * phi.sin()) as f32,
+                        theta.cos() as f32,
+                    );
+                    let e = m.eval(&Cosines::of(Vec3::Z, v, l));
+                    let f = (e.diffuse + e.specular).max_element();
+                    sum += f64::from(f)
+                        * theta.sin()
+                        * (std::f64::consts::FRAC_PI_2 / nt as f64)
+                        * (std::f64::consts::TAU / np as f64);
+                }
+            }
+            sum
+        };
+        let m = white_lambert();
+        for nv in [0.2, 0.6, 1.0] {
+            let a = albedo(&m, nv);
+            assert!((a - 1.0).abs() < 0.005, "N·V {nv}: {a}");
+        }
+        for (metallic, roughness) in [(0.0, 0.3), (0.0, 1.0), (1.0, 0.3), (1.0, 1.0), (0.5, 0.6)] {
+            let m = GltfLobes {
+                metallic,
+                roughness,
+                alpha: roughness * roughness,
+                specular_weight: 1.0,
+                ..white_lambert()
+            };
+            for nv in [0.3, 0.9] {
+                let a = albedo(&m, nv);
+                assert!(
+                    a <= 1.01 && a > 0.5,
+                    "m {metallic} r {roughness} N·V {nv}: {a}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn a_smooth_lobe_reflects_along_the_mirror_direction_by_its_fresnel() {
+        let m = GltfLobes {
+            metallic: 1.0,
+            roughness: 0.0,
+            alpha: 0.0,
+            base: Vec3::new(0.9, 0.6, 0.3),
+            ..white_lambert()
+        };
+        let v = Vec3::new(0.6, 0.0, 0.8);
+        let r = m.sample_reflection(Vec3::Z, v, (0.3, 0.7), 0.5).unwrap();
+        assert!((r.dir - Vec3::new(-0.6, 0.0, 0.8)).length() < 1e-5);
+        assert!((r.weight - schlick(m.base, 1.0, 0.8)).length() < 1e-5);
+        // A smooth lobe gives point lights nothing (the child carries it).
+        let e = m.eval(&Cosines::of(Vec3::Z, v, Vec3::new(-0.6, 0.0, 0.8)));
+        assert_eq!(e.specular, Vec3::ZERO);
+    }
+
+    /// With the transmission the diffuse lobe gives way to the refracted child.
+    #[test]
+    fn transmission_moves_the_diffuse_share_to_the_refracted_child() {
+        let glass = GltfLobes {
+            transmission: 1.0,
+            specular_weight: 1.0,
+            roughness: 0.0,
+            alpha: 0.0,
+            ..white_lambert()
+        };
+        let e = glass.eval(&Cosines::of(Vec3::Z, Vec3::Z, Vec3::Z));
+        assert_eq!(e.diffuse, Vec3::ZERO);
+        let t = glass.transmitted(1.0);
+        assert!((t.x - 0.96).abs() < 1e-5, "{t}");
+    }
+}

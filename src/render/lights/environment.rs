@@ -1,0 +1,285 @@
+//! The environment map as a light (image-based lighting, Debevec 1998): the radiance arriving
+//! at a point from the visible sky, L = ∫ f · L_env(ω) · vis(ω) · (N·ω) dω, estimated with
+//! directions drawn from a piecewise-constant distribution over the map (pbrt-v4 §A.5: the
+//! marginal over rows, the conditional over columns, each texel weighted by its luminance and
+//! by sin θ, the solid angle its row covers). A direction ω drawn with density p(ω) is one
+//! more light of the seed's formula, at infinity, of intensity L_env(ω) / (K · p(ω)) for K
+//! directions a hit; its shadow ray decides vis(ω).
+//!
+//! The directions are a deterministic function of the pixel, the sample and the depth
+//! ([`crate::render::sequence`]), so a tile or a crop renders the same bits as the full frame.
+
+use std::f32::consts::{PI, TAU};
+
+use glam::Vec3;
+
+use crate::render::environment::radiance;
+use crate::scene::environment::Environment;
+
+/// The map turned into a distribution of directions.
+#[derive(Debug, Clone)]
+pub struct EnvironmentLights {
+    width: usize,
+    height: usize,
+    /// Per row, the conditional CDF over its columns (width + 1 entries each, from 0 to 1).
+    conditional: Vec<f32>,
+    /// The marginal CDF over rows (height + 1 entries).
+    marginal: Vec<f32>,
+    /// The weight of each texel over the mean weight: the density in (s, t) ∈ [0, 1]².
+    density: Vec<f32>,
+    /// Directions per hit (K).
+    pub samples: u32,
+    /// The map's rotation about +Y (radians).
+    rotation: f32,
+}
+
+/// A direction towards the sky and what it carries.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SkySample {
+    /// Unit direction from the point towards the sky.
+    pub dir: Vec3,
+    /// L_env(ω): the map's radiance along it.
+    pub radiance: Vec3,
+    /// p(ω), per solid angle.
+    pub pdf: f32,
+}
+
+impl EnvironmentLights {
+    /// The distribution of `env`, drawing `samples` directions per hit. Every texel keeps a
+    /// small floor of density, so every direction the map lights can be drawn (its bilinear
+    /// lookup spreads a bright texel into its neighbours).
+    pub fn new(env: &Environment, samples: u32) -> EnvironmentLights {
+        let (w, h) = (env.width as usize, env.height as usize);
+        let lum = |c: Vec3| 0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z;
+        let mut weight = vec![0.0f32; w * h];
+        if env.texels.len() >= w * h && w > 0 && h > 0 {
+            for y in 0..h {
+                let sin_theta = (PI * (y as f32 + 0.5) / h as f32).sin();
+                let up = y.saturating_sub(1);
+                let down = (y + 1).min(h - 1);
+                for x in 0..w {
+                    // The brightest of the texel and its neighbours: the bilinear lookup's reach.
+                    let left = (x + w - 1) % w;
+                    let right = (x + 1) % w;
+                    let mut m = 0.0f32;
+                    for yy in [up, y, down] {
+                        for xx in [left, x, right] {
+                            m = m.max(lum(env.texels[yy * w + xx]));
+                        }
+                    }
+                    weight[y * w + x] = m * sin_theta;
+                }
+            }
+        }
+        let total: f64 = weight.iter().map(|&v| f64::from(v)).sum();
+        let mean = if w * h > 0 {
+            total / (w * h) as f64
+        } else {
+            0.0
+        };
+        // The floor: 1 % of the mean (a black map gets a uniform distribution).
+        let floor = if mean > 0.0 {
+            (mean * 0.01) as f32
+        } else {
+            1.0
+        };
+        for (i, v) in weight.iter_mut().enumerate() {
+            let y = i / w.max(1);
+            let sin_theta = (PI * (y as f32 + 0.5) / h.max(1) as f32).sin();
+            *v += floor * sin_theta;
+        }
+        let total: f64 = weight.iter().map(|&v| f64::from(v)).sum();
+        let mean = (total / (w * h).max(1) as f64) as f32;
+        let mut conditional = vec![0.0f32; h * (w + 1)];
+        let mut rows = vec![0.0f64; h];
+        for y in 0..h {
+            let row = &weight[y * w..(y + 1) * w];
+            let sum: f64 = row.iter().map(|&v| f64::from(v)).sum();
+            rows[y] = sum;
+            let cdf = &mut conditional[y * (w + 1)..(y + 1) * (w + 1)];
+            let mut acc = 0.0f64;
+            for x in 0..w {
+                acc += f64::from(row[x]);
+                cdf[x + 1] = if sum > 0.0 {
+                    (acc / sum) as f32
+                } else {
+                    (x + 1) as f32 / w as f32
+                };
+            }
+            cdf[w] = 1.0;
+        }
+        let mut marginal = vec![0.0f32; h + 1];
+        let mut acc = 0.0f64;
+        for y in 0..h {
+            acc += rows[y];
+            marginal[y + 1] = if total > 0.0 {
+                (acc / total) as f32
+            } else {
+                1.0
+            };
+        }
+        marginal[h] = 1.0;
+        let density = weight.iter().map(|&v| v / mean).collect();
+        EnvironmentLights {
+            width: w,
+            height: h,
+            conditional,
+            marginal,
+            density,
+            samples,
+            rotation: env.rotation,
+        }
+    }
+
+    /// The direction drawn for the uniform numbers (u1, u2), with the map's radiance there.
+    #[inline]
+    pub fn sample(&self, env: &Environment, u1: f32, u2: f32) -> Option<SkySample> {
+        if self.width == 0 || self.height == 0 {
+            return None;
+        }
+        let (y, fy) = invert(&self.marginal, u1);
+        let row = &self.conditional[y * (self.width + 1)..(y + 1) * (self.width + 1)];
+        let (x, fx) = invert(row, u2);
+        let s = (x as f32 + fx) / self.width as f32;
+        let t = (y as f32 + fy) / self.height as f32;
+        let density = self.density[y * self.width + x];
+        let theta = t * PI;
+        let sin_theta = theta.sin();
+        if sin_theta.is_nan() || sin_theta <= 0.0 || density.is_nan() || density <= 0.0 {
+            return None;
+        }
+        let dir = self.direction(s, theta);
+        let pdf = density / (2.0 * PI * PI * sin_theta);
+        Some(SkySample {
+            dir,
+            radiance: radiance(env, dir),
+            pdf,
+        })
+    }
+
+    /// p(ω) of a unit direction `dir` (world space): what [`Self::sample`] draws it with.
+    #[inline]
+    pub fn pdf(&self, dir: Vec3) -> f32 {
+        if self.width == 0 || self.height == 0 {
+            return 0.0;
+        }
+        let (sin, cos) = (-self.rotation).sin_cos();
+        let d = Vec3::new(cos * dir.x + sin * dir.z, dir.y, -sin * dir.x + cos * dir.z);
+        let s = 0.5 + d.z.atan2(d.x) / TAU;
+        let theta = d.y.clamp(-1.0, 1.0).acos();
+        let t = theta / PI;
+        let x = ((s * self.width as f32) as usize).min(self.width - 1);
+        let y = ((t * self.height as f32) as usize).min(self.height - 1);
+        let sin_theta = theta.sin();
+        if sin_theta.is_nan() || sin_theta <= 0.0 {
+            return 0.0;
+        }
+        self.density[y * self.width + x] / (2.0 * PI * PI * sin_theta)
+    }
+
+    /// The world direction seen at column fraction `s` and polar angle `theta` of the map
+    /// (the inverse of [`radiance`]'s lookup, the map's rotation included).
+    #[inline]
+    fn direction(&self, s: f32, theta: f32) -> Vec3 {
+        let phi = (s - 0.5) * TAU;
+        let (sin_t, cos_t) = theta.sin_cos();
+        let (sin_p, cos_p) = phi.sin_cos();
+        let d = Vec3::new(sin_t * cos_p, cos_t, sin_t * sin_p);
+        let (sin, cos) = self.rotation.sin_cos();
+        Vec3::new(cos * d.x + sin * d.z, d.y, -sin * d.x + cos * d.z)
+    }
+}
+
+/// The bin of CDF `cdf` (n + 1 ascending entries from 0 to 1) holding `u`, and where in it.
+#[inline]
+fn invert(cdf: &[f32], u: f32) -> (usize, f32) {
+    let n = cdf.len() - 1;
+    // The last entry ≤ u.
+    let i = cdf
+        .partition_point(|&c| c <= u)
+        .saturating_sub(1)
+        .min(n - 1);
+    let (a, b) = (cdf[i], cdf[i + 1]);
+    let f = if b > a {
+        ((u - a) / (b - a)).clamp(0.0, 0.999_999)
+    } else {
+        0.5
+    };
+    (i, f)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn map(w: u32, h: u32, f: impl Fn(u32, u32) -> Vec3) -> Environment {
+        Environment {
+            name: "test".into(),
+            width: w,
+            height: h,
+            texels: (0..w * h).map(|i| f(i % w, i / w)).collect(),
+            rotation: 0.3,
+            intensity: 1.0,
+        }
+    }
+
+    /// Drawn directions carry the radiance of the map where they point, with the density
+    /// `pdf` gives them; ∫ L dω estimated by the draws matches the map's own sum.
+    #[test]
+    fn draws_are_unbiased_and_their_density_is_the_pdf() {
+        let env = map(64, 32, |x, y| {
+            if (20..23).contains(&x) && (8..10).contains(&y) {
+                Vec3::splat(500.0)
+            } else {
+                Vec3::new(0.2, 0.5, 1.0) * (y as f32 / 32.0)
+            }
+        });
+        let lights = EnvironmentLights::new(&env, 8);
+        let n = 256;
+        let mut est = Vec3::ZERO;
+        for i in 0..n * n {
+            let u1 = ((i / n) as f32 + 0.5) / n as f32;
+            let u2 = ((i % n) as f32 + 0.5) / n as f32;
+            let s = lights.sample(&env, u1, u2).unwrap();
+            assert!((s.dir.length() - 1.0).abs() < 1e-4);
+            let p = lights.pdf(s.dir);
+            assert!((p - s.pdf).abs() <= 1e-3 * s.pdf, "{p} vs {}", s.pdf);
+            est += s.radiance / s.pdf;
+        }
+        est /= (n * n) as f32;
+        // ∫ L dω by quadrature of the bilinear lookup.
+        let mut quad = Vec3::ZERO;
+        let (nt, np) = (512, 1024);
+        for i in 0..nt {
+            let theta = (i as f32 + 0.5) / nt as f32 * PI;
+            for j in 0..np {
+                let phi = (j as f32 + 0.5) / np as f32 * TAU;
+                let d = Vec3::new(
+                    theta.sin() * phi.cos(),
+                    theta.cos(),
+                    theta.sin() * phi.sin(),
+                );
+                quad += radiance(&env, d) * theta.sin() * (PI / nt as f32) * (TAU / np as f32);
+            }
+        }
+        assert!(
+            (est - quad).length() < 0.01 * quad.length(),
+            "{est} vs {quad}"
+        );
+    }
+
+    /// A uniform map draws directions uniformly over the sphere: p = 1/4π everywhere.
+    #[test]
+    fn a_uniform_map_is_sampled_uniformly() {
+        let env = map(512, 256, |_, _| Vec3::ONE);
+        let lights = EnvironmentLights::new(&env, 4);
+        for d in [
+            Vec3::X,
+            Vec3::new(0.3, 0.8, -0.2).normalize(),
+            Vec3::new(0.1, -0.7, 0.7).normalize(),
+        ] {
+            let p = lights.pdf(d);
+            assert!((p * 4.0 * PI - 1.0).abs() < 0.02, "{d}: {}", p * 4.0 * PI);
+        }
+    }
+}

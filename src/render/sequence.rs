@@ -1,0 +1,194 @@
+//! The uniform numbers the tree draws directions with (the environment's samples, lobe-sampled
+//! reflections): a deterministic function of the pixel, the camera sample and what the numbers
+//! are for, so every tile, crop, thread count and `explain` sees the same ones.
+//!
+//! Points are Hammersley sets ((i + ½)/n, radical inverse of i) shifted by a random rotation
+//! (Cranley–Patterson) of the pixel and the purpose ([`SampleSeed::point`]).
+
+use super::{hash, unit};
+
+/// What a node draws numbers for; the depth keeps a child's draws apart from its parent's.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Purpose {
+    /// The environment's light samples at a node of this depth.
+    Sky(u32),
+    /// The reflection child's direction at a node of this depth.
+    Reflection(u32),
+}
+
+impl Purpose {
+    #[inline]
+    fn code(self) -> u32 {
+        match self {
+            Purpose::Sky(d) => d.wrapping_mul(2),
+            Purpose::Reflection(d) => d.wrapping_mul(2) | 1,
+        }
+    }
+}
+
+/// The numbers of one camera sample of one pixel.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct SampleSeed {
+    /// A hash of the pixel's frame coordinates.
+    pub pixel: u32,
+    /// The camera sample's index and the pixel's sample count.
+    pub index: u32,
+    pub count: u32,
+}
+
+impl SampleSeed {
+    /// The seed of camera sample `index` of `count` of pixel (`x`, `y`) of the frame.
+    #[inline]
+    pub fn new(x: u32, y: u32, index: u32, count: u32) -> SampleSeed {
+        SampleSeed {
+            pixel: hash(x.wrapping_mul(0x8DA6_B343) ^ hash(y ^ 0x68E3_1DA4)),
+            index,
+            count: count.max(1),
+        }
+    }
+
+    /// Point `j` of the `per_sample` points this camera sample draws for `purpose`.
+    ///
+    /// Several points a sample (the environment's K directions) are a K-point Hammersley set
+    /// rotated by a hash of the pixel, the purpose and the sample: stratified within the
+    /// sample, independent between samples. (One set over all the pixel's samples, each sample
+    /// taking K consecutive points, would give every sample a narrow band of the first
+    /// coordinate, correlated with where in the pixel the sample lies: a bias of several
+    /// percent at silhouettes.) One point a sample (a reflection's direction) is point
+    /// π(index) of an spp-point set rotated per pixel, π a pseudo-random permutation of the
+    /// samples that differs between pixels (Kensler's): stratified over the pixel, uncorrelated
+    /// with the sample's position in it. (A linear permutation, k ↦ a·k + b mod n, ties the
+    /// low bits of the point's index, and so its second coordinate, to the column of the
+    /// sample's cell in the pixel: a bias of ~4 % on curved rough metal.)
+    #[inline]
+    pub fn point(&self, purpose: Purpose, j: u32, per_sample: u32) -> (f32, f32) {
+        let code = purpose.code().wrapping_add(0x2545_F491);
+        let (i, n, r) = if per_sample <= 1 {
+            let n = self.count.max(1);
+            let i = permute(self.index % n, n, hash(self.pixel ^ code));
+            (i, n, hash(self.pixel ^ hash(code)))
+        } else {
+            let r = hash(self.pixel ^ hash(code ^ hash(self.index.wrapping_add(0x68BC_21EB))));
+            (j % per_sample, per_sample, r)
+        };
+        let (r1, r2) = (unit(r), unit(hash(r)));
+        let a = (i as f32 + 0.5) / n as f32 + r1;
+        let b = radical_inverse(i) + r2;
+        (a - a.floor(), b - b.floor())
+    }
+
+    /// One more number for `purpose` (which lobe a reflection samples).
+    #[inline]
+    pub fn pick(&self, purpose: Purpose) -> f32 {
+        let n = self.count;
+        let r = hash(self.pixel ^ hash(purpose.code() ^ 0x7F4A_7C15));
+        let a = (self.index as f32 + 0.5) / n as f32 + unit(r);
+        a - a.floor()
+    }
+}
+
+/// Kensler's hash-based permutation of 0…n−1 ("Correlated Multi-Jittered Sampling", 2013):
+/// element `i` of the permutation of `n` elements chosen by `seed`, by cycle-walking a
+/// bijection of the next power of two.
+#[inline]
+fn permute(mut i: u32, n: u32, seed: u32) -> u32 {
+    if n <= 1 {
+        return 0;
+    }
+    let mut w = n - 1;
+    w |= w >> 1;
+    w |= w >> 2;
+    w |= w >> 4;
+    w |= w >> 8;
+    w |= w >> 16;
+    let p = seed;
+    loop {
+        i ^= p;
+        i = i.wrapping_mul(0xe170893d);
+        i ^= p >> 16;
+        i ^= (i & w) >> 4;
+        i ^= p >> 8;
+        i = i.wrapping_mul(0x0929eb3f);
+        i ^= p >> 23;
+        i ^= (i & w) >> 1;
+        i = i.wrapping_mul(1 | p >> 27);
+        i = i.wrapping_mul(0x6935fa69);
+        i ^= (i & w) >> 11;
+        i = i.wrapping_mul(0x74dcb303);
+        i ^= (i & w) >> 2;
+        i = i.wrapping_mul(0x9e501cc3);
+        i ^= (i & w) >> 2;
+        i = i.wrapping_mul(0xc860a3df);
+        i &= w;
+        i ^= i >> 5;
+        if i < n {
+            break;
+        }
+    }
+    (i.wrapping_add(p)) % n
+}
+
+/// The base-2 radical inverse of `i`: its bits mirrored behind the binary point.
+#[inline]
+fn radical_inverse(i: u32) -> f32 {
+    (i.reverse_bits() >> 8) as f32 * (1.0 / 16_777_216.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A sample's K points are stratified in the first coordinate (one in each 1/K strip), and
+    /// a pixel's single points over its samples are stratified likewise.
+    #[test]
+    fn points_are_stratified() {
+        let (spp, k) = (8, 4);
+        for s in 0..spp {
+            let seed = SampleSeed::new(17, 5, s, spp);
+            let mut strips = vec![0; k as usize];
+            for j in 0..k {
+                let (a, b) = seed.point(Purpose::Sky(0), j, k);
+                assert!((0.0..1.0).contains(&a) && (0.0..1.0).contains(&b));
+                strips[(a * k as f32) as usize] += 1;
+            }
+            assert!(strips.iter().all(|&c| c == 1), "{strips:?}");
+        }
+        let mut strips = vec![0; spp as usize];
+        for s in 0..spp {
+            let (a, _) = SampleSeed::new(17, 5, s, spp).point(Purpose::Reflection(0), 0, 1);
+            strips[(a * spp as f32) as usize] += 1;
+        }
+        assert!(strips.iter().all(|&c| c == 1), "{strips:?}");
+    }
+
+    #[test]
+    fn kenslers_permutation_permutes() {
+        for n in [1u32, 2, 7, 16, 100, 4096] {
+            for seed in [0u32, 1, 0xDEAD_BEEF] {
+                let mut seen = vec![false; n as usize];
+                for i in 0..n {
+                    let j = permute(i, n, seed) as usize;
+                    assert!(!seen[j], "n {n} seed {seed}: {j} twice");
+                    seen[j] = true;
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn purposes_and_pixels_draw_different_points() {
+        let s = SampleSeed::new(3, 4, 0, 1);
+        assert_ne!(
+            s.point(Purpose::Sky(0), 0, 1),
+            s.point(Purpose::Sky(1), 0, 1)
+        );
+        assert_ne!(
+            s.point(Purpose::Sky(0), 0, 1),
+            s.point(Purpose::Reflection(0), 0, 1)
+        );
+        assert_ne!(
+            s.point(Purpose::Sky(0), 0, 1),
+            SampleSeed::new(4, 3, 0, 1).point(Purpose::Sky(0), 0, 1)
+        );
+    }
+}

@@ -1,0 +1,158 @@
+//! The children of a node shaded by the glTF BRDF: the reflection child carries the specular
+//! lobes' share — along the mirror direction weighted by F(N·V) for a smooth lobe, along a
+//! direction sampled from the lobe's visible normals weighted by F·G₂/G₁ for a rough one — and
+//! the refraction child the transmitted share (1 − m)·transmission·(1 − w·max F)·base, plus
+//! what a `BLEND` material lets through. Total internal reflection turns the transmitted share
+//! into a mirror reflection.
+
+use glam::Vec3;
+
+use super::{Child, Integrator, Media, Observer, RayCounts, RayKind, Shading, Up};
+use crate::accel::{Accelerator, Ray};
+use crate::render::bsdf::GltfLobes;
+use crate::render::optics::{reflect, refract};
+use crate::render::phong::any_positive;
+use crate::render::sequence::{Purpose, SampleSeed};
+
+/// Below this roughness, or with metal or a coat, the reflection child samples the specular
+/// lobes; a rougher plain dielectric's faint, wide lobe is left to the environment's samples
+/// alone (its reflection ray would cost as much as a mirror's and carry ~4 %).
+const ROUGH_DIELECTRIC: f32 = 0.5;
+
+impl<A: Accelerator> Integrator<'_, A> {
+    /// Whether a node at `depth` with lobes `l` sends a reflection child for its specular
+    /// lobes (otherwise the environment's samples evaluate them whole).
+    #[inline]
+    pub(super) fn child_takes_specular(&self, l: &GltfLobes, depth: u32) -> bool {
+        if depth >= self.settings.max_depth || !self.plan.reflection {
+            return false;
+        }
+        if self.sky.is_none() {
+            return true;
+        }
+        !(l.roughness >= ROUGH_DIELECTRIC && l.metallic <= 0.0 && l.coat <= 0.0)
+    }
+
+    /// The reflection and refraction children of node `id` (weight `weight`, at `depth`) on
+    /// `sh`, which lobes `l` shade: what they send up.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn gltf_children<O: Observer>(
+        &self,
+        ray: &Ray,
+        sh: &Shading<'_>,
+        l: &GltfLobes,
+        child_specular: bool,
+        (id, weight, depth): (usize, Vec3, u32),
+        media: Media,
+        seed: &SampleSeed,
+        counts: &mut RayCounts,
+        obs: &mut O,
+    ) -> Up {
+        let s = &sh.surface;
+        let p = s.phong;
+        let (entering, ng, ns) = (sh.entering, sh.ng, sh.ns);
+        let u = ray.dir.normalize();
+        let v = -u;
+        let n_dot_v = ns.dot(v).max(1e-4);
+        let mut total = Vec3::ZERO;
+        let mut deepest = depth;
+        let mut send = |this: &Self,
+                        origin: Vec3,
+                        dir: Vec3,
+                        c: Child,
+                        counts: &mut RayCounts,
+                        obs: &mut O| {
+            let up = this.child(origin, dir, depth + 1, c, seed, counts, obs);
+            total += up.value;
+            deepest = deepest.max(up.depth);
+        };
+
+        // Refraction: the transmitted share, through the interface the media say.
+        let kt = if self.plan.refraction {
+            l.transmitted(n_dot_v) + Vec3::splat(1.0 - l.opacity)
+        } else {
+            Vec3::ZERO
+        };
+        if any_positive(kt) && self.pass_cutoff(weight.max_element() * kt.max_element()) {
+            let mat_id = s.material_index.map_or(u32::MAX, |m| m as u32);
+            let (ei, er, inner) = if !p.refracts {
+                (media.eta(), media.eta(), media)
+            } else if entering {
+                (media.eta(), p.eta, media.entered(mat_id, p.eta))
+            } else {
+                let outer = media.left(mat_id);
+                (p.eta, outer.eta(), outer)
+            };
+            let refracted = refract(u, ns, ei / er)
+                .filter(|t| t.dot(ng) < 0.0)
+                .or_else(|| refract(u, ng, ei / er));
+            match refracted {
+                Some(dir) => {
+                    let origin = self.spawn(s, -ng, ray.origin);
+                    let c = Child {
+                        kind: RayKind::Refraction,
+                        k: kt,
+                        weight,
+                        parent: id,
+                        media: inner,
+                        miss_weight: 1.0,
+                    };
+                    send(self, origin, dir, c, counts, obs);
+                }
+                None => {
+                    // Total internal reflection: the transmitted share is mirrored.
+                    let mut dir = reflect(u, ns);
+                    if dir.dot(ng) <= 0.0 {
+                        dir = reflect(u, ng);
+                    }
+                    let c = Child {
+                        kind: RayKind::Reflection,
+                        k: kt,
+                        weight,
+                        parent: id,
+                        media,
+                        miss_weight: 1.0,
+                    };
+                    send(self, sh.outside, dir, c, counts, obs);
+                }
+            }
+        }
+
+        // Reflection: the specular lobes.
+        if child_specular {
+            let uv = seed.point(Purpose::Reflection(depth), 0, 1);
+            let pick = seed.pick(Purpose::Reflection(depth));
+            if let Some(r) = l.sample_reflection(ns, v, uv, pick) {
+                let k = r.weight;
+                if r.dir.dot(ng) > 0.0
+                    && any_positive(k)
+                    && k.is_finite()
+                    && self.pass_cutoff(weight.max_element() * k.max_element())
+                {
+                    // A sampled direction that reaches the sky is also one the environment's
+                    // samples could draw: the balance heuristic shares it between the two.
+                    let miss_weight = match self.sky {
+                        Some(sky) if r.pdf.is_finite() => {
+                            let light = self.sky_samples(sky, depth) as f32 * sky.pdf(r.dir);
+                            r.pdf / (r.pdf + light)
+                        }
+                        _ => 1.0,
+                    };
+                    let c = Child {
+                        kind: RayKind::Reflection,
+                        k,
+                        weight,
+                        parent: id,
+                        media,
+                        miss_weight,
+                    };
+                    send(self, sh.outside, r.dir, c, counts, obs);
+                }
+            }
+        }
+        Up {
+            value: total,
+            depth: deepest,
+        }
+    }
+}

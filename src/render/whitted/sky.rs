@@ -1,0 +1,180 @@
+//! The environment's light at a node: K directions drawn from the map
+//! ([`EnvironmentLights`]), each one more light of the node's formula at infinity with its own
+//! shadow ray: f·(N·L)·L_env(ω) / (K·p(ω)) of the glTF BRDF for glTF materials, the Phong
+//! terms kd (N·L) + ks (V·R)^ns of a light of intensity L_env(ω) / (π·K·p(ω)) for Phong ones
+//! (the π makes kd (N·L) Lambert's kd/π: a white diffuse surface under a uniform sky shows the
+//! sky's radiance). Where the
+//! node's reflection child samples the specular lobes, the lobes' share of each direction is
+//! weighed by the balance heuristic K·p(ω) / (K·p(ω) + p_lobe(ω)) (the child keeps the rest),
+//! so nothing is counted twice. Ambient occlusion scales the diffuse share.
+//!
+//! The K shadow rays of a node start at one point: they go to the accelerator as 8-wide
+//! packets.
+
+use glam::Vec3;
+
+use super::{Integrator, RayCounts, Shading};
+use crate::accel::{lanes, Accelerator, LaneMask, Ray, Rays8};
+use crate::render::bsdf::Cosines;
+use crate::render::lights::environment::EnvironmentLights;
+use crate::render::sequence::{Purpose, SampleSeed};
+
+/// What the environment gave a node.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+pub struct SkyTerm {
+    /// Directions drawn, and how many of them were above the surface (each a shadow ray).
+    pub samples: u32,
+    pub shadow_rays: u32,
+    /// The diffuse and specular shares and their sum, occlusion applied.
+    pub diffuse: Vec3,
+    pub specular: Vec3,
+    pub contribution: Vec3,
+}
+
+impl<A: Accelerator> Integrator<'_, A> {
+    /// Directions drawn at a node of `depth`: K at the root, K/4 (at least 1) below it, where a
+    /// node's share of the pixel is a reflection's or a transmission's.
+    #[inline]
+    pub(super) fn sky_samples(&self, sky: &EnvironmentLights, depth: u32) -> u32 {
+        if depth == 0 {
+            sky.samples
+        } else {
+            (sky.samples / 4).max(1)
+        }
+    }
+
+    /// The environment's light at node `sh` reached along `ray`.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn sky_term(
+        &self,
+        sky: &EnvironmentLights,
+        ray: &Ray,
+        sh: &Shading<'_>,
+        seed: &SampleSeed,
+        depth: u32,
+        child_specular: bool,
+        counts: &mut RayCounts,
+    ) -> SkyTerm {
+        let Some(env) = self.prepared.scene.environment.as_ref() else {
+            return SkyTerm::default();
+        };
+        let k = self.sky_samples(sky, depth);
+        let mut out = SkyTerm {
+            samples: k,
+            ..SkyTerm::default()
+        };
+        let v = -ray.dir.normalize();
+        let c = &sh.c;
+        let p = sh.surface.phong;
+        let highlight = p.highlight && super::any_positive(c.ks);
+        // Per direction: its ray and its two shares before visibility.
+        let mut rays = Rays8 {
+            origin: [[0.0; 8]; 3],
+            dir: [[0.0; 8]; 3],
+            tmin: [0.0; 8],
+            tmax: [f32::INFINITY; 8],
+        };
+        let mut shares = [(Vec3::ZERO, Vec3::ZERO); 8];
+        let mut filled = 0usize;
+        let flush = |this: &Self,
+                     rays: &Rays8,
+                     shares: &[(Vec3, Vec3); 8],
+                     n: usize,
+                     out: &mut SkyTerm,
+                     counts: &mut RayCounts| {
+            if n == 0 {
+                return;
+            }
+            let active: LaneMask = if n >= 8 { 0xFF } else { (1u8 << n) - 1 };
+            let clear = this.sky_visibility(rays, active, counts);
+            for lane in lanes(active) {
+                let t = clear[lane];
+                out.diffuse += shares[lane].0 * t;
+                out.specular += shares[lane].1 * t;
+            }
+            out.shadow_rays += n as u32;
+        };
+        for j in 0..k {
+            let (u1, u2) = seed.point(Purpose::Sky(depth), j, k);
+            let Some(s) = sky.sample(env, u1, u2) else {
+                continue;
+            };
+            let n_dot_l = sh.ns.dot(s.dir);
+            if !(n_dot_l > 0.0 && sh.ng.dot(s.dir) > 0.0) {
+                continue;
+            }
+            let kp = k as f32 * s.pdf;
+            let il = s.radiance / kp;
+            let (diffuse, specular) = match &sh.lobes {
+                Some(l) => {
+                    let cos = Cosines::of(sh.ns, v, s.dir);
+                    let e = l.eval(&cos);
+                    let w = if child_specular {
+                        let pb = l.reflection_pdf(&cos);
+                        kp / (kp + pb)
+                    } else {
+                        1.0
+                    };
+                    (il * e.diffuse * l.ao, il * e.specular * w)
+                }
+                None => {
+                    // The seed's formula with this direction as a light of intensity
+                    // L/(π K p): its kd (N·L) is then Lambert's kd/π, so a white MTL surface
+                    // under a uniform sky of radiance L shows kd·L, as it does in Blender.
+                    let il = il * std::f32::consts::FRAC_1_PI;
+                    let spec = if highlight {
+                        let r = 2.0 * n_dot_l * sh.ns - s.dir;
+                        c.ks * v.dot(r).max(0.0).powf(c.ns)
+                    } else {
+                        Vec3::ZERO
+                    };
+                    (il * c.kd * n_dot_l, il * spec)
+                }
+            };
+            if !(diffuse + specular).is_finite() {
+                continue;
+            }
+            for axis in 0..3 {
+                rays.origin[axis][filled] = sh.outside[axis];
+                rays.dir[axis][filled] = s.dir[axis];
+            }
+            shares[filled] = (diffuse, specular);
+            filled += 1;
+            if filled == 8 {
+                flush(self, &rays, &shares, 8, &mut out, counts);
+                filled = 0;
+            }
+        }
+        flush(self, &rays, &shares, filled, &mut out, counts);
+        out.contribution = out.diffuse + out.specular;
+        out
+    }
+
+    /// What reaches along each active lane of `rays` (towards the sky): 1 or 0 per lane, or the
+    /// transmittance walk's colour, per lane.
+    fn sky_visibility(&self, rays: &Rays8, active: LaneMask, counts: &mut RayCounts) -> [Vec3; 8] {
+        let mut out = [Vec3::ZERO; 8];
+        if !self.plan.transmittance_walk {
+            counts.shadow += u64::from(active.count_ones());
+            let occluded = if active.count_ones() > 1 {
+                self.accel.occluded8_soa(rays, active)
+            } else {
+                let mut m = 0;
+                for lane in lanes(active) {
+                    if self.accel.occluded(&rays.ray(lane)) {
+                        m |= 1 << lane;
+                    }
+                }
+                m
+            };
+            for lane in lanes(active & !occluded) {
+                out[lane] = Vec3::ONE;
+            }
+            return out;
+        }
+        for lane in lanes(active) {
+            out[lane] = self.shadow(rays.ray(lane), counts);
+        }
+        out
+    }
+}
