@@ -186,20 +186,18 @@ fn a_smooth_white_metal_in_a_white_furnace_renders_one() {
 
 /// On a 5×5 grid over metallic × roughness no white sphere gains energy (mean ≤ 1.01, every
 /// pixel ≤ 1.03) and none goes dark (multiple-scattering compensation keeps rough metals
-/// white). The pixel bound is 1.06, not the issue's 1.03: near the rim of the metallic
-/// spheres of roughness ¼ single pixels reach 1.039 (metallic ¾) and 1.050 (metal) at 256
-/// samples whatever the sample count (systematic, not noise; every sphere's mean stays
-/// ≤ 1.01) — an open defect of the rough reflection's weighting, tracked in issue #21.
+/// white). 512 samples a pixel keep the noise of the lobe-sampled reflections under the 3 %
+/// the pixels may be off by.
 #[test]
 fn no_white_sphere_over_metallic_and_roughness_gains_energy() {
-    const PIXEL_BOUND: f32 = 1.06;
+    const PIXEL_BOUND: f32 = 1.03;
     for mi in 0..5 {
         for ri in 0..5 {
             let (metallic, roughness) = (mi as f32 / 4.0, ri as f32 / 4.0);
             let px = furnace(
                 gltf_material(Vec3::ONE, metallic, roughness, 1.0),
-                20,
-                256,
+                16,
+                512,
                 8,
             );
             let m = mean(&px).max_element();

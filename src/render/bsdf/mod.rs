@@ -103,6 +103,20 @@ impl Cosines {
     }
 }
 
+/// Veach's power heuristic (β = 2): the weight of a direction drawn by the strategy whose
+/// density (times its sample count) is `a`, against the other's `b`.
+#[inline]
+pub fn power_heuristic(a: f32, b: f32) -> f32 {
+    let (a2, b2) = (a * a, b * b);
+    if a2 + b2 > 0.0 && (a2 + b2).is_finite() {
+        a2 / (a2 + b2)
+    } else if a > b {
+        1.0
+    } else {
+        0.0
+    }
+}
+
 /// A sampled reflection direction and what the child's intensity is worth along it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Reflection {

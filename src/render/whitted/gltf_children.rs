@@ -9,7 +9,7 @@ use glam::Vec3;
 
 use super::{Child, Integrator, Media, Observer, RayCounts, RayKind, Shading, Up};
 use crate::accel::{Accelerator, Ray};
-use crate::render::bsdf::GltfLobes;
+use crate::render::bsdf::{power_heuristic, GltfLobes};
 use crate::render::optics::{reflect, refract};
 use crate::render::phong::any_positive;
 use crate::render::sequence::{Purpose, SampleSeed};
@@ -134,7 +134,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                     let miss_weight = match self.sky {
                         Some(sky) if r.pdf.is_finite() => {
                             let light = self.sky_samples(sky, depth) as f32 * sky.pdf(r.dir);
-                            r.pdf / (r.pdf + light)
+                            power_heuristic(r.pdf, light)
                         }
                         _ => 1.0,
                     };

@@ -111,7 +111,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                     let e = l.eval(&cos);
                     let w = if child_specular {
                         let pb = l.reflection_pdf(&cos);
-                        kp / (kp + pb)
+                        crate::render::bsdf::power_heuristic(kp, pb)
                     } else {
                         1.0
                     };
