@@ -22,6 +22,14 @@ pub fn radiance(env: &Environment, dir: Vec3) -> Vec3 {
     sample(env, s, t) * env.intensity
 }
 
+/// The radiance of `env` at map coordinates (s, t) ∈ [0, 1]² (from the image's left and top
+/// edges, the map's own, unrotated), times its intensity: [`radiance`] for a direction whose
+/// coordinates are already known.
+#[inline]
+pub fn radiance_at(env: &Environment, s: f32, t: f32) -> Vec3 {
+    sample(env, s, t) * env.intensity
+}
+
 /// Bilinear lookup at (s, t) ∈ [0, 1]² from the image's left and top edges.
 fn sample(env: &Environment, s: f32, t: f32) -> Vec3 {
     let (w, h) = (env.width as usize, env.height as usize);

@@ -13,7 +13,9 @@ use std::f32::consts::{PI, TAU};
 
 use glam::Vec3;
 
+#[cfg(test)]
 use crate::render::environment::radiance;
+use crate::render::environment::radiance_at;
 use crate::scene::environment::Environment;
 
 /// The map turned into a distribution of directions.
@@ -25,6 +27,11 @@ pub struct EnvironmentLights {
     conditional: Vec<f32>,
     /// The marginal CDF over rows (height + 1 entries).
     marginal: Vec<f32>,
+    /// Guide tables (Chen & Asau): for each CDF, where the bins of u = g/GUIDE start, so an
+    /// inversion reads one or two cache lines instead of a binary search's ten (the draws
+    /// were a fifth of DamagedHelmet's render).
+    conditional_guide: Vec<u32>,
+    marginal_guide: Vec<u32>,
     /// The weight of each texel over the mean weight: the density in (s, t) ∈ [0, 1]².
     density: Vec<f32>,
     /// Directions per hit (K).
@@ -33,15 +40,25 @@ pub struct EnvironmentLights {
     rotation: f32,
 }
 
-/// A direction towards the sky and what it carries.
+/// A direction towards the sky, drawn.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SkySample {
     /// Unit direction from the point towards the sky.
     pub dir: Vec3,
-    /// L_env(ω): the map's radiance along it.
-    pub radiance: Vec3,
     /// p(ω), per solid angle.
     pub pdf: f32,
+    /// Where it is on the map (column and row fractions), for [`SkySample::radiance`].
+    pub s: f32,
+    pub t: f32,
+}
+
+impl SkySample {
+    /// L_env(ω): the map's radiance along the direction (looked up only for directions a
+    /// surface can see).
+    #[inline]
+    pub fn radiance(&self, env: &Environment) -> Vec3 {
+        radiance_at(env, self.s, self.t)
+    }
 }
 
 impl EnvironmentLights {
@@ -119,27 +136,35 @@ impl EnvironmentLights {
             };
         }
         marginal[h] = 1.0;
+        let marginal_guide = guide(&marginal);
+        let mut conditional_guide = Vec::with_capacity(h * (GUIDE + 1));
+        for y in 0..h {
+            conditional_guide.extend(guide(&conditional[y * (w + 1)..(y + 1) * (w + 1)]));
+        }
         let density = weight.iter().map(|&v| v / mean).collect();
         EnvironmentLights {
             width: w,
             height: h,
             conditional,
             marginal,
+            conditional_guide,
+            marginal_guide,
             density,
             samples,
             rotation: env.rotation,
         }
     }
 
-    /// The direction drawn for the uniform numbers (u1, u2), with the map's radiance there.
+    /// The direction drawn for the uniform numbers (u1, u2).
     #[inline]
-    pub fn sample(&self, env: &Environment, u1: f32, u2: f32) -> Option<SkySample> {
+    pub fn sample(&self, u1: f32, u2: f32) -> Option<SkySample> {
         if self.width == 0 || self.height == 0 {
             return None;
         }
-        let (y, fy) = invert(&self.marginal, u1);
+        let (y, fy) = invert(&self.marginal, &self.marginal_guide, u1);
         let row = &self.conditional[y * (self.width + 1)..(y + 1) * (self.width + 1)];
-        let (x, fx) = invert(row, u2);
+        let row_guide = &self.conditional_guide[y * (GUIDE + 1)..(y + 1) * (GUIDE + 1)];
+        let (x, fx) = invert(row, row_guide, u2);
         let s = (x as f32 + fx) / self.width as f32;
         let t = (y as f32 + fy) / self.height as f32;
         let density = self.density[y * self.width + x];
@@ -150,11 +175,7 @@ impl EnvironmentLights {
         }
         let dir = self.direction(s, theta);
         let pdf = density / (2.0 * PI * PI * sin_theta);
-        Some(SkySample {
-            dir,
-            radiance: radiance(env, dir),
-            pdf,
-        })
+        Some(SkySample { dir, pdf, s, t })
     }
 
     /// p(ω) of a unit direction `dir` (world space): what [`Self::sample`] draws it with.
@@ -190,15 +211,42 @@ impl EnvironmentLights {
     }
 }
 
-/// The bin of CDF `cdf` (n + 1 ascending entries from 0 to 1) holding `u`, and where in it.
-#[inline]
-fn invert(cdf: &[f32], u: f32) -> (usize, f32) {
+/// Bins of a guide table.
+const GUIDE: usize = 128;
+
+/// The guide table of `cdf` (n + 1 ascending entries from 0 to 1): entry g is the last bin
+/// whose start is ≤ g/GUIDE.
+fn guide(cdf: &[f32]) -> Vec<u32> {
     let n = cdf.len() - 1;
-    // The last entry ≤ u.
-    let i = cdf
-        .partition_point(|&c| c <= u)
-        .saturating_sub(1)
-        .min(n - 1);
+    (0..=GUIDE)
+        .map(|g| {
+            let u = g as f32 / GUIDE as f32;
+            cdf.partition_point(|&c| c <= u)
+                .saturating_sub(1)
+                .min(n - 1) as u32
+        })
+        .collect()
+}
+
+/// The bin of CDF `cdf` (n + 1 ascending entries from 0 to 1) holding `u`, and where in it:
+/// the last entry ≤ u, searched between the guide table's starts of u's bin and the next.
+#[inline]
+fn invert(cdf: &[f32], guide: &[u32], u: f32) -> (usize, f32) {
+    let n = cdf.len() - 1;
+    let g = ((u * GUIDE as f32) as usize).min(GUIDE);
+    // The answer lies between the starts of u's guide bin and of the next one: a short
+    // binary search there (a bin can span many texels of a dark part of the map).
+    let lo = guide[g] as usize;
+    let hi = (guide[(g + 1).min(GUIDE)] as usize).clamp(lo, n - 1);
+    let i = if hi - lo <= 16 {
+        let mut i = lo;
+        while i < hi && cdf[i + 1] <= u {
+            i += 1;
+        }
+        i
+    } else {
+        lo + cdf[lo + 1..=hi].partition_point(|&c| c <= u)
+    };
     let (a, b) = (cdf[i], cdf[i + 1]);
     let f = if b > a {
         ((u - a) / (b - a)).clamp(0.0, 0.999_999)
@@ -240,11 +288,15 @@ mod tests {
         for i in 0..n * n {
             let u1 = ((i / n) as f32 + 0.5) / n as f32;
             let u2 = ((i % n) as f32 + 0.5) / n as f32;
-            let s = lights.sample(&env, u1, u2).unwrap();
+            let s = lights.sample(u1, u2).unwrap();
             assert!((s.dir.length() - 1.0).abs() < 1e-4);
             let p = lights.pdf(s.dir);
             assert!((p - s.pdf).abs() <= 1e-3 * s.pdf, "{p} vs {}", s.pdf);
-            est += s.radiance / s.pdf;
+            assert!(
+                (s.radiance(&env) - radiance(&env, s.dir)).length()
+                    < 1e-3 * (1.0 + radiance(&env, s.dir).length())
+            );
+            est += s.radiance(&env) / s.pdf;
         }
         est /= (n * n) as f32;
         // ∫ L dω by quadrature of the bilinear lookup.
@@ -269,6 +321,36 @@ mod tests {
     }
 
     /// A uniform map draws directions uniformly over the sphere: p = 1/4π everywhere.
+    /// The guided inversion finds what a binary search finds.
+    #[test]
+    fn guided_inversion_is_the_binary_search() {
+        let mut cdf = vec![0.0f32];
+        let mut acc = 0.0;
+        let weights: Vec<f32> = (0..300)
+            .map(|i| {
+                if i % 37 == 0 {
+                    50.0
+                } else if i % 5 == 0 {
+                    0.0
+                } else {
+                    1.0
+                }
+            })
+            .collect();
+        let total: f32 = weights.iter().sum();
+        for w in &weights {
+            acc += w;
+            cdf.push(acc / total);
+        }
+        *cdf.last_mut().unwrap() = 1.0;
+        let g = guide(&cdf);
+        for k in 0..10_000 {
+            let u = (k as f32 + 0.5) / 10_000.0;
+            let want = cdf.partition_point(|&c| c <= u).saturating_sub(1).min(299);
+            assert_eq!(invert(&cdf, &g, u).0, want, "u {u}");
+        }
+    }
+
     #[test]
     fn a_uniform_map_is_sampled_uniformly() {
         let env = map(512, 256, |_, _| Vec3::ONE);

@@ -96,7 +96,7 @@ impl<A: Accelerator> Integrator<'_, A> {
         };
         for j in 0..k {
             let (u1, u2) = seed.point(Purpose::Sky(depth), j, k);
-            let Some(s) = sky.sample(env, u1, u2) else {
+            let Some(s) = sky.sample(u1, u2) else {
                 continue;
             };
             let n_dot_l = sh.ns.dot(s.dir);
@@ -104,7 +104,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                 continue;
             }
             let kp = k as f32 * s.pdf;
-            let il = s.radiance / kp;
+            let il = s.radiance(env) / kp;
             let (diffuse, specular) = match &sh.lobes {
                 Some(l) => {
                     let cos = Cosines::of(sh.ns, v, s.dir);
