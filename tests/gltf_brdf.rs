@@ -336,3 +336,87 @@ fn a_phong_surface_is_lit_by_the_map() {
     assert!((c[0] - 0.4).abs() < 0.4 * 0.03, "{c:?}");
     let _ = Vec4::ZERO;
 }
+
+fn json_of(out: &std::process::Output) -> serde_json::Value {
+    assert!(out.status.success(), "{}", common::stderr(out));
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+/// Through the binary: a file with its own lights keeps them beside the environment, drops them
+/// with --no-file-lights (the environment alone then lights it: no default rig), and the plan
+/// lists the lobes and the environment's directions; `explain` shows the sky's term and each
+/// light's D, Vis, F; `--environment-lights 0` and `--shading phong` turn each off.
+#[test]
+fn the_command_line_lights_a_file_by_its_lights_and_the_environment() {
+    let lamp = common::scene_path("gltf/LightsPunctualLamp/glTF/LightsPunctualLamp.gltf");
+    let env = common::scene_path("environments/studio_small_03_1k/studio_small_03_1k.hdr");
+    let (lamp, env) = (lamp.to_str().unwrap(), env.to_str().unwrap());
+    let explain = |extra: &[&str]| {
+        let mut args = vec![
+            "explain",
+            lamp,
+            "--environment",
+            env,
+            "--width",
+            "64",
+            "--height",
+            "64",
+            "--pixel",
+            "32,50",
+            "--json",
+        ];
+        args.extend_from_slice(extra);
+        json_of(&common::raytree(&args))
+    };
+    let with_lights = explain(&[]);
+    let nodes = with_lights["nodes"].as_array().unwrap();
+    let root = &nodes[0];
+    assert_eq!(root["terminal"], "surface", "{root}");
+    assert!(root["sky"]["samples"].as_u64().unwrap() == 8, "{root}");
+    assert!(root["lobes"].is_object());
+    let lights = root["lights"].as_array().unwrap();
+    assert_eq!(lights.len(), 5, "the lamp's five point lights");
+    assert!(lights.iter().any(|l| l["brdf"].is_object()), "{lights:?}");
+
+    let alone = explain(&["--no-file-lights"]);
+    let root = &alone["nodes"][0];
+    assert_eq!(
+        root["lights"].as_array().unwrap().len(),
+        0,
+        "no rig: {root}"
+    );
+    assert!(root["sky"].is_object());
+
+    let unlit_by_sky = explain(&["--no-file-lights", "--environment-lights", "0"]);
+    let root = &unlit_by_sky["nodes"][0];
+    assert!(root["sky"].is_null(), "{root}");
+    assert_eq!(
+        root["lights"].as_array().unwrap().len(),
+        2,
+        "the default rig: {root}"
+    );
+
+    let phong = explain(&["--shading", "phong"]);
+    let root = &phong["nodes"][0];
+    assert!(root["lobes"].is_null(), "{root}");
+    assert!(root["lights"][0]["brdf"].is_null());
+
+    let info = json_of(&common::raytree(&[
+        "info",
+        lamp,
+        "--environment",
+        env,
+        "--json",
+    ]));
+    let lobes: Vec<&str> = info["plan"]["lobes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_str().unwrap())
+        .collect();
+    assert!(
+        lobes.contains(&"ggx") && lobes.contains(&"lambert"),
+        "{lobes:?}"
+    );
+    assert_eq!(info["plan"]["environment_lights"], 8);
+}

@@ -83,6 +83,19 @@ fn write_text(out: &mut impl Write, r: &Report<'_>) -> std::io::Result<()> {
         s.edge_attenuation.a1,
         s.edge_attenuation.a2
     )?;
+    writeln!(
+        out,
+        "shading {:?} (glTF materials), environment lights {}",
+        s.shading,
+        if r.plan.environment_lights > 0 {
+            format!(
+                "{} directions a hit (a quarter below the root)",
+                r.plan.environment_lights
+            )
+        } else {
+            "off".to_string()
+        }
+    )?;
     for (i, l) in r.lights.iter().enumerate() {
         let at = match l.position {
             Some(p) => format!("point at {}", v(p)),
@@ -150,9 +163,20 @@ fn write_text(out: &mut impl Write, r: &Report<'_>) -> std::io::Result<()> {
                     )?;
                     continue;
                 }
+                let terms = match &t.brdf {
+                    Some(b) => format!(
+                        "glTF BRDF (D {:.5}, Vis {:.5}, F {}): diffuse f·(N·L) {} + specular f·(N·L) {}",
+                        b.d,
+                        b.vis,
+                        v(b.f),
+                        v(t.diffuse),
+                        v(t.specular)
+                    ),
+                    None => format!("kd(N·L) {} + ks(V·R)^ns {}", v(t.diffuse), v(t.specular)),
+                };
                 writeln!(
                     out,
-                    "{indent}    light {}: N·L {:.5}, d {:.5}, f(d) {:.6}, shadow {} → kd(N·L) {} + ks(V·R)^ns {} → {}",
+                    "{indent}    light {}: N·L {:.5}, d {:.5}, f(d) {:.6}, shadow {} → {terms} → {}",
                     t.light,
                     t.n_dot_l,
                     t.distance,
@@ -164,11 +188,45 @@ fn write_text(out: &mut impl Write, r: &Report<'_>) -> std::io::Result<()> {
                     } else {
                         format!("transmits {}", v(t.visibility))
                     },
-                    v(t.diffuse),
-                    v(t.specular),
                     v(t.contribution)
                 )?;
             }
+            if let Some(sky) = &n.sky {
+                writeln!(
+                    out,
+                    "{indent}    environment: {} directions, {} above the surface (shadow rays) → diffuse {} + specular {} → {}",
+                    sky.samples,
+                    sky.shadow_rays,
+                    v(sky.diffuse),
+                    v(sky.specular),
+                    v(sky.contribution)
+                )?;
+            }
+            if let Some(l) = &n.lobes {
+                writeln!(
+                    out,
+                    "{indent}    glTF lobes: base {}, metallic {:.3}, roughness {:.3} (α {:.4}), F0 {}, specular weight {:.3}, transmission {:.3}{}",
+                    v(l.base),
+                    l.metallic,
+                    l.roughness,
+                    l.alpha,
+                    v(l.f0),
+                    l.specular_weight,
+                    l.transmission,
+                    if l.coat > 0.0 {
+                        format!(", coat {:.3} roughness {:.3}", l.coat, l.coat_roughness)
+                    } else {
+                        String::new()
+                    }
+                )?;
+            }
+        }
+        if n.miss_weight != 1.0 && n.hit.is_none() {
+            writeln!(
+                out,
+                "{indent}    (a lobe-sampled direction: keeps {:.4} of the map's radiance, the environment's samples the rest)",
+                n.miss_weight
+            )?;
         }
         writeln!(
             out,

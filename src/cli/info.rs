@@ -109,12 +109,15 @@ fn report(
     dev: &Device,
 ) -> Report {
     let bounds = scene.bounds();
-    // The plan of `raytree render SCENE` with default options: the file's lights, or the
-    // default rig (two lights) when it has none.
-    let lights = if scene.lights.is_empty() {
-        2
-    } else {
+    // The plan of `raytree render SCENE` with default options: the file's lights, or when it
+    // has none the environment alone (when given), else the default rig (two lights).
+    let lit_by_environment = scene.environment.is_some();
+    let lights = if !scene.lights.is_empty() {
         scene.lights.len()
+    } else if lit_by_environment {
+        0
+    } else {
+        2
     };
     let plan = EffectsPlan::derive_for_scene(scene, lights, &TraceSettings::default());
     Report {
@@ -205,10 +208,12 @@ fn report(
         }),
         warnings: scene.warnings.clone(),
         plan,
-        plan_lights: if scene.lights.is_empty() {
-            "default rig"
-        } else {
+        plan_lights: if !scene.lights.is_empty() {
             "the file's"
+        } else if lit_by_environment {
+            "the environment's"
+        } else {
+            "default rig"
         },
     }
 }
@@ -336,11 +341,15 @@ fn write_text(out: &mut impl Write, r: &Report) -> std::io::Result<()> {
     )?;
     let p = &r.plan;
     let on = |b: bool| if b { "yes" } else { "no" };
-    writeln!(
-        out,
-        "plan         (default render, {} lights: {})",
-        r.plan_lights, p.lights
-    )?;
+    if p.lights == 0 && p.environment_lights > 0 {
+        writeln!(out, "plan         (default render, lit by the environment)")?;
+    } else {
+        writeln!(
+            out,
+            "plan         (default render, {} lights: {})",
+            r.plan_lights, p.lights
+        )?;
+    }
     writeln!(
         out,
         "  reflection rays {}  refraction rays {}  shadow rays {}  transmittance walk {}  textures {}  alpha cut-outs {}  emitters {}",
@@ -364,6 +373,16 @@ fn write_text(out: &mut impl Write, r: &Report) -> std::io::Result<()> {
     if !p.texture_slots.is_empty() {
         writeln!(out, "  texture slots: {}", p.texture_slots.join(", "))?;
     }
+    writeln!(
+        out,
+        "  lobes: {}  environment lights: {}",
+        p.lobes.join(", "),
+        if p.environment_lights > 0 {
+            format!("{} directions a hit", p.environment_lights)
+        } else {
+            "none".to_string()
+        }
+    )?;
     if !r.warnings.is_empty() {
         writeln!(out, "warnings     {:?}", r.warnings)?;
     }
