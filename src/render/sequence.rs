@@ -14,14 +14,17 @@ pub enum Purpose {
     Sky(u32),
     /// The reflection child's direction at a node of this depth.
     Reflection(u32),
+    /// The microfacet a rough refraction child crosses at a node of this depth.
+    Refraction(u32),
 }
 
 impl Purpose {
     #[inline]
     fn code(self) -> u32 {
         match self {
-            Purpose::Sky(d) => d.wrapping_mul(2),
-            Purpose::Reflection(d) => d.wrapping_mul(2) | 1,
+            Purpose::Sky(d) => d.wrapping_mul(4),
+            Purpose::Reflection(d) => d.wrapping_mul(4) | 1,
+            Purpose::Refraction(d) => d.wrapping_mul(4) | 2,
         }
     }
 }

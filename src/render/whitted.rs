@@ -923,7 +923,8 @@ impl<A: Accelerator> Integrator<'_, A> {
         let mut local = local;
         let sky = match self.sky {
             Some(sky) if p.lit => {
-                let term = self.sky_term(sky, ray, sh, seed, depth, child_specular, counts);
+                let term =
+                    self.sky_term(sky, ray, sh, seed, (depth, weight), child_specular, counts);
                 local += term.contribution;
                 Some(term)
             }

@@ -1,5 +1,7 @@
-//! The children of a node shaded by the glTF BRDF: the reflection child carries the specular
-//! lobes' share — along the mirror direction weighted by F(N·V) for a smooth lobe, along a
+//! The children of a node shaded by the glTF BRDF: the refraction child goes through a
+//! microfacet drawn from the lobe's visible normals on a rough surface (so transmission blurs
+//! with roughness, one facet per camera sample), through the normal on a smooth one; the
+//! reflection child carries the specular lobes' share — along the mirror direction weighted by F(N·V) for a smooth lobe, along a
 //! direction sampled from the lobe's visible normals weighted by F·G₂/G₁ for a rough one — and
 //! the refraction child the transmitted share (1 − m)·transmission·(1 − w·max F)·base, plus
 //! what a `BLEND` material lets through. Total internal reflection turns the transmitted share
@@ -83,8 +85,21 @@ impl<A: Accelerator> Integrator<'_, A> {
                 let outer = media.left(mat_id);
                 (p.eta, outer.eta(), outer)
             };
-            let refracted = refract(u, ns, ei / er)
+            // A rough surface refracts through a microfacet drawn from its visible normals
+            // (the transmission blurs with roughness); a smooth one through its normal.
+            let facet = if p.refracts && !l.base_is_mirror() {
+                let uv = seed.point(Purpose::Refraction(depth), 0, 1);
+                let (t, b) = crate::render::bsdf::ggx::frame(ns);
+                let vl = Vec3::new(v.dot(t), v.dot(b), n_dot_v);
+                let hl = crate::render::bsdf::ggx::sample_visible_normal(vl, l.alpha, uv.0, uv.1);
+                Some(t * hl.x + b * hl.y + ns * hl.z)
+            } else {
+                None
+            };
+            let refracted = facet
+                .and_then(|h| refract(u, h, ei / er))
                 .filter(|t| t.dot(ng) < 0.0)
+                .or_else(|| refract(u, ns, ei / er).filter(|t| t.dot(ng) < 0.0))
                 .or_else(|| refract(u, ng, ei / er));
             match refracted {
                 Some(dir) => {
@@ -133,7 +148,8 @@ impl<A: Accelerator> Integrator<'_, A> {
                     // samples could draw: the balance heuristic shares it between the two.
                     let miss_weight = match self.sky {
                         Some(sky) if r.pdf.is_finite() => {
-                            let light = self.sky_samples(sky, depth) as f32 * sky.pdf(r.dir);
+                            let light =
+                                self.sky_samples(sky, depth, weight) as f32 * sky.pdf(r.dir);
                             power_heuristic(r.pdf, light)
                         }
                         _ => 1.0,

@@ -32,14 +32,16 @@ pub struct SkyTerm {
 }
 
 impl<A: Accelerator> Integrator<'_, A> {
-    /// Directions drawn at a node of `depth`: K at the root, K/4 (at least 1) below it, where a
-    /// node's share of the pixel is a reflection's or a transmission's.
+    /// Directions drawn at a node of `depth` whose share of the pixel is `weight`: K at the
+    /// root, K × its weight below it (at least 1): a surface seen through clear glass gets as
+    /// many as one seen directly, one seen in a 4 % reflection one.
     #[inline]
-    pub(super) fn sky_samples(&self, sky: &EnvironmentLights, depth: u32) -> u32 {
+    pub(super) fn sky_samples(&self, sky: &EnvironmentLights, depth: u32, weight: Vec3) -> u32 {
         if depth == 0 {
             sky.samples
         } else {
-            (sky.samples / 4).max(1)
+            let w = weight.max_element().clamp(0.0, 1.0);
+            ((sky.samples as f32 * w).ceil() as u32).clamp(1, sky.samples)
         }
     }
 
@@ -51,14 +53,14 @@ impl<A: Accelerator> Integrator<'_, A> {
         ray: &Ray,
         sh: &Shading<'_>,
         seed: &SampleSeed,
-        depth: u32,
+        (depth, weight): (u32, Vec3),
         child_specular: bool,
         counts: &mut RayCounts,
     ) -> SkyTerm {
         let Some(env) = self.prepared.scene.environment.as_ref() else {
             return SkyTerm::default();
         };
-        let k = self.sky_samples(sky, depth);
+        let k = self.sky_samples(sky, depth, weight);
         let mut out = SkyTerm {
             samples: k,
             ..SkyTerm::default()
