@@ -40,13 +40,13 @@ For each MODEL x ENVIRONMENT the script
 
 Set-up (outside the repository; bpy needs CPython 3.11):
 
-    python3.11 -m venv /work/judges/venv
-    /work/judges/venv/bin/pip install -r benches/requirements-look.txt
+    python3.11 -m venv .venv-look
+    .venv-look/bin/pip install -r benches/requirements-look.txt
     # i.e. bpy==5.0.1 "numpy<2" flip-evaluator OpenEXR Pillow
 
 Usage (inside the venv, since it imports bpy; raytree is the subprocess):
 
-    /work/judges/venv/bin/python benches/look_vs_cycles.py --raytree target/release/raytree \\
+    .venv-look/bin/python benches/look_vs_cycles.py --raytree target/release/raytree \\
         --out /tmp/look [--width 320 --height 240] [--spp 8] [--cycles-samples 256] \\
         [--environment FILE.hdr ...] MODEL.gltf [MODEL2.glb ...] [-- extra raytree args]
 

@@ -1126,3 +1126,45 @@ fn a_normal_map_on_a_mirrored_node_bends_towards_the_mirrored_tangent_frame() {
         }
     }
 }
+
+/// `KHR_materials_specular`'s textures reach the glTF BRDF: specularTexture's A scales the
+/// specular weight, specularColorTexture's RGB (sRGB) tints the dielectric's F0.
+#[test]
+fn specular_textures_scale_the_weight_and_tint_f0() {
+    let dir = tempfile::tempdir().unwrap();
+    // A = 64/255 for the weight; the colour texel sRGB (255, 128, 0).
+    let weight = png(1, 1, &[255, 255, 255, 64]);
+    let tint = png(1, 1, &[255, 128, 0, 255]);
+    let material = json!({
+        "pbrMetallicRoughness": {"baseColorFactor": [0.5, 0.5, 0.5, 1.0],
+                                 "metallicFactor": 0.0, "roughnessFactor": 0.5},
+        "extensions": {"KHR_materials_specular": {
+            "specularFactor": 0.5, "specularTexture": {"index": 0},
+            "specularColorFactor": [1.0, 1.0, 1.0], "specularColorTexture": {"index": 1}}}});
+    let path = textured_quad(dir.path(), material, &[weight, tint]);
+    let mut doc: Value = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
+    doc["extensionsUsed"] = json!(["KHR_materials_specular"]);
+    std::fs::write(&path, serde_json::to_vec(&doc).unwrap()).unwrap();
+    let scene = Scene::load(&path).unwrap();
+    assert!(
+        scene.materials[0]
+            .texture_slots()
+            .contains(&"specularTexture"),
+        "{:?}",
+        scene.materials[0].texture_slots()
+    );
+    let s = settings(SIZE, SIZE, TraceSettings::default());
+    let (px, py) = pixel_over(0.5, 0.5);
+    let (nodes, _, _) = explain(&scene, &accel(&scene), &quad_camera(), &[], &s, px, py).unwrap();
+    let l = nodes[0].lobes.expect("the glTF BRDF shades the quad");
+    assert!(
+        (l.specular_weight - 0.5 * 64.0 / 255.0).abs() < 1e-4,
+        "{l:?}"
+    );
+    // F0 = 0.04 × (1, sRGB⁻¹(128/255), 0).
+    assert!(
+        (l.f0.x - 0.04).abs() < 1e-4 && (l.f0.y - 0.04 * 0.2158605).abs() < 1e-4,
+        "{l:?}"
+    );
+    assert!(l.f0.z.abs() < 1e-6, "{l:?}");
+}

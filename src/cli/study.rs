@@ -22,7 +22,7 @@ use crate::accel::obvhs::ObvhsScene;
 use crate::accel::{Backend, BuildOptions, BuildQuality};
 use crate::film::{self, FilmError};
 use crate::render::{
-    render, RayCounts, RayOffset, RenderCamera, RenderLight, RenderSettings, ShadowMode,
+    render, RayCounts, RayOffset, RenderCamera, RenderLight, RenderSettings, Shading, ShadowMode,
 };
 use crate::scene::Scene;
 use crate::study::report::{self, DiffBasis, Metric, Row, StudyInfo, FAMILIES, REFERENCE_KNOB};
@@ -577,6 +577,38 @@ pub(super) fn run(a: &StudyArgs) -> Result<(), CliError> {
         let mut s = base_settings;
         s.trace.shadows = m;
         plan.push(("shadows", shadows_text(m), base_key, s));
+    }
+    // The environment as a light: how many directions a hit draws (only where the scene has a
+    // map), and what shades glTF materials (only where it has any).
+    if loaded.scene.environment.is_some() {
+        let mut counts = vec![
+            0u32,
+            1,
+            4,
+            8,
+            16,
+            32,
+            base_settings.trace.environment_lights,
+        ];
+        counts.sort_unstable();
+        counts.dedup();
+        for n in counts {
+            let mut s = base_settings;
+            s.trace.environment_lights = n;
+            plan.push(("environment_lights", n.to_string(), base_key, s));
+        }
+    }
+    if loaded.scene.materials.iter().any(|m| m.pbr.is_some()) {
+        for shading in [Shading::Gltf, Shading::Phong] {
+            let mut s = base_settings;
+            s.trace.shading = shading;
+            plan.push((
+                "shading",
+                format!("{shading:?}").to_lowercase(),
+                base_key,
+                s,
+            ));
+        }
     }
     for q in [BuildQuality::Low, BuildQuality::Medium, BuildQuality::High] {
         let key = BuildKey {

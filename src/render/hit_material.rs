@@ -118,8 +118,20 @@ pub fn evaluate(textures: &[Texture], s: &SurfaceHit<'_>) -> Coefficients {
                 }
                 None => {
                     let mr = data(&pbr.metallic_roughness_texture);
-                    (f.metallic * mr.z, f.roughness * mr.y, f.f0, f.specular_f0)
+                    // KHR_materials_specular's colour texture tints the dielectric's F0.
+                    let tint = color(&pbr.specular_color_texture).truncate();
+                    (
+                        f.metallic * mr.z,
+                        f.roughness * mr.y,
+                        f.f0,
+                        (f.specular_f0 * tint).min(Vec3::ONE),
+                    )
                 }
+            };
+            // …and its A channel scales the specular weight.
+            let specular_weight = match &pbr.specular_glossiness {
+                Some(_) => f.specular_weight,
+                None => f.specular_weight * data(&pbr.specular_texture).w,
             };
             let (clearcoat, clearcoat_roughness) = match &pbr.clearcoat {
                 Some(c) => (
@@ -142,7 +154,7 @@ pub fn evaluate(textures: &[Texture], s: &SurfaceHit<'_>) -> Coefficients {
                     clearcoat,
                     clearcoat_roughness,
                     specular_f0,
-                    specular_weight: f.specular_weight,
+                    specular_weight,
                 },
             )
         }

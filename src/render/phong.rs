@@ -426,6 +426,8 @@ fn from_gltf(m: &Material) -> Phong {
         || p.emissive_texture.is_some()
         || p.occlusion_texture.is_some()
         || p.transmission_texture.is_some()
+        || p.specular_texture.is_some()
+        || p.specular_color_texture.is_some()
         || p.normal_texture.is_some()
         || sg.is_some_and(|sg| sg.texture.is_some())
         || coat.is_some_and(|c| c.texture.is_some() || c.roughness_texture.is_some());

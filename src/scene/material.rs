@@ -160,6 +160,11 @@ pub struct PbrMaterial {
     pub specular_factor: f32,
     /// `KHR_materials_specular` `specularColorFactor` (white without the extension).
     pub specular_color: Vec3,
+    /// `KHR_materials_specular` `specularTexture` (linear data: A, multiplying the factor).
+    pub specular_texture: Option<TextureRef>,
+    /// `KHR_materials_specular` `specularColorTexture` (sRGB colour: RGB, multiplying the
+    /// colour factor).
+    pub specular_color_texture: Option<TextureRef>,
     /// `KHR_materials_clearcoat`: a clear coat on top (`clearcoatFactor` × `clearcoatTexture`
     /// R, linear), with its own roughness (`clearcoatRoughnessFactor` ×
     /// `clearcoatRoughnessTexture` G).
@@ -207,6 +212,8 @@ impl Default for PbrMaterial {
             attenuation_color: Vec3::ONE,
             specular_factor: 1.0,
             specular_color: Vec3::ONE,
+            specular_texture: None,
+            specular_color_texture: None,
             clearcoat: None,
             unlit: false,
             specular_glossiness: None,
@@ -299,6 +306,8 @@ impl Material {
                 ("occlusionTexture", p.occlusion_texture.is_some()),
                 ("transmissionTexture", p.transmission_texture.is_some()),
                 ("thicknessTexture", p.thickness_texture.is_some()),
+                ("specularTexture", p.specular_texture.is_some()),
+                ("specularColorTexture", p.specular_color_texture.is_some()),
                 (
                     "clearcoatTexture",
                     p.clearcoat.is_some_and(|c| c.texture.is_some()),

@@ -128,6 +128,20 @@ pub const FAMILIES: &[Family] = &[
         iso: "default",
     },
     Family {
+        knob: "environment_lights",
+        title: "Environment lights: directions drawn from the map per hit",
+        metric: Metric::ReferenceRmse,
+        diff: DiffBasis::Reference,
+        iso: "sampling",
+    },
+    Family {
+        knob: "shading",
+        title: "Shading of glTF materials: the glTF BRDF or the seed's Phong mapping",
+        metric: Metric::ReferenceRmse,
+        diff: DiffBasis::Iso,
+        iso: "default",
+    },
+    Family {
         knob: "quality",
         title: "BVH build quality",
         metric: Metric::ReferenceRmse,

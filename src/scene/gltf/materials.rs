@@ -118,6 +118,20 @@ fn convert(
     )?;
     let volume = m.volume();
     let specular = m.specular();
+    let specular_texture = slot(
+        "specularTexture",
+        specular
+            .as_ref()
+            .and_then(|s| s.specular_texture())
+            .map(Slot::of),
+    )?;
+    let specular_color_texture = slot(
+        "specularColorTexture",
+        specular
+            .as_ref()
+            .and_then(|s| s.specular_color_texture())
+            .map(Slot::of),
+    )?;
     let pbr = PbrMaterial {
         base_color: Vec4::from(
             sg.as_ref()
@@ -151,6 +165,8 @@ fn convert(
         specular_color: specular
             .as_ref()
             .map_or(Vec3::ONE, |s| Vec3::from(s.specular_color_factor())),
+        specular_texture,
+        specular_color_texture,
         alpha_mode: match m.alpha_mode() {
             gltf::material::AlphaMode::Opaque => AlphaMode::Opaque,
             gltf::material::AlphaMode::Mask => AlphaMode::Mask,
@@ -193,12 +209,6 @@ fn convert(
     {
         pbr.ignored
             .push("clearcoatNormalTexture (the coat shades with the surface's normal)".into());
-    }
-    if let Some(s) = &specular {
-        if s.specular_texture().is_some() || s.specular_color_texture().is_some() {
-            pbr.ignored
-                .push("KHR_materials_specular textures (the factors are used)".into());
-        }
     }
 
     Ok(phong_from_pbr(name, pbr))
