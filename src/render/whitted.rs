@@ -322,6 +322,23 @@ impl Media {
         self
     }
 
+    /// ηi and ηr across the interface of surface `s`, and the media beyond it: entering goes
+    /// from the enclosing medium into the material's η, leaving from η into the medium around
+    /// this one; a surface that does not refract (thin glass, dissolve) changes nothing.
+    #[inline]
+    pub(crate) fn across(self, s: &SurfaceHit<'_>, entering: bool) -> (f32, f32, Media) {
+        let p = s.phong;
+        let id = s.material_index.map_or(u32::MAX, |m| m as u32);
+        if !p.refracts {
+            (self.eta(), self.eta(), self)
+        } else if entering {
+            (self.eta(), p.eta, self.entered(id, p.eta))
+        } else {
+            let outer = self.left(id);
+            (p.eta, outer.eta(), outer)
+        }
+    }
+
     /// The media after leaving material `id`: its innermost entry is removed. A ray that
     /// leaves a medium it never entered (it started inside) loses nothing.
     #[inline]
@@ -972,17 +989,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                     Vec3::ZERO
                 },
             );
-            // ηi and ηr across this interface from the media the ray is in: entering goes from
-            // the enclosing medium into η, leaving from η into the medium around this one.
-            let mat_id = s.material_index.map_or(u32::MAX, |m| m as u32);
-            let (ei, er, inner) = if !p.refracts {
-                (media.eta(), media.eta(), media)
-            } else if entering {
-                (media.eta(), p.eta, media.entered(mat_id, p.eta))
-            } else {
-                let outer = media.left(mat_id);
-                (p.eta, outer.eta(), outer)
-            };
+            let (ei, er, inner) = media.across(s, entering);
             let eta_ratio = ei / er;
             let mut refracted = None;
             if any_positive(kt) {

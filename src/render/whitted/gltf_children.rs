@@ -76,15 +76,7 @@ impl<A: Accelerator> Integrator<'_, A> {
             Vec3::ZERO
         };
         if any_positive(kt) && self.pass_cutoff(weight.max_element() * kt.max_element()) {
-            let mat_id = s.material_index.map_or(u32::MAX, |m| m as u32);
-            let (ei, er, inner) = if !p.refracts {
-                (media.eta(), media.eta(), media)
-            } else if entering {
-                (media.eta(), p.eta, media.entered(mat_id, p.eta))
-            } else {
-                let outer = media.left(mat_id);
-                (p.eta, outer.eta(), outer)
-            };
+            let (ei, er, inner) = media.across(s, entering);
             // A rough surface refracts through a microfacet drawn from its visible normals
             // (the transmission blurs with roughness); a smooth one through its normal.
             let facet = if p.refracts && !l.base_is_mirror() {
