@@ -118,6 +118,17 @@ fn camera() -> RenderCamera {
     .unwrap()
 }
 
+/// A narrow camera straight above the origin, looking down at a floor.
+fn top_down_camera() -> RenderCamera {
+    RenderCamera::look_at(
+        Vec3::new(0.0, 3.0, 0.01),
+        Vec3::ZERO,
+        Vec3::Y,
+        CameraProjection::Perspective { tan_half_fov: 0.1 },
+    )
+    .unwrap()
+}
+
 /// The colours of the pixels whose camera ray hit the sphere (object id 1).
 fn sphere_pixels(film: &raytree::film::Film, size: u32) -> Vec<Vec3> {
     let mut out = Vec::new();
@@ -252,13 +263,7 @@ fn a_small_bright_disc_lights_a_lambert_plane_by_e_cos_theta_over_pi() {
     plane.primitives[0].material = Some(0);
     plane.primitives[0].uvs = vec![Vec2::ZERO; 4];
     let scene = scene_with(vec![plane], gltf_material(Vec3::ONE, 0.0, 1.0, 0.0), env);
-    let cam = RenderCamera::look_at(
-        Vec3::new(0.0, 3.0, 0.01),
-        Vec3::ZERO,
-        Vec3::Y,
-        CameraProjection::Perspective { tan_half_fov: 0.1 },
-    )
-    .unwrap();
+    let cam = top_down_camera();
     let trace = TraceSettings {
         environment_lights: 16,
         ..Default::default()
@@ -317,13 +322,7 @@ fn a_phong_surface_is_lit_by_the_map() {
     floor.primitives[0].material = Some(0);
     let mtl = common::mtl(1, 1.0, Vec3::splat(0.8), 0.0, 1.0);
     let scene = scene_with(vec![floor], mtl, map(64, 32, |_| Vec3::splat(0.5)));
-    let cam = RenderCamera::look_at(
-        Vec3::new(0.0, 3.0, 0.01),
-        Vec3::ZERO,
-        Vec3::Y,
-        CameraProjection::Perspective { tan_half_fov: 0.1 },
-    )
-    .unwrap();
+    let cam = top_down_camera();
     let trace = TraceSettings {
         environment_lights: 16,
         ..Default::default()

@@ -405,6 +405,18 @@ pub(crate) fn facing_normals(dir: Vec3, s: &SurfaceHit<'_>) -> (bool, Vec3, Vec3
     (entering, ng, ns)
 }
 
+/// The mirror direction of unit `u` about the shading normal `ns`, or about the geometric
+/// normal `ng` where the shading normal's would go below the surface.
+#[inline]
+pub(crate) fn mirror(u: Vec3, ns: Vec3, ng: Vec3) -> Vec3 {
+    let dir = reflect(u, ns);
+    if dir.dot(ng) <= 0.0 {
+        reflect(u, ng)
+    } else {
+        dir
+    }
+}
+
 /// The shadow ray from `origin` towards the light of sample `ls`, stopping short of the light
 /// so its own position is never an occluder.
 #[inline]
@@ -1022,10 +1034,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                 }
             }
             if any_positive(kr) && self.pass_cutoff(weight.max_element() * kr.max_element()) {
-                let mut dir = reflect(u, ns);
-                if dir.dot(ng) <= 0.0 {
-                    dir = reflect(u, ng);
-                }
+                let dir = mirror(u, ns, ng);
                 let origin = sh.outside;
                 let child = Child {
                     kind: RayKind::Reflection,

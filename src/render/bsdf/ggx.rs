@@ -170,6 +170,27 @@ pub fn frame(n: Vec3) -> (Vec3, Vec3) {
     )
 }
 
+/// ∫ f(L) dL over the upper hemisphere (z up) by the midpoint rule on an nt × np grid of
+/// (θ, φ): the tests' independent check of the lobes.
+#[cfg(test)]
+pub(crate) fn hemisphere_quadrature(nt: usize, np: usize, f: impl Fn(Vec3) -> f32) -> f64 {
+    use std::f64::consts::{FRAC_PI_2, TAU};
+    let mut sum = 0.0f64;
+    for i in 0..nt {
+        let theta = (i as f64 + 0.5) / nt as f64 * FRAC_PI_2;
+        for j in 0..np {
+            let phi = (j as f64 + 0.5) / np as f64 * TAU;
+            let l = Vec3::new(
+                (theta.sin() * phi.cos()) as f32,
+                (theta.sin() * phi.sin()) as f32,
+                theta.cos() as f32,
+            );
+            sum += f64::from(f(l)) * theta.sin() * (FRAC_PI_2 / nt as f64) * (TAU / np as f64);
+        }
+    }
+    sum
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -225,47 +246,17 @@ mod tests {
             }
             est /= f64::from(count);
             // Quadrature of ∫ D Vis (N·L) dL over the hemisphere.
-            let mut quad = 0.0f64;
-            let (nt, np) = (400, 400);
-            for i in 0..nt {
-                let theta = (i as f64 + 0.5) / nt as f64 * std::f64::consts::FRAC_PI_2;
-                for j in 0..np {
-                    let phi = (j as f64 + 0.5) / np as f64 * std::f64::consts::TAU;
-                    let l = Vec3::new(
-                        (theta.sin() * phi.cos()) as f32,
-                        (theta.sin() * phi.sin()) as f32,
-                        theta.cos() as f32,
-                    );
-                    let h = (l + v).normalize();
-                    let f = distribution(h.z, a2) * visibility(l.z, nv, a2) * l.z;
-                    quad += f64::from(f)
-                        * theta.sin()
-                        * (std::f64::consts::FRAC_PI_2 / nt as f64)
-                        * (std::f64::consts::TAU / np as f64);
-                }
-            }
+            let quad = hemisphere_quadrature(400, 400, |l| {
+                let h = (l + v).normalize();
+                distribution(h.z, a2) * visibility(l.z, nv, a2) * l.z
+            });
             assert!(
                 (est - quad).abs() < 0.01 + 0.02 * quad,
                 "α {alpha} N·V {nv}: sampled {est}, quadrature {quad}"
             );
             // And the pdf integrates to the fraction of samples above the horizon.
-            let mut pdf_sum = 0.0f64;
-            for i in 0..nt {
-                let theta = (i as f64 + 0.5) / nt as f64 * std::f64::consts::FRAC_PI_2;
-                for j in 0..np {
-                    let phi = (j as f64 + 0.5) / np as f64 * std::f64::consts::TAU;
-                    let l = Vec3::new(
-                        (theta.sin() * phi.cos()) as f32,
-                        (theta.sin() * phi.sin()) as f32,
-                        theta.cos() as f32,
-                    );
-                    let h = (l + v).normalize();
-                    pdf_sum += f64::from(reflection_pdf(nv, h.z, a2))
-                        * theta.sin()
-                        * (std::f64::consts::FRAC_PI_2 / nt as f64)
-                        * (std::f64::consts::TAU / np as f64);
-                }
-            }
+            let pdf_sum =
+                hemisphere_quadrature(400, 400, |l| reflection_pdf(nv, (l + v).normalize().z, a2));
             let fraction = f64::from(above) / f64::from(count);
             assert!(
                 (pdf_sum - fraction).abs() < 0.02,

@@ -366,26 +366,10 @@ mod tests {
     fn albedo_is_one_without_specular_and_at_most_one_with_it() {
         let albedo = |m: &GltfLobes, nv: f32| {
             let v = Vec3::new((1.0 - nv * nv).sqrt(), 0.0, nv);
-            let (nt, np) = (300, 300);
-            let mut sum = 0.0f64;
-            for i in 0..nt {
-                let theta = (i as f64 + 0.5) / nt as f64 * std::f64::consts::FRAC_PI_2;
-                for j in 0..np {
-                    let phi = (j as f64 + 0.5) / np as f64 * std::f64::consts::TAU;
-                    let l = Vec3::new(
-                        (theta.sin() * phi.cos()) as f32,
-                        (theta.sin() * phi.sin()) as f32,
-                        theta.cos() as f32,
-                    );
-                    let e = m.eval(&Cosines::of(Vec3::Z, v, l));
-                    let f = (e.diffuse + e.specular).max_element();
-                    sum += f64::from(f)
-                        * theta.sin()
-                        * (std::f64::consts::FRAC_PI_2 / nt as f64)
-                        * (std::f64::consts::TAU / np as f64);
-                }
-            }
-            sum
+            ggx::hemisphere_quadrature(300, 300, |l| {
+                let e = m.eval(&Cosines::of(Vec3::Z, v, l));
+                (e.diffuse + e.specular).max_element()
+            })
         };
         let m = white_lambert();
         for nv in [0.2, 0.6, 1.0] {

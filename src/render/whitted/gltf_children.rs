@@ -12,7 +12,7 @@ use glam::Vec3;
 use super::{Child, Integrator, Media, Observer, RayCounts, RayKind, Shading, Up};
 use crate::accel::{Accelerator, Ray};
 use crate::render::bsdf::{power_heuristic, GltfLobes};
-use crate::render::optics::{reflect, refract};
+use crate::render::optics::refract;
 use crate::render::phong::any_positive;
 use crate::render::sequence::{Purpose, SampleSeed};
 
@@ -108,10 +108,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                 }
                 None => {
                     // Total internal reflection: the transmitted share is mirrored.
-                    let mut dir = reflect(u, ns);
-                    if dir.dot(ng) <= 0.0 {
-                        dir = reflect(u, ng);
-                    }
+                    let dir = super::mirror(u, ns, ng);
                     let c = Child {
                         kind: RayKind::Reflection,
                         k: kt,
