@@ -13,13 +13,58 @@ use crate::scene::environment::Environment;
 /// map's top-left texel), times its intensity.
 #[inline]
 pub fn radiance(env: &Environment, dir: Vec3) -> Vec3 {
-    let d = dir.normalize_or(Vec3::Y);
-    // Undo the map's rotation about +Y: the map turned by r is looked up at R(−r)·d.
-    let (sin, cos) = (-env.rotation).sin_cos();
-    let d = Vec3::new(cos * d.x + sin * d.z, d.y, -sin * d.x + cos * d.z);
-    let s = 0.5 + d.z.atan2(d.x) / TAU;
-    let t = d.y.clamp(-1.0, 1.0).acos() / PI;
+    let (s, t, _) = map_coordinates(env.rotation, dir.normalize_or(Vec3::Y));
     sample(env, s, t) * env.intensity
+}
+
+/// Where the unit direction `d` (world space) lands on a map turned by `rotation` about +Y:
+/// the column and row fractions (s, t) ∈ [0, 1]² and sin θ of its polar angle.
+#[inline]
+pub fn map_coordinates(rotation: f32, d: Vec3) -> (f32, f32, f32) {
+    // Undo the map's rotation about +Y: the map turned by r is looked up at R(−r)·d.
+    let d = if rotation == 0.0 {
+        d
+    } else {
+        let (sin, cos) = (-rotation).sin_cos();
+        Vec3::new(cos * d.x + sin * d.z, d.y, -sin * d.x + cos * d.z)
+    };
+    let sin_theta = (d.x * d.x + d.z * d.z).sqrt();
+    let s = 0.5 + atan2(d.z, d.x) / TAU;
+    // θ = acos(y) = atan2(√(x² + z²), y): one arctangent for both angles.
+    let t = atan2(sin_theta, d.y) / PI;
+    (s, t, sin_theta)
+}
+
+/// atan2(y, x) to within 2·10⁻⁷ rad (libm's is a call and a third of a background lookup): the
+/// octant reduced to [0, tan π/8] and Cephes' atanf polynomial there. atan2(0, 0) is 0.
+#[inline]
+pub fn atan2(y: f32, x: f32) -> f32 {
+    use std::f32::consts::{FRAC_PI_2, FRAC_PI_4};
+    let (ax, ay) = (x.abs(), y.abs());
+    let (num, den) = if ay > ax { (ax, ay) } else { (ay, ax) };
+    if den == 0.0 || den.is_nan() || num.is_nan() {
+        return if den == 0.0 { 0.0 } else { f32::NAN };
+    }
+    let q = num / den;
+    let (t, offset) = if q > 0.414_213_57 {
+        ((q - 1.0) / (q + 1.0), FRAC_PI_4)
+    } else {
+        (q, 0.0)
+    };
+    let z = t * t;
+    let p = (((8.053_744_5e-2 * z - 1.387_768_6e-1) * z + 1.997_771_1e-1) * z - 3.333_295e-1) * z;
+    let mut r = offset + t + t * p;
+    if ay > ax {
+        r = FRAC_PI_2 - r;
+    }
+    if x < 0.0 {
+        r = PI - r;
+    }
+    if y < 0.0 {
+        -r
+    } else {
+        r
+    }
 }
 
 /// The radiance of `env` at map coordinates (s, t) ∈ [0, 1]² (from the image's left and top
@@ -36,11 +81,25 @@ fn sample(env: &Environment, s: f32, t: f32) -> Vec3 {
     if w == 0 || h == 0 || env.texels.len() < w * h {
         return Vec3::ZERO;
     }
-    let x = (s * w as f32 - 0.5).rem_euclid(w as f32);
+    // One period either side is what s ∈ [0, 1] gives: a conditional add instead of a
+    // division (the same value as rem_euclid there).
+    let x = s * w as f32 - 0.5;
+    let x = if (0.0..w as f32).contains(&x) {
+        x
+    } else if (-(w as f32)..0.0).contains(&x) {
+        x + w as f32
+    } else {
+        x.rem_euclid(w as f32)
+    };
     let y = (t * h as f32 - 0.5).clamp(0.0, (h - 1) as f32);
-    let (x0, y0) = (x.floor() as usize % w, y.floor() as usize);
-    let (x1, y1) = ((x0 + 1) % w, (y0 + 1).min(h - 1));
-    let (fx, fy) = (x - x.floor(), y - y.floor());
+    // x, y ≥ 0: truncation is the floor (baseline x86-64 has no rounding instruction, and
+    // floorf is a call).
+    let (ix, iy) = (x as usize, y as usize);
+    let x0 = if ix < w { ix } else { ix % w };
+    let x1 = if x0 + 1 < w { x0 + 1 } else { 0 };
+    let y0 = iy.min(h - 1);
+    let y1 = (y0 + 1).min(h - 1);
+    let (fx, fy) = (x - ix as f32, y - iy as f32);
     let at = |x: usize, y: usize| env.texels[y * w + x];
     let top = at(x0, y0).lerp(at(x1, y0), fx);
     let bottom = at(x0, y1).lerp(at(x1, y1), fx);
@@ -63,6 +122,31 @@ mod tests {
             rotation: 0.0,
             intensity: 1.0,
         }
+    }
+
+    /// The polynomial arctangent agrees with libm's on every octant and at the axes.
+    #[test]
+    fn atan2_is_libms_to_a_few_ulps() {
+        let mut worst = 0.0f32;
+        for i in 0..3600 {
+            let a = i as f32 / 3600.0 * TAU;
+            for r in [1e-30f32, 1e-3, 0.7, 1.0, 3.0, 1e20] {
+                let (y, x) = (r * a.sin(), r * a.cos());
+                worst = worst.max((atan2(y, x) - y.atan2(x)).abs());
+            }
+        }
+        assert!(worst < 5e-7, "{worst}");
+        for (y, x) in [
+            (0.0f32, 1.0f32),
+            (1.0, 0.0),
+            (0.0, -1.0),
+            (-1.0, 0.0),
+            (-0.0, 2.0),
+        ] {
+            assert!((atan2(y, x) - y.atan2(x)).abs() < 1e-7, "{y} {x}");
+        }
+        assert_eq!(atan2(0.0, 0.0), 0.0);
+        assert!(atan2(f32::NAN, 1.0).is_nan());
     }
 
     #[test]

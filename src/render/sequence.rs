@@ -2,8 +2,10 @@
 //! reflections): a deterministic function of the pixel, the camera sample and what the numbers
 //! are for, so every tile, crop, thread count and `explain` sees the same ones.
 //!
-//! Points are Hammersley sets ((i + ½)/n, radical inverse of i) shifted by a random rotation
-//! (Cranley–Patterson) of the pixel and the purpose ([`SampleSeed::point`]).
+//! A pixel's points are a Hammersley set ((i + ½)/n, radical inverse of i) over its samples,
+//! shifted by a random rotation (Cranley–Patterson) of the pixel and the purpose
+//! ([`SampleSeed::point`]); the environment's directions come from a pool drawn once, a
+//! block of it per sample ([`SampleSeed::pool_pick`]).
 
 use super::{hash, unit};
 
@@ -50,34 +52,39 @@ impl SampleSeed {
         }
     }
 
-    /// Point `j` of the `per_sample` points this camera sample draws for `purpose`.
-    ///
-    /// Several points a sample (the environment's K directions) are a K-point Hammersley set
-    /// rotated by a hash of the pixel, the purpose and the sample: stratified within the
-    /// sample, independent between samples. (One set over all the pixel's samples, each sample
-    /// taking K consecutive points, would give every sample a narrow band of the first
-    /// coordinate, correlated with where in the pixel the sample lies: a bias of several
-    /// percent at silhouettes.) One point a sample (a reflection's direction) is point
-    /// π(index) of an spp-point set rotated per pixel, π a pseudo-random permutation of the
-    /// samples that differs between pixels (Kensler's): stratified over the pixel, uncorrelated
-    /// with the sample's position in it. (A linear permutation, k ↦ a·k + b mod n, ties the
-    /// low bits of the point's index, and so its second coordinate, to the column of the
-    /// sample's cell in the pixel: a bias of ~4 % on curved rough metal.)
+    /// The point this camera sample draws for `purpose`: point π(index) of an spp-point
+    /// Hammersley set rotated per pixel, π a pseudo-random permutation of the samples that
+    /// differs between pixels (Kensler's): stratified over the pixel, uncorrelated with the
+    /// sample's position in it. (A linear permutation, k ↦ a·k + b mod n, ties the low bits of
+    /// the point's index, and so its second coordinate, to the column of the sample's cell in
+    /// the pixel: a bias of ~4 % on curved rough metal.)
     #[inline]
-    pub fn point(&self, purpose: Purpose, j: u32, per_sample: u32) -> (f32, f32) {
+    pub fn point(&self, purpose: Purpose) -> (f32, f32) {
         let code = purpose.code().wrapping_add(0x2545_F491);
-        let (i, n, r) = if per_sample <= 1 {
-            let n = self.count.max(1);
-            let i = permute(self.index % n, n, hash(self.pixel ^ code));
-            (i, n, hash(self.pixel ^ hash(code)))
-        } else {
-            let r = hash(self.pixel ^ hash(code ^ hash(self.index.wrapping_add(0x68BC_21EB))));
-            (j % per_sample, per_sample, r)
-        };
+        let n = self.count.max(1);
+        let i = permute(self.index % n, n, hash(self.pixel ^ code));
+        let r = hash(self.pixel ^ hash(code));
         let (r1, r2) = (unit(r), unit(hash(r)));
         let a = (i as f32 + 0.5) / n as f32 + r1;
         let b = radical_inverse(i) + r2;
         (a - a.floor(), b - b.floor())
+    }
+
+    /// Which block of the environment's pool of directions this camera sample takes for
+    /// `purpose` ([`crate::render::lights::environment::EnvironmentLights::draws`]): the
+    /// pixel picks a group of consecutive blocks (a hash of the pixel and the purpose), and
+    /// its samples take the group's blocks in an order permuted per pixel (Kensler's), so the
+    /// directions of all the pixel's samples together form one larger net of the pool's
+    /// sequence, and a sample's block is uncorrelated with where in the pixel it lies.
+    #[inline]
+    pub fn pool_pick(&self, purpose: Purpose) -> PoolPick {
+        let code = purpose.code().wrapping_add(0x3C6E_F372);
+        let n = self.count.max(1);
+        PoolPick {
+            group: hash(self.pixel ^ hash(code)),
+            slot: permute(self.index % n, n, hash(self.pixel ^ code)),
+            slots: n,
+        }
     }
 
     /// One more number for `purpose` (which lobe a reflection samples).
@@ -88,6 +95,15 @@ impl SampleSeed {
         let a = (self.index as f32 + 0.5) / n as f32 + unit(r);
         a - a.floor()
     }
+}
+
+/// A camera sample's place in the environment's pool: which group of blocks (any 32 bits,
+/// uniform) and which of the group's `slots` blocks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PoolPick {
+    pub group: u32,
+    pub slot: u32,
+    pub slots: u32,
 }
 
 /// Kensler's hash-based permutation of 0…n−1 ("Correlated Multi-Jittered Sampling", 2013):
@@ -141,27 +157,29 @@ fn radical_inverse(i: u32) -> f32 {
 mod tests {
     use super::*;
 
-    /// A sample's K points are stratified in the first coordinate (one in each 1/K strip), and
-    /// a pixel's single points over its samples are stratified likewise.
+    /// A pixel's points over its samples are stratified in the first coordinate (one in each
+    /// 1/spp strip), and its samples take distinct blocks of the pool.
     #[test]
     fn points_are_stratified() {
-        let (spp, k) = (8, 4);
+        let spp = 8;
+        let mut strips = vec![0; spp as usize];
+        let mut slots = vec![0; spp as usize];
         for s in 0..spp {
             let seed = SampleSeed::new(17, 5, s, spp);
-            let mut strips = vec![0; k as usize];
-            for j in 0..k {
-                let (a, b) = seed.point(Purpose::Sky(0), j, k);
-                assert!((0.0..1.0).contains(&a) && (0.0..1.0).contains(&b));
-                strips[(a * k as f32) as usize] += 1;
-            }
-            assert!(strips.iter().all(|&c| c == 1), "{strips:?}");
-        }
-        let mut strips = vec![0; spp as usize];
-        for s in 0..spp {
-            let (a, _) = SampleSeed::new(17, 5, s, spp).point(Purpose::Reflection(0), 0, 1);
+            let (a, b) = seed.point(Purpose::Reflection(0));
+            assert!((0.0..1.0).contains(&a) && (0.0..1.0).contains(&b));
             strips[(a * spp as f32) as usize] += 1;
+            let pick = seed.pool_pick(Purpose::Sky(0));
+            assert_eq!(
+                pick.group,
+                SampleSeed::new(17, 5, 0, spp)
+                    .pool_pick(Purpose::Sky(0))
+                    .group
+            );
+            slots[pick.slot as usize] += 1;
         }
         assert!(strips.iter().all(|&c| c == 1), "{strips:?}");
+        assert!(slots.iter().all(|&c| c == 1), "{slots:?}");
     }
 
     #[test]
@@ -182,16 +200,20 @@ mod tests {
     fn purposes_and_pixels_draw_different_points() {
         let s = SampleSeed::new(3, 4, 0, 1);
         assert_ne!(
-            s.point(Purpose::Sky(0), 0, 1),
-            s.point(Purpose::Sky(1), 0, 1)
+            s.point(Purpose::Reflection(0)),
+            s.point(Purpose::Reflection(1))
         );
         assert_ne!(
-            s.point(Purpose::Sky(0), 0, 1),
-            s.point(Purpose::Reflection(0), 0, 1)
+            s.point(Purpose::Refraction(0)),
+            s.point(Purpose::Reflection(0))
         );
         assert_ne!(
-            s.point(Purpose::Sky(0), 0, 1),
-            SampleSeed::new(4, 3, 0, 1).point(Purpose::Sky(0), 0, 1)
+            s.point(Purpose::Reflection(0)),
+            SampleSeed::new(4, 3, 0, 1).point(Purpose::Reflection(0))
+        );
+        assert_ne!(
+            s.pool_pick(Purpose::Sky(0)).group,
+            s.pool_pick(Purpose::Sky(1)).group
         );
     }
 }

@@ -116,6 +116,14 @@ fn axis(c: f32, n: usize, wrap: Wrap) -> (usize, usize, f32) {
     // Continuous texel coordinate: texel i's centre is at i. Reduce it to one period (or the
     // clamped range) first, so that the integer part is small whatever the input.
     let x = c * nf - 0.5;
+    // Inside the image (the common case) the reduction is the identity and both texels are
+    // in range: no division. (x − ⌊x⌋ equals the reduced coordinate's fraction exactly, so this
+    // is bit-identical to the general path.)
+    let inner = floor(x);
+    if inner >= 0.0 && inner < nf - 1.0 {
+        let i = inner as usize;
+        return (i, i + 1, ((x - inner) as f32).clamp(0.0, 1.0));
+    }
     let x = match wrap {
         Wrap::Repeat => x.rem_euclid(nf),
         Wrap::MirroredRepeat => x.rem_euclid(2.0 * nf),
@@ -125,6 +133,22 @@ fn axis(c: f32, n: usize, wrap: Wrap) -> (usize, usize, f32) {
     let f = ((x - i) as f32).clamp(0.0, 1.0);
     let i = i as i64;
     (wrap_index(i, n, wrap), wrap_index(i + 1, n, wrap), f)
+}
+
+/// ⌊x⌋ without a call to libm's floor (baseline x86-64 has no rounding instruction): exact,
+/// since a double beyond 2⁵² is an integer already.
+#[inline]
+fn floor(x: f64) -> f64 {
+    if x.abs() < 4.0e15 {
+        let t = x as i64 as f64;
+        if t > x {
+            t - 1.0
+        } else {
+            t
+        }
+    } else {
+        x.floor()
+    }
 }
 
 /// Texel index `i` (any integer) of a row of `n > 0` texels under `wrap`.

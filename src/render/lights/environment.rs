@@ -6,16 +6,28 @@
 //! more light of the seed's formula, at infinity, of intensity L_env(ω) / (K · p(ω)) for K
 //! directions a hit; its shadow ray decides vis(ω).
 //!
-//! The directions are a deterministic function of the pixel, the sample and the depth
-//! ([`crate::render::sequence`]), so a tile or a crop renders the same bits as the full frame.
+//! The map is drawn from once, when the scene is prepared: M = 2¹⁶ directions at the points
+//! of a (0, 2)-sequence (van der Corput × Sobol's second dimension), each stored with its
+//! radiance over its density ([`EnvironmentLights::pool`]). A node takes K consecutive
+//! directions of an aligned block of the pool, the block chosen by a hash of the pixel, the
+//! sample and the depth ([`crate::render::sequence`]): every aligned block of 2^k points of
+//! such a sequence is a (0, k, 2)-net, so the K directions are stratified over the map as a
+//! K-point Hammersley set is, and a node pays a few loads instead of two CDF inversions, a
+//! bilinear lookup and four transcendental functions per direction (a third of
+//! DamagedHelmet's render). The pool is a quadrature of the map finer than its texels are
+//! lit (65 536 directions; a 1k map's 512 × 1024 texels mostly dark); the choice is a
+//! deterministic function of the pixel, so a tile or a crop renders the same bits as the
+//! full frame.
 
 use std::f32::consts::{PI, TAU};
 
 use glam::Vec3;
+use rayon::prelude::*;
 
 #[cfg(test)]
 use crate::render::environment::radiance;
-use crate::render::environment::radiance_at;
+use crate::render::environment::{map_coordinates, radiance_at};
+use crate::render::sequence::PoolPick;
 use crate::scene::environment::Environment;
 
 /// The map turned into a distribution of directions.
@@ -38,6 +50,22 @@ pub struct EnvironmentLights {
     pub samples: u32,
     /// The map's rotation about +Y (radians).
     rotation: f32,
+    /// The directions drawn once (`POOL` of them, or none for an empty map).
+    pool: Vec<SkyLight>,
+}
+
+/// Directions in the pool: a power of two, so aligned blocks of K = 2^k are nets.
+pub const POOL: usize = 1 << 16;
+
+/// One direction of the pool: a light at infinity.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SkyLight {
+    /// Unit direction from a point towards the sky.
+    pub dir: Vec3,
+    /// p(ω), per solid angle, with which the direction was drawn (0: not drawable).
+    pub pdf: f32,
+    /// L_env(ω) / p(ω).
+    pub radiance_over_pdf: Vec3,
 }
 
 /// A direction towards the sky, drawn.
@@ -142,7 +170,7 @@ impl EnvironmentLights {
             conditional_guide.extend(guide(&conditional[y * (w + 1)..(y + 1) * (w + 1)]));
         }
         let density = weight.iter().map(|&v| v / mean).collect();
-        EnvironmentLights {
+        let mut lights = EnvironmentLights {
             width: w,
             height: h,
             conditional,
@@ -152,7 +180,54 @@ impl EnvironmentLights {
             density,
             samples,
             rotation: env.rotation,
+            pool: Vec::new(),
+        };
+        if w > 0 && h > 0 {
+            lights.pool = (0..POOL as u32)
+                .into_par_iter()
+                .map(|i| lights.pool_light(env, i))
+                .collect();
         }
+        lights
+    }
+
+    /// Pool direction `i`: the sequence's point i drawn from the map.
+    fn pool_light(&self, env: &Environment, i: u32) -> SkyLight {
+        let (u1, u2) = sequence_point(i);
+        match self.sample(u1, u2) {
+            Some(s) => {
+                let l = s.radiance(env) / s.pdf;
+                if l.is_finite() {
+                    SkyLight {
+                        dir: s.dir,
+                        pdf: s.pdf,
+                        radiance_over_pdf: l,
+                    }
+                } else {
+                    SkyLight::NONE
+                }
+            }
+            None => SkyLight::NONE,
+        }
+    }
+
+    /// The `k` directions `pick` takes: the first k of an aligned block of k rounded up to a
+    /// power of two; the block is `pick.slot` of a group of `pick.slots` (rounded up likewise)
+    /// consecutive blocks, the group chosen by `pick.group`. Empty for an empty map.
+    #[inline]
+    pub fn draws(&self, pick: PoolPick, k: u32) -> &[SkyLight] {
+        let k = (k as usize).clamp(1, POOL);
+        if self.pool.len() != POOL {
+            return &[];
+        }
+        let block = k.next_power_of_two();
+        let group = (pick.slots.max(1) as usize)
+            .next_power_of_two()
+            .min(POOL / block);
+        let groups = (POOL / (block * group)) as u64;
+        let g = ((u64::from(pick.group) * groups) >> 32) as usize;
+        let b = g * group + pick.slot as usize % group;
+        &self.pool[b * block..b * block + k]
     }
 
     /// The direction drawn for the uniform numbers (u1, u2).
@@ -184,14 +259,9 @@ impl EnvironmentLights {
         if self.width == 0 || self.height == 0 {
             return 0.0;
         }
-        let (sin, cos) = (-self.rotation).sin_cos();
-        let d = Vec3::new(cos * dir.x + sin * dir.z, dir.y, -sin * dir.x + cos * dir.z);
-        let s = 0.5 + d.z.atan2(d.x) / TAU;
-        let theta = d.y.clamp(-1.0, 1.0).acos();
-        let t = theta / PI;
+        let (s, t, sin_theta) = map_coordinates(self.rotation, dir);
         let x = ((s * self.width as f32) as usize).min(self.width - 1);
         let y = ((t * self.height as f32) as usize).min(self.height - 1);
-        let sin_theta = theta.sin();
         if sin_theta.is_nan() || sin_theta <= 0.0 {
             return 0.0;
         }
@@ -211,6 +281,34 @@ impl EnvironmentLights {
     }
 }
 
+impl SkyLight {
+    /// A pool entry no surface uses (the map could not be drawn there).
+    const NONE: SkyLight = SkyLight {
+        dir: Vec3::Y,
+        pdf: 0.0,
+        radiance_over_pdf: Vec3::ZERO,
+    };
+}
+
+/// Point `i` of the (0, 2)-sequence in base 2 the pool is drawn at: the van der Corput
+/// radical inverse and Sobol's second dimension (direction numbers v₁ = ½, vₖ = vₖ₋₁ ⊕
+/// vₖ₋₁/2), each at the centre of its 2⁻¹⁶ cell.
+fn sequence_point(i: u32) -> (f32, f32) {
+    let a = i.reverse_bits();
+    let mut b = 0u32;
+    let mut v = 1u32 << 31;
+    let mut bits = i;
+    while bits != 0 {
+        if bits & 1 != 0 {
+            b ^= v;
+        }
+        bits >>= 1;
+        v ^= v >> 1;
+    }
+    let cell = |x: u32| ((x >> 16) as f32 + 0.5) / 65_536.0;
+    (cell(a), cell(b))
+}
+
 /// Bins of a guide table.
 const GUIDE: usize = 128;
 
@@ -223,7 +321,7 @@ fn guide(cdf: &[f32]) -> Vec<u32> {
             let u = g as f32 / GUIDE as f32;
             cdf.partition_point(|&c| c <= u)
                 .saturating_sub(1)
-                .min(n - 1) as u32
+                .min(n.saturating_sub(1)) as u32
         })
         .collect()
 }
@@ -271,17 +369,22 @@ mod tests {
         }
     }
 
-    /// Drawn directions carry the radiance of the map where they point, with the density
-    /// `pdf` gives them; ∫ L dω estimated by the draws matches the map's own sum.
-    #[test]
-    fn draws_are_unbiased_and_their_density_is_the_pdf() {
-        let env = map(64, 32, |x, y| {
+    /// A 64 × 32 map: a gradient sky and a small sun 500 times brighter.
+    fn sky_with_a_sun() -> Environment {
+        map(64, 32, |x, y| {
             if (20..23).contains(&x) && (8..10).contains(&y) {
                 Vec3::splat(500.0)
             } else {
                 Vec3::new(0.2, 0.5, 1.0) * (y as f32 / 32.0)
             }
-        });
+        })
+    }
+
+    /// Drawn directions carry the radiance of the map where they point, with the density
+    /// `pdf` gives them; ∫ L dω estimated by the draws matches the map's own sum.
+    #[test]
+    fn draws_are_unbiased_and_their_density_is_the_pdf() {
+        let env = sky_with_a_sun();
         let lights = EnvironmentLights::new(&env, 8);
         let n = 256;
         let mut est = Vec3::ZERO;
@@ -299,7 +402,15 @@ mod tests {
             est += s.radiance(&env) / s.pdf;
         }
         est /= (n * n) as f32;
-        // ∫ L dω by quadrature of the bilinear lookup.
+        let quad = integral(&env);
+        assert!(
+            (est - quad).length() < 0.01 * quad.length(),
+            "{est} vs {quad}"
+        );
+    }
+
+    /// ∫ L dω by quadrature of the bilinear lookup.
+    fn integral(env: &Environment) -> Vec3 {
         let mut quad = Vec3::ZERO;
         let (nt, np) = (512, 1024);
         for i in 0..nt {
@@ -311,13 +422,10 @@ mod tests {
                     theta.cos(),
                     theta.sin() * phi.sin(),
                 );
-                quad += radiance(&env, d) * theta.sin() * (PI / nt as f32) * (TAU / np as f32);
+                quad += radiance(env, d) * theta.sin() * (PI / nt as f32) * (TAU / np as f32);
             }
         }
-        assert!(
-            (est - quad).length() < 0.01 * quad.length(),
-            "{est} vs {quad}"
-        );
+        quad
     }
 
     /// A uniform map draws directions uniformly over the sphere: p = 1/4π everywhere.
@@ -349,6 +457,70 @@ mod tests {
             let want = cdf.partition_point(|&c| c <= u).saturating_sub(1).min(299);
             assert_eq!(invert(&cdf, &g, u).0, want, "u {u}");
         }
+    }
+
+    /// Every aligned block of 2^k points of the pool's sequence is a (0, k, 2)-net: one point
+    /// in each of the 2^k cells of every elementary shape 2^a × 2^(k−a).
+    #[test]
+    fn aligned_blocks_of_the_sequence_are_nets() {
+        for k in 0..=6u32 {
+            let n = 1u32 << k;
+            for block in [0u32, 1, 7, 1000] {
+                for a in 0..=k {
+                    let (cols, rows) = (1u32 << a, 1u32 << (k - a));
+                    let mut seen = vec![false; n as usize];
+                    for j in 0..n {
+                        let (u, v) = sequence_point(block * n + j);
+                        let cell = (u * cols as f32) as u32 * rows + (v * rows as f32) as u32;
+                        assert!(
+                            !seen[cell as usize],
+                            "k {k} block {block} shape {cols}×{rows}"
+                        );
+                        seen[cell as usize] = true;
+                    }
+                }
+            }
+        }
+    }
+
+    /// The pool's directions are the map's draws: ∫ L dω over all of them is the map's, and
+    /// a node's K directions come from one block.
+    #[test]
+    fn the_pool_estimates_the_map() {
+        let env = sky_with_a_sun();
+        let lights = EnvironmentLights::new(&env, 8);
+        let mut est = Vec3::ZERO;
+        let (spp, groups) = (4u32, (POOL / 32) as u32);
+        for g in 0..groups {
+            for slot in 0..spp {
+                let group = ((u64::from(g) << 32) / u64::from(groups)) as u32 + 1;
+                let d = lights.draws(
+                    PoolPick {
+                        group,
+                        slot,
+                        slots: spp,
+                    },
+                    8,
+                );
+                assert_eq!(d.len(), 8);
+                assert_eq!(d[0], lights.pool[((g * spp + slot) * 8) as usize]);
+                est += d.iter().map(|l| l.radiance_over_pdf).sum::<Vec3>();
+            }
+        }
+        est /= POOL as f32;
+        let quad = integral(&env);
+        assert!(
+            (est - quad).length() < 0.01 * quad.length(),
+            "{est} vs {quad}"
+        );
+        let pick = PoolPick {
+            group: u32::MAX,
+            slot: 1000,
+            slots: 1_000_000,
+        };
+        assert_eq!(lights.draws(pick, 3).len(), 3);
+        let empty = EnvironmentLights::new(&map(0, 0, |_, _| Vec3::ONE), 8);
+        assert!(empty.draws(pick, 8).is_empty());
     }
 
     #[test]

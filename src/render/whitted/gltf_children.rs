@@ -80,7 +80,7 @@ impl<A: Accelerator> Integrator<'_, A> {
             // A rough surface refracts through a microfacet drawn from its visible normals
             // (the transmission blurs with roughness); a smooth one through its normal.
             let facet = if p.refracts && !l.base_is_mirror() {
-                let uv = seed.point(Purpose::Refraction(depth), 0, 1);
+                let uv = seed.point(Purpose::Refraction(depth));
                 let (t, b) = crate::render::bsdf::ggx::frame(ns);
                 let vl = Vec3::new(v.dot(t), v.dot(b), n_dot_v);
                 let hl = crate::render::bsdf::ggx::sample_visible_normal(vl, l.alpha, uv.0, uv.1);
@@ -124,7 +124,7 @@ impl<A: Accelerator> Integrator<'_, A> {
 
         // Reflection: the specular lobes.
         if child_specular {
-            let uv = seed.point(Purpose::Reflection(depth), 0, 1);
+            let uv = seed.point(Purpose::Reflection(depth));
             let pick = seed.pick(Purpose::Reflection(depth));
             if let Some(r) = l.sample_reflection(ns, v, uv, pick) {
                 let k = r.weight;

@@ -57,9 +57,9 @@ impl<A: Accelerator> Integrator<'_, A> {
         child_specular: bool,
         counts: &mut RayCounts,
     ) -> SkyTerm {
-        let Some(env) = self.prepared.scene.environment.as_ref() else {
+        if self.prepared.scene.environment.is_none() {
             return SkyTerm::default();
-        };
+        }
         let k = self.sky_samples(sky, depth, weight);
         let mut out = SkyTerm {
             samples: k,
@@ -96,17 +96,16 @@ impl<A: Accelerator> Integrator<'_, A> {
             }
             out.shadow_rays += n as u32;
         };
-        for j in 0..k {
-            let (u1, u2) = seed.point(Purpose::Sky(depth), j, k);
-            let Some(s) = sky.sample(u1, u2) else {
+        for s in sky.draws(seed.pool_pick(Purpose::Sky(depth)), k) {
+            if s.pdf <= 0.0 {
                 continue;
-            };
+            }
             let n_dot_l = sh.ns.dot(s.dir);
             if !(n_dot_l > 0.0 && sh.ng.dot(s.dir) > 0.0) {
                 continue;
             }
             let kp = k as f32 * s.pdf;
-            let il = s.radiance(env) / kp;
+            let il = s.radiance_over_pdf / k as f32;
             let (diffuse, specular) = match &sh.lobes {
                 Some(l) => {
                     let cos = Cosines::of(sh.ns, v, s.dir);
