@@ -196,7 +196,7 @@ fn file_name(rel: &str) -> String {
 const CORNELL: [&str; 5] = ["Original", "Mirror", "Empty-CO", "Empty-RG", "Empty-White"];
 
 /// glTF seeds: (JSON file, files it references).
-const GLTF: [(&str, &[&str]); 11] = [
+const GLTF: [(&str, &[&str]); 13] = [
     ("gltf/Box/glTF/Box.gltf", &["Box0.bin"]),
     // Animated: a rotation channel (LINEAR), its keyframes in a second buffer.
     (
@@ -236,6 +236,21 @@ const GLTF: [(&str, &[&str]); 11] = [
     (
         "gltf/TextureCoordinateTest/glTF/TextureCoordinateTest.gltf",
         &["TextureCoordinateTest.bin", "TextureCoordinateTemplate.png"],
+    ),
+    // A skin: JOINTS_0/WEIGHTS_0, inverse bind matrices, joints animated.
+    (
+        "gltf/SimpleSkin/glTF/SimpleSkin.gltf",
+        &[
+            "skinGeometry.bin",
+            "skinningData.bin",
+            "inverseBindMatrices.bin",
+            "skinAnimation.bin",
+        ],
+    ),
+    // Morph targets with mesh.weights and a weights channel.
+    (
+        "gltf/SimpleMorph/glTF/SimpleMorph.gltf",
+        &["simpleMorphGeometry.bin", "simpleMorphAnimation.bin"],
     ),
 ];
 

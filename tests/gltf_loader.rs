@@ -1561,10 +1561,10 @@ fn nested_animated_nodes_pose_as_computed_by_hand_from_the_keyframes() {
 }
 
 #[test]
-fn unreadable_and_morph_channels_are_skipped_with_a_warning() {
+fn unreadable_channels_and_weights_without_targets_are_skipped_with_a_warning() {
     // A broken animation must not stop the rest pose from loading: times that go backwards
-    // and morph weights (raytree has none) are warnings naming the channel; a good channel in
-    // the same clip stays.
+    // and weights of a mesh without morph targets are skipped with one warning naming the
+    // first channel and counting the rest; a good channel in the same clip stays.
     let dir = tempfile::tempdir().unwrap();
     let keys = le_f32(&[0.0, 1.0, 0.5, 0.0, 0.0, 0.0, 1.0, 2.0, 3.0]);
     let mut doc =
@@ -1598,7 +1598,8 @@ fn unreadable_and_morph_channels_are_skipped_with_a_warning() {
             .any(|w| w.contains("channel 1 skipped") && w.contains("increasing")),
         "{m:?}"
     );
-    assert!(m.iter().any(|w| w.contains("morph target weight")), "{m:?}");
+    assert!(m.iter().any(|w| w.contains("1 more channels")), "{m:?}");
+    assert!(s.animations[0].weights.is_empty());
 }
 
 #[test]
@@ -1627,6 +1628,7 @@ fn posing_at_a_time_moves_exactly_the_animated_nodes() {
                             rotation = Quat::from_vec4(v)
                         }
                         raytree::scene::animation::Property::Scale => scale = v.truncate(),
+                        raytree::scene::animation::Property::Weight => {}
                     }
                 }
                 let want = Mat4::from_scale_rotation_translation(scale, rotation, translation);

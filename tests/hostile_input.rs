@@ -467,6 +467,17 @@ fn reuse_of_accessors_and_names_is_bounded() {
         written,
         &["budget", "read too many times"],
     );
+    // A morphed mesh placed by 2000 nodes: each placement's posed copy (4096 vertices) comes
+    // out of the same budget, so 2000 of them are refused rather than allocated.
+    let morphed = tmp.path().join("morphed-many-times.gltf");
+    let mut d = doc(1, json!([]), json!([]));
+    d["meshes"][0]["primitives"][0]["targets"] = json!([{"POSITION": 0}]);
+    d["meshes"][0]["weights"] = json!([0.5]);
+    d["nodes"] = Value::Array(vec![json!({"mesh": 0}); 2000]);
+    d["scenes"][0]["nodes"] = json!((0..2000).collect::<Vec<_>>());
+    std::fs::write(&morphed, d.to_string()).unwrap();
+    let (o, took, written) = render_limited(&morphed, tmp.path(), 512);
+    assert_refused(&morphed, &o, took, written, &["posed copy", "budget"]);
     // 10 primitives sharing it are fine (a mesh split by material does that).
     let fine = tmp.path().join("shared-ten-times.gltf");
     std::fs::write(&fine, doc(10, json!([{"mesh": 0}]), json!([0])).to_string()).unwrap();

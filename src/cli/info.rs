@@ -25,6 +25,8 @@ struct Report {
     cameras: Vec<CameraInfo>,
     /// The file's animations (glTF), with their length.
     animations: Vec<AnimationInfo>,
+    /// The placements skins and morph targets deform.
+    deformed: Vec<DeformedInfo>,
     bounds: Option<Bounds>,
     load_seconds: f64,
     bvh_build_seconds: f64,
@@ -92,9 +94,21 @@ struct CameraInfo {
 }
 
 #[derive(Debug, Serialize)]
+struct DeformedInfo {
+    /// The instance's name.
+    name: String,
+    /// Joints of its skin (0: none) and its morph targets.
+    joints: usize,
+    morph_targets: usize,
+    vertices: usize,
+}
+
+#[derive(Debug, Serialize)]
 struct AnimationInfo {
     name: String,
+    /// Node transform channels, and morph weight channels.
     channels: usize,
+    weight_channels: usize,
     /// The time of the last keyframe.
     seconds: f32,
 }
@@ -184,7 +198,25 @@ fn report(
             .map(|a| AnimationInfo {
                 name: a.name.clone(),
                 channels: a.channels.len(),
+                weight_channels: a.weights.len(),
                 seconds: a.duration(),
+            })
+            .collect(),
+        deformed: scene
+            .deformations
+            .iter()
+            .map(|d| DeformedInfo {
+                name: scene
+                    .instances
+                    .get(d.instance)
+                    .map(|i| i.name.clone())
+                    .unwrap_or_default(),
+                joints: d.skin.as_ref().map_or(0, |s| s.joints.len()),
+                morph_targets: d.weights.len(),
+                vertices: scene
+                    .meshes
+                    .get(d.posed_mesh)
+                    .map_or(0, |m| m.primitives.iter().map(|p| p.positions.len()).sum()),
             })
             .collect(),
         bounds: (!bounds.is_empty()).then_some(bounds),
@@ -295,10 +327,28 @@ fn write_text(out: &mut impl Write, r: &Report) -> std::io::Result<()> {
             r.animations.len()
         )?;
         for a in &r.animations {
+            let weights = match a.weight_channels {
+                0 => String::new(),
+                n => format!(" + {n} morph weight channels"),
+            };
             writeln!(
                 out,
-                "  {:<24} {} channels, {:.3} s",
+                "  {:<24} {} channels{weights}, {:.3} s",
                 a.name, a.channels, a.seconds
+            )?;
+        }
+    }
+    if !r.deformed.is_empty() {
+        writeln!(
+            out,
+            "deformed     {} (skins and morph targets, posed at rest or at --time)",
+            r.deformed.len()
+        )?;
+        for d in &r.deformed {
+            writeln!(
+                out,
+                "  {:<24} {} joints, {} morph targets, {} vertices",
+                d.name, d.joints, d.morph_targets, d.vertices
             )?;
         }
     }

@@ -241,8 +241,13 @@ fn build(
 /// Rebuilds `loaded`'s BVH for its scene as it is now (posed at another time), on the same
 /// Embree device (one per process, as `accel::embree` intends).
 pub(crate) fn rebuild(a: &SceneArgs, loaded: &mut Loaded) -> Result<(), CliError> {
-    // Embree: the animation's moving instances re-placed, the rest of the BVH kept.
-    if let (Built::Embree(e), Some(_)) = (&mut loaded.accel, &loaded.animation) {
+    // Embree: the animation's moving instances re-placed, the rest of the BVH kept (a
+    // deformed mesh's vertices move: its scene is built again).
+    if let (Built::Embree(e), Some(_), true) = (
+        &mut loaded.accel,
+        &loaded.animation,
+        loaded.scene.deformations.is_empty(),
+    ) {
         let start = Instant::now();
         e.move_instances(&loaded.scene)?;
         loaded.build_seconds = start.elapsed().as_secs_f64();

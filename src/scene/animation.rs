@@ -22,6 +22,8 @@ pub enum Property {
     /// A unit quaternion (x, y, z, w).
     Rotation,
     Scale,
+    /// One morph target weight (x).
+    Weight,
 }
 
 /// How values between keyframes are found.
@@ -46,11 +48,75 @@ pub struct Channel {
     pub values: Vec<Vec4>,
 }
 
+/// The channels of one node's morph target weights (a glTF `weights` channel, split at load
+/// into one [`Property::Weight`] channel per target, each the target's keyframes).
+#[derive(Debug, Clone, PartialEq)]
+pub struct WeightChannel {
+    /// The node whose mesh's weights it drives (glTF node index).
+    pub node: usize,
+    pub targets: Vec<Channel>,
+}
+
+impl WeightChannel {
+    /// Splits a glTF weights sampler's output (`targets` values per keyframe; for
+    /// `CubicSpline` per keyframe the in-tangents, the values, then the out-tangents) into
+    /// one checked channel per target.
+    pub fn new(
+        node: usize,
+        interpolation: Interpolation,
+        times: Vec<f32>,
+        targets: usize,
+        values: &[f32],
+    ) -> Result<WeightChannel, ChannelError> {
+        let per = match interpolation {
+            Interpolation::CubicSpline => 3,
+            _ => 1,
+        };
+        let expected = times.len() * per * targets;
+        if values.len() != expected {
+            return Err(ChannelError::ValueCount {
+                times: times.len(),
+                expected,
+                values: values.len(),
+            });
+        }
+        let targets = (0..targets)
+            .map(|w| {
+                let c = Channel {
+                    node,
+                    property: Property::Weight,
+                    interpolation,
+                    times: times.clone(),
+                    values: (0..times.len() * per)
+                        .map(|i| Vec4::new(values[i * targets + w], 0.0, 0.0, 0.0))
+                        .collect(),
+                };
+                c.validate().map(|()| c)
+            })
+            .collect::<Result<_, _>>()?;
+        Ok(WeightChannel { node, targets })
+    }
+
+    /// The weights at `t` seconds, into `out` (as many as both have).
+    pub fn sample(&self, t: f32, out: &mut [f32]) {
+        for (slot, c) in out.iter_mut().zip(&self.targets) {
+            *slot = c.sample(t).x;
+        }
+    }
+
+    /// The keyframe times (every target's are the same).
+    pub fn times(&self) -> &[f32] {
+        self.targets.first().map_or(&[], |c| &c.times)
+    }
+}
+
 /// A named set of channels played together (a glTF animation).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Animation {
     pub name: String,
     pub channels: Vec<Channel>,
+    /// Its channels of morph target weights.
+    pub weights: Vec<WeightChannel>,
 }
 
 impl Animation {
@@ -59,6 +125,11 @@ impl Animation {
         self.channels
             .iter()
             .filter_map(|c| c.times.last().copied())
+            .chain(
+                self.weights
+                    .iter()
+                    .filter_map(|c| c.times().last().copied()),
+            )
             .fold(0.0, f32::max)
     }
 }
@@ -207,6 +278,8 @@ impl Trs {
             Property::Translation => self.translation = v.truncate(),
             Property::Rotation => self.rotation = Quat::from_vec4(v),
             Property::Scale => self.scale = v.truncate(),
+            // Weights move vertices, not nodes (crate::scene::deform).
+            Property::Weight => {}
         }
         self
     }

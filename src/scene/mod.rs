@@ -8,6 +8,7 @@ pub mod animation;
 pub mod bounds;
 pub mod builtin;
 pub mod camera;
+pub mod deform;
 pub mod environment;
 pub mod error;
 pub mod gltf;
@@ -51,6 +52,9 @@ pub struct Primitive {
     pub triangles: Vec<[u32; 3]>,
     /// Index into [`Scene::materials`]; `None` uses the default material.
     pub material: Option<usize>,
+    /// For the vertices tangent generation appended (the last `copied_from.len()`), the vertex
+    /// each copies: a skin or morph target, given per file vertex, moves them with it.
+    pub copied_from: Vec<u32>,
 }
 
 /// A named group of primitives that is placed in the world by one or more instances.
@@ -277,6 +281,9 @@ pub struct Scene {
     pub warnings: Warnings,
     /// Rendering defaults the file carries.
     pub settings: SceneSettings,
+    /// Placements whose meshes skins or morph targets deform, posed by [`Scene::pose`] (and
+    /// at rest by [`Scene::load`]).
+    pub deformations: Vec<deform::Deformation>,
     /// The surroundings, when an environment map is given (`--environment`): rays that leave
     /// the scene take its radiance.
     pub environment: Option<environment::Environment>,
@@ -296,6 +303,7 @@ impl Scene {
     /// a file's clips at once, as viewers do.
     pub fn pose_clips(&mut self, clips: &[usize], t: f32) -> usize {
         let (world, ignored) = self.visit_transforms(clips, t);
+        self.deform(&world, clips, t);
         let moving = self.moving_instances_of(clips);
         for (inst, moves) in self.instances.iter_mut().zip(moving) {
             inst.animated = moves;
@@ -402,6 +410,10 @@ impl Scene {
         };
         validate::clean(&mut scene, path)?;
         tangents::generate_where_needed(&mut scene);
+        if !scene.deformations.is_empty() {
+            let (world, _) = scene.visit_transforms(&[], 0.0);
+            scene.deform(&world, &[], 0.0);
+        }
         Ok(scene)
     }
 

@@ -246,6 +246,7 @@ impl Indexer {
                 .map(|t| [t[0], t[1], t[2]])
                 .collect(),
             material,
+            copied_from: Vec::new(),
         })
     }
 }

@@ -3,7 +3,7 @@
 //! in the picture (BoxAnimated's inner box rises three times the height of the box it starts
 //! in: framed to the rest pose, it leaves the picture).
 
-use glam::Vec3;
+use glam::{Mat4, Vec3};
 
 use super::{Bounds, Instance, Mesh, Scene};
 
@@ -16,6 +16,9 @@ const MAX_SAMPLES: usize = 256;
 /// frames a turning mesh a little wider; and if even those exceed it (a hostile number of
 /// moving placements), fewer times are sampled.
 const MAX_POINT_TRANSFORMS: usize = 1 << 24;
+
+/// Times a deformed mesh is posed at for its swept bounds.
+const DEFORMED_SAMPLES: usize = 33;
 
 /// Times between two keyframes sampled besides the keyframes themselves: spherical and cubic
 /// interpolation can carry a vertex beyond where either key puts it. A sample short of a
@@ -31,6 +34,27 @@ impl Scene {
     /// that would take more than [`MAX_POINT_TRANSFORMS`], by their meshes' bounds' corners.
     pub fn swept_bounds(&self, clips: &[usize]) -> Bounds {
         let mut bounds = self.bounds();
+        if !clips.is_empty() && !self.deformations.is_empty() {
+            // Deformed meshes: their posed vertices at each sampled time (fewer times than
+            // for rigid motion: each is a posing of the mesh).
+            for t in sample_times(self, clips, DEFORMED_SAMPLES) {
+                let (world, _) = self.visit_transforms(clips, t);
+                for d in &self.deformations {
+                    let placed = self.instances.get(d.instance).and_then(|i| {
+                        let p = i.placement.as_ref()?;
+                        Some(*world.get(p.visit)? * p.local)
+                    });
+                    let transform = placed.unwrap_or_else(|| {
+                        self.instances
+                            .get(d.instance)
+                            .map_or(Mat4::IDENTITY, |i| i.transform)
+                    });
+                    for q in self.deformed_positions(d, &world, clips, t) {
+                        bounds.grow(transform.transform_point3(q));
+                    }
+                }
+            }
+        }
         let moving: Vec<&Instance> = self
             .instances
             .iter()
@@ -112,7 +136,12 @@ fn sample_times(scene: &Scene, clips: &[usize], max: usize) -> Vec<f32> {
     let mut keys: Vec<f32> = clips
         .iter()
         .filter_map(|&i| scene.animations.get(i))
-        .flat_map(|a| a.channels.iter().flat_map(|c| c.times.iter().copied()))
+        .flat_map(|a| {
+            a.channels
+                .iter()
+                .flat_map(|c| c.times.iter().copied())
+                .chain(a.weights.iter().flat_map(|c| c.times().iter().copied()))
+        })
         .filter(|t| t.is_finite())
         .collect();
     keys.sort_by(f32::total_cmp);
@@ -183,6 +212,7 @@ mod tests {
         });
         scene.instances = vec![moving, still];
         scene.animations.push(Animation {
+            weights: Vec::new(),
             name: "slide".into(),
             channels: vec![Channel {
                 node: 0,

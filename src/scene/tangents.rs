@@ -112,6 +112,7 @@ fn split_by_tangent(prim: &mut Primitive, corners: &[Option<Vec4>]) {
                             prim.colors.push(prim.colors[vi]);
                         }
                         tangents.push(Some(tangent));
+                        prim.copied_from.push(vi as u32);
                         (prim.positions.len() - 1) as u32
                     });
                     *v = split;

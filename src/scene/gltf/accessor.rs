@@ -39,7 +39,7 @@ impl Budget {
     }
 
     /// Takes `bytes` from the budget, or says why not (before anything is allocated).
-    fn take(&self, bytes: usize) -> Result<(), String> {
+    pub(super) fn take(&self, bytes: usize) -> Result<(), String> {
         match self.left.get().checked_sub(bytes) {
             Some(left) => {
                 self.left.set(left);

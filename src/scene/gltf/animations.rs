@@ -1,15 +1,16 @@
 //! glTF animations as [`Animation`]s: each channel's keyframe times and values read from its
 //! sampler's accessors and checked, so that sampling them later cannot fail. A channel that
 //! cannot be read (bad accessor, times not increasing, non-finite values) is skipped with a
-//! warning naming it, as are channels that drive morph target weights (raytree has no morph
-//! targets): a broken animation does not stop the file's rest pose from rendering.
+//! warning naming it: a broken animation does not stop the file's rest pose from rendering.
+//! Morph target weight channels are split into one channel per target
+//! ([`WeightChannel`]).
 
 use glam::Vec4;
 use gltf::animation::{Interpolation as GltfInterpolation, Property as GltfProperty};
 use gltf::json::validation::Checked;
 
 use super::{accessor, bounded_name, Context};
-use crate::scene::animation::{Animation, Channel, Interpolation, Property};
+use crate::scene::animation::{Animation, Channel, Interpolation, Property, WeightChannel};
 use crate::scene::Warnings;
 
 /// Every animation of the file, in file order, named by the file (else `animation N`).
@@ -28,7 +29,7 @@ pub(super) fn animations(cx: &Context<'_>, warnings: &mut Warnings) -> Vec<Anima
             )
         };
         let mut channels = Vec::new();
-        let mut morphs = 0;
+        let mut weights = Vec::new();
         // One warning per clip however many channels fail: the first reason and the count.
         let (mut skipped, mut first) = (0usize, None);
         let raw = &cx.document.as_json().animations[animation.index()].channels;
@@ -58,8 +59,14 @@ pub(super) fn animations(cx: &Context<'_>, warnings: &mut Warnings) -> Vec<Anima
                     });
                     continue;
                 }
-                (Checked::Valid(GltfProperty::MorphTargetWeights), _) => {
-                    morphs += 1;
+                (Checked::Valid(GltfProperty::MorphTargetWeights), n) => {
+                    match read_weights(cx, &channel, n) {
+                        Ok(w) => weights.push(w),
+                        Err(why) => {
+                            skipped += 1;
+                            first.get_or_insert_with(|| bad(c, why));
+                        }
+                    }
                     continue;
                 }
                 (Checked::Valid(GltfProperty::Translation), n) => (Property::Translation, n),
@@ -68,11 +75,7 @@ pub(super) fn animations(cx: &Context<'_>, warnings: &mut Warnings) -> Vec<Anima
             };
             let read = || -> Result<Channel, String> {
                 let sampler = channel.sampler();
-                let interpolation = match sampler.interpolation() {
-                    GltfInterpolation::Step => Interpolation::Step,
-                    GltfInterpolation::Linear => Interpolation::Linear,
-                    GltfInterpolation::CubicSpline => Interpolation::CubicSpline,
-                };
+                let interpolation = interpolation(&sampler);
                 let times: Vec<f32> =
                     accessor::read_floats::<1>(&sampler.input(), cx.buffers, &cx.budget)
                         .map_err(|e| format!("keyframe times: {e}"))?
@@ -119,13 +122,50 @@ pub(super) fn animations(cx: &Context<'_>, warnings: &mut Warnings) -> Vec<Anima
             };
             warnings.messages.push(format!("{first}{more}"));
         }
-        if morphs > 0 {
-            warnings.messages.push(format!(
-                "{}: animation '{name}': {morphs} morph target weight channel(s) ignored (no morph targets)",
-                cx.path.display()
-            ));
-        }
-        out.push(Animation { name, channels });
+        out.push(Animation {
+            name,
+            channels,
+            weights,
+        });
     }
     out
+}
+
+fn interpolation(sampler: &gltf::animation::Sampler<'_>) -> Interpolation {
+    match sampler.interpolation() {
+        GltfInterpolation::Step => Interpolation::Step,
+        GltfInterpolation::Linear => Interpolation::Linear,
+        GltfInterpolation::CubicSpline => Interpolation::CubicSpline,
+    }
+}
+
+/// A weights channel of node `node`: as many weights per keyframe as its mesh has targets.
+fn read_weights(
+    cx: &Context<'_>,
+    channel: &gltf::animation::Channel<'_>,
+    node: usize,
+) -> Result<WeightChannel, String> {
+    let targets = cx
+        .document
+        .nodes()
+        .nth(node)
+        .and_then(|n| n.mesh())
+        .and_then(|m| m.primitives().map(|p| p.morph_targets().len()).max())
+        .unwrap_or(0);
+    if targets == 0 {
+        return Err("drives the weights of a node without morph targets".into());
+    }
+    let sampler = channel.sampler();
+    let times: Vec<f32> = accessor::read_floats::<1>(&sampler.input(), cx.buffers, &cx.budget)
+        .map_err(|e| format!("keyframe times: {e}"))?
+        .into_iter()
+        .map(|[t]| t)
+        .collect();
+    let values: Vec<f32> = accessor::read_floats::<1>(&sampler.output(), cx.buffers, &cx.budget)
+        .map_err(|e| format!("weights: {e}"))?
+        .into_iter()
+        .map(|[w]| w)
+        .collect();
+    WeightChannel::new(node, interpolation(&sampler), times, targets, &values)
+        .map_err(|e| e.to_string())
 }

@@ -70,7 +70,7 @@ pub(super) fn meshes(
 }
 
 /// The mesh's [`GeometryKey`]; `None` (never shared) for a mesh with morph targets, whose
-/// primitives' base shapes are what is loaded but whose identity is more than its accessors.
+/// identity is more than its base shape's accessors.
 fn geometry_key(mesh: &gltf::Mesh<'_>) -> Option<GeometryKey> {
     mesh.primitives()
         .map(|p| {
@@ -106,12 +106,6 @@ fn convert_mesh(
             warnings.skipped_non_triangle_primitives += 1;
             continue;
         };
-        if prim.morph_targets().len() > 0 {
-            warnings.messages.push(format!(
-                "mesh '{name}' primitive {}: morph targets ignored (base shape used)",
-                prim.index()
-            ));
-        }
         let where_ = format!("mesh '{name}' primitive {}", prim.index());
         primitives.push(convert_primitive(cx, &prim, kind, &where_, warnings)?);
     }
@@ -191,6 +185,7 @@ fn convert_primitive(
         colors,
         triangles: triangulate(kind, &indices),
         material: prim.material().index(),
+        copied_from: Vec::new(),
     })
 }
 
@@ -222,7 +217,7 @@ pub(super) enum TriangleMode {
 
 impl TriangleMode {
     /// `None` for points and lines, which a ray tracer cannot hit.
-    fn of(mode: Mode) -> Option<TriangleMode> {
+    pub(super) fn of(mode: Mode) -> Option<TriangleMode> {
         match mode {
             Mode::Triangles => Some(TriangleMode::List),
             Mode::TriangleStrip => Some(TriangleMode::Strip),

@@ -9,6 +9,8 @@
 //!   its own materials ([`Instance::materials`](crate::scene::Instance));
 //! - one [`Instance`](crate::scene::Instance) per node with a mesh (one per entry with
 //!   `EXT_mesh_gpu_instancing`), sharing the mesh rather than copying it;
+//! - skinned and morphed placements with a posed copy of their mesh each (`deform`), posed at
+//!   rest once the scene is cleaned;
 //! - materials in document order with their PBR parameters, and the base-colour/emissive images
 //!   decoded;
 //! - cameras and `KHR_lights_punctual` lights with world transforms, in depth-first traversal
@@ -28,6 +30,7 @@
 
 mod accessor;
 mod animations;
+mod deform;
 mod document;
 mod geometry;
 mod materials;
@@ -91,6 +94,7 @@ pub fn load(path: &Path) -> Result<Scene, LoadError> {
     scene.meshes = meshes;
     scene.materials = materials::materials(&cx, &mut scene.textures, &mut scene.warnings)?;
     nodes::place(&cx, &uses, &mut scene)?;
+    deform::attach(&cx, &mut scene)?;
     scene.animations = animations::animations(&cx, &mut scene.warnings);
     scene.settings = settings::settings(&cx, &mut scene.warnings)?;
     scene.sources = uri::referenced_files(path, &parsed.document);

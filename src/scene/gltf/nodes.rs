@@ -135,12 +135,6 @@ fn visit(
 ) -> Result<(), LoadError> {
     let name = super::bounded_name(node.name().unwrap_or_default());
     if let Some(mesh) = node.mesh() {
-        if node.skin().is_some() {
-            scene.warnings.messages.push(format!(
-                "node {} '{name}': skin ignored (mesh placed by the node transform)",
-                node.index()
-            ));
-        }
         // A negative determinant mirrors the mesh and, per glTF, flips its front faces. The
         // transform is kept as is; the renderer flips the geometric normal back for such
         // instances (render/surface.rs).

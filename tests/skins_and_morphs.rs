@@ -1,0 +1,201 @@
+//! Skinned and morphed glTF meshes (glTF 2.0 §3.7.2.2, §3.7.3): the posed vertices at a time
+//! of the animation against Blender's (its glTF importer and evaluated mesh, where PyPI `bpy`
+//! is installed), the swept bounds holding every pose, and a frame of a sequence equal to the
+//! same time rendered alone.
+
+mod common;
+
+use glam::Vec3;
+use raytree::scene::Scene;
+
+/// The shipped models with skins or morph targets and the times they are checked at.
+const MODELS: [(&str, &[f32]); 5] = [
+    ("gltf/RiggedFigure/glTF/RiggedFigure.gltf", &[0.0, 0.4, 0.9]),
+    ("gltf/SimpleSkin/glTF/SimpleSkin.gltf", &[0.0, 1.3, 3.1]),
+    ("gltf/SimpleMorph/glTF/SimpleMorph.gltf", &[0.0, 1.5, 2.5]),
+    (
+        "gltf/AnimatedMorphCube/glTF/AnimatedMorphCube.gltf",
+        &[0.0, 0.7, 1.9],
+    ),
+    (
+        "gltf/AnimatedMorphCube/glTF-Quantized/AnimatedMorphCube.gltf",
+        &[0.7],
+    ),
+];
+
+fn load(rel: &str) -> Scene {
+    Scene::load(&common::scene_path(rel)).unwrap_or_else(|e| panic!("{rel}: {e}"))
+}
+
+/// Every placed vertex of `scene` in world space.
+fn world_vertices(scene: &Scene) -> Vec<Vec3> {
+    scene
+        .instances
+        .iter()
+        .flat_map(|inst| {
+            scene.meshes[inst.mesh]
+                .primitives
+                .iter()
+                .flat_map(|p| p.positions.iter())
+                .map(move |&q| inst.transform.transform_point3(q))
+        })
+        .collect()
+}
+
+/// The scene posed with all its clips at `t`.
+fn posed(rest: &Scene, t: f32) -> Scene {
+    let mut s = rest.clone();
+    let clips: Vec<usize> = (0..s.animations.len()).collect();
+    s.pose_clips(&clips, t);
+    s
+}
+
+/// The largest distance from a point of `a` to its nearest point of `b`.
+fn one_sided(a: &[Vec3], b: &[Vec3]) -> f32 {
+    a.iter()
+        .map(|p| {
+            b.iter()
+                .map(|q| p.distance_squared(*q))
+                .fold(f32::INFINITY, f32::min)
+        })
+        .fold(0.0, f32::max)
+        .sqrt()
+}
+
+fn diagonal(points: &[Vec3]) -> f32 {
+    let (lo, hi) = points.iter().fold(
+        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+        |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+    );
+    (hi - lo).length()
+}
+
+#[test]
+fn the_animation_moves_the_vertices_and_the_rest_pose_is_the_skin_at_rest() {
+    for (rel, times) in MODELS {
+        let rest = load(rel);
+        assert!(!rest.deformations.is_empty(), "{rel}: no deformation");
+        assert!(
+            !rest.warnings.messages.iter().any(|m| m.contains("ignored")),
+            "{rel}: {:?}",
+            rest.warnings.messages
+        );
+        // Posing at the first time and loading agree where the clip starts at rest; some time
+        // moves some vertex.
+        let at_rest = world_vertices(&rest);
+        let moved = times
+            .iter()
+            .any(|&t| one_sided(&world_vertices(&posed(&rest, t)), &at_rest) > 1e-3);
+        assert!(moved || times.len() == 1, "{rel}: nothing moves");
+        // The framing bounds hold every pose.
+        let clips: Vec<usize> = (0..rest.animations.len()).collect();
+        let swept = rest.swept_bounds(&clips);
+        let slack = 1e-4 * diagonal(&at_rest);
+        for &t in times.iter() {
+            for p in world_vertices(&posed(&rest, t)) {
+                assert!(
+                    p.cmpge(swept.min - slack).all() && p.cmple(swept.max + slack).all(),
+                    "{rel} at {t}: {p} outside {swept:?}"
+                );
+            }
+        }
+    }
+}
+
+/// The quantized AnimatedMorphCube (USHORT positions, SHORT normalised morph deltas) poses as
+/// the float one does, within quantisation error.
+#[test]
+fn quantized_morph_targets_pose_like_the_float_ones() {
+    let float = posed(&load(MODELS[3].0), 0.7);
+    let quantized = posed(&load(MODELS[4].0), 0.7);
+    let (a, b) = (world_vertices(&float), world_vertices(&quantized));
+    let tolerance = 2e-3 * diagonal(&a);
+    assert!(one_sided(&a, &b) < tolerance && one_sided(&b, &a) < tolerance);
+}
+
+/// Blender's evaluated meshes at the same times are where raytree puts the vertices.
+#[test]
+fn blender_poses_the_vertices_where_raytree_does() {
+    if !common::python_has("bpy") {
+        eprintln!(
+            "Blender's Python module (pip install bpy) is not installed: Blender pose comparison skipped"
+        );
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    for (k, (rel, times)) in MODELS.iter().enumerate() {
+        let out = dir.path().join(format!("pose{k}.json"));
+        let path = common::scene_path(rel);
+        let args: Vec<String> = times.iter().map(|t| format!("{t}")).collect();
+        let mut script: Vec<&std::ffi::OsStr> = vec![path.as_os_str(), out.as_os_str()];
+        script.extend(args.iter().map(std::ffi::OsStr::new));
+        common::run_blender_script("pose.py", &script);
+        let blender: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
+        let rest = load(rel);
+        for (&t, key) in times.iter().zip(&args) {
+            let theirs: Vec<Vec3> = blender["poses"][key]
+                .as_array()
+                .unwrap_or_else(|| panic!("{rel}: no pose {key} in {blender}"))
+                .iter()
+                .map(|p| {
+                    let c = |i: usize| p[i].as_f64().unwrap() as f32;
+                    Vec3::new(c(0), c(1), c(2))
+                })
+                .collect();
+            let ours = world_vertices(&posed(&rest, t));
+            // Between keyframes Blender's importer keys rotations for its own f-curves, which
+            // interpolate quaternions componentwise where glTF asks for slerp: a few 10⁻⁴ of
+            // the model's size apart; at the keys themselves the poses agree to 10⁻⁵.
+            let tolerance = 2e-3 * diagonal(&ours).max(1e-3);
+            let (a, b) = (one_sided(&ours, &theirs), one_sided(&theirs, &ours));
+            eprintln!(
+                "{rel} at {t}: {:.2e} of its size from Blender's pose",
+                a.max(b) / diagonal(&ours).max(1e-3)
+            );
+            assert!(
+                a < tolerance && b < tolerance,
+                "{rel} at {t}: raytree's vertices {a} from Blender's, Blender's {b} from raytree's (tolerance {tolerance})"
+            );
+        }
+    }
+    eprintln!("Blender poses every checked vertex where raytree does");
+}
+
+/// A skinned model's frames: frame 12 of a sequence is `--time 0.5` rendered alone (the
+/// deformed mesh is rebuilt per frame), and the figure moves between frames.
+#[test]
+fn a_skinned_sequence_equals_single_renders_of_its_frames() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = common::scene_path(MODELS[0].0);
+    let pattern = dir.path().join("walk.##.exr");
+    let run = |extra: &[&str]| {
+        let mut args = vec![
+            "render",
+            scene.to_str().unwrap(),
+            "--width",
+            "48",
+            "--height",
+            "64",
+            "-q",
+        ];
+        args.extend_from_slice(extra);
+        let o = common::raytree(&args);
+        assert!(o.status.success(), "{extra:?}: {}", common::stderr(&o));
+    };
+    run(&["--frames", "0..24:12", "-o", pattern.to_str().unwrap()]);
+    let single = dir.path().join("single.exr");
+    run(&["--time", "0.5", "-o", single.to_str().unwrap()]);
+    let read = |p: &std::path::Path| {
+        let image = exr::prelude::read_all_flat_layers_from_file(p).unwrap();
+        image.layer_data[0]
+            .channel_data
+            .list
+            .iter()
+            .map(|c| c.sample_data.values_as_f32().collect::<Vec<f32>>())
+            .collect::<Vec<_>>()
+    };
+    let frame = |n: &str| dir.path().join(format!("walk.{n}.exr"));
+    assert!(read(&frame("12")) == read(&single));
+    assert!(read(&frame("00")) != read(&frame("24")));
+}
