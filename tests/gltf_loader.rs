@@ -411,6 +411,94 @@ fn cameras_match_the_json_in_traversal_order() {
     assert_bounds_eq(scene.bounds(), corner_bounds(&gltf, &placements));
 }
 
+/// AnisotropyStrengthTest's 49 spheres read the same accessors, TANGENT included: one mesh
+/// decoded once (decoded per use, its 9 accessors exceeded the file's budget), placed 49 times
+/// with each one's material.
+/// `raytree` with `args`.
+fn raytree_cli(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_raytree"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+/// `KHR_materials_variants`: the default materials load; `--variant` by name or index swaps
+/// the mapped primitives' materials; a mapping to a missing material is a warning; an unknown
+/// variant is a usage error listing the file's.
+#[test]
+fn material_variants_are_listed_and_selected() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut doc = quad_document(json!({
+        "extensionsUsed": ["KHR_materials_variants"],
+        "extensions": {"KHR_materials_variants": {"variants": [{"name": "Red"}, {"name": "Blue"}]}},
+        "materials": [
+            {"pbrMetallicRoughness": {"baseColorFactor": [1, 1, 1, 1]}},
+            {"pbrMetallicRoughness": {"baseColorFactor": [1, 0, 0, 1]}},
+            {"pbrMetallicRoughness": {"baseColorFactor": [0, 0, 1, 1]}}
+        ],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "material": 0,
+            "extensions": {"KHR_materials_variants": {"mappings": [
+                {"material": 1, "variants": [0]},
+                {"material": 2, "variants": [1]},
+                {"material": 9, "variants": [0]}
+            ]}}}]}]
+    }));
+    doc["nodes"] = json!([{"mesh": 0}, {"mesh": 0, "translation": [2, 0, 0]}]);
+    doc["scenes"] = json!([{"nodes": [0, 1]}]);
+    let path = write_json(dir.path(), "variants.gltf", &doc);
+    let mut s = Scene::load(&path).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(s.variants.names, ["Red", "Blue"]);
+    assert!(s.instances.iter().all(|i| i.materials.is_none()));
+    assert!(
+        s.warnings
+            .messages
+            .iter()
+            .any(|m| m.contains("1 KHR_materials_variants mapping")),
+        "{:?}",
+        s.warnings.messages
+    );
+    assert!(!s.warnings.messages.iter().any(|m| m.contains("ignores")));
+    s.select_variant("Blue").unwrap();
+    for inst in &s.instances {
+        assert_eq!(inst.materials.as_deref(), Some(&[Some(2)][..]));
+    }
+    s.select_variant("0").unwrap();
+    assert_eq!(s.instances[1].materials.as_deref(), Some(&[Some(1)][..]));
+    let o = raytree_cli(&[
+        "render",
+        path.to_str().unwrap(),
+        "--variant",
+        "Green",
+        "-o",
+        dir.path().join("x.exr").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("no such variant (the scene has 2: Red, Blue)")
+    );
+    assert!(!dir.path().join("x.exr").exists());
+    let o = raytree_cli(&["info", path.to_str().unwrap()]);
+    assert!(String::from_utf8_lossy(&o.stdout)
+        .contains("variants     2 (render --variant NAME|INDEX): Red, Blue"));
+}
+
+#[test]
+fn meshes_reading_the_same_accessors_with_tangents_share_one_mesh() {
+    let scene = load("AnisotropyStrengthTest/glTF/AnisotropyStrengthTest.gltf");
+    assert_eq!(scene.instances.len(), 50);
+    assert_eq!(scene.meshes.len(), 2);
+    let spheres: Vec<_> = scene
+        .instances
+        .iter()
+        .filter(|i| i.mesh == scene.instances[0].mesh)
+        .collect();
+    assert_eq!(spheres.len(), 49);
+    assert!(spheres.iter().all(|i| i.materials.is_some() || i.mesh == 0));
+    assert!(!scene.meshes[spheres[0].mesh].primitives[0]
+        .tangents
+        .is_empty());
+}
+
 #[test]
 fn simple_instancing_places_125_instances_of_one_mesh() {
     let rel = "SimpleInstancing/glTF/SimpleInstancing.gltf";

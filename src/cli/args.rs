@@ -138,6 +138,11 @@ pub struct SceneArgs {
     /// together.
     #[arg(long, value_name = "NAME|INDEX")]
     pub animation: Option<String>,
+
+    /// The material variant to show (glTF `KHR_materials_variants`): its name or its index.
+    /// Default: the file's default materials.
+    #[arg(long, value_name = "NAME|INDEX")]
+    pub variant: Option<String>,
 }
 
 /// The surroundings: an environment map.

@@ -172,6 +172,7 @@ pub(super) fn run(a: &BenchArgs) -> Result<(), CliError> {
         environment: Default::default(),
         time: None,
         animation: None,
+        variant: None,
     };
     let options = scene_args.build_options();
     let loaded = load_and_build(&scene_args, a.json)?;

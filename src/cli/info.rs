@@ -27,6 +27,8 @@ struct Report {
     animations: Vec<AnimationInfo>,
     /// The placements skins and morph targets deform.
     deformed: Vec<DeformedInfo>,
+    /// The material variants `--variant` selects (glTF `KHR_materials_variants`).
+    variants: Vec<String>,
     bounds: Option<Bounds>,
     load_seconds: f64,
     bvh_build_seconds: f64,
@@ -202,6 +204,7 @@ fn report(
                 seconds: a.duration(),
             })
             .collect(),
+        variants: scene.variants.names.clone(),
         deformed: scene
             .deformations
             .iter()
@@ -337,6 +340,14 @@ fn write_text(out: &mut impl Write, r: &Report) -> std::io::Result<()> {
                 a.name, a.channels, a.seconds
             )?;
         }
+    }
+    if !r.variants.is_empty() {
+        writeln!(
+            out,
+            "variants     {} (render --variant NAME|INDEX): {}",
+            r.variants.len(),
+            r.variants.join(", ")
+        )?;
     }
     if !r.deformed.is_empty() {
         writeln!(

@@ -164,6 +164,11 @@ pub(crate) fn load_and_build(a: &SceneArgs, quiet: bool) -> Result<Loaded, CliEr
         None => (builtin::default_scene()?, builtin::NAME.to_string()),
     };
     let mut scene = scene;
+    if let Some(v) = &a.variant {
+        scene
+            .select_variant(v)
+            .map_err(|e| CliError::Usage(format!("{name}: --variant {v}: {e}")))?;
+    }
     if let Some(path) = &a.environment.environment {
         let mut env = crate::scene::environment::Environment::load(path)?;
         env.rotation = a.environment.environment_rotate.to_radians();

@@ -18,6 +18,7 @@ mod obj_parse;
 mod sweep;
 pub mod tangents;
 pub mod validate;
+pub mod variants;
 
 use std::path::{Path, PathBuf};
 
@@ -281,6 +282,9 @@ pub struct Scene {
     pub warnings: Warnings,
     /// Rendering defaults the file carries.
     pub settings: SceneSettings,
+    /// The file's material variants (glTF `KHR_materials_variants`), by name, and which
+    /// material each selects where ([`Scene::select_variant`]).
+    pub variants: variants::Variants,
     /// Placements whose meshes skins or morph targets deform, posed by [`Scene::pose`] (and
     /// at rest by [`Scene::load`]).
     pub deformations: Vec<deform::Deformation>,

@@ -24,6 +24,8 @@ const HANDLED_HERE: &[&str] = &[
     "KHR_materials_clearcoat",
     "KHR_materials_volume",
     "KHR_materials_specular",
+    // Read from the root's and the primitives' JSON (`variants`).
+    "KHR_materials_variants",
     // Integer positions/normals/texture coordinates: the accessor reader decodes every
     // component type, normalised or not.
     "KHR_mesh_quantization",

@@ -19,17 +19,10 @@ pub(super) struct MeshUse {
     pub materials: Option<Arc<[Option<usize>]>>,
 }
 
-/// What a primitive's geometry is read from: mode, POSITION, NORMAL, TEXCOORD_0, TEXCOORD_1
-/// and index accessors (TANGENT and COLOR_0 are read along when present: meshes with them are
-/// not shared, see `geometry_key`). Two glTF meshes with the same list have the same geometry.
-type GeometryKey = Vec<(
-    u32,
-    usize,
-    Option<usize>,
-    Option<usize>,
-    Option<usize>,
-    Option<usize>,
-)>;
+/// What a primitive's geometry is read from: its mode and its POSITION, NORMAL, TEXCOORD_0,
+/// TEXCOORD_1, TANGENT, COLOR_0 and index accessors. Two glTF meshes with the same list have
+/// the same geometry (AnisotropyStrengthTest's 49 meshes share one, tangents included).
+type GeometryKey = Vec<(u32, usize, [Option<usize>; 6])>;
 
 /// Converts every mesh of the document; `uses[i]` says how glTF mesh `i` is placed. A mesh
 /// whose geometry another mesh already has (the 100 spheres of one grid, each with its own
@@ -74,18 +67,19 @@ pub(super) fn meshes(
 fn geometry_key(mesh: &gltf::Mesh<'_>) -> Option<GeometryKey> {
     mesh.primitives()
         .map(|p| {
-            (p.morph_targets().len() == 0
-                && p.get(&gltf::Semantic::Tangents).is_none()
-                && p.get(&gltf::Semantic::Colors(0)).is_none())
-            .then(|| {
+            let index = |s: gltf::Semantic| p.get(&s).map(|a| a.index());
+            (p.morph_targets().len() == 0).then(|| {
                 (
                     p.mode().as_gl_enum(),
-                    p.get(&gltf::Semantic::Positions)
-                        .map_or(usize::MAX, |a| a.index()),
-                    p.get(&gltf::Semantic::Normals).map(|a| a.index()),
-                    p.get(&gltf::Semantic::TexCoords(0)).map(|a| a.index()),
-                    p.get(&gltf::Semantic::TexCoords(1)).map(|a| a.index()),
-                    p.indices().map(|a| a.index()),
+                    index(gltf::Semantic::Positions).unwrap_or(usize::MAX),
+                    [
+                        index(gltf::Semantic::Normals),
+                        index(gltf::Semantic::TexCoords(0)),
+                        index(gltf::Semantic::TexCoords(1)),
+                        index(gltf::Semantic::Tangents),
+                        index(gltf::Semantic::Colors(0)),
+                        p.indices().map(|a| a.index()),
+                    ],
                 )
             })
         })

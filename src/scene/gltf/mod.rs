@@ -37,6 +37,7 @@ mod materials;
 mod nodes;
 mod settings;
 mod uri;
+mod variants;
 
 use std::path::Path;
 
@@ -95,6 +96,7 @@ pub fn load(path: &Path) -> Result<Scene, LoadError> {
     scene.materials = materials::materials(&cx, &mut scene.textures, &mut scene.warnings)?;
     nodes::place(&cx, &uses, &mut scene)?;
     deform::attach(&cx, &mut scene)?;
+    variants::read(&cx, &mut scene);
     scene.animations = animations::animations(&cx, &mut scene.warnings);
     scene.settings = settings::settings(&cx, &mut scene.warnings)?;
     scene.sources = uri::referenced_files(path, &parsed.document);
