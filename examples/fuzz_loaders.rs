@@ -576,6 +576,14 @@ fn seeds_for(target: &str) -> Vec<Seed> {
                         bytes: read("gltf/Box/glTF-Binary/Box.glb"),
                         siblings: Vec::new(),
                     });
+                    // EXT_meshopt_compression streams (vertex and index codecs, quantized).
+                    seeds.push(Seed {
+                        origin: "scenes/gltf/Box/glTF-Meshopt/Box.glb".into(),
+                        fuzzed: "Box-meshopt.glb".into(),
+                        scene: "Box-meshopt.glb".into(),
+                        bytes: read("gltf/Box/glTF-Meshopt/Box.glb"),
+                        siblings: Vec::new(),
+                    });
                 }
                 _ => {}
             }

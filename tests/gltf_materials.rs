@@ -643,11 +643,36 @@ fn quad_with_extensions(dir: &Path, used: &[&str], required: &[&str]) -> PathBuf
     path
 }
 
+/// A file that requires a material extension raytree does not shade yet (IridescenceSuzanne
+/// requires iridescence) loads with the rest of its materials and the warning naming it.
+#[test]
+fn a_required_material_extension_not_shaded_loads_with_a_warning() {
+    for ext in [
+        "KHR_materials_iridescence",
+        "KHR_materials_sheen",
+        "KHR_materials_anisotropy",
+        "KHR_materials_dispersion",
+        "KHR_materials_diffuse_transmission",
+    ] {
+        let dir = tempfile::tempdir().unwrap();
+        let path = quad_with_extensions(dir.path(), &[ext], &[ext]);
+        let scene = Scene::load(&path).unwrap_or_else(|e| panic!("{ext}: {e}"));
+        assert!(
+            scene
+                .warnings
+                .messages
+                .iter()
+                .any(|m| m.contains(ext) && m.contains("ignores")),
+            "{ext}: {:?}",
+            scene.warnings.messages
+        );
+    }
+}
+
 #[test]
 fn a_required_extension_raytree_cannot_honour_is_an_error_naming_it() {
     for ext in [
         "KHR_draco_mesh_compression",
-        "EXT_meshopt_compression",
         "KHR_texture_basisu",
         "EXT_made_up_extension",
     ] {

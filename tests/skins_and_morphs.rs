@@ -27,21 +27,6 @@ fn load(rel: &str) -> Scene {
     Scene::load(&common::scene_path(rel)).unwrap_or_else(|e| panic!("{rel}: {e}"))
 }
 
-/// Every placed vertex of `scene` in world space.
-fn world_vertices(scene: &Scene) -> Vec<Vec3> {
-    scene
-        .instances
-        .iter()
-        .flat_map(|inst| {
-            scene.meshes[inst.mesh]
-                .primitives
-                .iter()
-                .flat_map(|p| p.positions.iter())
-                .map(move |&q| inst.transform.transform_point3(q))
-        })
-        .collect()
-}
-
 /// The scene posed with all its clips at `t`.
 fn posed(rest: &Scene, t: f32) -> Scene {
     let mut s = rest.clone();
@@ -82,17 +67,17 @@ fn the_animation_moves_the_vertices_and_the_rest_pose_is_the_skin_at_rest() {
         );
         // Posing at the first time and loading agree where the clip starts at rest; some time
         // moves some vertex.
-        let at_rest = world_vertices(&rest);
+        let at_rest = common::world_vertices(&rest);
         let moved = times
             .iter()
-            .any(|&t| one_sided(&world_vertices(&posed(&rest, t)), &at_rest) > 1e-3);
+            .any(|&t| one_sided(&common::world_vertices(&posed(&rest, t)), &at_rest) > 1e-3);
         assert!(moved || times.len() == 1, "{rel}: nothing moves");
         // The framing bounds hold every pose.
         let clips: Vec<usize> = (0..rest.animations.len()).collect();
         let swept = rest.swept_bounds(&clips);
         let slack = 1e-4 * diagonal(&at_rest);
         for &t in times.iter() {
-            for p in world_vertices(&posed(&rest, t)) {
+            for p in common::world_vertices(&posed(&rest, t)) {
                 assert!(
                     p.cmpge(swept.min - slack).all() && p.cmple(swept.max + slack).all(),
                     "{rel} at {t}: {p} outside {swept:?}"
@@ -108,7 +93,10 @@ fn the_animation_moves_the_vertices_and_the_rest_pose_is_the_skin_at_rest() {
 fn quantized_morph_targets_pose_like_the_float_ones() {
     let float = posed(&load(MODELS[3].0), 0.7);
     let quantized = posed(&load(MODELS[4].0), 0.7);
-    let (a, b) = (world_vertices(&float), world_vertices(&quantized));
+    let (a, b) = (
+        common::world_vertices(&float),
+        common::world_vertices(&quantized),
+    );
     let tolerance = 2e-3 * diagonal(&a);
     assert!(one_sided(&a, &b) < tolerance && one_sided(&b, &a) < tolerance);
 }
@@ -143,7 +131,7 @@ fn blender_poses_the_vertices_where_raytree_does() {
                     Vec3::new(c(0), c(1), c(2))
                 })
                 .collect();
-            let ours = world_vertices(&posed(&rest, t));
+            let ours = common::world_vertices(&posed(&rest, t));
             // Between keyframes Blender's importer keys rotations for its own f-curves, which
             // interpolate quaternions componentwise where glTF asks for slerp: a few 10⁻⁴ of
             // the model's size apart; at the keys themselves the poses agree to 10⁻⁵.

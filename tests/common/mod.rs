@@ -320,3 +320,19 @@ pub fn builtin_view(
     };
     (scene, cam, lights, trace)
 }
+
+/// Every placed vertex of `scene` in world space (each instance's mesh by its transform).
+#[allow(dead_code)]
+pub fn world_vertices(scene: &Scene) -> Vec<Vec3> {
+    scene
+        .instances
+        .iter()
+        .flat_map(|inst| {
+            scene.meshes[inst.mesh]
+                .primitives
+                .iter()
+                .flat_map(|p| p.positions.iter())
+                .map(move |&q| inst.transform.transform_point3(q))
+        })
+        .collect()
+}

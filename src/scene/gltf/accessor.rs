@@ -19,6 +19,15 @@ const BUDGET_PER_BUFFER_BYTE: usize = 16;
 /// Budget every file has on top of that (small files, accessors without buffer views).
 const BUDGET_SLACK_BYTES: usize = 1 << 20;
 
+/// A file's buffers as loaded, and the buffer views decoded from compressed streams
+/// (`EXT_meshopt_compression`), which stand in for the views' bytes.
+#[derive(Debug, Default)]
+pub(super) struct Buffers {
+    pub data: Vec<Vec<u8>>,
+    /// Decoded bytes by buffer view index.
+    pub views: std::collections::HashMap<usize, Vec<u8>>,
+}
+
 /// What is left of a file's decoding budget (see [`BUDGET_PER_BUFFER_BYTE`]).
 pub(super) struct Budget {
     total: usize,
@@ -26,9 +35,10 @@ pub(super) struct Budget {
 }
 
 impl Budget {
-    /// The budget of a file whose buffers are `buffers`.
-    pub(super) fn for_buffers(buffers: &[Vec<u8>]) -> Budget {
-        let present: usize = buffers.iter().map(Vec::len).sum();
+    /// The budget of a file whose buffers are `buffers` (decoded compressed views included).
+    pub(super) fn for_buffers(buffers: &Buffers) -> Budget {
+        let present: usize = buffers.data.iter().map(Vec::len).sum::<usize>()
+            + buffers.views.values().map(Vec::len).sum::<usize>();
         let total = present
             .saturating_mul(BUDGET_PER_BUFFER_BYTE)
             .saturating_add(BUDGET_SLACK_BYTES);
@@ -59,7 +69,7 @@ impl Budget {
 /// normalising integer components when the accessor says `normalized`.
 pub(super) fn read_floats<const N: usize>(
     accessor: &Accessor<'_>,
-    buffers: &[Vec<u8>],
+    buffers: &Buffers,
     budget: &Budget,
 ) -> Result<Vec<[f32; N]>, String> {
     let dims = accessor.dimensions();
@@ -83,7 +93,7 @@ pub(super) fn read_floats<const N: usize>(
 /// Reads a SCALAR accessor of unsigned integers (vertex indices).
 pub(super) fn read_indices(
     accessor: &Accessor<'_>,
-    buffers: &[Vec<u8>],
+    buffers: &Buffers,
     budget: &Budget,
 ) -> Result<Vec<u32>, String> {
     let ty = accessor.data_type();
@@ -106,11 +116,7 @@ pub(super) fn read_indices(
 
 /// The accessor's elements tightly packed (`count × element size` bytes), sparse substitution
 /// applied. The bytes are taken from `budget` before they are allocated.
-fn packed(
-    accessor: &Accessor<'_>,
-    buffers: &[Vec<u8>],
-    budget: &Budget,
-) -> Result<Vec<u8>, String> {
+fn packed(accessor: &Accessor<'_>, buffers: &Buffers, budget: &Budget) -> Result<Vec<u8>, String> {
     let elem_size = accessor.size();
     let count = accessor.count();
     let len = count
@@ -142,9 +148,12 @@ fn packed(
 /// The bytes of a buffer view, checked against its buffer.
 pub(super) fn view_slice<'b>(
     view: &gltf::buffer::View<'_>,
-    buffers: &'b [Vec<u8>],
+    buffers: &'b Buffers,
 ) -> Result<&'b [u8], String> {
-    let buffer = buffers.get(view.buffer().index()).ok_or_else(|| {
+    if let Some(decoded) = buffers.views.get(&view.index()) {
+        return Ok(decoded);
+    }
+    let buffer = buffers.data.get(view.buffer().index()).ok_or_else(|| {
         format!(
             "buffer view {}: buffer {} not loaded",
             view.index(),
@@ -221,7 +230,7 @@ fn apply_sparse(
     out: &mut [u8],
     sparse: &gltf::accessor::sparse::Sparse<'_>,
     elem_size: usize,
-    buffers: &[Vec<u8>],
+    buffers: &Buffers,
 ) -> Result<(), String> {
     let n = sparse.count();
     let indices = sparse.indices();
@@ -309,7 +318,10 @@ mod tests {
 
     #[test]
     fn the_budget_is_sixteen_times_the_buffers_plus_a_mebibyte() {
-        let budget = Budget::for_buffers(&[vec![0; 1000], vec![0; 24]]);
+        let budget = Budget::for_buffers(&Buffers {
+            data: vec![vec![0; 1000]],
+            views: [(3, vec![0; 24])].into(),
+        });
         assert_eq!(budget.total, 16 * 1024 + (1 << 20));
         budget.take(1 << 20).unwrap();
         budget.take(16 * 1024).unwrap();

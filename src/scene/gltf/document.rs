@@ -18,6 +18,8 @@ use crate::scene::LoadError;
 /// enabled (it rejects files that *require* an extension outside its list).
 const HANDLED_HERE: &[&str] = &[
     "EXT_mesh_gpu_instancing",
+    // Compressed buffer views, decoded by `meshopt`.
+    "EXT_meshopt_compression",
     // The WebP source of a texture (the `image` crate decodes WebP).
     "EXT_texture_webp",
     // Read from the material's JSON (the gltf crate does not parse it).
@@ -77,8 +79,9 @@ pub(super) fn open(path: &Path) -> Result<Parsed, LoadError> {
         })
         .cloned()
         .collect();
-    root.extensions_required
-        .retain(|ext| !HANDLED_HERE.contains(&ext.as_str()));
+    root.extensions_required.retain(|ext| {
+        !HANDLED_HERE.contains(&ext.as_str()) && !UNSHADED_MATERIALS.contains(&ext.as_str())
+    });
     let document = gltf::Document::from_json(root).map_err(|e| gltf_error(describe(&e)))?;
     Ok(Parsed {
         document,
@@ -93,11 +96,6 @@ const REFUSED: &[(&str, &str)] = &[
         "KHR_draco_mesh_compression",
         "Draco-compressed meshes, which raytree cannot decode; export the file without Draco \
          compression (e.g. gltf-transform's `copy`, or Blender's exporter with compression off)",
-    ),
-    (
-        "EXT_meshopt_compression",
-        "meshoptimizer-compressed buffers, which raytree cannot decode; export without meshopt \
-         compression",
     ),
     (
         "KHR_texture_basisu",
@@ -117,6 +115,17 @@ const SUPPORTED_REQUIRED: &[&str] = &[
     "KHR_texture_transform",
 ];
 
+/// Material extensions raytree reads past: a file that requires one loads with its materials'
+/// other parameters (and the warning that lists the extension as ignored), as viewers that do
+/// not shade the effect show it.
+const UNSHADED_MATERIALS: &[&str] = &[
+    "KHR_materials_anisotropy",
+    "KHR_materials_diffuse_transmission",
+    "KHR_materials_dispersion",
+    "KHR_materials_iridescence",
+    "KHR_materials_sheen",
+];
+
 /// Extensions that carry metadata only: nothing to render, so nothing to warn of.
 const METADATA: &[&str] = &["KHR_xmp", "KHR_xmp_json_ld"];
 
@@ -127,7 +136,10 @@ fn check_required_extensions(required: &[String]) -> Result<(), String> {
         if let Some((_, why)) = REFUSED.iter().find(|(name, _)| name == ext) {
             return Err(format!("the file requires {ext}: {why}"));
         }
-        if !SUPPORTED_REQUIRED.contains(&ext.as_str()) && !HANDLED_HERE.contains(&ext.as_str()) {
+        if !SUPPORTED_REQUIRED.contains(&ext.as_str())
+            && !HANDLED_HERE.contains(&ext.as_str())
+            && !UNSHADED_MATERIALS.contains(&ext.as_str())
+        {
             return Err(format!(
                 "the file requires {ext}, an extension raytree does not support"
             ));
@@ -223,6 +235,19 @@ pub(super) fn load_buffers(
     let base = base_folder(path);
     let mut buffers = Vec::with_capacity(document.buffers().len());
     for buffer in document.buffers() {
+        // A meshopt fallback buffer (no URI) holds nothing: its views are decoded from
+        // compressed streams elsewhere (`meshopt`).
+        let fallback = document.as_json().buffers[buffer.index()]
+            .extensions
+            .as_ref()
+            .and_then(|e| e.others.get("EXT_meshopt_compression"))
+            .and_then(|e| e.get("fallback"))
+            .and_then(serde_json::Value::as_bool)
+            == Some(true);
+        if fallback && matches!(buffer.source(), gltf::buffer::Source::Bin) {
+            buffers.push(Vec::new());
+            continue;
+        }
         let mut data = match buffer.source() {
             gltf::buffer::Source::Bin => blob.take().ok_or_else(|| LoadError::Gltf {
                 path: path.to_path_buf(),

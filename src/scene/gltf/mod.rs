@@ -34,6 +34,7 @@ mod deform;
 mod document;
 mod geometry;
 mod materials;
+mod meshopt;
 mod nodes;
 mod settings;
 mod uri;
@@ -48,7 +49,7 @@ use super::{LoadError, Scene};
 struct Context<'a> {
     path: &'a Path,
     document: &'a gltf::Document,
-    buffers: &'a [Vec<u8>],
+    buffers: &'a accessor::Buffers,
     /// What accessor decoding may still allocate (bounded by the buffers' size).
     budget: accessor::Budget,
 }
@@ -77,7 +78,9 @@ fn bounded_name(name: &str) -> String {
 /// [`LoadError::Texture`] for an image that does not decode or has no pixels.
 pub fn load(path: &Path) -> Result<Scene, LoadError> {
     let parsed = document::open(path)?;
-    let buffers = document::load_buffers(path, &parsed.document, parsed.blob)?;
+    let data = document::load_buffers(path, &parsed.document, parsed.blob)?;
+    let views = meshopt::decode_views(path, &parsed.document, &data)?;
+    let buffers = accessor::Buffers { data, views };
     let cx = Context {
         path,
         document: &parsed.document,
