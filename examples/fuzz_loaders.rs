@@ -16,7 +16,8 @@
 //! - `mtl`: the MTL text (the `.obj` that names it untouched),
 //! - `gltf`: the glTF JSON (its `.bin` and images untouched),
 //! - `glb`: the GLB container (JSON chunk, BIN chunk, header),
-//! - `bin`: the external `.bin` buffer of a `.gltf` (the JSON untouched).
+//! - `bin`: the external `.bin` buffer of a `.gltf` (the JSON untouched),
+//! - `mesh`: PLY (ASCII and binary) and STL (ASCII and binary) files written here.
 //!
 //! Each execution takes a seed, applies 1–4 mutations (bit flips, byte insertions and deletions,
 //! truncation, chunks spliced in from another seed, numbers replaced with extreme values such as
@@ -65,7 +66,7 @@ struct Options {
     replay: Vec<PathBuf>,
 }
 
-const TARGETS: [&str; 5] = ["obj", "mtl", "gltf", "glb", "bin"];
+const TARGETS: [&str; 6] = ["obj", "mtl", "gltf", "glb", "bin", "mesh"];
 
 fn usage() -> ! {
     eprintln!(
@@ -588,9 +589,113 @@ fn seeds_for(target: &str) -> Vec<Seed> {
                 _ => {}
             }
         }
+        "mesh" => {
+            for (name, bytes) in mesh_seeds() {
+                seeds.push(Seed {
+                    origin: format!("{name} (written by the fuzzer)"),
+                    fuzzed: name.clone(),
+                    scene: name,
+                    bytes,
+                    siblings: Vec::new(),
+                });
+            }
+        }
         _ => unreachable!(),
     }
     seeds
+}
+
+/// A unit cube as PLY (ASCII with colours and a list property, binary little- and
+/// big-endian) and STL (binary and ASCII).
+fn mesh_seeds() -> Vec<(String, Vec<u8>)> {
+    let corners: Vec<[f32; 3]> = (0..8)
+        .map(|i| [(i & 1) as f32, ((i >> 1) & 1) as f32, ((i >> 2) & 1) as f32])
+        .collect();
+    let quads = [
+        [0, 2, 3, 1],
+        [4, 5, 7, 6],
+        [0, 1, 5, 4],
+        [2, 6, 7, 3],
+        [0, 4, 6, 2],
+        [1, 3, 7, 5],
+    ];
+    let header = |format: &str, colours: bool| {
+        let mut h = format!(
+            "ply\nformat {format} 1.0\ncomment cube\nelement vertex 8\nproperty float x\n\
+             property float y\nproperty float z\n"
+        );
+        if colours {
+            h.push_str("property uchar red\nproperty uchar green\nproperty uchar blue\n");
+        }
+        h.push_str("element face 6\nproperty list uchar int vertex_indices\nend_header\n");
+        h
+    };
+    let mut ascii = header("ascii", true);
+    for (i, c) in corners.iter().enumerate() {
+        ascii.push_str(&format!("{} {} {} {} 0 255\n", c[0], c[1], c[2], i * 30));
+    }
+    for q in &quads {
+        ascii.push_str(&format!("4 {} {} {} {}\n", q[0], q[1], q[2], q[3]));
+    }
+    let binary = |big: bool| {
+        let mut b = header(
+            if big {
+                "binary_big_endian"
+            } else {
+                "binary_little_endian"
+            },
+            false,
+        )
+        .into_bytes();
+        for c in &corners {
+            for v in c {
+                b.extend(if big {
+                    v.to_be_bytes()
+                } else {
+                    v.to_le_bytes()
+                });
+            }
+        }
+        for q in &quads {
+            b.push(4);
+            for &i in q {
+                b.extend(if big {
+                    (i as i32).to_be_bytes()
+                } else {
+                    (i as i32).to_le_bytes()
+                });
+            }
+        }
+        b
+    };
+    let triangles: Vec<[usize; 3]> = quads
+        .iter()
+        .flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]])
+        .collect();
+    let mut stl = vec![b' '; 80];
+    stl.extend((triangles.len() as u32).to_le_bytes());
+    let mut ascii_stl = String::from("solid cube\n");
+    for t in &triangles {
+        stl.extend([0u8; 12]);
+        ascii_stl.push_str(" facet normal 0 0 0\n  outer loop\n");
+        for &i in t {
+            for v in corners[i] {
+                stl.extend(v.to_le_bytes());
+            }
+            let c = corners[i];
+            ascii_stl.push_str(&format!("   vertex {} {} {}\n", c[0], c[1], c[2]));
+        }
+        stl.extend([0u8; 2]);
+        ascii_stl.push_str("  endloop\n endfacet\n");
+    }
+    ascii_stl.push_str("endsolid cube\n");
+    vec![
+        ("cube.ply".into(), ascii.into_bytes()),
+        ("cube-le.ply".into(), binary(false)),
+        ("cube-be.ply".into(), binary(true)),
+        ("cube.stl".into(), stl),
+        ("cube-ascii.stl".into(), ascii_stl.into_bytes()),
+    ]
 }
 
 // ---------------------------------------------------------------------------------------------

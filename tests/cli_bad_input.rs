@@ -170,8 +170,10 @@ fn missing_files_directories_and_unknown_formats() {
     let d = c.dir.path().join("adir.obj");
     std::fs::create_dir(&d).unwrap();
     c.assert_fails(&d, &[], 3, &["adir.obj", "directory"]);
+    let p = c.file("scene.fbx", "Kaydara FBX Binary");
+    c.assert_fails(&p, &[], 3, &["scene.fbx", "unknown scene format"]);
     let p = c.file("scene.ply", "ply\n");
-    c.assert_fails(&p, &[], 3, &["scene.ply", "unknown scene format"]);
+    c.assert_fails(&p, &[], 3, &["scene.ply", "malformed PLY"]);
 }
 
 #[test]

@@ -106,7 +106,7 @@ at 1 sample per pixel a ray passes through the pixel centre.";
 /// The scene and how its BVH is built.
 #[derive(Debug, Clone, Args)]
 pub struct SceneArgs {
-    /// Scene file: .gltf, .glb or .obj. Omitted: the built-in scene.
+    /// Scene file: .gltf, .glb, .obj, .ply or .stl. Omitted: the built-in scene.
     pub scene: Option<PathBuf>,
 
     /// BVH build quality.

@@ -16,11 +16,17 @@ pub enum LoadError {
     #[error("{0}: is a directory, not a scene file")]
     NotAFile(PathBuf),
     /// The extension is not one of the supported formats.
-    #[error("{0}: unknown scene format (expected .obj, .gltf or .glb)")]
+    #[error("{0}: unknown scene format (expected .obj, .gltf, .glb, .ply or .stl)")]
     UnknownFormat(PathBuf),
     /// The OBJ/MTL parser rejected the file.
     #[error("{path}: malformed OBJ: {message}")]
     Obj { path: PathBuf, message: String },
+    /// The PLY reader rejected the file.
+    #[error("{path}: malformed PLY: {message}")]
+    Ply { path: PathBuf, message: String },
+    /// The STL reader rejected the file.
+    #[error("{path}: malformed STL: {message}")]
+    Stl { path: PathBuf, message: String },
     /// The glTF parser or importer rejected the file.
     #[error("{path}: malformed glTF: {message}")]
     Gltf { path: PathBuf, message: String },

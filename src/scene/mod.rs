@@ -15,6 +15,8 @@ pub mod gltf;
 pub mod material;
 pub mod obj;
 mod obj_parse;
+pub mod ply;
+pub mod stl;
 mod sweep;
 pub mod tangents;
 pub mod validate;
@@ -398,7 +400,8 @@ impl Scene {
             .collect()
     }
 
-    /// Loads a scene, choosing the loader by file extension (`.obj`, `.gltf`, `.glb`).
+    /// Loads a scene, choosing the loader by file extension (`.obj`, `.gltf`, `.glb`, `.ply`,
+    /// `.stl`).
     pub fn load(path: &Path) -> Result<Scene, LoadError> {
         let ext = path
             .extension()
@@ -410,6 +413,8 @@ impl Scene {
         let mut scene = match ext.as_deref() {
             Some("obj") => obj::load(path)?,
             Some("gltf") | Some("glb") => gltf::load(path)?,
+            Some("ply") => ply::load(path)?,
+            Some("stl") => stl::load(path)?,
             _ => return Err(LoadError::UnknownFormat(path.to_path_buf())),
         };
         validate::clean(&mut scene, path)?;
@@ -502,4 +507,31 @@ pub fn generate_normals(positions: &[Vec3], triangles: &[[u32; 3]]) -> Vec<Vec3>
         .into_iter()
         .map(|n| n.try_normalize().unwrap_or(Vec3::Z))
         .collect()
+}
+
+/// Reads `path` and parses it with `parse` into the scene of one mesh and no other file (PLY,
+/// STL): placed once at the identity, named by the file, with the default material; a parse
+/// error becomes `error(path, message)`.
+fn load_mesh_file(
+    path: &Path,
+    parse: fn(&[u8]) -> Result<Primitive, String>,
+    error: fn(PathBuf, String) -> LoadError,
+) -> Result<Scene, LoadError> {
+    let bytes = std::fs::read(path).map_err(|source| LoadError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let prim = parse(&bytes).map_err(|message| error(path.to_path_buf(), message))?;
+    let name = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    Ok(Scene {
+        meshes: vec![Mesh {
+            name: name.clone(),
+            primitives: vec![prim],
+        }],
+        instances: vec![Instance::new(0, Mat4::IDENTITY, name)],
+        ..Scene::default()
+    })
 }
