@@ -197,7 +197,7 @@ fn file_name(rel: &str) -> String {
 const CORNELL: [&str; 5] = ["Original", "Mirror", "Empty-CO", "Empty-RG", "Empty-White"];
 
 /// glTF seeds: (JSON file, files it references).
-const GLTF: [(&str, &[&str]); 13] = [
+const GLTF: [(&str, &[&str]); 14] = [
     ("gltf/Box/glTF/Box.gltf", &["Box0.bin"]),
     // Animated: a rotation channel (LINEAR), its keyframes in a second buffer.
     (
@@ -248,6 +248,8 @@ const GLTF: [(&str, &[&str]); 13] = [
             "skinAnimation.bin",
         ],
     ),
+    // A Draco-compressed primitive (its stream in the .bin, which the `bin` target mutates).
+    ("gltf/Box/glTF-Draco/Box.gltf", &["Box.bin"]),
     // Morph targets with mesh.weights and a weights channel.
     (
         "gltf/SimpleMorph/glTF/SimpleMorph.gltf",

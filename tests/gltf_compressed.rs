@@ -1,7 +1,7 @@
-//! Compressed glTF files (`EXT_meshopt_compression`, made from shipped models by
-//! `@gltf-transform/cli meshopt`, which also quantizes them with `KHR_mesh_quantization`) load
-//! as their uncompressed originals do within quantisation error, and hostile streams are
-//! clear errors.
+//! Compressed glTF files load as their uncompressed originals do within quantisation error:
+//! `EXT_meshopt_compression` (made from shipped models by `@gltf-transform/cli meshopt`, which
+//! also quantizes them with `KHR_mesh_quantization`) and `KHR_draco_mesh_compression` (the
+//! Khronos sample models' own Draco variants). Hostile streams are clear errors.
 
 mod common;
 
@@ -42,8 +42,23 @@ fn relative_distance(a: &[Vec3], b: &[Vec3]) -> f32 {
 }
 
 #[test]
-fn meshopt_files_load_as_their_originals_within_quantisation() {
+fn compressed_files_load_as_their_originals_within_quantisation() {
     for (original, compressed, t) in [
+        (
+            "gltf/Box/glTF/Box.gltf",
+            "gltf/Box/glTF-Draco/Box.gltf",
+            0.0,
+        ),
+        (
+            "gltf/RiggedSimple/glTF/RiggedSimple.gltf",
+            "gltf/RiggedSimple/glTF-Draco/RiggedSimple.gltf",
+            0.5,
+        ),
+        (
+            "gltf/MorphPrimitivesTest/glTF/MorphPrimitivesTest.gltf",
+            "gltf/MorphPrimitivesTest/glTF-Draco/MorphPrimitivesTest.gltf",
+            0.0,
+        ),
         (
             "gltf/Box/glTF/Box.gltf",
             "gltf/Box/glTF-Meshopt/Box.glb",
@@ -65,7 +80,8 @@ fn meshopt_files_load_as_their_originals_within_quantisation() {
         assert_eq!(a.deformations.len(), b.deformations.len());
         let (va, vb) = (world_vertices(&a, t), world_vertices(&b, t));
         let (d1, d2) = (relative_distance(&va, &vb), relative_distance(&vb, &va));
-        // 16-bit positions (gltf-transform's default quantisation) and 8-bit joint weights.
+        // 16-bit positions (gltf-transform's default quantisation), Draco's 11–14 bits, 8-bit
+        // joint weights.
         assert!(d1 < 2e-3 && d2 < 2e-3, "{compressed}: {d1} / {d2}");
     }
 }
@@ -109,5 +125,44 @@ fn hostile_meshopt_streams_are_clear_errors() {
             "{e}"
         );
         assert!(e.contains(&path.display().to_string()), "{e}");
+    }
+}
+
+/// A Draco primitive whose stream is garbage, or whose accessors declare more than its bytes
+/// can hold, is an error naming the primitive and the extension.
+#[test]
+fn hostile_draco_streams_are_clear_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let stream = b"DRACO\x02\x02\x01\x01\x00\x00garbage".to_vec();
+    let b64 = {
+        use base64::Engine as _;
+        base64::engine::general_purpose::STANDARD.encode(&stream)
+    };
+    let doc = |count: u64| {
+        json!({
+            "asset": {"version": "2.0"},
+            "extensionsUsed": ["KHR_draco_mesh_compression"],
+            "extensionsRequired": ["KHR_draco_mesh_compression"],
+            "buffers": [{"byteLength": stream.len(), "uri": format!("data:application/octet-stream;base64,{b64}")}],
+            "bufferViews": [{"buffer": 0, "byteLength": stream.len()}],
+            "accessors": [
+                {"componentType": 5126, "count": count, "type": "VEC3", "min": [0, 0, 0], "max": [1, 1, 1]},
+                {"componentType": 5125, "count": count, "type": "SCALAR"}
+            ],
+            "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "indices": 1,
+                "extensions": {"KHR_draco_mesh_compression": {"bufferView": 0, "attributes": {"POSITION": 0}}}}]}],
+            "nodes": [{"mesh": 0}],
+            "scenes": [{"nodes": [0]}],
+            "scene": 0
+        })
+    };
+    for (count, needle) in [(3u64, "does not decode"), (1 << 30, "cannot hold")] {
+        let path = dir.path().join(format!("draco-{count}.gltf"));
+        std::fs::write(&path, doc(count).to_string()).unwrap();
+        let e = Scene::load(&path).unwrap_err().to_string();
+        assert!(
+            e.contains("mesh 0 primitive 0 (KHR_draco_mesh_compression)") && e.contains(needle),
+            "{e}"
+        );
     }
 }

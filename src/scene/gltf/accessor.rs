@@ -26,6 +26,9 @@ pub(super) struct Buffers {
     pub data: Vec<Vec<u8>>,
     /// Decoded bytes by buffer view index.
     pub views: std::collections::HashMap<usize, Vec<u8>>,
+    /// Accessors filled by a Draco stream (`KHR_draco_mesh_compression`): their elements,
+    /// tightly packed, by accessor index.
+    pub accessors: std::collections::HashMap<usize, Vec<u8>>,
 }
 
 /// What is left of a file's decoding budget (see [`BUDGET_PER_BUFFER_BYTE`]).
@@ -38,7 +41,8 @@ impl Budget {
     /// The budget of a file whose buffers are `buffers` (decoded compressed views included).
     pub(super) fn for_buffers(buffers: &Buffers) -> Budget {
         let present: usize = buffers.data.iter().map(Vec::len).sum::<usize>()
-            + buffers.views.values().map(Vec::len).sum::<usize>();
+            + buffers.views.values().map(Vec::len).sum::<usize>()
+            + buffers.accessors.values().map(Vec::len).sum::<usize>();
         let total = present
             .saturating_mul(BUDGET_PER_BUFFER_BYTE)
             .saturating_add(BUDGET_SLACK_BYTES);
@@ -122,6 +126,16 @@ fn packed(accessor: &Accessor<'_>, buffers: &Buffers, budget: &Budget) -> Result
     let len = count
         .checked_mul(elem_size)
         .ok_or_else(|| format!("{count} elements of {elem_size} bytes overflow"))?;
+    if let Some(decoded) = buffers.accessors.get(&accessor.index()) {
+        if decoded.len() != len {
+            return Err(format!(
+                "{} decoded bytes for {count} elements of {elem_size} bytes",
+                decoded.len()
+            ));
+        }
+        budget.take(len)?;
+        return Ok(decoded.clone());
+    }
     let mut out = match accessor.view() {
         Some(view) => {
             let data = view_slice(&view, buffers)?;
@@ -145,15 +159,12 @@ fn packed(accessor: &Accessor<'_>, buffers: &Buffers, budget: &Budget) -> Result
     Ok(out)
 }
 
-/// The bytes of a buffer view, checked against its buffer.
-pub(super) fn view_slice<'b>(
+/// The bytes of a buffer view in the file's loaded buffers, checked against its buffer.
+pub(super) fn view_bytes<'b>(
     view: &gltf::buffer::View<'_>,
-    buffers: &'b Buffers,
+    data: &'b [Vec<u8>],
 ) -> Result<&'b [u8], String> {
-    if let Some(decoded) = buffers.views.get(&view.index()) {
-        return Ok(decoded);
-    }
-    let buffer = buffers.data.get(view.buffer().index()).ok_or_else(|| {
+    let buffer = data.get(view.buffer().index()).ok_or_else(|| {
         format!(
             "buffer view {}: buffer {} not loaded",
             view.index(),
@@ -173,6 +184,18 @@ pub(super) fn view_slice<'b>(
                 buffer.len()
             )
         })
+}
+
+/// The bytes of a buffer view (its decoded stream where it is compressed), checked against
+/// its buffer.
+pub(super) fn view_slice<'b>(
+    view: &gltf::buffer::View<'_>,
+    buffers: &'b Buffers,
+) -> Result<&'b [u8], String> {
+    match buffers.views.get(&view.index()) {
+        Some(decoded) => Ok(decoded),
+        None => view_bytes(view, &buffers.data),
+    }
 }
 
 /// Copies `count` elements of `elem_size` bytes, `stride` apart, starting at `offset`.
@@ -321,6 +344,7 @@ mod tests {
         let budget = Budget::for_buffers(&Buffers {
             data: vec![vec![0; 1000]],
             views: [(3, vec![0; 24])].into(),
+            accessors: Default::default(),
         });
         assert_eq!(budget.total, 16 * 1024 + (1 << 20));
         budget.take(1 << 20).unwrap();

@@ -18,6 +18,8 @@ use crate::scene::LoadError;
 /// enabled (it rejects files that *require* an extension outside its list).
 const HANDLED_HERE: &[&str] = &[
     "EXT_mesh_gpu_instancing",
+    // Draco-compressed primitives, decoded by `draco`.
+    "KHR_draco_mesh_compression",
     // Compressed buffer views, decoded by `meshopt`.
     "EXT_meshopt_compression",
     // The WebP source of a texture (the `image` crate decodes WebP).
@@ -82,7 +84,7 @@ pub(super) fn open(path: &Path) -> Result<Parsed, LoadError> {
     root.extensions_required.retain(|ext| {
         !HANDLED_HERE.contains(&ext.as_str()) && !UNSHADED_MATERIALS.contains(&ext.as_str())
     });
-    let document = gltf::Document::from_json(root).map_err(|e| gltf_error(describe(&e)))?;
+    let document = validated(root).map_err(|e| gltf_error(describe(&e)))?;
     Ok(Parsed {
         document,
         blob,
@@ -90,18 +92,46 @@ pub(super) fn open(path: &Path) -> Result<Parsed, LoadError> {
     })
 }
 
+/// The document, validated as the gltf crate validates it, except that the accessors a
+/// `KHR_draco_mesh_compression` primitive fills from its stream may have no buffer view
+/// (the extension's own rule; the crate does not know the extension).
+fn validated(root: json::Root) -> Result<gltf::Document, gltf::Error> {
+    use json::validation::Validate;
+    let mut draco_filled = std::collections::HashSet::new();
+    for mesh in &root.meshes {
+        for prim in &mesh.primitives {
+            let draco = prim
+                .extensions
+                .as_ref()
+                .is_some_and(|e| e.others.contains_key("KHR_draco_mesh_compression"));
+            if draco {
+                draco_filled.extend(prim.attributes.values().map(|a| a.value()));
+                draco_filled.extend(prim.indices.as_ref().map(|a| a.value()));
+            }
+        }
+    }
+    let mut errors = Vec::new();
+    root.validate(&root, json::Path::new, &mut |path, error| {
+        let path = path();
+        let filled = draco_filled
+            .iter()
+            .any(|i| path.as_str() == format!("accessors[{i}].bufferView"));
+        if !(filled && matches!(error, json::validation::Error::Missing)) {
+            errors.push((path, error));
+        }
+    });
+    if errors.is_empty() {
+        Ok(gltf::Document::from_json_without_validation(root))
+    } else {
+        Err(gltf::Error::Validation(errors))
+    }
+}
+
 /// Extensions a file may require that raytree cannot honour, with what to do instead.
-const REFUSED: &[(&str, &str)] = &[
-    (
-        "KHR_draco_mesh_compression",
-        "Draco-compressed meshes, which raytree cannot decode; export the file without Draco \
-         compression (e.g. gltf-transform's `copy`, or Blender's exporter with compression off)",
-    ),
-    (
-        "KHR_texture_basisu",
-        "KTX2/Basis Universal textures, which raytree cannot decode; export PNG or JPEG textures",
-    ),
-];
+const REFUSED: &[(&str, &str)] = &[(
+    "KHR_texture_basisu",
+    "KTX2/Basis Universal textures, which raytree cannot decode; export PNG or JPEG textures",
+)];
 
 /// Extensions the loader honours when a file requires them (the gltf crate's enabled ones and
 /// [`HANDLED_HERE`]).

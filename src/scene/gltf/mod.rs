@@ -32,6 +32,7 @@ mod accessor;
 mod animations;
 mod deform;
 mod document;
+mod draco;
 mod geometry;
 mod materials;
 mod meshopt;
@@ -80,7 +81,12 @@ pub fn load(path: &Path) -> Result<Scene, LoadError> {
     let parsed = document::open(path)?;
     let data = document::load_buffers(path, &parsed.document, parsed.blob)?;
     let views = meshopt::decode_views(path, &parsed.document, &data)?;
-    let buffers = accessor::Buffers { data, views };
+    let accessors = draco::decode_primitives(path, &parsed.document, &data)?;
+    let buffers = accessor::Buffers {
+        data,
+        views,
+        accessors,
+    };
     let cx = Context {
         path,
         document: &parsed.document,
