@@ -6,6 +6,7 @@ use raytree::render::lights::build_lights;
 use raytree::render::{Attenuation, RenderCamera, RenderLight, RenderSettings};
 use raytree::scene::Scene;
 
+#[allow(dead_code)]
 /// `rel` (from the crate's root) loaded, with the frame the CLI would render of it at
 /// `width`×`height` on `threads` threads: its camera, its lights or the default rig, the
 /// default settings.
@@ -17,6 +18,18 @@ pub fn load(
 ) -> (Scene, RenderCamera, Vec<RenderLight>, RenderSettings) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(rel);
     let scene = Scene::load(&path).expect("the scene loads");
+    let (camera, lights, settings) = frame(&scene, width, height, threads);
+    (scene, camera, lights, settings)
+}
+
+/// The frame the CLI would render of `scene` at `width`×`height` on `threads` threads.
+#[allow(dead_code)]
+pub fn frame(
+    scene: &Scene,
+    width: u32,
+    height: u32,
+    threads: usize,
+) -> (RenderCamera, Vec<RenderLight>, RenderSettings) {
     let bounds = scene.bounds();
     let camera = RenderCamera::resolve(
         &scene.cameras,
@@ -42,5 +55,5 @@ pub fn load(
         ..Default::default()
     };
     settings.trace.edge_attenuation = attenuation;
-    (scene, camera, lights, settings)
+    (camera, lights, settings)
 }
