@@ -156,12 +156,25 @@ fn hostile_draco_streams_are_clear_errors() {
             "scene": 0
         })
     };
-    for (count, needle) in [(3u64, "does not decode"), (1 << 30, "cannot hold")] {
+    // The last: an attribute whose declared count overflowed the byte limit's sum (a panic
+    // in debug builds before the sum saturated).
+    let mut absurd = doc(3);
+    absurd["accessors"]
+        .as_array_mut()
+        .unwrap()
+        .push(json!({"componentType": 5126, "count": 4611686018427387904u64, "type": "VEC2"}));
+    absurd["meshes"][0]["primitives"][0]["attributes"]["TEXCOORD_0"] = json!(2);
+    for (count, needle) in [(3u64, "does not decode"), (1 << 30, "cannot hold"), (0, "")] {
         let path = dir.path().join(format!("draco-{count}.gltf"));
-        std::fs::write(&path, doc(count).to_string()).unwrap();
+        let json = if count == 0 {
+            absurd.clone()
+        } else {
+            doc(count)
+        };
+        std::fs::write(&path, json.to_string()).unwrap();
         let e = Scene::load(&path).unwrap_err().to_string();
         assert!(
-            e.contains("mesh 0 primitive 0 (KHR_draco_mesh_compression)") && e.contains(needle),
+            e.contains(&path.display().to_string()) && e.contains(needle),
             "{e}"
         );
     }

@@ -94,7 +94,12 @@ fn decode_one(
             stream.len()
         ));
     }
-    let declared_bytes: usize = prim.attributes().map(|(_, a)| a.count() * a.size()).sum();
+    // Counts are the file's: saturating, so an absurd one is refused by the limit, not a
+    // panic.
+    let declared_bytes = prim
+        .attributes()
+        .map(|(_, a)| a.count().saturating_mul(a.size()))
+        .fold(0usize, usize::saturating_add);
     let limits = DecodeLimits::default()
         .with_max_points(points as u64)
         .with_max_faces(faces as u64)
