@@ -200,11 +200,11 @@ impl Scene {
     }
 
     /// The positions deformation `d`'s posed mesh has at `t` (for swept bounds), without
-    /// changing the scene.
+    /// changing the scene; `node_world` is [`Scene::node_worlds`] of the pose.
     pub(crate) fn deformed_positions(
         &self,
         d: &Deformation,
-        world: &[Mat4],
+        node_world: &[Option<Mat4>],
         clips: &[usize],
         t: f32,
     ) -> Vec<Vec3> {
@@ -213,8 +213,7 @@ impl Scene {
         else {
             return Vec::new();
         };
-        let node_world = self.node_worlds(world);
-        let (weights, joints) = self.pose_inputs(d, &node_world, clips, t);
+        let (weights, joints) = self.pose_inputs(d, node_world, clips, t);
         let mut out = posed.clone();
         d.pose(rest, &mut out, &weights, &joints);
         out.primitives
@@ -224,7 +223,7 @@ impl Scene {
     }
 
     /// Each node's world transform (its first visit's), `None` for nodes not visited.
-    fn node_worlds(&self, world: &[Mat4]) -> Vec<Option<Mat4>> {
+    pub(crate) fn node_worlds(&self, world: &[Mat4]) -> Vec<Option<Mat4>> {
         let mut node_world = vec![None; self.nodes.len()];
         for (v, w) in self.visits.iter().zip(world) {
             if let Some(slot @ None) = node_world.get_mut(v.node) {

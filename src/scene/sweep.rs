@@ -39,6 +39,7 @@ impl Scene {
             // for rigid motion: each is a posing of the mesh).
             for t in sample_times(self, clips, DEFORMED_SAMPLES) {
                 let (world, _) = self.visit_transforms(clips, t);
+                let node_world = self.node_worlds(&world);
                 for d in &self.deformations {
                     let placed = self.instances.get(d.instance).and_then(|i| {
                         let p = i.placement.as_ref()?;
@@ -49,7 +50,7 @@ impl Scene {
                             .get(d.instance)
                             .map_or(Mat4::IDENTITY, |i| i.transform)
                     });
-                    for q in self.deformed_positions(d, &world, clips, t) {
+                    for q in self.deformed_positions(d, &node_world, clips, t) {
                         bounds.grow(transform.transform_point3(q));
                     }
                 }

@@ -137,10 +137,7 @@ fn decode_one(
         }
         let components = accessor.dimensions().multiplicity();
         let values = attribute.read_f32s(n, components);
-        out.insert(
-            accessor.index(),
-            encode(&values, accessor.data_type(), accessor.normalized()),
-        );
+        out.insert(accessor.index(), encode(&values, accessor.data_type()));
     }
     if let Some(indices) = prim.indices() {
         let count = mesh.num_faces() * 3;
@@ -157,14 +154,14 @@ fn decode_one(
                 flat.push(p.0 as f32);
             }
         }
-        out.insert(indices.index(), encode(&flat, indices.data_type(), false));
+        out.insert(indices.index(), encode(&flat, indices.data_type()));
     }
     Ok(())
 }
 
 /// Values as the little-endian bytes of `ty` (integers as they are: Draco keeps a normalised
 /// attribute's integers, which the accessor reader normalises).
-fn encode(values: &[f32], ty: DataType, _normalized: bool) -> Vec<u8> {
+fn encode(values: &[f32], ty: DataType) -> Vec<u8> {
     let mut b = Vec::with_capacity(values.len() * ty.size());
     for &v in values {
         match ty {

@@ -38,14 +38,19 @@ pub(super) fn read(cx: &Context<'_>, scene: &mut Scene) {
     // Bad mappings counted once per primitive of the file, however many nodes place it.
     let mut skipped = 0usize;
     let mut counted = std::collections::HashSet::new();
+    // A skinned instance has no placement (posing cleared it): its deformation names the node.
+    let deformed: std::collections::HashMap<usize, usize> = scene
+        .deformations
+        .iter()
+        .map(|d| (d.instance, d.node))
+        .collect();
     for (instance, inst) in scene.instances.iter().enumerate() {
-        let Some(mesh) = inst
+        let node = inst
             .placement
             .and_then(|p| scene.visits.get(p.visit))
-            .or_else(|| deformed_visit(scene, instance))
-            .and_then(|v| nodes.get(v.node))
-            .and_then(gltf::Node::mesh)
-        else {
+            .map(|v| v.node)
+            .or_else(|| deformed.get(&instance).copied());
+        let Some(mesh) = node.and_then(|n| nodes.get(n)).and_then(gltf::Node::mesh) else {
             continue;
         };
         let triangles = mesh
@@ -95,10 +100,4 @@ pub(super) fn read(cx: &Context<'_>, scene: &mut Scene) {
         ));
     }
     scene.variants = Variants { names, mappings };
-}
-
-/// The visit of a skinned instance (whose placement posing cleared): its deformation's node.
-fn deformed_visit(scene: &Scene, instance: usize) -> Option<&crate::scene::NodeVisit> {
-    let d = scene.deformations.iter().find(|d| d.instance == instance)?;
-    scene.visits.iter().find(|v| v.node == d.node)
 }
