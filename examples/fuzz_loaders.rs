@@ -17,7 +17,9 @@
 //! - `gltf`: the glTF JSON (its `.bin` and images untouched),
 //! - `glb`: the GLB container (JSON chunk, BIN chunk, header),
 //! - `bin`: the external `.bin` buffer of a `.gltf` (the JSON untouched),
-//! - `mesh`: PLY (ASCII and binary) and STL (ASCII and binary) files written here.
+//! - `mesh`: PLY (ASCII and binary) and STL (ASCII and binary) files written here,
+//! - `ktx2`: a `KHR_texture_basisu` texture (ETC1S and UASTC with Zstandard; the glTF naming
+//!   it untouched).
 //!
 //! Each execution takes a seed, applies 1–4 mutations (bit flips, byte insertions and deletions,
 //! truncation, chunks spliced in from another seed, numbers replaced with extreme values such as
@@ -66,7 +68,7 @@ struct Options {
     replay: Vec<PathBuf>,
 }
 
-const TARGETS: [&str; 6] = ["obj", "mtl", "gltf", "glb", "bin", "mesh"];
+const TARGETS: [&str; 7] = ["obj", "mtl", "gltf", "glb", "bin", "mesh", "ktx2"];
 
 fn usage() -> ! {
     eprintln!(
@@ -589,6 +591,27 @@ fn seeds_for(target: &str) -> Vec<Seed> {
                     });
                 }
                 _ => {}
+            }
+        }
+        "ktx2" => {
+            for variant in ["etc1s", "uastc"] {
+                let dir = format!("gltf/BoxTextured/glTF-KTX2-{variant}");
+                seeds.push(Seed {
+                    origin: format!("scenes/{dir}/CesiumLogoFlat.ktx2"),
+                    fuzzed: "CesiumLogoFlat.ktx2".into(),
+                    scene: "BoxTextured.gltf".into(),
+                    bytes: read(&format!("{dir}/CesiumLogoFlat.ktx2")),
+                    siblings: vec![
+                        (
+                            "BoxTextured.gltf".into(),
+                            read(&format!("{dir}/BoxTextured.gltf")),
+                        ),
+                        (
+                            "BoxTextured0.bin".into(),
+                            read(&format!("{dir}/BoxTextured0.bin")),
+                        ),
+                    ],
+                });
             }
         }
         "mesh" => {

@@ -1,7 +1,8 @@
 //! Compressed glTF files load as their uncompressed originals do within quantisation error:
 //! `EXT_meshopt_compression` (made from shipped models by `@gltf-transform/cli meshopt`, which
 //! also quantizes them with `KHR_mesh_quantization`) and `KHR_draco_mesh_compression` (the
-//! Khronos sample models' own Draco variants). Hostile streams are clear errors.
+//! Khronos sample models' own Draco variants) and `KHR_texture_basisu` (KTX2 textures made by
+//! Basis Universal's encoder). Hostile streams are clear errors.
 
 mod common;
 
@@ -178,4 +179,92 @@ fn hostile_draco_streams_are_clear_errors() {
             "{e}"
         );
     }
+}
+
+/// Mean absolute difference of two textures' texels, in 8-bit steps.
+fn mean_texel_difference(a: &raytree::scene::Texture, b: &raytree::scene::Texture) -> f64 {
+    assert_eq!(
+        (a.width, a.height),
+        (b.width, b.height),
+        "{} / {}",
+        a.name,
+        b.name
+    );
+    let sum: u64 = a
+        .rgba8
+        .iter()
+        .zip(&b.rgba8)
+        .map(|(x, y)| u64::from(x.abs_diff(*y)))
+        .sum();
+    sum as f64 / a.rgba8.len() as f64
+}
+
+/// KTX2 textures (`KHR_texture_basisu`, made from BoxTextured's PNG by Basis Universal's own
+/// encoder, tests/independent/make_ktx2_variant.py) decode to the PNG's texels within the
+/// codec's error (UASTC near-lossless, ETC1S lossy), and the codec log names them.
+#[test]
+fn ktx2_textures_decode_within_their_codecs_error_of_the_png() {
+    let png = load("gltf/BoxTextured/glTF/BoxTextured.gltf");
+    for (variant, codec, limit) in [("etc1s", "ktx2-etc1s", 6.0), ("uastc", "ktx2-uastc", 2.0)] {
+        let ktx = load(&format!(
+            "gltf/BoxTextured/glTF-KTX2-{variant}/BoxTextured.gltf"
+        ));
+        assert_eq!(ktx.textures.len(), 1, "{variant}");
+        let d = mean_texel_difference(&png.textures[0], &ktx.textures[0]);
+        assert!(
+            d <= limit,
+            "{variant}: mean texel difference {d:.2} > {limit}"
+        );
+        assert!(
+            d > 0.0,
+            "{variant}: identical texels; was the PNG read instead?"
+        );
+        assert_eq!(ktx.decoded.len(), 1, "{:?}", ktx.decoded);
+        assert_eq!(ktx.decoded[0].codec, codec);
+        assert_eq!(ktx.decoded[0].output_bytes, 256 * 256 * 4);
+        assert!(ktx.extensions.iter().any(|e| e == "KHR_texture_basisu"));
+    }
+}
+
+/// A KTX2 file that is truncated, declares absurd dimensions, or declares more pixels than
+/// its bytes can honestly hold is a texture error naming the file and the image (exit 3 from
+/// the command line), before anything large is allocated.
+#[test]
+fn hostile_ktx2_files_are_clear_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let src = common::scene_path("gltf/BoxTextured/glTF-KTX2-etc1s");
+    for f in ["BoxTextured.gltf", "BoxTextured0.bin"] {
+        std::fs::copy(src.join(f), dir.path().join(f)).unwrap();
+    }
+    let good = std::fs::read(src.join("CesiumLogoFlat.ktx2")).unwrap();
+    let with_size = |w: u32, h: u32| {
+        let mut b = good.clone();
+        b[20..24].copy_from_slice(&w.to_le_bytes());
+        b[24..28].copy_from_slice(&h.to_le_bytes());
+        b
+    };
+    let gltf = dir.path().join("BoxTextured.gltf");
+    for (bytes, needle) in [
+        (good[..good.len() / 2].to_vec(), "KTX2"),
+        (good[..40].to_vec(), "KTX2"),
+        (with_size(60_000, 256), "16384 per side"),
+        (with_size(16_384, 16_384), "at most"),
+    ] {
+        std::fs::write(dir.path().join("CesiumLogoFlat.ktx2"), &bytes).unwrap();
+        let e = Scene::load(&gltf).unwrap_err().to_string();
+        assert!(
+            e.contains("BoxTextured.gltf")
+                && e.contains("CesiumLogoFlat.ktx2")
+                && e.contains(needle),
+            "{needle}: {e}"
+        );
+    }
+    let out = common::raytree(&[
+        "render",
+        gltf.to_str().unwrap(),
+        "-o",
+        dir.path().join("out.exr").to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(3), "{}", common::stderr(&out));
+    assert!(!dir.path().join("out.exr").exists());
 }

@@ -671,7 +671,7 @@ fn a_required_material_extension_not_shaded_loads_with_a_warning() {
 
 #[test]
 fn a_required_extension_raytree_cannot_honour_is_an_error_naming_it() {
-    for ext in ["KHR_texture_basisu", "EXT_made_up_extension"] {
+    for ext in ["EXT_made_up_extension", "ADOBE_materials_thin_transparency"] {
         let dir = tempfile::tempdir().unwrap();
         let path = quad_with_extensions(dir.path(), &[ext], &[ext]);
         let err = Scene::load(&path).expect_err(ext).to_string();

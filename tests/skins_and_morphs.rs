@@ -187,3 +187,78 @@ fn a_skinned_sequence_equals_single_renders_of_its_frames() {
     assert!(read(&frame("12")) == read(&single));
     assert!(read(&frame("00")) != read(&frame("24")));
 }
+
+/// The silhouette at t = 0.5 s and 1.0 s (160×120, pixel centres, the framing camera of the
+/// rest pose) against the same rays cast by Blender at its evaluated meshes of those times
+/// (tests/blender/silhouette.py): intersection over union ≥ 0.98 on every skinned and morphed
+/// model shipped.
+#[test]
+fn the_silhouettes_match_blenders_at_half_a_second_and_a_second() {
+    if !common::python_has("bpy") {
+        eprintln!(
+            "Blender's Python module (pip install bpy) is not installed: Blender silhouette comparison skipped"
+        );
+        return;
+    }
+    use raytree::accel::Accelerator;
+    use raytree::render::{CameraOverrides, RenderCamera};
+    let (w, h) = (160u32, 120u32);
+    let dir = tempfile::tempdir().unwrap();
+    for rel in [
+        "gltf/RiggedFigure/glTF/RiggedFigure.gltf",
+        "gltf/RiggedSimple/glTF/RiggedSimple.gltf",
+        "gltf/SimpleSkin/glTF/SimpleSkin.gltf",
+        "gltf/SimpleMorph/glTF/SimpleMorph.gltf",
+        "gltf/AnimatedMorphCube/glTF/AnimatedMorphCube.gltf",
+    ] {
+        let rest = load(rel);
+        let camera = RenderCamera::resolve(
+            &[],
+            &rest.bounds(),
+            w as f32 / h as f32,
+            &CameraOverrides::default(),
+        )
+        .unwrap();
+        let raster = camera.raster(w, h);
+        let rays: Vec<_> = (0..h)
+            .flat_map(|y| (0..w).map(move |x| (x, y)))
+            .map(|(x, y)| raster.ray(x as f32 + 0.5, y as f32 + 0.5))
+            .collect();
+        let json = serde_json::json!({
+            "origins": rays.iter().map(|r| r.origin.to_array()).collect::<Vec<_>>(),
+            "directions": rays.iter().map(|r| r.dir.to_array()).collect::<Vec<_>>(),
+        });
+        let rays_path = dir.path().join("rays.json");
+        let out = dir.path().join("silhouette.json");
+        std::fs::write(&rays_path, json.to_string()).unwrap();
+        let path = common::scene_path(rel);
+        common::run_blender_script(
+            "silhouette.py",
+            &[
+                path.as_os_str(),
+                rays_path.as_os_str(),
+                out.as_os_str(),
+                "0.5".as_ref(),
+                "1.0".as_ref(),
+            ],
+        );
+        let blender: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
+        for (t, key) in [(0.5f32, "0.5"), (1.0, "1.0")] {
+            let scene = posed(&rest, t);
+            let accel = common::accel(&scene);
+            let theirs = blender[key].as_array().unwrap();
+            let (mut both, mut either) = (0usize, 0usize);
+            for (ray, hit) in rays.iter().zip(theirs) {
+                let ours = accel.intersect(ray).is_some();
+                let theirs = hit.as_u64() == Some(1);
+                both += usize::from(ours && theirs);
+                either += usize::from(ours || theirs);
+            }
+            let iou = both as f64 / either.max(1) as f64;
+            eprintln!("{rel} at {t} s: silhouette IoU {iou:.4} over {either} pixels");
+            assert!(either > 100, "{rel} at {t}: only {either} covered pixels");
+            assert!(iou >= 0.98, "{rel} at {t}: IoU {iou:.4} < 0.98");
+        }
+    }
+}

@@ -31,6 +31,10 @@ struct Report {
     variants: Vec<String>,
     bounds: Option<Bounds>,
     load_seconds: f64,
+    /// What each codec decoded while loading (bytes and seconds).
+    decoded: Vec<crate::scene::decoded::Decoded>,
+    /// Each glTF extension the file uses, with what raytree does with it.
+    extensions: Vec<ExtensionInfo>,
     bvh_build_seconds: f64,
     bvh_top_level_geometries: usize,
     /// The backend that built the BVH and its version: `embree 3.13.5`, `obvhs 0.4`.
@@ -54,6 +58,12 @@ struct Report {
     /// The effects plan of a default render (default rig when the file has no lights).
     plan: EffectsPlan,
     plan_lights: &'static str,
+}
+
+#[derive(Debug, Serialize)]
+struct ExtensionInfo {
+    name: String,
+    status: &'static str,
 }
 
 #[derive(Debug, Serialize)]
@@ -224,6 +234,15 @@ fn report(
             .collect(),
         bounds: (!bounds.is_empty()).then_some(bounds),
         load_seconds: load,
+        decoded: scene.decoded.clone(),
+        extensions: scene
+            .extensions
+            .iter()
+            .map(|e| ExtensionInfo {
+                name: e.clone(),
+                status: crate::scene::gltf::extension_status(e),
+            })
+            .collect(),
         bvh_build_seconds: build,
         bvh_top_level_geometries: geoms,
         backend,
@@ -383,7 +402,26 @@ fn write_text(out: &mut impl Write, r: &Report) -> std::io::Result<()> {
         )?,
         None => writeln!(out, "bounds       empty")?,
     }
+    if !r.extensions.is_empty() {
+        writeln!(out, "extensions   {}", r.extensions.len())?;
+        for e in &r.extensions {
+            writeln!(out, "  {:<36} {}", e.name, e.status)?;
+        }
+    }
     writeln!(out, "load         {:.3} s", r.load_seconds)?;
+    for d in &r.decoded {
+        writeln!(
+            out,
+            "  {:<10} {} stream{}, {:.2} MB → {:.2} MB in {:.1} ms ({:.0} MB/s of input)",
+            d.codec,
+            d.streams,
+            if d.streams == 1 { "" } else { "s" },
+            d.input_bytes as f64 / 1e6,
+            d.output_bytes as f64 / 1e6,
+            d.seconds * 1e3,
+            d.input_mb_per_s()
+        )?;
+    }
     writeln!(
         out,
         "BVH build    {:.3} s ({} top-level geometries)",

@@ -8,10 +8,12 @@ pub mod animation;
 pub mod bounds;
 pub mod builtin;
 pub mod camera;
+pub mod decoded;
 pub mod deform;
 pub mod environment;
 pub mod error;
 pub mod gltf;
+mod ktx2;
 pub mod material;
 pub mod obj;
 mod obj_parse;
@@ -293,6 +295,12 @@ pub struct Scene {
     /// The surroundings, when an environment map is given (`--environment`): rays that leave
     /// the scene take its radiance.
     pub environment: Option<environment::Environment>,
+    /// What each codec (Draco, meshopt, KTX2, PNG, JPEG, WebP) decoded while loading, and how
+    /// long it took.
+    pub decoded: Vec<decoded::Decoded>,
+    /// The file's glTF extensions (`extensionsUsed`); [`gltf::extension_status`] says what
+    /// raytree does with each.
+    pub extensions: Vec<String>,
 }
 
 impl Scene {

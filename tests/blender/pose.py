@@ -8,36 +8,15 @@ Blender's glTF importer keys the animation at frame = t × fps; glTF (x, y, z) i
 import json
 import sys
 
-import bpy
+from posing import import_file, posed_meshes
 
 
 def main(argv):
     path, out, times = argv[0], argv[1], argv[2:]
-    bpy.ops.wm.read_factory_settings(use_empty=True)
-    bpy.ops.import_scene.gltf(filepath=path)
-    scene = bpy.context.scene
-    fps = scene.render.fps / scene.render.fps_base
-    # Play every clip the file has at once (the importer leaves one active per object).
-    # The importer draws bones with a mesh of its own (an icosphere): not the file's.
-    shapes = {b.custom_shape.name for o in scene.objects if o.type == "ARMATURE"
-              for b in o.pose.bones if b.custom_shape is not None}
+    scene, fps = import_file(path)
     result = {}
     for arg in times:
-        frame = float(arg) * fps
-        scene.frame_set(int(frame), subframe=frame - int(frame))
-        depsgraph = bpy.context.evaluated_depsgraph_get()
-        points = []
-        for obj in scene.objects:
-            if obj.type != "MESH" or obj.name in shapes:
-                continue
-            ev = obj.evaluated_get(depsgraph)
-            mesh = ev.to_mesh()
-            m = ev.matrix_world
-            for v in mesh.vertices:
-                w = m @ v.co
-                points.append([w.x, w.z, -w.y])
-            ev.to_mesh_clear()
-        result[arg] = points
+        result[arg] = [list(v) for verts, _ in posed_meshes(scene, fps, arg) for v in verts]
     with open(out, "w") as f:
         json.dump({"fps": fps, "poses": result}, f)
 

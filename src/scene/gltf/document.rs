@@ -24,6 +24,8 @@ const HANDLED_HERE: &[&str] = &[
     "EXT_meshopt_compression",
     // The WebP source of a texture (the `image` crate decodes WebP).
     "EXT_texture_webp",
+    // The KTX2 source of a texture (Basis Universal, transcoded by `ktx2`).
+    "KHR_texture_basisu",
     // Read from the material's JSON (the gltf crate does not parse it).
     "KHR_materials_clearcoat",
     "KHR_materials_volume",
@@ -44,6 +46,8 @@ pub(super) struct Parsed {
     pub blob: Option<Vec<u8>>,
     /// Extensions the file uses (without requiring them) that raytree ignores.
     pub ignored_extensions: Vec<String>,
+    /// Every extension the file uses (`extensionsUsed`), in the file's order.
+    pub extensions_used: Vec<String>,
 }
 
 /// Reads and parses `path`, choosing GLB or JSON by the file's magic bytes.
@@ -69,8 +73,10 @@ pub(super) fn open(path: &Path) -> Result<Parsed, LoadError> {
     let mut root: json::Root =
         json::deserialize::from_slice(&json_bytes).map_err(|e| gltf_error(format!("JSON: {e}")))?;
     check_before_validation(&root).map_err(gltf_error)?;
+    fill_texture_sources(&mut root);
     check_required_extensions(&root.extensions_required)
         .map_err(|message| LoadError::invalid(path, message))?;
+    let extensions_used = root.extensions_used.clone();
     let ignored_extensions = root
         .extensions_used
         .iter()
@@ -89,6 +95,7 @@ pub(super) fn open(path: &Path) -> Result<Parsed, LoadError> {
         document,
         blob,
         ignored_extensions,
+        extensions_used,
     })
 }
 
@@ -127,11 +134,9 @@ fn validated(root: json::Root) -> Result<gltf::Document, gltf::Error> {
     }
 }
 
-/// Extensions a file may require that raytree cannot honour, with what to do instead.
-const REFUSED: &[(&str, &str)] = &[(
-    "KHR_texture_basisu",
-    "KTX2/Basis Universal textures, which raytree cannot decode; export PNG or JPEG textures",
-)];
+/// Extensions a file may require that raytree cannot honour, with what to do instead (none
+/// today; the list keeps the refusal's wording in one place for the next such extension).
+const REFUSED: &[(&str, &str)] = &[];
 
 /// Extensions the loader honours when a file requires them (the gltf crate's enabled ones and
 /// [`HANDLED_HERE`]).
@@ -253,6 +258,63 @@ fn check_before_validation(root: &json::Root) -> Result<(), String> {
         }
     }
     Ok(())
+}
+
+/// What raytree does with extension `name`, in a few words (`info` prints it per extension the
+/// file uses; docs/gltf-extensions.md says more).
+pub fn extension_status(name: &str) -> &'static str {
+    match name {
+        "KHR_lights_punctual" => "honoured: point, spot and directional lights",
+        "KHR_materials_emissive_strength" | "KHR_materials_unlit" | "KHR_texture_transform" => {
+            "honoured"
+        }
+        "KHR_materials_ior" | "KHR_materials_specular" => "honoured (the glTF BRDF's F0)",
+        "KHR_materials_transmission" => "honoured: the ray tree's refracted child",
+        "KHR_materials_volume" => "honoured: Beer–Lambert attenuation inside",
+        "KHR_materials_clearcoat" => "honoured: a Schlick coat over the base",
+        "KHR_materials_pbrSpecularGlossiness" => "honoured: mapped to metal/rough per hit",
+        "KHR_materials_variants" => "honoured: --variant selects one",
+        "KHR_mesh_quantization" => "honoured: every integer component type",
+        "KHR_draco_mesh_compression" => "decoded (draco-core)",
+        "EXT_meshopt_compression" => "decoded (meshoptimizer-rs)",
+        "KHR_texture_basisu" => "decoded: ETC1S and UASTC KTX2 (basisu)",
+        "EXT_texture_webp" => "decoded (image)",
+        "EXT_mesh_gpu_instancing" => "honoured: one Embree instance per placement",
+        "KHR_xmp" | "KHR_xmp_json_ld" => "metadata: nothing to render",
+        n if UNSHADED_MATERIALS.contains(&n) => {
+            "loads, not shaded yet (the material renders without it)"
+        }
+        _ => "ignored (not supported)",
+    }
+}
+
+/// Extensions that give a texture's image in their own `source`.
+pub(super) const IMAGE_SOURCE_EXTENSIONS: &[&str] = &["KHR_texture_basisu", "EXT_texture_webp"];
+
+/// A texture whose only image is an extension's `source` (a file requiring
+/// `KHR_texture_basisu` or `EXT_texture_webp` may leave the core `source` out) gets that
+/// image as its core source, so that the validator accepts it and every later reader sees one
+/// image index.
+fn fill_texture_sources(root: &mut json::Root) {
+    let images = root.images.len();
+    for texture in &mut root.textures {
+        if texture.source.value() != u32::MAX as usize {
+            continue;
+        }
+        let Some(ext) = texture.extensions.as_ref() else {
+            continue;
+        };
+        let found = IMAGE_SOURCE_EXTENSIONS.iter().find_map(|name| {
+            ext.others
+                .get(*name)
+                .and_then(|e| e.get("source"))
+                .and_then(serde_json::Value::as_u64)
+                .filter(|&i| i < images as u64)
+        });
+        if let Some(i) = found {
+            texture.source = json::Index::new(i as u32);
+        }
+    }
 }
 
 /// Loads every buffer of the document, each cut to its declared `byteLength` so that later

@@ -18,7 +18,9 @@ use gltf::accessor::DataType;
 use serde_json::Value;
 
 use super::accessor::view_bytes;
+use crate::scene::decoded::{record, Decoded};
 use crate::scene::LoadError;
+use std::time::Instant;
 
 /// Faces an honest stream can hold per byte (EdgeBreaker's symbols, entropy-coded, take about
 /// a bit a face at best; a mesh of one repeated symbol a little less).
@@ -30,6 +32,7 @@ pub(super) fn decode_primitives(
     path: &Path,
     document: &gltf::Document,
     buffers: &[Vec<u8>],
+    log: &mut Vec<Decoded>,
 ) -> Result<HashMap<usize, Vec<u8>>, LoadError> {
     let mut out = HashMap::new();
     let root = document.as_json();
@@ -53,7 +56,10 @@ pub(super) fn decode_primitives(
                     ),
                 )
             };
-            decode_one(document, &prim, ext, buffers, &mut out).map_err(bad)?;
+            let start = Instant::now();
+            let (input, output) =
+                decode_one(document, &prim, ext, buffers, &mut out).map_err(bad)?;
+            record(log, "draco", input, output, start.elapsed().as_secs_f64());
         }
     }
     Ok(out)
@@ -65,7 +71,7 @@ fn decode_one(
     ext: &Value,
     buffers: &[Vec<u8>],
     out: &mut HashMap<usize, Vec<u8>>,
-) -> Result<(), String> {
+) -> Result<(usize, usize), String> {
     let view_index = ext
         .get("bufferView")
         .and_then(Value::as_u64)
@@ -119,6 +125,8 @@ fn decode_one(
             "the stream has {n} points, the POSITION accessor {points}"
         ));
     }
+    // Bytes written into accessors, for the load's codec log.
+    let mut output = 0usize;
     for (semantic, accessor) in prim.attributes() {
         let name = semantic.to_string();
         let Some(id) = attributes.get(&name).and_then(Value::as_u64) else {
@@ -137,7 +145,9 @@ fn decode_one(
         }
         let components = accessor.dimensions().multiplicity();
         let values = attribute.read_f32s(n, components);
-        out.insert(accessor.index(), encode(&values, accessor.data_type()));
+        let bytes = encode(&values, accessor.data_type());
+        output += bytes.len();
+        out.insert(accessor.index(), bytes);
     }
     if let Some(indices) = prim.indices() {
         let count = mesh.num_faces() * 3;
@@ -154,9 +164,11 @@ fn decode_one(
                 flat.push(p.0 as f32);
             }
         }
-        out.insert(indices.index(), encode(&flat, indices.data_type()));
+        let bytes = encode(&flat, indices.data_type());
+        output += bytes.len();
+        out.insert(indices.index(), bytes);
     }
-    Ok(())
+    Ok((stream.len(), output))
 }
 
 /// Values as the little-endian bytes of `ty` (integers as they are: Draco keeps a normalised

@@ -9,8 +9,8 @@ use std::collections::HashMap;
 
 use glam::{Vec2, Vec3, Vec4};
 
-use super::uri::{self, UriError};
-use super::{accessor, document, Context};
+use super::{images, Context};
+use crate::scene::decoded::{record, Decoded};
 use crate::scene::material::{Clearcoat, SpecularGlossiness, TextureRef, TextureTransform, Wrap};
 use crate::scene::{AlphaMode, LoadError, Material, PbrMaterial, Texture, Warnings};
 
@@ -19,13 +19,16 @@ use crate::scene::{AlphaMode, LoadError, Material, PbrMaterial, Texture, Warning
 pub(super) fn materials(
     cx: &Context<'_>,
     textures: &mut Vec<Texture>,
+    decoded: &mut Vec<Decoded>,
     warnings: &mut Warnings,
 ) -> Result<Vec<Material>, LoadError> {
     let mut loader = TextureLoader {
         cx,
         textures,
+        decoded,
         by_image: HashMap::new(),
         by_source: HashMap::new(),
+        prefetched: images::prefetch(cx),
     };
     cx.document
         .materials()
@@ -356,12 +359,16 @@ impl RawTransform {
 struct TextureLoader<'c, 't> {
     cx: &'c Context<'c>,
     textures: &'t mut Vec<Texture>,
+    /// The load's codec log (each image's decoder, bytes and time).
+    decoded: &'t mut Vec<Decoded>,
     /// glTF image index → index into `textures`.
     by_image: HashMap<usize, usize>,
     /// Where an image's bytes are (`view N` or the URI) → index into `textures`: images sharing
     /// their bytes are decoded once (else a thousand images naming one small PNG of 10⁸ pixels
     /// would each decode it).
     by_source: HashMap<String, usize>,
+    /// The images the materials' slots name, decoded in parallel up front (by image index).
+    prefetched: HashMap<usize, images::Fetched>,
 }
 
 impl TextureLoader<'_, '_> {
@@ -392,22 +399,8 @@ impl TextureLoader<'_, '_> {
         }
         let texture = &info.texture;
         let sampler = texture.sampler();
-        // EXT_texture_webp names the WebP image, which raytree decodes; `source` is then
-        // the fallback (PNG/JPEG) for viewers that cannot.
-        let image = texture
-            .extension_value("EXT_texture_webp")
-            .and_then(|w| w.get("source"))
-            .and_then(serde_json::Value::as_u64)
-            .and_then(|i| usize::try_from(i).ok())
-            .filter(|&i| i < self.cx.document.images().len())
-            .unwrap_or_else(|| texture.source().index());
-        let source = self.cx.document.as_json().images.get(image).map(|json| {
-            match (&json.buffer_view, &json.uri) {
-                (Some(view), _) => format!("view {}", view.value()),
-                (None, Some(u)) => format!("uri {u}"),
-                (None, None) => format!("image {image}"),
-            }
-        });
+        let image = images::image_of(self.cx.document, texture);
+        let source = images::source_key(self.cx.document, image);
         let known = self
             .by_image
             .get(&image)
@@ -415,7 +408,19 @@ impl TextureLoader<'_, '_> {
         let index = match known {
             Some(&t) => t,
             None => {
-                self.textures.push(decode_image(self.cx, image)?);
+                let fetched = match self.prefetched.remove(&image) {
+                    Some(done) => done,
+                    None => images::decode(self.cx.path, self.cx.document, self.cx.buffers, image),
+                };
+                let (texture, log) = fetched?;
+                record(
+                    self.decoded,
+                    log.codec,
+                    log.input_bytes,
+                    texture.rgba8.len(),
+                    log.seconds,
+                );
+                self.textures.push(texture);
                 let t = self.textures.len() - 1;
                 if let Some(s) = source {
                     self.by_source.insert(s, t);
@@ -469,72 +474,6 @@ fn texture_transform(
         ))
     }
 }
-
-/// Reads and decodes image `index` (from a buffer view, a data URI or a file).
-fn decode_image(cx: &Context<'_>, index: usize) -> Result<Texture, LoadError> {
-    let json = cx
-        .document
-        .as_json()
-        .images
-        .get(index)
-        .ok_or_else(|| LoadError::invalid(cx.path, format!("image {index} does not exist")))?;
-    let name = image_name(index, json);
-    let texture_error = |message: String| LoadError::Texture {
-        path: cx.path.to_path_buf(),
-        texture: name.clone(),
-        message,
-    };
-    let bytes = match (&json.buffer_view, &json.uri) {
-        (Some(view), _) => {
-            let view = cx.document.views().nth(view.value()).ok_or_else(|| {
-                texture_error(format!("buffer view {} does not exist", view.value()))
-            })?;
-            accessor::view_slice(&view, cx.buffers)
-                .map_err(|e| LoadError::invalid(cx.path, format!("image {index}: {e}")))?
-                .to_vec()
-        }
-        (None, Some(u)) => uri::read(document::base_folder(cx.path), u).map_err(|e| match e {
-            UriError::Unsafe(why) => LoadError::invalid(
-                cx.path,
-                format!("image {index} uri '{}': {why}", document::short(u)),
-            ),
-            UriError::Malformed(why) => texture_error(why),
-            UriError::Unreadable(io) => LoadError::MissingReference {
-                path: cx.path.to_path_buf(),
-                referenced: u.clone(),
-                message: io.to_string(),
-            },
-        })?,
-        (None, None) => return Err(texture_error("neither a uri nor a bufferView".into())),
-    };
-    let rgba = image::load_from_memory(&bytes)
-        .map_err(|e| texture_error(format!("not a decodable PNG/JPEG/WebP image: {e}")))?
-        .to_rgba8();
-    if rgba.width() == 0 || rgba.height() == 0 {
-        return Err(texture_error(format!(
-            "the image is {}×{} pixels; a texture needs at least one",
-            rgba.width(),
-            rgba.height()
-        )));
-    }
-    Ok(Texture {
-        name,
-        width: rgba.width(),
-        height: rgba.height(),
-        rgba8: rgba.into_raw(),
-    })
-}
-
-/// A name for messages and for [`Texture::name`]: the file it came from, else its glTF name,
-/// else its index.
-fn image_name(index: usize, json: &gltf::json::Image) -> String {
-    match (&json.uri, &json.name) {
-        (Some(u), _) if !uri::is_data_uri(u) => document::short(u),
-        (_, Some(n)) => n.clone(),
-        _ => format!("image #{index}"),
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -17,7 +17,9 @@ use std::path::Path;
 use meshoptimizer_rs::codec::{decode_buffer_view, Filter, Mode};
 use serde_json::Value;
 
+use crate::scene::decoded::{record, Decoded};
 use crate::scene::LoadError;
+use std::time::Instant;
 
 /// The largest expansion an honest stream has (decoded bytes per stream byte), and the
 /// slack a tiny stream gets (its header and tail).
@@ -29,6 +31,7 @@ pub(super) fn decode_views(
     path: &Path,
     document: &gltf::Document,
     buffers: &[Vec<u8>],
+    log: &mut Vec<Decoded>,
 ) -> Result<HashMap<usize, Vec<u8>>, LoadError> {
     let mut out = HashMap::new();
     for (index, view) in document.as_json().buffer_views.iter().enumerate() {
@@ -45,7 +48,16 @@ pub(super) fn decode_views(
                 format!("buffer view {index} (EXT_meshopt_compression): {why}"),
             )
         };
+        let start = Instant::now();
         let decoded = decode_one(ext, view.byte_length.0 as usize, buffers).map_err(bad)?;
+        let input = ext.get("byteLength").and_then(Value::as_u64).unwrap_or(0) as usize;
+        record(
+            log,
+            "meshopt",
+            input,
+            decoded.len(),
+            start.elapsed().as_secs_f64(),
+        );
         out.insert(index, decoded);
     }
     Ok(out)

@@ -34,6 +34,7 @@ mod deform;
 mod document;
 mod draco;
 mod geometry;
+mod images;
 mod materials;
 mod meshopt;
 mod nodes;
@@ -42,6 +43,8 @@ mod uri;
 mod variants;
 
 use std::path::Path;
+
+pub use document::extension_status;
 
 use super::{LoadError, Scene};
 
@@ -80,8 +83,9 @@ fn bounded_name(name: &str) -> String {
 pub fn load(path: &Path) -> Result<Scene, LoadError> {
     let parsed = document::open(path)?;
     let data = document::load_buffers(path, &parsed.document, parsed.blob)?;
-    let views = meshopt::decode_views(path, &parsed.document, &data)?;
-    let accessors = draco::decode_primitives(path, &parsed.document, &data)?;
+    let mut decoded = Vec::new();
+    let views = meshopt::decode_views(path, &parsed.document, &data, &mut decoded)?;
+    let accessors = draco::decode_primitives(path, &parsed.document, &data, &mut decoded)?;
     let buffers = accessor::Buffers {
         data,
         views,
@@ -93,7 +97,11 @@ pub fn load(path: &Path) -> Result<Scene, LoadError> {
         buffers: &buffers,
         budget: accessor::Budget::for_buffers(&buffers),
     };
-    let mut scene = Scene::default();
+    let mut scene = Scene {
+        decoded,
+        extensions: parsed.extensions_used.clone(),
+        ..Scene::default()
+    };
     for ext in &parsed.ignored_extensions {
         scene.warnings.messages.push(format!(
             "{}: uses {ext}, which raytree ignores (the file renders without it)",
@@ -102,7 +110,12 @@ pub fn load(path: &Path) -> Result<Scene, LoadError> {
     }
     let (meshes, uses) = geometry::meshes(&cx, &mut scene.warnings)?;
     scene.meshes = meshes;
-    scene.materials = materials::materials(&cx, &mut scene.textures, &mut scene.warnings)?;
+    scene.materials = materials::materials(
+        &cx,
+        &mut scene.textures,
+        &mut scene.decoded,
+        &mut scene.warnings,
+    )?;
     nodes::place(&cx, &uses, &mut scene)?;
     deform::attach(&cx, &mut scene)?;
     variants::read(&cx, &mut scene);
