@@ -221,6 +221,44 @@ fn no_white_sphere_over_metallic_and_roughness_gains_energy() {
     }
 }
 
+/// A white sheen (`KHR_materials_sheen`, colour 1) over a white Lambert sphere in the white
+/// furnace gains no energy (the base beneath is scaled by 1 − E, the sheen's albedo) and
+/// loses little: the mean stays within [0.85, 1.01] at every sheen roughness; a sheen of
+/// colour 0 leaves the Lambert sphere as it was.
+#[test]
+fn a_white_sheen_over_a_white_lambert_sphere_gains_no_energy() {
+    for roughness in [0.1f32, 0.5, 1.0] {
+        let mut m = gltf_material(Vec3::ONE, 0.0, 1.0, 0.0);
+        if let Some(p) = m.pbr.as_mut() {
+            p.sheen = Some(raytree::scene::material::Sheen {
+                color: Vec3::ONE,
+                color_texture: None,
+                roughness,
+                roughness_texture: None,
+            });
+        }
+        let px = furnace(m, 24, 16, 32);
+        let mean = mean(&px).max_element();
+        eprintln!("white sheen of roughness {roughness} over white Lambert: mean {mean:.4}");
+        assert!(
+            (0.85..=1.01).contains(&mean),
+            "sheen roughness {roughness}: mean {mean}"
+        );
+    }
+    let mut m = gltf_material(Vec3::ONE, 0.0, 1.0, 0.0);
+    if let Some(p) = m.pbr.as_mut() {
+        p.sheen = Some(raytree::scene::material::Sheen {
+            color: Vec3::ZERO,
+            color_texture: None,
+            roughness: 0.5,
+            roughness_texture: None,
+        });
+    }
+    let with = furnace(m, 24, 16, 32);
+    let without = furnace(gltf_material(Vec3::ONE, 0.0, 1.0, 0.0), 24, 16, 32);
+    assert_eq!(with, without);
+}
+
 /// The sky black but for a small bright disc at polar angle θ from the zenith: a white Lambert
 /// plane facing up shows E·cos θ/π with E the disc's irradiance at normal incidence, within 2 %.
 #[test]

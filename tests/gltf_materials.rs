@@ -543,6 +543,37 @@ fn a_clear_coat_adds_its_own_reflection_and_takes_from_what_lies_beneath() {
     assert_eq!(stats.rays.reflection, 0);
 }
 
+/// `KHR_materials_sheen` is read (colour and roughness factors, both textures) and shaded:
+/// the material lists it as used, not ignored, and the plan names the sheen lobe.
+#[test]
+fn a_sheen_is_read_with_its_textures_and_shaded() {
+    let dir = tempfile::tempdir().unwrap();
+    let material = json!({
+        "pbrMetallicRoughness": {"baseColorFactor": [0.6, 0.3, 0.1, 1.0],
+                                 "metallicFactor": 0.0, "roughnessFactor": 1.0},
+        "extensions": {"KHR_materials_sheen": {
+            "sheenColorFactor": [0.9, 0.8, 0.7], "sheenRoughnessFactor": 0.4,
+            "sheenColorTexture": {"index": 0}, "sheenRoughnessTexture": {"index": 0}}}});
+    let path = textured_quad(dir.path(), material, &[png(1, 1, &[255, 255, 255, 128])]);
+    let scene = Scene::load(&path).unwrap();
+    let p = scene.materials[0].pbr.as_ref().unwrap();
+    let sheen = p.sheen.expect("the sheen");
+    assert_eq!(sheen.color, Vec3::new(0.9, 0.8, 0.7));
+    assert_eq!(sheen.roughness, 0.4);
+    assert!(sheen.color_texture.is_some() && sheen.roughness_texture.is_some());
+    assert!(p.extensions.iter().any(|e| e == "KHR_materials_sheen"));
+    assert!(
+        p.ignored.iter().all(|i| !i.contains("sheen")),
+        "{:?}",
+        p.ignored
+    );
+    assert!(scene.warnings.messages.iter().all(|m| !m.contains("sheen")));
+    let out = common::raytree(&["info", path.to_str().unwrap(), "--json"]);
+    let info: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let lobes = info["plan"]["lobes"].as_array().unwrap();
+    assert!(lobes.iter().any(|l| l == "sheen"), "{lobes:?}");
+}
+
 #[test]
 fn vertex_colours_multiply_the_base_colour() {
     // COLOR_0 red at x = 0, blue at x = 1 (interpolated), times baseColorFactor: the albedo
@@ -649,7 +680,6 @@ fn quad_with_extensions(dir: &Path, used: &[&str], required: &[&str]) -> PathBuf
 fn a_required_material_extension_not_shaded_loads_with_a_warning() {
     for ext in [
         "KHR_materials_iridescence",
-        "KHR_materials_sheen",
         "KHR_materials_anisotropy",
         "KHR_materials_dispersion",
         "KHR_materials_diffuse_transmission",
@@ -699,14 +729,14 @@ fn a_required_extension_raytree_cannot_honour_is_an_error_naming_it() {
 #[test]
 fn an_extension_only_used_is_a_warning_and_supported_ones_load() {
     let dir = tempfile::tempdir().unwrap();
-    let path = quad_with_extensions(dir.path(), &["KHR_materials_sheen"], &[]);
+    let path = quad_with_extensions(dir.path(), &["KHR_materials_iridescence"], &[]);
     let scene = Scene::load(&path).unwrap();
     assert!(
         scene
             .warnings
             .messages
             .iter()
-            .any(|m| m.contains("KHR_materials_sheen") && m.contains("ignores")),
+            .any(|m| m.contains("KHR_materials_iridescence") && m.contains("ignores")),
         "{:?}",
         scene.warnings
     );

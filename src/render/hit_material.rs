@@ -140,6 +140,13 @@ pub fn evaluate(textures: &[Texture], s: &SurfaceHit<'_>) -> Coefficients {
                 ),
                 None => (0.0, 0.0),
             };
+            let (sheen_color, sheen_roughness) = match &pbr.sheen {
+                Some(sh) => (
+                    f.sheen_color * color(&sh.color_texture).truncate(),
+                    f.sheen_roughness * data(&sh.roughness_texture).w,
+                ),
+                None => (Vec3::ZERO, 0.0),
+            };
             map_pbr(
                 f,
                 &PbrSample {
@@ -155,6 +162,8 @@ pub fn evaluate(textures: &[Texture], s: &SurfaceHit<'_>) -> Coefficients {
                     clearcoat_roughness,
                     specular_f0,
                     specular_weight,
+                    sheen_color,
+                    sheen_roughness,
                 },
             )
         }

@@ -183,6 +183,9 @@ fn plan_prepared(
         if p.pbr.is_some_and(|f| f.clearcoat > 0.0) {
             lobes.push("clearcoat");
         }
+        if p.pbr.is_some_and(|f| f.sheen_color.max_element() > 0.0) {
+            lobes.push("sheen");
+        }
         if p.transmits() {
             lobes.push("transmission");
         }

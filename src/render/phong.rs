@@ -95,6 +95,9 @@ pub struct PbrFactors {
     /// specular-glossiness).
     pub specular_f0: Vec3,
     pub specular_weight: f32,
+    /// `KHR_materials_sheen` colour and roughness (zero without a sheen).
+    pub sheen_color: Vec3,
+    pub sheen_roughness: f32,
 }
 
 /// F0 of the clear coat: a dielectric of η 1.5, ((1.5 − 1)/(1.5 + 1))², as the extension
@@ -151,6 +154,9 @@ pub struct PbrSample {
     /// The BRDF's dielectric F0 and specular weight here ([`PbrFactors::specular_f0`]).
     pub specular_f0: Vec3,
     pub specular_weight: f32,
+    /// The sheen's colour and roughness here.
+    pub sheen_color: Vec3,
+    pub sheen_roughness: f32,
 }
 
 /// The metallic-roughness → Phong mapping (README "Materials") of the sample `s` of a
@@ -171,6 +177,8 @@ pub fn map_pbr(f: &PbrFactors, s: &PbrSample) -> Coefficients {
         clearcoat_roughness,
         specular_f0,
         specular_weight,
+        sheen_color,
+        sheen_roughness,
     } = *s;
     let base = base.clamp(Vec3::ZERO, Vec3::ONE);
     let a = alpha.clamp(0.0, 1.0);
@@ -228,6 +236,8 @@ pub fn map_pbr(f: &PbrFactors, s: &PbrSample) -> Coefficients {
         coat,
         coat_roughness,
         coat_alpha: coat_roughness * coat_roughness,
+        sheen_color: sheen_color.clamp(Vec3::ZERO, Vec3::ONE),
+        sheen_roughness: sheen_roughness.clamp(0.0, 1.0),
     });
     if coat > 0.0 {
         // A clear coat on top reflects coat·F0 (η 1.5) with its own roughness; what lies
@@ -394,6 +404,10 @@ fn from_gltf(m: &Material) -> Phong {
         } else {
             p.specular_factor.clamp(0.0, 1.0)
         },
+        sheen_color: p
+            .sheen
+            .map_or(Vec3::ZERO, |s| s.color.clamp(Vec3::ZERO, Vec3::ONE)),
+        sheen_roughness: p.sheen.map_or(0.0, |s| s.roughness.clamp(0.0, 1.0)),
     };
     let base = f.base.truncate();
     let c = map_pbr(&f, &f.sample());
@@ -430,7 +444,9 @@ fn from_gltf(m: &Material) -> Phong {
         || p.specular_color_texture.is_some()
         || p.normal_texture.is_some()
         || sg.is_some_and(|sg| sg.texture.is_some())
-        || coat.is_some_and(|c| c.texture.is_some() || c.roughness_texture.is_some());
+        || coat.is_some_and(|c| c.texture.is_some() || c.roughness_texture.is_some())
+        || p.sheen
+            .is_some_and(|s| s.color_texture.is_some() || s.roughness_texture.is_some());
     let refracts = p.thickness > 0.0 && !(f.blend && a < 1.0 && f.transmission == 0.0);
     let unlit = p.unlit;
     Phong {
@@ -488,6 +504,8 @@ impl PbrFactors {
             clearcoat_roughness: self.clearcoat_roughness,
             specular_f0: self.specular_f0,
             specular_weight: self.specular_weight,
+            sheen_color: self.sheen_color,
+            sheen_roughness: self.sheen_roughness,
         }
     }
 }

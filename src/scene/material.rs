@@ -169,6 +169,9 @@ pub struct PbrMaterial {
     /// R, linear), with its own roughness (`clearcoatRoughnessFactor` ×
     /// `clearcoatRoughnessTexture` G).
     pub clearcoat: Option<Clearcoat>,
+    /// `KHR_materials_sheen`: a sheen layer over the base (`sheenColorFactor` ×
+    /// `sheenColorTexture` RGB, sRGB; `sheenRoughnessFactor` × `sheenRoughnessTexture` A).
+    pub sheen: Option<Sheen>,
     /// `KHR_materials_unlit`: the base colour only, no lighting (MTL illum 0).
     pub unlit: bool,
     /// `KHR_materials_pbrSpecularGlossiness`: the older workflow, used instead of
@@ -215,6 +218,7 @@ impl Default for PbrMaterial {
             specular_texture: None,
             specular_color_texture: None,
             clearcoat: None,
+            sheen: None,
             unlit: false,
             specular_glossiness: None,
             alpha_mode: AlphaMode::Opaque,
@@ -237,6 +241,19 @@ pub struct Clearcoat {
     /// `clearcoatRoughnessFactor`.
     pub roughness: f32,
     /// `clearcoatRoughnessTexture` (linear data: G, multiplying the roughness).
+    pub roughness_texture: Option<TextureRef>,
+}
+
+/// `KHR_materials_sheen` parameters.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Sheen {
+    /// `sheenColorFactor`, linear RGB (0 without a sheen).
+    pub color: Vec3,
+    /// `sheenColorTexture` (sRGB colour: RGB, multiplying the factor).
+    pub color_texture: Option<TextureRef>,
+    /// `sheenRoughnessFactor` (perceptual; α = roughness²).
+    pub roughness: f32,
+    /// `sheenRoughnessTexture` (linear data: A, multiplying the factor).
     pub roughness_texture: Option<TextureRef>,
 }
 
@@ -319,6 +336,14 @@ impl Material {
                 (
                     "specularGlossinessTexture",
                     p.specular_glossiness.is_some_and(|c| c.texture.is_some()),
+                ),
+                (
+                    "sheenColorTexture",
+                    p.sheen.is_some_and(|s| s.color_texture.is_some()),
+                ),
+                (
+                    "sheenRoughnessTexture",
+                    p.sheen.is_some_and(|s| s.roughness_texture.is_some()),
                 ),
             ]
             .into_iter()

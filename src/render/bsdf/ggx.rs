@@ -171,8 +171,7 @@ pub fn frame(n: Vec3) -> (Vec3, Vec3) {
 }
 
 /// ∫ f(L) dL over the upper hemisphere (z up) by the midpoint rule on an nt × np grid of
-/// (θ, φ): the tests' independent check of the lobes.
-#[cfg(test)]
+/// (θ, φ): the tests' independent check of the lobes, and the sheen's albedo table.
 pub(crate) fn hemisphere_quadrature(nt: usize, np: usize, f: impl Fn(Vec3) -> f32) -> f64 {
     use std::f64::consts::{FRAC_PI_2, TAU};
     let mut sum = 0.0f64;

@@ -9,7 +9,9 @@
 //!   (`KHR_materials_specular`: w = 0 leaves pure Lambert), c_diff/π the [`lambert`] lobe,
 //! - a clear coat on top (`KHR_materials_clearcoat`): coat · F_c · D_c · Vis_c with
 //!   F_c = F(0.04, 1, V·H) and its own roughness, the material beneath scaled by
-//!   1 − coat · F_c(N·V) ([`clearcoat`]).
+//!   1 − coat · F_c(N·V) ([`clearcoat`]),
+//! - a sheen between the coat and the base (`KHR_materials_sheen`): sheenColor · D_charlie ·
+//!   V_sheen, the base beneath scaled by 1 − max(sheenColor) · E(…) ([`sheen`]).
 //!
 //! Where this departs from the specification's text: the specification weighs what lies
 //! beneath a specular layer by that layer's Fresnel at V·H of the light's half vector, which
@@ -28,6 +30,7 @@
 pub mod clearcoat;
 pub mod ggx;
 pub mod lambert;
+pub mod sheen;
 
 use glam::Vec3;
 
@@ -65,6 +68,9 @@ pub struct GltfLobes {
     pub coat: f32,
     pub coat_roughness: f32,
     pub coat_alpha: f32,
+    /// `KHR_materials_sheen` colour (zero without a sheen) and roughness.
+    pub sheen_color: Vec3,
+    pub sheen_roughness: f32,
 }
 
 /// The BRDF for one light direction, each term times N·L already.
@@ -74,6 +80,8 @@ pub struct Eval {
     pub diffuse: Vec3,
     /// The specular lobes' f·(N·L) (base specular and coat).
     pub specular: Vec3,
+    /// The sheen lobe's f·(N·L) (`KHR_materials_sheen`).
+    pub sheen: Vec3,
     /// D, Vis and F of the base specular lobe (for `explain`).
     pub d: f32,
     pub vis: f32,
@@ -172,6 +180,22 @@ impl GltfLobes {
         ggx::energy_compensation(f0, n_dot_v, self.roughness)
     }
 
+    /// Whether there is a sheen.
+    #[inline]
+    fn has_sheen(&self) -> bool {
+        self.sheen_color.max_element() > 0.0
+    }
+
+    /// What the sheen leaves to the base seen at N·V and lit from N·L (1 without a sheen).
+    #[inline]
+    fn sheen_scaling(&self, n_dot_v: f32, n_dot_l: f32) -> f32 {
+        if self.has_sheen() {
+            sheen::scaling(self.sheen_color, self.sheen_roughness, n_dot_v, n_dot_l)
+        } else {
+            1.0
+        }
+    }
+
     /// Whether the base specular lobe is a mirror.
     #[inline]
     pub fn base_is_mirror(&self) -> bool {
@@ -191,15 +215,18 @@ impl GltfLobes {
         if c.n_dot_l <= 0.0 {
             return Eval::default();
         }
-        let beneath = (1.0 - self.coat_fresnel(c.n_dot_v)) * self.opacity;
-        let diffuse = lambert::lambert(self.diffuse_color)
+        let under_coat = (1.0 - self.coat_fresnel(c.n_dot_v)) * self.opacity;
+        let mut out = Eval::default();
+        if self.has_sheen() {
+            out.sheen = self.sheen_color
+                * (sheen::white(c.n_dot_l, c.n_dot_v, c.n_dot_h, self.sheen_roughness)
+                    * under_coat);
+        }
+        let beneath = under_coat * self.sheen_scaling(c.n_dot_v, c.n_dot_l);
+        out.diffuse = lambert::lambert(self.diffuse_color)
             * ((1.0 - self.metallic) * (1.0 - self.transmission) * self.dielectric_rest(c.n_dot_v))
             * c.n_dot_l
             * beneath;
-        let mut out = Eval {
-            diffuse,
-            ..Eval::default()
-        };
         if !self.base_is_mirror() {
             let a2 = self.alpha * self.alpha;
             out.d = distribution(c.n_dot_h, a2);
@@ -277,7 +304,9 @@ impl GltfLobes {
             let w = if coat {
                 Vec3::splat(coat_f) / pc
             } else {
-                self.specular_fresnel(n_dot_v) * (1.0 - coat_f) / (1.0 - pc)
+                self.specular_fresnel(n_dot_v)
+                    * ((1.0 - coat_f) * self.sheen_scaling(n_dot_v, n_dot_v))
+                    / (1.0 - pc)
             };
             return Some(Reflection {
                 dir,
@@ -320,6 +349,7 @@ impl GltfLobes {
                 * self.transmission
                 * self.dielectric_rest(n_dot_v)
                 * (1.0 - coat_f)
+                * self.sheen_scaling(n_dot_v, n_dot_v)
                 * self.opacity)
     }
 
@@ -332,7 +362,7 @@ impl GltfLobes {
             && (self.specular_weight > 0.0 || self.metallic > 0.0)
             && self.opacity > 0.0;
         let coat = self.coat > 0.0 && !self.coat_is_mirror();
-        diffuse || specular || coat
+        diffuse || specular || coat || (self.has_sheen() && self.opacity > 0.0)
     }
 
     /// The diffuse albedo the environment's diffuse share is weighted by in `explain`.
@@ -368,7 +398,7 @@ mod tests {
             let v = Vec3::new((1.0 - nv * nv).sqrt(), 0.0, nv);
             ggx::hemisphere_quadrature(300, 300, |l| {
                 let e = m.eval(&Cosines::of(Vec3::Z, v, l));
-                (e.diffuse + e.specular).max_element()
+                (e.diffuse + e.specular + e.sheen).max_element()
             })
         };
         let m = white_lambert();

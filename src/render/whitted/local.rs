@@ -227,7 +227,10 @@ impl<A: Accelerator> Integrator<'_, A> {
                 let cos = crate::render::bsdf::Cosines::of(at(&v.ns), at(&v.view), at(&l.to_light));
                 let e = lobes.eval(&cos);
                 let vis = at(&visibility);
-                let term = light.intensity * vis * (e.diffuse + e.specular) * l.attenuation[lane];
+                let term = light.intensity
+                    * vis
+                    * (e.diffuse + e.specular + e.sheen)
+                    * l.attenuation[lane];
                 for axis in 0..3 {
                     contribution[axis][lane] = term[axis];
                     value[axis][lane] += term[axis];

@@ -116,7 +116,9 @@ impl<A: Accelerator> Integrator<'_, A> {
                     } else {
                         1.0
                     };
-                    (il * e.diffuse * l.ao, il * e.specular * w)
+                    // The sheen is not what the reflection child samples: no
+                    // heuristic weight; occlusion dims it as it dims the diffuse.
+                    (il * (e.diffuse + e.sheen) * l.ao, il * e.specular * w)
                 }
                 None => {
                     // The seed's formula with this direction as a light of intensity

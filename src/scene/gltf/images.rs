@@ -61,7 +61,6 @@ const UNSAMPLED_EXTENSIONS: &[&str] = &[
     "KHR_materials_anisotropy",
     "KHR_materials_diffuse_transmission",
     "KHR_materials_iridescence",
-    "KHR_materials_sheen",
 ];
 
 /// Texture slots raytree reads past (the coat shades with the surface's normal).
@@ -239,7 +238,7 @@ mod tests {
             "extensions": {
                 "KHR_materials_clearcoat": {"clearcoatTexture": {"index": 3},
                                             "clearcoatNormalTexture": {"index": 4}},
-                "KHR_materials_sheen": {"sheenColorTexture": {"index": 5}}
+                "KHR_materials_anisotropy": {"anisotropyTexture": {"index": 5}}
             }
         });
         let mut out = Vec::new();

@@ -11,7 +11,9 @@ use glam::{Vec2, Vec3, Vec4};
 
 use super::{images, Context};
 use crate::scene::decoded::{record, Decoded};
-use crate::scene::material::{Clearcoat, SpecularGlossiness, TextureRef, TextureTransform, Wrap};
+use crate::scene::material::{
+    Clearcoat, Sheen, SpecularGlossiness, TextureRef, TextureTransform, Wrap,
+};
 use crate::scene::{AlphaMode, LoadError, Material, PbrMaterial, Texture, Warnings};
 
 /// Converts every material in document order (glTF material `i` is `Material` `i`), decoding the
@@ -82,6 +84,21 @@ fn convert(
             roughness_texture: slot(
                 "clearcoatRoughnessTexture",
                 Slot::of_json(cx, json.get("clearcoatRoughnessTexture")),
+            )?,
+        }),
+        None => None,
+    };
+    let sheen = match m.extension_value("KHR_materials_sheen") {
+        Some(json) => Some(Sheen {
+            color: json_vec3(json, "sheenColorFactor", Vec3::ZERO),
+            color_texture: slot(
+                "sheenColorTexture",
+                Slot::of_json(cx, json.get("sheenColorTexture")),
+            )?,
+            roughness: json_number(json, "sheenRoughnessFactor", 0.0),
+            roughness_texture: slot(
+                "sheenRoughnessTexture",
+                Slot::of_json(cx, json.get("sheenRoughnessTexture")),
             )?,
         }),
         None => None,
@@ -176,6 +193,7 @@ fn convert(
             gltf::material::AlphaMode::Blend => AlphaMode::Blend,
         },
         clearcoat,
+        sheen,
         unlit: m.unlit(),
         specular_glossiness,
         alpha_cutoff: m.alpha_cutoff().unwrap_or(0.5),
@@ -224,10 +242,28 @@ const USED_EXTENSIONS: &[&str] = &[
     "KHR_materials_ior",
     "KHR_materials_specular",
     "KHR_materials_pbrSpecularGlossiness",
+    "KHR_materials_sheen",
     "KHR_materials_transmission",
     "KHR_materials_unlit",
     "KHR_materials_volume",
 ];
+
+/// A three-number member of an extension's JSON (a colour factor), or its default when absent,
+/// not three numbers, or not finite.
+fn json_vec3(json: &serde_json::Value, key: &str, default: Vec3) -> Vec3 {
+    let Some(a) = json.get(key).and_then(serde_json::Value::as_array) else {
+        return default;
+    };
+    let c: Vec<f32> = a
+        .iter()
+        .filter_map(serde_json::Value::as_f64)
+        .map(|x| x as f32)
+        .collect();
+    match c.as_slice() {
+        [x, y, z] if x.is_finite() && y.is_finite() && z.is_finite() => Vec3::new(*x, *y, *z),
+        _ => default,
+    }
+}
 
 /// A number member of an extension's JSON, or its default when absent or not a number.
 fn json_number(json: &serde_json::Value, key: &str, default: f32) -> f32 {
