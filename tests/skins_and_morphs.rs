@@ -262,3 +262,117 @@ fn the_silhouettes_match_blenders_at_half_a_second_and_a_second() {
         }
     }
 }
+
+/// SimpleSkin rebuilt as a character-like file: two skinned meshes with skins of their own,
+/// the second skin's joints under a transformed node that is no joint (`skeleton` naming it),
+/// both meshes' nodes transformed (which glTF says to ignore: a skinned mesh is placed by its
+/// joints), both joint chains animated. Written beside SimpleSkin's buffers in `dir`.
+fn two_skin_file(dir: &std::path::Path) -> std::path::PathBuf {
+    let src = common::scene_path("gltf/SimpleSkin/glTF");
+    for f in [
+        "skinGeometry.bin",
+        "skinningData.bin",
+        "inverseBindMatrices.bin",
+        "skinAnimation.bin",
+    ] {
+        std::fs::copy(src.join(f), dir.join(f)).unwrap();
+    }
+    let mut doc: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(src.join("SimpleSkin.gltf")).unwrap()).unwrap();
+    doc["nodes"] = serde_json::json!([
+        {"skin": 0, "mesh": 0, "translation": [5.0, 0.0, 0.0]},
+        {"children": [2]},
+        {"translation": [0.0, 1.0, 0.0], "rotation": [0.0, 0.0, 0.0, 1.0]},
+        {"children": [4], "translation": [2.0, 0.5, -1.0],
+         "rotation": [0.0, 0.3826834, 0.0, 0.9238795]},
+        {"children": [5]},
+        {"translation": [0.0, 1.0, 0.0], "rotation": [0.0, 0.0, 0.0, 1.0]},
+        {"skin": 1, "mesh": 0, "rotation": [0.6, 0.0, 0.0, 0.8]}
+    ]);
+    doc["scenes"] = serde_json::json!([{"nodes": [0, 1, 3, 6]}]);
+    let ibm = doc["skins"][0]["inverseBindMatrices"].clone();
+    doc["skins"] = serde_json::json!([
+        {"inverseBindMatrices": ibm, "joints": [1, 2]},
+        {"inverseBindMatrices": ibm, "joints": [4, 5], "skeleton": 3}
+    ]);
+    let channel = doc["animations"][0]["channels"][0].clone();
+    let mut second = channel.clone();
+    second["target"]["node"] = serde_json::json!(5);
+    doc["animations"][0]["channels"] = serde_json::json!([channel, second]);
+    let path = dir.join("TwoSkins.gltf");
+    std::fs::write(&path, doc.to_string()).unwrap();
+    path
+}
+
+/// Two skins, joints nested under a transformed non-joint node, skinned meshes' own node
+/// transforms ignored: the second figure is the first moved by the group node's transform at
+/// every time, and both are where Blender's importer poses them (where `bpy` is installed).
+#[test]
+fn several_skins_with_nested_joints_pose_by_their_joints_alone() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = two_skin_file(dir.path());
+    let rest = Scene::load(&path).unwrap();
+    assert_eq!(rest.deformations.len(), 2);
+    let group = glam::Mat4::from_rotation_translation(
+        glam::Quat::from_xyzw(0.0, 0.3826834, 0.0, 0.9238795),
+        Vec3::new(2.0, 0.5, -1.0),
+    );
+    let times = [0.0f32, 0.5, 1.0, 2.5];
+    for &t in &times {
+        let scene = posed(&rest, t);
+        let figures: Vec<Vec<Vec3>> = rest
+            .deformations
+            .iter()
+            .map(|d| {
+                let one = Scene {
+                    instances: vec![scene.instances[d.instance].clone()],
+                    ..scene.clone()
+                };
+                common::world_vertices(&one)
+            })
+            .collect();
+        let moved: Vec<Vec3> = figures[0]
+            .iter()
+            .map(|p| group.transform_point3(*p))
+            .collect();
+        let d = one_sided(&moved, &figures[1]).max(one_sided(&figures[1], &moved));
+        assert!(
+            d < 1e-4,
+            "t {t}: the second figure is {d} from the first moved"
+        );
+    }
+    if !common::python_has("bpy") {
+        eprintln!(
+            "Blender's Python module (pip install bpy) is not installed: two-skin Blender comparison skipped"
+        );
+        return;
+    }
+    let out = dir.path().join("pose.json");
+    let args: Vec<String> = times.iter().map(|t| format!("{t}")).collect();
+    let mut script: Vec<&std::ffi::OsStr> = vec![path.as_os_str(), out.as_os_str()];
+    script.extend(args.iter().map(std::ffi::OsStr::new));
+    common::run_blender_script("pose.py", &script);
+    let blender: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
+    for (&t, key) in times.iter().zip(&args) {
+        let theirs: Vec<Vec3> = blender["poses"][key]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|p| {
+                let c = |i: usize| p[i].as_f64().unwrap() as f32;
+                Vec3::new(c(0), c(1), c(2))
+            })
+            .collect();
+        let ours = common::world_vertices(&posed(&rest, t));
+        let tolerance = 2e-3 * diagonal(&ours);
+        let (a, b) = (one_sided(&ours, &theirs), one_sided(&theirs, &ours));
+        eprintln!(
+            "two skins at {t}: {:.2e} of the size from Blender's pose",
+            a.max(b) / diagonal(&ours)
+        );
+        assert!(
+            a < tolerance && b < tolerance,
+            "two skins at {t}: {a} / {b} (tolerance {tolerance})"
+        );
+    }
+}
