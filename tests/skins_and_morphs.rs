@@ -101,6 +101,19 @@ fn quantized_morph_targets_pose_like_the_float_ones() {
     assert!(one_sided(&a, &b) < tolerance && one_sided(&b, &a) < tolerance);
 }
 
+/// The vertices of pose `key` in pose.py's output.
+fn blender_pose(blender: &serde_json::Value, key: &str) -> Vec<Vec3> {
+    blender["poses"][key]
+        .as_array()
+        .unwrap_or_else(|| panic!("no pose {key} in {blender}"))
+        .iter()
+        .map(|p| {
+            let c = |i: usize| p[i].as_f64().unwrap() as f32;
+            Vec3::new(c(0), c(1), c(2))
+        })
+        .collect()
+}
+
 /// Blender's evaluated meshes at the same times are where raytree puts the vertices.
 #[test]
 fn blender_poses_the_vertices_where_raytree_does() {
@@ -122,15 +135,7 @@ fn blender_poses_the_vertices_where_raytree_does() {
             serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
         let rest = load(rel);
         for (&t, key) in times.iter().zip(&args) {
-            let theirs: Vec<Vec3> = blender["poses"][key]
-                .as_array()
-                .unwrap_or_else(|| panic!("{rel}: no pose {key} in {blender}"))
-                .iter()
-                .map(|p| {
-                    let c = |i: usize| p[i].as_f64().unwrap() as f32;
-                    Vec3::new(c(0), c(1), c(2))
-                })
-                .collect();
+            let theirs = blender_pose(&blender, key);
             let ours = common::world_vertices(&posed(&rest, t));
             // Between keyframes Blender's importer keys rotations for its own f-curves, which
             // interpolate quaternions componentwise where glTF asks for slerp: a few 10⁻⁴ of
@@ -354,15 +359,7 @@ fn several_skins_with_nested_joints_pose_by_their_joints_alone() {
     common::run_blender_script("pose.py", &script);
     let blender: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
     for (&t, key) in times.iter().zip(&args) {
-        let theirs: Vec<Vec3> = blender["poses"][key]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|p| {
-                let c = |i: usize| p[i].as_f64().unwrap() as f32;
-                Vec3::new(c(0), c(1), c(2))
-            })
-            .collect();
+        let theirs = blender_pose(&blender, key);
         let ours = common::world_vertices(&posed(&rest, t));
         let tolerance = 2e-3 * diagonal(&ours);
         let (a, b) = (one_sided(&ours, &theirs), one_sided(&theirs, &ours));
