@@ -574,6 +574,41 @@ fn a_sheen_is_read_with_its_textures_and_shaded() {
     assert!(lobes.iter().any(|l| l == "sheen"), "{lobes:?}");
 }
 
+/// `KHR_materials_iridescence` is read with the specification's defaults (film index 1.3,
+/// thickness 100–400 nm) and both textures, and the plan names the thin-film lobe.
+#[test]
+fn an_iridescent_film_is_read_with_its_defaults_and_textures() {
+    let dir = tempfile::tempdir().unwrap();
+    let material = json!({
+        "pbrMetallicRoughness": {"metallicFactor": 1.0, "roughnessFactor": 0.3},
+        "extensions": {"KHR_materials_iridescence": {
+            "iridescenceFactor": 0.8, "iridescenceTexture": {"index": 0},
+            "iridescenceThicknessTexture": {"index": 0}}}});
+    let path = textured_quad(dir.path(), material, &[png(1, 1, &[255, 128, 0, 255])]);
+    let scene = Scene::load(&path).unwrap();
+    let p = scene.materials[0].pbr.as_ref().unwrap();
+    let film = p.iridescence.expect("the film");
+    assert_eq!(
+        (
+            film.factor,
+            film.ior,
+            film.thickness_min,
+            film.thickness_max
+        ),
+        (0.8, 1.3, 100.0, 400.0)
+    );
+    assert!(film.texture.is_some() && film.thickness_texture.is_some());
+    assert!(
+        p.ignored.iter().all(|i| !i.contains("iridescence")),
+        "{:?}",
+        p.ignored
+    );
+    let out = common::raytree(&["info", path.to_str().unwrap(), "--json"]);
+    let info: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let lobes = info["plan"]["lobes"].as_array().unwrap();
+    assert!(lobes.iter().any(|l| l == "iridescence"), "{lobes:?}");
+}
+
 #[test]
 fn vertex_colours_multiply_the_base_colour() {
     // COLOR_0 red at x = 0, blue at x = 1 (interpolated), times baseColorFactor: the albedo
@@ -679,7 +714,6 @@ fn quad_with_extensions(dir: &Path, used: &[&str], required: &[&str]) -> PathBuf
 #[test]
 fn a_required_material_extension_not_shaded_loads_with_a_warning() {
     for ext in [
-        "KHR_materials_iridescence",
         "KHR_materials_anisotropy",
         "KHR_materials_dispersion",
         "KHR_materials_diffuse_transmission",
@@ -729,14 +763,14 @@ fn a_required_extension_raytree_cannot_honour_is_an_error_naming_it() {
 #[test]
 fn an_extension_only_used_is_a_warning_and_supported_ones_load() {
     let dir = tempfile::tempdir().unwrap();
-    let path = quad_with_extensions(dir.path(), &["KHR_materials_iridescence"], &[]);
+    let path = quad_with_extensions(dir.path(), &["KHR_materials_dispersion"], &[]);
     let scene = Scene::load(&path).unwrap();
     assert!(
         scene
             .warnings
             .messages
             .iter()
-            .any(|m| m.contains("KHR_materials_iridescence") && m.contains("ignores")),
+            .any(|m| m.contains("KHR_materials_dispersion") && m.contains("ignores")),
         "{:?}",
         scene.warnings
     );

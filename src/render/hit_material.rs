@@ -147,6 +147,19 @@ pub fn evaluate(textures: &[Texture], s: &SurfaceHit<'_>) -> Coefficients {
                 ),
                 None => (Vec3::ZERO, 0.0),
             };
+            // The film's thickness: mix(min, max, G) with the texture, the maximum without.
+            let (iridescence, iridescence_thickness) = match &pbr.iridescence {
+                Some(ir) => {
+                    let (lo, hi) = f.iridescence_thickness;
+                    let thickness = match &ir.thickness_texture {
+                        Some(t) => lookup_data(textures, t, s.uv_for(t))
+                            .map_or(hi, |g| lo + (hi - lo) * g.y),
+                        None => hi,
+                    };
+                    (f.iridescence * data(&ir.texture).x, thickness)
+                }
+                None => (0.0, 0.0),
+            };
             map_pbr(
                 f,
                 &PbrSample {
@@ -164,6 +177,8 @@ pub fn evaluate(textures: &[Texture], s: &SurfaceHit<'_>) -> Coefficients {
                     specular_weight,
                     sheen_color,
                     sheen_roughness,
+                    iridescence,
+                    iridescence_thickness,
                 },
             )
         }

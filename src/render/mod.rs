@@ -186,6 +186,9 @@ fn plan_prepared(
         if p.pbr.is_some_and(|f| f.sheen_color.max_element() > 0.0) {
             lobes.push("sheen");
         }
+        if p.pbr.is_some_and(|f| f.iridescence > 0.0) {
+            lobes.push("iridescence");
+        }
         if p.transmits() {
             lobes.push("transmission");
         }

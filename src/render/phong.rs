@@ -98,6 +98,11 @@ pub struct PbrFactors {
     /// `KHR_materials_sheen` colour and roughness (zero without a sheen).
     pub sheen_color: Vec3,
     pub sheen_roughness: f32,
+    /// `KHR_materials_iridescence` factor (0 without a film), the film's index and its
+    /// thickness range in nanometres.
+    pub iridescence: f32,
+    pub iridescence_ior: f32,
+    pub iridescence_thickness: (f32, f32),
 }
 
 /// F0 of the clear coat: a dielectric of η 1.5, ((1.5 − 1)/(1.5 + 1))², as the extension
@@ -157,6 +162,9 @@ pub struct PbrSample {
     /// The sheen's colour and roughness here.
     pub sheen_color: Vec3,
     pub sheen_roughness: f32,
+    /// The thin film's amount and thickness (nm) here.
+    pub iridescence: f32,
+    pub iridescence_thickness: f32,
 }
 
 /// The metallic-roughness → Phong mapping (README "Materials") of the sample `s` of a
@@ -179,6 +187,8 @@ pub fn map_pbr(f: &PbrFactors, s: &PbrSample) -> Coefficients {
         specular_weight,
         sheen_color,
         sheen_roughness,
+        iridescence,
+        iridescence_thickness,
     } = *s;
     let base = base.clamp(Vec3::ZERO, Vec3::ONE);
     let a = alpha.clamp(0.0, 1.0);
@@ -238,6 +248,16 @@ pub fn map_pbr(f: &PbrFactors, s: &PbrSample) -> Coefficients {
         coat_alpha: coat_roughness * coat_roughness,
         sheen_color: sheen_color.clamp(Vec3::ZERO, Vec3::ONE),
         sheen_roughness: sheen_roughness.clamp(0.0, 1.0),
+        // A film of no thickness is no film.
+        iridescence: if iridescence_thickness > 0.0 {
+            iridescence.clamp(0.0, 1.0)
+        } else {
+            0.0
+        },
+        iridescence_ior: f.iridescence_ior,
+        iridescence_thickness: iridescence_thickness.max(0.0),
+        film_dielectric: Vec3::ZERO,
+        film_metal: Vec3::ZERO,
     });
     if coat > 0.0 {
         // A clear coat on top reflects coat·F0 (η 1.5) with its own roughness; what lies
@@ -408,6 +428,22 @@ fn from_gltf(m: &Material) -> Phong {
             .sheen
             .map_or(Vec3::ZERO, |s| s.color.clamp(Vec3::ZERO, Vec3::ONE)),
         sheen_roughness: p.sheen.map_or(0.0, |s| s.roughness.clamp(0.0, 1.0)),
+        iridescence: p.iridescence.map_or(0.0, |i| i.factor.clamp(0.0, 1.0)),
+        // The film's index: a film of index 1 (or an absurd one) is no film.
+        iridescence_ior: p.iridescence.map_or(1.3, |i| {
+            if i.ior.is_finite() {
+                i.ior.clamp(1.0, 4.0)
+            } else {
+                1.3
+            }
+        }),
+        iridescence_thickness: p.iridescence.map_or((0.0, 0.0), |i| {
+            let finite = |x: f32, d: f32| if x.is_finite() { x.clamp(0.0, 1e5) } else { d };
+            (
+                finite(i.thickness_min, 100.0),
+                finite(i.thickness_max, 400.0),
+            )
+        }),
     };
     let base = f.base.truncate();
     let c = map_pbr(&f, &f.sample());
@@ -446,7 +482,9 @@ fn from_gltf(m: &Material) -> Phong {
         || sg.is_some_and(|sg| sg.texture.is_some())
         || coat.is_some_and(|c| c.texture.is_some() || c.roughness_texture.is_some())
         || p.sheen
-            .is_some_and(|s| s.color_texture.is_some() || s.roughness_texture.is_some());
+            .is_some_and(|s| s.color_texture.is_some() || s.roughness_texture.is_some())
+        || p.iridescence
+            .is_some_and(|i| i.texture.is_some() || i.thickness_texture.is_some());
     let refracts = p.thickness > 0.0 && !(f.blend && a < 1.0 && f.transmission == 0.0);
     let unlit = p.unlit;
     Phong {
@@ -506,6 +544,8 @@ impl PbrFactors {
             specular_weight: self.specular_weight,
             sheen_color: self.sheen_color,
             sheen_roughness: self.sheen_roughness,
+            iridescence: self.iridescence,
+            iridescence_thickness: self.iridescence_thickness.1,
         }
     }
 }

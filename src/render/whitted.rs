@@ -706,7 +706,10 @@ impl<A: Accelerator> Integrator<'_, A> {
         };
         let (entering, ng, ns) = facing_normals(ray.dir, &s);
         let lobes = match self.settings.shading {
-            ShadingModel::Gltf if p.lit => c.lobes,
+            // The view is known here: what depends on it alone is worked out once a hit.
+            ShadingModel::Gltf if p.lit => {
+                c.lobes.map(|l| l.seen_from(ns.dot(-ray.dir.normalize())))
+            }
             _ => None,
         };
         let shadow_rays = self.plan.shadows

@@ -172,6 +172,8 @@ pub struct PbrMaterial {
     /// `KHR_materials_sheen`: a sheen layer over the base (`sheenColorFactor` ×
     /// `sheenColorTexture` RGB, sRGB; `sheenRoughnessFactor` × `sheenRoughnessTexture` A).
     pub sheen: Option<Sheen>,
+    /// `KHR_materials_iridescence`: a thin film over the base.
+    pub iridescence: Option<Iridescence>,
     /// `KHR_materials_unlit`: the base colour only, no lighting (MTL illum 0).
     pub unlit: bool,
     /// `KHR_materials_pbrSpecularGlossiness`: the older workflow, used instead of
@@ -219,6 +221,7 @@ impl Default for PbrMaterial {
             specular_color_texture: None,
             clearcoat: None,
             sheen: None,
+            iridescence: None,
             unlit: false,
             specular_glossiness: None,
             alpha_mode: AlphaMode::Opaque,
@@ -255,6 +258,22 @@ pub struct Sheen {
     pub roughness: f32,
     /// `sheenRoughnessTexture` (linear data: A, multiplying the factor).
     pub roughness_texture: Option<TextureRef>,
+}
+
+/// `KHR_materials_iridescence` parameters.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Iridescence {
+    /// `iridescenceFactor` (0–1) × `iridescenceTexture` R (linear).
+    pub factor: f32,
+    pub texture: Option<TextureRef>,
+    /// `iridescenceIor`: the film's index (default 1.3).
+    pub ior: f32,
+    /// `iridescenceThicknessMinimum` and `…Maximum`, nanometres (defaults 100 and 400): the
+    /// thickness is mix(min, max, `iridescenceThicknessTexture` G), or the maximum without
+    /// the texture.
+    pub thickness_min: f32,
+    pub thickness_max: f32,
+    pub thickness_texture: Option<TextureRef>,
 }
 
 /// `KHR_materials_pbrSpecularGlossiness` parameters besides the diffuse colour.
@@ -336,6 +355,14 @@ impl Material {
                 (
                     "specularGlossinessTexture",
                     p.specular_glossiness.is_some_and(|c| c.texture.is_some()),
+                ),
+                (
+                    "iridescenceTexture",
+                    p.iridescence.is_some_and(|i| i.texture.is_some()),
+                ),
+                (
+                    "iridescenceThicknessTexture",
+                    p.iridescence.is_some_and(|i| i.thickness_texture.is_some()),
                 ),
                 (
                     "sheenColorTexture",

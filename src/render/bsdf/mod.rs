@@ -29,6 +29,7 @@
 
 pub mod clearcoat;
 pub mod ggx;
+pub mod iridescence;
 pub mod lambert;
 pub mod sheen;
 
@@ -71,6 +72,16 @@ pub struct GltfLobes {
     /// `KHR_materials_sheen` colour (zero without a sheen) and roughness.
     pub sheen_color: Vec3,
     pub sheen_roughness: f32,
+    /// `KHR_materials_iridescence`: the film's amount (0 without one), index and thickness
+    /// in nanometres.
+    pub iridescence: f32,
+    pub iridescence_ior: f32,
+    pub iridescence_thickness: f32,
+    /// The film's reflectance over the dielectric's F0 and over the metal's base colour at
+    /// the hit's N·V ([`GltfLobes::seen_from`]; the glTF sample viewer's approximation, the
+    /// film's colour taken at N·V rather than at each V·H).
+    pub film_dielectric: Vec3,
+    pub film_metal: Vec3,
 }
 
 /// The BRDF for one light direction, each term times N·L already.
@@ -139,9 +150,50 @@ impl GltfLobes {
     /// The Fresnel-weighted specular colour of the base layer at V·H: (1 − m)·w·F_d + m·F_metal.
     #[inline]
     pub fn specular_fresnel(&self, v_dot_h: f32) -> Vec3 {
-        let fd = schlick(self.f0, 1.0, v_dot_h);
-        let fm = schlick(self.base, 1.0, v_dot_h);
+        let fd = self.dielectric_fresnel(v_dot_h);
+        let fm = self.film(schlick(self.base, 1.0, v_dot_h), self.film_metal);
         fd * ((1.0 - self.metallic) * self.specular_weight) + fm * self.metallic
+    }
+
+    /// The dielectric's Fresnel at cos θ, F(F0, 1, cos θ), under the film where there is one.
+    #[inline]
+    fn dielectric_fresnel(&self, cos: f32) -> Vec3 {
+        self.film(schlick(self.f0, 1.0, cos), self.film_dielectric)
+    }
+
+    /// `f` under the thin film: mix(f, R_film, iridescence), R_film the film's reflectance
+    /// over `film` (the dielectric's or the metal's, [`GltfLobes::seen_from`]).
+    #[inline]
+    fn film(&self, f: Vec3, film: Vec3) -> Vec3 {
+        if self.iridescence <= 0.0 {
+            return f;
+        }
+        f.lerp(film, self.iridescence)
+    }
+
+    /// The lobes as seen from a view at `n_dot_v`: the thin film's reflectance
+    /// ([`iridescence::fresnel`]) over the dielectric and the metal worked out once.
+    #[inline]
+    pub fn seen_from(mut self, n_dot_v: f32) -> GltfLobes {
+        if self.iridescence > 0.0 {
+            let film = |f0: Vec3| {
+                iridescence::fresnel(
+                    1.0,
+                    self.iridescence_ior,
+                    n_dot_v.clamp(0.0, 1.0),
+                    self.iridescence_thickness,
+                    f0,
+                )
+            };
+            // Only the parts the material has.
+            if self.metallic < 1.0 {
+                self.film_dielectric = film(self.f0);
+            }
+            if self.metallic > 0.0 {
+                self.film_metal = film(self.base);
+            }
+        }
+        self
     }
 
     /// What the dielectric's specular layer leaves to what lies beneath it (diffuse and
@@ -158,7 +210,7 @@ impl GltfLobes {
             let f0 = self.f0.max_element();
             (e * (1.0 + f0 * (1.0 / e.max(0.05) - 1.0))).min(1.0)
         };
-        1.0 - self.specular_weight * schlick(self.f0, 1.0, n_dot_v).max_element() * e
+        1.0 - self.specular_weight * self.dielectric_fresnel(n_dot_v).max_element().min(1.0) * e
     }
 
     /// The coat's Fresnel at V·H, times its amount.
@@ -440,6 +492,30 @@ mod tests {
         // A smooth lobe gives point lights nothing (the child carries it).
         let e = m.eval(&Cosines::of(Vec3::Z, v, Vec3::new(-0.6, 0.0, 0.8)));
         assert_eq!(e.specular, Vec3::ZERO);
+    }
+
+    /// A thin film changes a metal's Fresnel to mix(F, R_film(N·V), iridescence), and a
+    /// film of no amount leaves it as it was.
+    #[test]
+    fn a_film_mixes_its_reflectance_into_the_fresnel() {
+        let metal = GltfLobes {
+            metallic: 1.0,
+            base: Vec3::new(0.9, 0.7, 0.4),
+            iridescence: 0.75,
+            iridescence_ior: 1.3,
+            iridescence_thickness: 450.0,
+            ..white_lambert()
+        };
+        let seen = metal.seen_from(0.8);
+        let film = iridescence::fresnel(1.0, 1.3, 0.8, 450.0, metal.base);
+        let want = schlick(metal.base, 1.0, 0.6).lerp(film, 0.75);
+        assert!((seen.specular_fresnel(0.6) - want).abs().max_element() < 1e-6);
+        let bare = GltfLobes {
+            iridescence: 0.0,
+            ..metal
+        }
+        .seen_from(0.8);
+        assert_eq!(bare.specular_fresnel(0.6), schlick(metal.base, 1.0, 0.6));
     }
 
     /// With the transmission the diffuse lobe gives way to the refracted child.

@@ -31,6 +31,7 @@ const HANDLED_HERE: &[&str] = &[
     "KHR_materials_volume",
     "KHR_materials_specular",
     "KHR_materials_sheen",
+    "KHR_materials_iridescence",
     // Read from the root's and the primitives' JSON (`variants`).
     "KHR_materials_variants",
     // Integer positions/normals/texture coordinates: the accessor reader decodes every
@@ -158,7 +159,6 @@ const UNSHADED_MATERIALS: &[&str] = &[
     "KHR_materials_anisotropy",
     "KHR_materials_diffuse_transmission",
     "KHR_materials_dispersion",
-    "KHR_materials_iridescence",
 ];
 
 /// Extensions that carry metadata only: nothing to render, so nothing to warn of.
@@ -273,6 +273,7 @@ pub fn extension_status(name: &str) -> &'static str {
         "KHR_materials_volume" => "honoured: Beer–Lambert attenuation inside",
         "KHR_materials_clearcoat" => "honoured: a GGX coat over the base",
         "KHR_materials_sheen" => "honoured: the Charlie sheen lobe over the base",
+        "KHR_materials_iridescence" => "honoured: thin-film Fresnel (Belcour & Barla)",
         "KHR_materials_pbrSpecularGlossiness" => "honoured: mapped to metal/rough per hit",
         "KHR_materials_variants" => "honoured: --variant selects one",
         "KHR_mesh_quantization" => "honoured: every integer component type",

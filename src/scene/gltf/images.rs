@@ -60,7 +60,6 @@ pub(super) fn source_key(document: &gltf::Document, image: usize) -> Option<Stri
 const UNSAMPLED_EXTENSIONS: &[&str] = &[
     "KHR_materials_anisotropy",
     "KHR_materials_diffuse_transmission",
-    "KHR_materials_iridescence",
 ];
 
 /// Texture slots raytree reads past (the coat shades with the surface's normal).

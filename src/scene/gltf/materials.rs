@@ -12,7 +12,7 @@ use glam::{Vec2, Vec3, Vec4};
 use super::{images, Context};
 use crate::scene::decoded::{record, Decoded};
 use crate::scene::material::{
-    Clearcoat, Sheen, SpecularGlossiness, TextureRef, TextureTransform, Wrap,
+    Clearcoat, Iridescence, Sheen, SpecularGlossiness, TextureRef, TextureTransform, Wrap,
 };
 use crate::scene::{AlphaMode, LoadError, Material, PbrMaterial, Texture, Warnings};
 
@@ -99,6 +99,23 @@ fn convert(
             roughness_texture: slot(
                 "sheenRoughnessTexture",
                 Slot::of_json(cx, json.get("sheenRoughnessTexture")),
+            )?,
+        }),
+        None => None,
+    };
+    let iridescence = match m.extension_value("KHR_materials_iridescence") {
+        Some(json) => Some(Iridescence {
+            factor: json_number(json, "iridescenceFactor", 0.0),
+            texture: slot(
+                "iridescenceTexture",
+                Slot::of_json(cx, json.get("iridescenceTexture")),
+            )?,
+            ior: json_number(json, "iridescenceIor", 1.3),
+            thickness_min: json_number(json, "iridescenceThicknessMinimum", 100.0),
+            thickness_max: json_number(json, "iridescenceThicknessMaximum", 400.0),
+            thickness_texture: slot(
+                "iridescenceThicknessTexture",
+                Slot::of_json(cx, json.get("iridescenceThicknessTexture")),
             )?,
         }),
         None => None,
@@ -194,6 +211,7 @@ fn convert(
         },
         clearcoat,
         sheen,
+        iridescence,
         unlit: m.unlit(),
         specular_glossiness,
         alpha_cutoff: m.alpha_cutoff().unwrap_or(0.5),
@@ -240,6 +258,7 @@ const USED_EXTENSIONS: &[&str] = &[
     "KHR_materials_clearcoat",
     "KHR_materials_emissive_strength",
     "KHR_materials_ior",
+    "KHR_materials_iridescence",
     "KHR_materials_specular",
     "KHR_materials_pbrSpecularGlossiness",
     "KHR_materials_sheen",
