@@ -263,7 +263,95 @@ fn a_white_sheen_over_a_white_lambert_sphere_gains_no_energy() {
 /// plane facing up shows E·cos θ/π with E the disc's irradiance at normal incidence, within 2 %.
 #[test]
 fn a_small_bright_disc_lights_a_lambert_plane_by_e_cos_theta_over_pi() {
-    let centre = Vec3::new(0.6, 0.8, 0.0); // cos θ = 0.8
+    let (got, want) = disc_on_plane(
+        Vec3::new(0.6, 0.8, 0.0), // cos θ = 0.8
+        gltf_material(Vec3::ONE, 0.0, 1.0, 0.0),
+    );
+    assert!(
+        (got / want - 1.0).abs() < 0.02,
+        "plane {got}, E cos θ/π {want}"
+    );
+}
+
+/// The same disc *behind* a thin sheet whose diffuse lobe all goes through
+/// (`KHR_materials_diffuse_transmission` factor 1, white): seen from the front, the sheet
+/// shows E·|cos θ|/π, the light reaching it from behind.
+#[test]
+fn a_bright_disc_behind_a_diffusely_transmitting_sheet_shows_through_it() {
+    let mut m = gltf_material(Vec3::ONE, 0.0, 1.0, 0.0);
+    if let Some(p) = m.pbr.as_mut() {
+        p.diffuse_transmission = Some(raytree::scene::material::DiffuseTransmission {
+            factor: 1.0,
+            texture: None,
+            color: Vec3::ONE,
+            color_texture: None,
+        });
+        p.double_sided = true;
+    }
+    let (got, want) = disc_on_plane(Vec3::new(0.6, -0.8, 0.0), m);
+    assert!(
+        (got / want - 1.0).abs() < 0.02,
+        "sheet {got}, E |cos θ|/π {want}"
+    );
+    // Without the extension the same sheet is black from the front.
+    let (dark, _) = disc_on_plane(
+        Vec3::new(0.6, -0.8, 0.0),
+        gltf_material(Vec3::ONE, 0.0, 1.0, 0.0),
+    );
+    assert!(
+        dark < 1e-3 * want,
+        "an opaque sheet lit from behind: {dark}"
+    );
+}
+
+/// A point light below a diffusely transmitting sheet (no attenuation, straight below the
+/// centre): the sheet's centre seen from above shows I·c_dt/π (|N·L| = 1), with its shadow
+/// ray traced from the far side; an opaque sheet shows nothing of it.
+#[test]
+fn a_point_light_behind_a_thin_sheet_lights_it_through() {
+    let sheet = |dt: f32| {
+        let mut m = gltf_material(Vec3::ONE, 0.0, 1.0, 0.0);
+        if let Some(p) = m.pbr.as_mut() {
+            p.diffuse_transmission = Some(raytree::scene::material::DiffuseTransmission {
+                factor: dt,
+                texture: None,
+                color: Vec3::new(1.0, 0.5, 0.25),
+                color_texture: None,
+            });
+            p.double_sided = true;
+        }
+        let mut plane = common::floor(0.0, 1.0);
+        plane.primitives[0].material = Some(0);
+        plane.primitives[0].uvs = vec![Vec2::ZERO; 4];
+        let mut scene = scene_with(vec![plane], m, map(4, 2, |_| Vec3::ZERO));
+        scene.environment = None;
+        let light = common::point_light(
+            Vec3::new(0.0, -0.5, 0.0),
+            Vec3::splat(2.0),
+            raytree::render::Attenuation::NONE,
+        );
+        let trace = TraceSettings {
+            ambient: Vec3::ZERO,
+            ..Default::default()
+        };
+        let s = settings(9, 9, trace);
+        let (film, _) = render(&scene, &accel(&scene), &top_down_camera(), &[light], &s).unwrap();
+        let c = film.pixel(4, 4).color;
+        Vec3::new(c[0], c[1], c[2])
+    };
+    let want = Vec3::new(1.0, 0.5, 0.25) * 2.0 / std::f32::consts::PI;
+    let got = sheet(1.0);
+    assert!(
+        (got - want).abs().max_element() < 0.02 * want.x,
+        "{got} vs {want}"
+    );
+    assert_eq!(sheet(0.0), Vec3::ZERO);
+}
+
+/// A plane at y = 0 seen from above, lit only by a map black but for a small bright disc
+/// around unit direction `centre`: the mean of its pixels, and E·|cos θ|/π by quadrature of
+/// the same lookup the renderer uses over the disc's hemisphere.
+fn disc_on_plane(centre: Vec3, material: Material) -> (f32, f32) {
     let radius = 4f32.to_radians();
     let env = map(1024, 512, |d| {
         if d.dot(centre) > radius.cos() {
@@ -272,7 +360,7 @@ fn a_small_bright_disc_lights_a_lambert_plane_by_e_cos_theta_over_pi() {
             Vec3::ZERO
         }
     });
-    // E·cos θ by quadrature of the same lookup the renderer uses.
+    let side = centre.y.signum();
     let mut e_cos = 0.0f64;
     let (nt, np) = (2048, 4096);
     for i in 0..nt {
@@ -281,7 +369,7 @@ fn a_small_bright_disc_lights_a_lambert_plane_by_e_cos_theta_over_pi() {
             let phi = (j as f64 + 0.5) / np as f64 * std::f64::consts::TAU;
             let d = Vec3::new(
                 (theta.sin() * phi.cos()) as f32,
-                theta.cos() as f32,
+                side * theta.cos() as f32,
                 (theta.sin() * phi.sin()) as f32,
             );
             if d.dot(centre) < (radius * 1.5).cos() {
@@ -289,18 +377,17 @@ fn a_small_bright_disc_lights_a_lambert_plane_by_e_cos_theta_over_pi() {
             }
             let l = f64::from(raytree::render::environment::radiance(&env, d).x);
             e_cos += l
-                * f64::from(d.y)
+                * f64::from(d.y.abs())
                 * theta.sin()
                 * (std::f64::consts::FRAC_PI_2 / nt as f64)
                 * (std::f64::consts::TAU / np as f64);
         }
     }
     let want = (e_cos / std::f64::consts::PI) as f32;
-    let plane = common::floor(0.0, 1.0);
-    let mut plane = plane;
+    let mut plane = common::floor(0.0, 1.0);
     plane.primitives[0].material = Some(0);
     plane.primitives[0].uvs = vec![Vec2::ZERO; 4];
-    let scene = scene_with(vec![plane], gltf_material(Vec3::ONE, 0.0, 1.0, 0.0), env);
+    let scene = scene_with(vec![plane], material, env);
     let cam = top_down_camera();
     let trace = TraceSettings {
         environment_lights: 16,
@@ -312,11 +399,7 @@ fn a_small_bright_disc_lights_a_lambert_plane_by_e_cos_theta_over_pi() {
     let px: Vec<f32> = (0..16 * 16)
         .map(|i| film.pixel(i % 16, i / 16).color[0])
         .collect();
-    let got = px.iter().sum::<f32>() / px.len() as f32;
-    assert!(
-        (got / want - 1.0).abs() < 0.02,
-        "plane {got}, E cos θ/π {want}"
-    );
+    (px.iter().sum::<f32>() / px.len() as f32, want)
 }
 
 /// A crop rendered alone is the full render's pixels bit for bit with environment lighting

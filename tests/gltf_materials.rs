@@ -713,11 +713,7 @@ fn quad_with_extensions(dir: &Path, used: &[&str], required: &[&str]) -> PathBuf
 /// requires iridescence) loads with the rest of its materials and the warning naming it.
 #[test]
 fn a_required_material_extension_not_shaded_loads_with_a_warning() {
-    for ext in [
-        "KHR_materials_anisotropy",
-        "KHR_materials_dispersion",
-        "KHR_materials_diffuse_transmission",
-    ] {
+    for ext in ["KHR_materials_anisotropy", "KHR_materials_dispersion"] {
         let dir = tempfile::tempdir().unwrap();
         let path = quad_with_extensions(dir.path(), &[ext], &[ext]);
         let scene = Scene::load(&path).unwrap_or_else(|e| panic!("{ext}: {e}"));

@@ -160,6 +160,14 @@ pub fn evaluate(textures: &[Texture], s: &SurfaceHit<'_>) -> Coefficients {
                 }
                 None => (0.0, 0.0),
             };
+            let (diffuse_transmission, diffuse_transmission_color) = match &pbr.diffuse_transmission
+            {
+                Some(d) => (
+                    f.diffuse_transmission * data(&d.texture).w,
+                    f.diffuse_transmission_color * color(&d.color_texture).truncate(),
+                ),
+                None => (0.0, Vec3::ONE),
+            };
             map_pbr(
                 f,
                 &PbrSample {
@@ -179,6 +187,8 @@ pub fn evaluate(textures: &[Texture], s: &SurfaceHit<'_>) -> Coefficients {
                     sheen_roughness,
                     iridescence,
                     iridescence_thickness,
+                    diffuse_transmission,
+                    diffuse_transmission_color,
                 },
             )
         }

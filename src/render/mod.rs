@@ -189,6 +189,9 @@ fn plan_prepared(
         if p.pbr.is_some_and(|f| f.iridescence > 0.0) {
             lobes.push("iridescence");
         }
+        if p.pbr.is_some_and(|f| f.diffuse_transmission > 0.0) {
+            lobes.push("diffuse_transmission");
+        }
         if p.transmits() {
             lobes.push("transmission");
         }

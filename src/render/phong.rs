@@ -103,6 +103,9 @@ pub struct PbrFactors {
     pub iridescence: f32,
     pub iridescence_ior: f32,
     pub iridescence_thickness: (f32, f32),
+    /// `KHR_materials_diffuse_transmission` factor (0 without) and colour.
+    pub diffuse_transmission: f32,
+    pub diffuse_transmission_color: Vec3,
 }
 
 /// F0 of the clear coat: a dielectric of η 1.5, ((1.5 − 1)/(1.5 + 1))², as the extension
@@ -165,6 +168,9 @@ pub struct PbrSample {
     /// The thin film's amount and thickness (nm) here.
     pub iridescence: f32,
     pub iridescence_thickness: f32,
+    /// The diffuse transmission's share and colour here.
+    pub diffuse_transmission: f32,
+    pub diffuse_transmission_color: Vec3,
 }
 
 /// The metallic-roughness → Phong mapping (README "Materials") of the sample `s` of a
@@ -189,6 +195,8 @@ pub fn map_pbr(f: &PbrFactors, s: &PbrSample) -> Coefficients {
         sheen_roughness,
         iridescence,
         iridescence_thickness,
+        diffuse_transmission,
+        diffuse_transmission_color,
     } = *s;
     let base = base.clamp(Vec3::ZERO, Vec3::ONE);
     let a = alpha.clamp(0.0, 1.0);
@@ -258,6 +266,8 @@ pub fn map_pbr(f: &PbrFactors, s: &PbrSample) -> Coefficients {
         iridescence_thickness: iridescence_thickness.max(0.0),
         film_dielectric: Vec3::ZERO,
         film_metal: Vec3::ZERO,
+        diffuse_transmission: diffuse_transmission.clamp(0.0, 1.0),
+        diffuse_transmission_color: diffuse_transmission_color.clamp(Vec3::ZERO, Vec3::ONE),
     });
     if coat > 0.0 {
         // A clear coat on top reflects coat·F0 (η 1.5) with its own roughness; what lies
@@ -428,6 +438,12 @@ fn from_gltf(m: &Material) -> Phong {
             .sheen
             .map_or(Vec3::ZERO, |s| s.color.clamp(Vec3::ZERO, Vec3::ONE)),
         sheen_roughness: p.sheen.map_or(0.0, |s| s.roughness.clamp(0.0, 1.0)),
+        diffuse_transmission: p
+            .diffuse_transmission
+            .map_or(0.0, |d| d.factor.clamp(0.0, 1.0)),
+        diffuse_transmission_color: p
+            .diffuse_transmission
+            .map_or(Vec3::ONE, |d| d.color.clamp(Vec3::ZERO, Vec3::ONE)),
         iridescence: p.iridescence.map_or(0.0, |i| i.factor.clamp(0.0, 1.0)),
         // The film's index: a film of index 1 (or an absurd one) is no film.
         iridescence_ior: p.iridescence.map_or(1.3, |i| {
@@ -484,7 +500,9 @@ fn from_gltf(m: &Material) -> Phong {
         || p.sheen
             .is_some_and(|s| s.color_texture.is_some() || s.roughness_texture.is_some())
         || p.iridescence
-            .is_some_and(|i| i.texture.is_some() || i.thickness_texture.is_some());
+            .is_some_and(|i| i.texture.is_some() || i.thickness_texture.is_some())
+        || p.diffuse_transmission
+            .is_some_and(|d| d.texture.is_some() || d.color_texture.is_some());
     let refracts = p.thickness > 0.0 && !(f.blend && a < 1.0 && f.transmission == 0.0);
     let unlit = p.unlit;
     Phong {
@@ -546,6 +564,8 @@ impl PbrFactors {
             sheen_roughness: self.sheen_roughness,
             iridescence: self.iridescence,
             iridescence_thickness: self.iridescence_thickness.1,
+            diffuse_transmission: self.diffuse_transmission,
+            diffuse_transmission_color: self.diffuse_transmission_color,
         }
     }
 }

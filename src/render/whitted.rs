@@ -589,6 +589,9 @@ struct Shading<'s> {
     /// The hit point moved just off the surface on the side the ray came from ([`spawn`]):
     /// where its shadow rays and its reflection ray start.
     outside: Vec3,
+    /// Where rays to lights behind the surface start (its far side), for surfaces lit from
+    /// behind (diffuse transmission); `outside` elsewhere.
+    behind: Vec3,
 }
 
 impl<A: Accelerator> Integrator<'_, A> {
@@ -719,6 +722,12 @@ impl<A: Accelerator> Integrator<'_, A> {
                 None => any_positive(c.kd) || (p.highlight && any_positive(c.ks)),
             };
         let outside = self.spawn(&s, ng, ray.origin);
+        // Lights behind a thin diffusely transmitting surface reach it from the far side.
+        let behind = if lobes.is_some_and(|l| l.lit_from_behind()) {
+            self.spawn(&s, -ng, ray.origin)
+        } else {
+            outside
+        };
         Shading {
             hit,
             surface: s,
@@ -729,6 +738,7 @@ impl<A: Accelerator> Integrator<'_, A> {
             lobes,
             shadow_rays,
             outside,
+            behind,
         }
     }
 

@@ -174,6 +174,8 @@ pub struct PbrMaterial {
     pub sheen: Option<Sheen>,
     /// `KHR_materials_iridescence`: a thin film over the base.
     pub iridescence: Option<Iridescence>,
+    /// `KHR_materials_diffuse_transmission`: diffuse light through a thin sheet.
+    pub diffuse_transmission: Option<DiffuseTransmission>,
     /// `KHR_materials_unlit`: the base colour only, no lighting (MTL illum 0).
     pub unlit: bool,
     /// `KHR_materials_pbrSpecularGlossiness`: the older workflow, used instead of
@@ -222,6 +224,7 @@ impl Default for PbrMaterial {
             clearcoat: None,
             sheen: None,
             iridescence: None,
+            diffuse_transmission: None,
             unlit: false,
             specular_glossiness: None,
             alpha_mode: AlphaMode::Opaque,
@@ -274,6 +277,19 @@ pub struct Iridescence {
     pub thickness_min: f32,
     pub thickness_max: f32,
     pub thickness_texture: Option<TextureRef>,
+}
+
+/// `KHR_materials_diffuse_transmission` parameters.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct DiffuseTransmission {
+    /// `diffuseTransmissionFactor` (0–1) × `diffuseTransmissionTexture` A (linear): the share
+    /// of the diffuse lobe that goes through instead.
+    pub factor: f32,
+    pub texture: Option<TextureRef>,
+    /// `diffuseTransmissionColorFactor` (white by default) × `diffuseTransmissionColorTexture`
+    /// RGB (sRGB).
+    pub color: Vec3,
+    pub color_texture: Option<TextureRef>,
 }
 
 /// `KHR_materials_pbrSpecularGlossiness` parameters besides the diffuse colour.
@@ -363,6 +379,15 @@ impl Material {
                 (
                     "iridescenceThicknessTexture",
                     p.iridescence.is_some_and(|i| i.thickness_texture.is_some()),
+                ),
+                (
+                    "diffuseTransmissionTexture",
+                    p.diffuse_transmission.is_some_and(|d| d.texture.is_some()),
+                ),
+                (
+                    "diffuseTransmissionColorTexture",
+                    p.diffuse_transmission
+                        .is_some_and(|d| d.color_texture.is_some()),
                 ),
                 (
                     "sheenColorTexture",

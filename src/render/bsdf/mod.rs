@@ -10,6 +10,8 @@
 //! - a clear coat on top (`KHR_materials_clearcoat`): coat · F_c · D_c · Vis_c with
 //!   F_c = F(0.04, 1, V·H) and its own roughness, the material beneath scaled by
 //!   1 − coat · F_c(N·V) ([`clearcoat`]),
+//! - diffuse transmission (`KHR_materials_diffuse_transmission`): the diffuse lobe becomes
+//!   mix(c_diff/π, c_dt/π seen from behind, dt) ([`lambert`], for lights with N·L < 0),
 //! - a sheen between the coat and the base (`KHR_materials_sheen`): sheenColor · D_charlie ·
 //!   V_sheen, the base beneath scaled by 1 − max(sheenColor) · E(…) ([`sheen`]).
 //!
@@ -82,6 +84,10 @@ pub struct GltfLobes {
     /// film's colour taken at N·V rather than at each V·H).
     pub film_dielectric: Vec3,
     pub film_metal: Vec3,
+    /// `KHR_materials_diffuse_transmission`: the share of the diffuse lobe that goes through
+    /// the (thin) surface instead, lighting it from behind, and its colour.
+    pub diffuse_transmission: f32,
+    pub diffuse_transmission_color: Vec3,
 }
 
 /// The BRDF for one light direction, each term times N·L already.
@@ -265,7 +271,7 @@ impl GltfLobes {
     #[inline]
     pub fn eval(&self, c: &Cosines) -> Eval {
         if c.n_dot_l <= 0.0 {
-            return Eval::default();
+            return self.through(c);
         }
         let under_coat = (1.0 - self.coat_fresnel(c.n_dot_v)) * self.opacity;
         let mut out = Eval::default();
@@ -276,7 +282,10 @@ impl GltfLobes {
         }
         let beneath = under_coat * self.sheen_scaling(c.n_dot_v, c.n_dot_l);
         out.diffuse = lambert::lambert(self.diffuse_color)
-            * ((1.0 - self.metallic) * (1.0 - self.transmission) * self.dielectric_rest(c.n_dot_v))
+            * ((1.0 - self.metallic)
+                * (1.0 - self.transmission)
+                * (1.0 - self.diffuse_transmission)
+                * self.dielectric_rest(c.n_dot_v))
             * c.n_dot_l
             * beneath;
         if !self.base_is_mirror() {
@@ -297,6 +306,34 @@ impl GltfLobes {
             out.specular += Vec3::splat(coat);
         }
         out
+    }
+
+    /// Whether light from behind the surface goes through it (diffuse transmission).
+    #[inline]
+    pub fn lit_from_behind(&self) -> bool {
+        self.diffuse_transmission > 0.0 && self.opacity > 0.0
+    }
+
+    /// f·|N·L| for a light behind the surface (N·L < 0): the diffuse transmission's
+    /// c_dt/π · dt, under what the layers above (specular, sheen, coat) leave at N·V.
+    #[inline]
+    fn through(&self, c: &Cosines) -> Eval {
+        if !(self.lit_from_behind() && c.n_dot_l < 0.0) {
+            return Eval::default();
+        }
+        let layers = (1.0 - self.coat_fresnel(c.n_dot_v))
+            * self.opacity
+            * self.sheen_scaling(c.n_dot_v, c.n_dot_v)
+            * self.dielectric_rest(c.n_dot_v);
+        Eval {
+            diffuse: lambert::lambert(self.diffuse_transmission_color)
+                * ((1.0 - self.metallic)
+                    * (1.0 - self.transmission)
+                    * self.diffuse_transmission
+                    * layers
+                    * -c.n_dot_l),
+            ..Eval::default()
+        }
     }
 
     /// The probability the reflection child samples the coat rather than the base lobe.

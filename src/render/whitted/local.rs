@@ -50,6 +50,10 @@ struct Lanes<const N: usize> {
     highlight: LaneMask,
     /// Lanes the glTF BRDF shades (their terms come from their lobes, not kd and ks).
     gltf: LaneMask,
+    /// Lanes lit from behind too (diffuse transmission), and where their shadow rays to
+    /// lights behind start.
+    thin: LaneMask,
+    behind: [[f32; N]; 3],
 }
 
 /// One light as seen from every lane: unit direction to it, distance, f(d) (with the range
@@ -91,6 +95,8 @@ impl<A: Accelerator> Integrator<'_, A> {
             shininess: [0.0; N],
             highlight: 0,
             gltf: 0,
+            thin: 0,
+            behind: [[0.0; N]; 3],
         };
         let mut value = [[0.0f32; N]; 3];
         for (lane, sh) in nodes.iter().enumerate() {
@@ -122,6 +128,11 @@ impl<A: Accelerator> Integrator<'_, A> {
             // metallic texture can give a highlight where the factors have none.
             let gltf = sh.lobes.is_some();
             v.gltf |= LaneMask::from(gltf) << lane;
+            let thin = sh.lobes.is_some_and(|l| l.lit_from_behind());
+            v.thin |= LaneMask::from(thin) << lane;
+            for axis in 0..3 {
+                v.behind[axis][lane] = sh.behind[axis];
+            }
             let highlight = !gltf && p.highlight && super::any_positive(c.ks);
             let view = if highlight || gltf {
                 v.highlight |= LaneMask::from(highlight) << lane;
@@ -156,11 +167,16 @@ impl<A: Accelerator> Integrator<'_, A> {
                 ng_dot_l[i] = v.ng[0][i] * x + v.ng[1][i] * y + v.ng[2][i] * z;
             }
             let mut traced: LaneMask = 0;
+            let mut behind: LaneMask = 0;
             for i in 0..N {
                 let front = !(ng_dot_l[i] <= 0.0 || n_dot_l[i] <= 0.0);
                 traced |= LaneMask::from(front) << i;
+                // A thin diffusely transmitting surface is lit from behind as well.
+                let back = v.thin & (1 << i) != 0 && ng_dot_l[i] < 0.0 && n_dot_l[i] < 0.0;
+                behind |= LaneMask::from(back) << i;
             }
-            traced &= l.reaches;
+            behind &= l.reaches;
+            traced = (traced & l.reaches) | behind;
             if record {
                 for lane in lanes(l.reaches & !traced) {
                     out[lane].lights.push(LightTerm {
@@ -180,7 +196,17 @@ impl<A: Accelerator> Integrator<'_, A> {
             if traced == 0 {
                 continue;
             }
-            let visibility = self.visibility(&v.origin, &l, traced, packets, counted, counts);
+            let visibility = if behind == 0 {
+                self.visibility(&v.origin, &l, traced, packets, counted, counts)
+            } else {
+                let mut origin = v.origin;
+                for lane in lanes(behind) {
+                    for axis in 0..3 {
+                        origin[axis][lane] = v.behind[axis][lane];
+                    }
+                }
+                self.visibility(&origin, &l, traced, packets, counted, counts)
+            };
             // R·V for the highlight: R is the light's direction mirrored about N.
             let mut specular = [[0.0f32; N]; 3];
             let highlight = traced & v.highlight;

@@ -101,9 +101,16 @@ impl<A: Accelerator> Integrator<'_, A> {
                 continue;
             }
             let n_dot_l = sh.ns.dot(s.dir);
-            if !(n_dot_l > 0.0 && sh.ng.dot(s.dir) > 0.0) {
+            let front = n_dot_l > 0.0 && sh.ng.dot(s.dir) > 0.0;
+            // A thin diffusely transmitting surface takes the sky behind it too.
+            let back = !front
+                && n_dot_l < 0.0
+                && sh.ng.dot(s.dir) < 0.0
+                && sh.lobes.is_some_and(|l| l.lit_from_behind());
+            if !(front || back) {
                 continue;
             }
+            let origin = if back { sh.behind } else { sh.outside };
             let kp = k as f32 * s.pdf;
             let il = s.radiance_over_pdf / k as f32;
             let (diffuse, specular) = match &sh.lobes {
@@ -138,7 +145,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                 continue;
             }
             for axis in 0..3 {
-                rays.origin[axis][filled] = sh.outside[axis];
+                rays.origin[axis][filled] = origin[axis];
                 rays.dir[axis][filled] = s.dir[axis];
             }
             shares[filled] = (diffuse, specular);

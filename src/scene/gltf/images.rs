@@ -57,10 +57,7 @@ pub(super) fn source_key(document: &gltf::Document, image: usize) -> Option<Stri
 
 /// Material extensions whose textures raytree does not sample yet: their images are not
 /// decoded up front (the slot reader asks for what it uses).
-const UNSAMPLED_EXTENSIONS: &[&str] = &[
-    "KHR_materials_anisotropy",
-    "KHR_materials_diffuse_transmission",
-];
+const UNSAMPLED_EXTENSIONS: &[&str] = &["KHR_materials_anisotropy"];
 
 /// Texture slots raytree reads past (the coat shades with the surface's normal).
 const UNSAMPLED_SLOTS: &[&str] = &["clearcoatNormalTexture"];

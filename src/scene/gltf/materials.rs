@@ -12,7 +12,8 @@ use glam::{Vec2, Vec3, Vec4};
 use super::{images, Context};
 use crate::scene::decoded::{record, Decoded};
 use crate::scene::material::{
-    Clearcoat, Iridescence, Sheen, SpecularGlossiness, TextureRef, TextureTransform, Wrap,
+    Clearcoat, DiffuseTransmission, Iridescence, Sheen, SpecularGlossiness, TextureRef,
+    TextureTransform, Wrap,
 };
 use crate::scene::{AlphaMode, LoadError, Material, PbrMaterial, Texture, Warnings};
 
@@ -99,6 +100,21 @@ fn convert(
             roughness_texture: slot(
                 "sheenRoughnessTexture",
                 Slot::of_json(cx, json.get("sheenRoughnessTexture")),
+            )?,
+        }),
+        None => None,
+    };
+    let diffuse_transmission = match m.extension_value("KHR_materials_diffuse_transmission") {
+        Some(json) => Some(DiffuseTransmission {
+            factor: json_number(json, "diffuseTransmissionFactor", 0.0),
+            texture: slot(
+                "diffuseTransmissionTexture",
+                Slot::of_json(cx, json.get("diffuseTransmissionTexture")),
+            )?,
+            color: json_vec3(json, "diffuseTransmissionColorFactor", Vec3::ONE),
+            color_texture: slot(
+                "diffuseTransmissionColorTexture",
+                Slot::of_json(cx, json.get("diffuseTransmissionColorTexture")),
             )?,
         }),
         None => None,
@@ -212,6 +228,7 @@ fn convert(
         clearcoat,
         sheen,
         iridescence,
+        diffuse_transmission,
         unlit: m.unlit(),
         specular_glossiness,
         alpha_cutoff: m.alpha_cutoff().unwrap_or(0.5),
@@ -256,6 +273,7 @@ fn convert(
 /// The material extensions the loader reads and the renderer uses.
 const USED_EXTENSIONS: &[&str] = &[
     "KHR_materials_clearcoat",
+    "KHR_materials_diffuse_transmission",
     "KHR_materials_emissive_strength",
     "KHR_materials_ior",
     "KHR_materials_iridescence",
