@@ -165,12 +165,17 @@ fn write_text(out: &mut impl Write, r: &Report<'_>) -> std::io::Result<()> {
                 }
                 let terms = match &t.brdf {
                     Some(b) => format!(
-                        "glTF BRDF (D {:.5}, Vis {:.5}, F {}): diffuse f·(N·L) {} + specular f·(N·L) {}",
+                        "glTF BRDF (D {:.5}, Vis {:.5}, F {}): diffuse f·(N·L) {} + specular f·(N·L) {}{}",
                         b.d,
                         b.vis,
                         v(b.f),
                         v(t.diffuse),
-                        v(t.specular)
+                        v(t.specular),
+                        if b.sheen == Vec3::ZERO {
+                            String::new()
+                        } else {
+                            format!(" + sheen f·(N·L) {}", v(b.sheen))
+                        }
                     ),
                     None => format!("kd(N·L) {} + ks(V·R)^ns {}", v(t.diffuse), v(t.specular)),
                 };
@@ -194,7 +199,7 @@ fn write_text(out: &mut impl Write, r: &Report<'_>) -> std::io::Result<()> {
             if let Some(sky) = &n.sky {
                 writeln!(
                     out,
-                    "{indent}    environment: {} directions, {} above the surface (shadow rays) → diffuse {} + specular {} → {}",
+                    "{indent}    environment: {} directions, {} above the surface (shadow rays) → diffuse (and sheen) {} + specular {} → {}",
                     sky.samples,
                     sky.shadow_rays,
                     v(sky.diffuse),
@@ -213,11 +218,29 @@ fn write_text(out: &mut impl Write, r: &Report<'_>) -> std::io::Result<()> {
                     v(l.f0),
                     l.specular_weight,
                     l.transmission,
-                    if l.coat > 0.0 {
-                        format!(", coat {:.3} roughness {:.3}", l.coat, l.coat_roughness)
-                    } else {
-                        String::new()
-                    }
+                    [
+                        (l.coat > 0.0)
+                            .then(|| format!(", coat {:.3} roughness {:.3}", l.coat, l.coat_roughness)),
+                        (l.sheen_color != Vec3::ZERO).then(|| {
+                            format!(", sheen {} roughness {:.3}", v(l.sheen_color), l.sheen_roughness)
+                        }),
+                        (l.iridescence > 0.0).then(|| {
+                            format!(
+                                ", thin film {:.3} (index {:.3}, {:.1} nm)",
+                                l.iridescence, l.iridescence_ior, l.iridescence_thickness
+                            )
+                        }),
+                        (l.diffuse_transmission > 0.0).then(|| {
+                            format!(
+                                ", diffuse transmission {:.3} colour {}",
+                                l.diffuse_transmission,
+                                v(l.diffuse_transmission_color)
+                            )
+                        }),
+                    ]
+                    .into_iter()
+                    .flatten()
+                    .collect::<String>()
                 )?;
             }
         }
