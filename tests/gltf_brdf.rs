@@ -348,6 +348,51 @@ fn a_point_light_behind_a_thin_sheet_lights_it_through() {
     assert_eq!(sheet(0.0), Vec3::ZERO);
 }
 
+/// A smooth glass sphere (transmission 1, a volume) in front of a sky that is white on one
+/// side and black on the other: without `KHR_materials_dispersion` every pixel is grey
+/// (R = G = B); with it the refracted edge splits into colours, the blue bent more than the
+/// red, and the image's mean stays the same within 2 % (the bands share the light).
+#[test]
+fn a_dispersive_glass_sphere_splits_the_refracted_edge_into_colours() {
+    let glass = |dispersion: f32| {
+        let mut m = gltf_material(Vec3::ONE, 0.0, 0.0, 1.0);
+        if let Some(p) = m.pbr.as_mut() {
+            p.transmission = 1.0;
+            p.thickness = 1.0;
+            p.dispersion = dispersion;
+        }
+        let env = map(256, 128, |d| if d.x > 0.0 { Vec3::ONE } else { Vec3::ZERO });
+        let scene = scene_with(vec![sphere(48, 96)], m, env);
+        let trace = TraceSettings {
+            environment_lights: 0,
+            ..Default::default()
+        };
+        let s = settings(48, 48, trace);
+        let (film, stats) = render(&scene, &accel(&scene), &camera(), &[], &s).unwrap();
+        let px: Vec<Vec3> = (0..48 * 48)
+            .map(|i| Vec3::from_array(film.pixel(i % 48, i / 48).color))
+            .collect();
+        (px, stats.rays.refraction)
+    };
+    let (plain, plain_rays) = glass(0.0);
+    let (split, split_rays) = glass(5.0);
+    let spread = |px: &[Vec3]| {
+        px.iter()
+            .map(|c| c.max_element() - c.min_element())
+            .fold(0.0f32, f32::max)
+    };
+    assert!(
+        spread(&plain) < 1e-5,
+        "without dispersion: {}",
+        spread(&plain)
+    );
+    assert!(spread(&split) > 0.05, "with dispersion: {}", spread(&split));
+    let (a, b) = (mean(&plain).element_sum(), mean(&split).element_sum());
+    assert!((a / b - 1.0).abs() < 0.02, "means {a} and {b}");
+    // Only the dispersive material's refractions split: three bands from the first hit on.
+    assert!(split_rays > 2 * plain_rays, "{split_rays} vs {plain_rays}");
+}
+
 /// A plane at y = 0 seen from above, lit only by a map black but for a small bright disc
 /// around unit direction `centre`: the mean of its pixels, and E·|cos θ|/π by quadrature of
 /// the same lookup the renderer uses over the disc's hemisphere.

@@ -709,24 +709,23 @@ fn quad_with_extensions(dir: &Path, used: &[&str], required: &[&str]) -> PathBuf
     path
 }
 
-/// A file that requires a material extension raytree does not shade yet (IridescenceSuzanne
-/// requires iridescence) loads with the rest of its materials and the warning naming it.
+/// A file that requires a material extension raytree does not shade yet (anisotropy) loads
+/// with the rest of its materials and the warning naming it.
 #[test]
 fn a_required_material_extension_not_shaded_loads_with_a_warning() {
-    for ext in ["KHR_materials_anisotropy", "KHR_materials_dispersion"] {
-        let dir = tempfile::tempdir().unwrap();
-        let path = quad_with_extensions(dir.path(), &[ext], &[ext]);
-        let scene = Scene::load(&path).unwrap_or_else(|e| panic!("{ext}: {e}"));
-        assert!(
-            scene
-                .warnings
-                .messages
-                .iter()
-                .any(|m| m.contains(ext) && m.contains("ignores")),
-            "{ext}: {:?}",
-            scene.warnings.messages
-        );
-    }
+    let ext = "KHR_materials_anisotropy";
+    let dir = tempfile::tempdir().unwrap();
+    let path = quad_with_extensions(dir.path(), &[ext], &[ext]);
+    let scene = Scene::load(&path).unwrap_or_else(|e| panic!("{ext}: {e}"));
+    assert!(
+        scene
+            .warnings
+            .messages
+            .iter()
+            .any(|m| m.contains(ext) && m.contains("ignores")),
+        "{ext}: {:?}",
+        scene.warnings.messages
+    );
 }
 
 #[test]
@@ -759,14 +758,14 @@ fn a_required_extension_raytree_cannot_honour_is_an_error_naming_it() {
 #[test]
 fn an_extension_only_used_is_a_warning_and_supported_ones_load() {
     let dir = tempfile::tempdir().unwrap();
-    let path = quad_with_extensions(dir.path(), &["KHR_materials_dispersion"], &[]);
+    let path = quad_with_extensions(dir.path(), &["KHR_materials_anisotropy"], &[]);
     let scene = Scene::load(&path).unwrap();
     assert!(
         scene
             .warnings
             .messages
             .iter()
-            .any(|m| m.contains("KHR_materials_dispersion") && m.contains("ignores")),
+            .any(|m| m.contains("KHR_materials_anisotropy") && m.contains("ignores")),
         "{:?}",
         scene.warnings
     );

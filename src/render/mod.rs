@@ -192,6 +192,9 @@ fn plan_prepared(
         if p.pbr.is_some_and(|f| f.diffuse_transmission > 0.0) {
             lobes.push("diffuse_transmission");
         }
+        if p.refracts && p.pbr.is_some_and(|f| f.dispersion > 0.0) {
+            lobes.push("dispersion");
+        }
         if p.transmits() {
             lobes.push("transmission");
         }

@@ -4,6 +4,22 @@
 
 use glam::Vec3;
 
+/// The wavelengths (nm) of the three bands a dispersive refraction splits into: red, green
+/// and blue, near the sRGB primaries' dominant wavelengths.
+pub const BAND_WAVELENGTHS: [f32; 3] = [630.0, 532.0, 465.0];
+
+/// The refractive index at wavelength `nm` of a material of index `eta_d` (at the Fraunhofer
+/// d line, 587.56 nm) and `KHR_materials_dispersion` `dispersion` = 20 / V_d (its Abbe
+/// number): n(λ) = n_d + (n_d − 1)/V_d · (523 655 / λ² − 1.5168), the extension's formula.
+#[inline]
+pub fn dispersed_eta(eta_d: f32, dispersion: f32, nm: f32) -> f32 {
+    if dispersion <= 0.0 {
+        return eta_d;
+    }
+    let abbe = 20.0 / dispersion;
+    eta_d + (eta_d - 1.0) / abbe * (523_655.0 / (nm * nm) - 1.5168)
+}
+
 /// Mirror direction of incident `u` about unit normal `n`: R = u − 2 (u·N) N.
 #[inline]
 pub fn reflect(u: Vec3, n: Vec3) -> Vec3 {
@@ -145,6 +161,18 @@ pub fn offset_ray_origin(p: Vec3, n: Vec3, scale: f32) -> Vec3 {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn the_dispersed_index_is_n_d_at_the_d_line_and_falls_with_the_wavelength() {
+        use super::{dispersed_eta, BAND_WAVELENGTHS};
+        assert!((dispersed_eta(1.5, 1.0, 587.56) - 1.5).abs() < 1e-5);
+        assert_eq!(dispersed_eta(1.5, 0.0, 450.0), 1.5);
+        let [r, g, b] = BAND_WAVELENGTHS.map(|l| dispersed_eta(1.5, 0.5, l));
+        assert!(r < g && g < b, "{r} {g} {b}");
+        // V_d = 40: n_F − n_C = (n_d − 1)/V_d by the Abbe number's definition.
+        let spread = dispersed_eta(1.5, 0.5, 486.13) - dispersed_eta(1.5, 0.5, 656.27);
+        assert!((spread - 0.5 / 40.0).abs() < 2e-4, "{spread}");
+    }
+
     use super::*;
 
     #[test]

@@ -106,6 +106,9 @@ pub struct PbrFactors {
     /// `KHR_materials_diffuse_transmission` factor (0 without) and colour.
     pub diffuse_transmission: f32,
     pub diffuse_transmission_color: Vec3,
+    /// `KHR_materials_dispersion` (20 / Abbe number; 0: the index is the same for every
+    /// wavelength).
+    pub dispersion: f32,
 }
 
 /// F0 of the clear coat: a dielectric of η 1.5, ((1.5 − 1)/(1.5 + 1))², as the extension
@@ -444,6 +447,11 @@ fn from_gltf(m: &Material) -> Phong {
         diffuse_transmission_color: p
             .diffuse_transmission
             .map_or(Vec3::ONE, |d| d.color.clamp(Vec3::ZERO, Vec3::ONE)),
+        dispersion: if p.dispersion.is_finite() {
+            p.dispersion.clamp(0.0, 20.0)
+        } else {
+            0.0
+        },
         iridescence: p.iridescence.map_or(0.0, |i| i.factor.clamp(0.0, 1.0)),
         // The film's index: a film of index 1 (or an absurd one) is no film.
         iridescence_ior: p.iridescence.map_or(1.3, |i| {

@@ -290,6 +290,9 @@ pub struct Media {
     /// (material id, η) per enclosing medium (its absorption is the material's).
     stack: [(u32, f32); MAX_NESTED_MEDIA],
     len: usize,
+    /// The wavelength band the ray carries since a dispersive refraction split it (1 red, 2
+    /// green, 3 blue: [`crate::render::optics::BAND_WAVELENGTHS`]); 0: all of them.
+    band: u8,
 }
 
 /// Nesting depth of dielectrics that is tracked; deeper media are treated as the innermost.
@@ -322,6 +325,34 @@ impl Media {
         self
     }
 
+    /// The media of a ray that carries wavelength band `band` (1–3) from here on.
+    #[inline]
+    pub fn with_band(mut self, band: u8) -> Media {
+        self.band = band;
+        self
+    }
+
+    /// The band the ray carries (0: every wavelength).
+    #[inline]
+    pub fn band(&self) -> u8 {
+        self.band
+    }
+
+    /// η of surface `s`'s material for this ray: its own, or at the ray's band where the
+    /// material disperses.
+    #[inline]
+    fn eta_of(&self, s: &SurfaceHit<'_>) -> f32 {
+        let p = s.phong;
+        match (self.band, p.pbr.map_or(0.0, |f| f.dispersion)) {
+            (b @ 1..=3, d) if d > 0.0 => crate::render::optics::dispersed_eta(
+                p.eta,
+                d,
+                crate::render::optics::BAND_WAVELENGTHS[usize::from(b - 1)],
+            ),
+            _ => p.eta,
+        }
+    }
+
     /// ηi and ηr across the interface of surface `s`, and the media beyond it: entering goes
     /// from the enclosing medium into the material's η, leaving from η into the medium around
     /// this one; a surface that does not refract (thin glass, dissolve) changes nothing.
@@ -332,10 +363,12 @@ impl Media {
         if !p.refracts {
             (self.eta(), self.eta(), self)
         } else if entering {
-            (self.eta(), p.eta, self.entered(id, p.eta))
+            let eta = self.eta_of(s);
+            (self.eta(), eta, self.entered(id, eta))
         } else {
+            let eta = self.eta_of(s);
             let outer = self.left(id);
-            (p.eta, outer.eta(), outer)
+            (eta, outer.eta(), outer)
         }
     }
 

@@ -176,6 +176,9 @@ pub struct PbrMaterial {
     pub iridescence: Option<Iridescence>,
     /// `KHR_materials_diffuse_transmission`: diffuse light through a thin sheet.
     pub diffuse_transmission: Option<DiffuseTransmission>,
+    /// `KHR_materials_dispersion` `dispersion` = 20 / Abbe number (0: none): the refractive
+    /// index varies with the wavelength.
+    pub dispersion: f32,
     /// `KHR_materials_unlit`: the base colour only, no lighting (MTL illum 0).
     pub unlit: bool,
     /// `KHR_materials_pbrSpecularGlossiness`: the older workflow, used instead of
@@ -225,6 +228,7 @@ impl Default for PbrMaterial {
             sheen: None,
             iridescence: None,
             diffuse_transmission: None,
+            dispersion: 0.0,
             unlit: false,
             specular_glossiness: None,
             alpha_mode: AlphaMode::Opaque,

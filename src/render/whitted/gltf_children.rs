@@ -75,7 +75,26 @@ impl<A: Accelerator> Integrator<'_, A> {
         } else {
             Vec3::ZERO
         };
-        if any_positive(kt) && self.pass_cutoff(weight.max_element() * kt.max_element()) {
+        // A dispersive material splits the refracted child into three bands, each with its
+        // own index and one colour channel of the weight (a ray already carrying a band keeps
+        // it); every other material sends one child with every channel.
+        let disperses =
+            p.refracts && p.pbr.is_some_and(|f| f.dispersion > 0.0) && media.band() == 0;
+        let bands: &[(u8, Vec3)] = if disperses {
+            &[(1, Vec3::X), (2, Vec3::Y), (3, Vec3::Z)]
+        } else {
+            &[(0, Vec3::ONE)]
+        };
+        for &(band, mask) in bands {
+            let kt = kt * mask;
+            let media = if band > 0 {
+                media.with_band(band)
+            } else {
+                media
+            };
+            if !(any_positive(kt) && self.pass_cutoff(weight.max_element() * kt.max_element())) {
+                continue;
+            }
             let (ei, er, inner) = media.across(s, entering);
             // A rough surface refracts through a microfacet drawn from its visible normals
             // (the transmission blurs with roughness); a smooth one through its normal.

@@ -33,6 +33,7 @@ const HANDLED_HERE: &[&str] = &[
     "KHR_materials_sheen",
     "KHR_materials_iridescence",
     "KHR_materials_diffuse_transmission",
+    "KHR_materials_dispersion",
     // Read from the root's and the primitives' JSON (`variants`).
     "KHR_materials_variants",
     // Integer positions/normals/texture coordinates: the accessor reader decodes every
@@ -156,7 +157,7 @@ const SUPPORTED_REQUIRED: &[&str] = &[
 /// Material extensions raytree reads past: a file that requires one loads with its materials'
 /// other parameters (and the warning that lists the extension as ignored), as viewers that do
 /// not shade the effect show it.
-const UNSHADED_MATERIALS: &[&str] = &["KHR_materials_anisotropy", "KHR_materials_dispersion"];
+const UNSHADED_MATERIALS: &[&str] = &["KHR_materials_anisotropy"];
 
 /// Extensions that carry metadata only: nothing to render, so nothing to warn of.
 const METADATA: &[&str] = &["KHR_xmp", "KHR_xmp_json_ld"];
@@ -272,6 +273,7 @@ pub fn extension_status(name: &str) -> &'static str {
         "KHR_materials_sheen" => "honoured: the Charlie sheen lobe over the base",
         "KHR_materials_iridescence" => "honoured: thin-film Fresnel (Belcour & Barla)",
         "KHR_materials_diffuse_transmission" => "honoured: diffuse light through thin sheets",
+        "KHR_materials_dispersion" => "honoured: the refracted child split into R, G, B bands",
         "KHR_materials_pbrSpecularGlossiness" => "honoured: mapped to metal/rough per hit",
         "KHR_materials_variants" => "honoured: --variant selects one",
         "KHR_mesh_quantization" => "honoured: every integer component type",

@@ -229,6 +229,9 @@ fn convert(
         sheen,
         iridescence,
         diffuse_transmission,
+        dispersion: m
+            .extension_value("KHR_materials_dispersion")
+            .map_or(0.0, |d| json_number(d, "dispersion", 0.0)),
         unlit: m.unlit(),
         specular_glossiness,
         alpha_cutoff: m.alpha_cutoff().unwrap_or(0.5),
@@ -274,6 +277,7 @@ fn convert(
 const USED_EXTENSIONS: &[&str] = &[
     "KHR_materials_clearcoat",
     "KHR_materials_diffuse_transmission",
+    "KHR_materials_dispersion",
     "KHR_materials_emissive_strength",
     "KHR_materials_ior",
     "KHR_materials_iridescence",
