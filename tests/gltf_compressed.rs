@@ -243,12 +243,21 @@ fn hostile_ktx2_files_are_clear_errors() {
         b[24..28].copy_from_slice(&h.to_le_bytes());
         b
     };
+    let with_level_size = |n: u64| {
+        let mut b = good.clone();
+        b[96..104].copy_from_slice(&n.to_le_bytes());
+        b
+    };
     let gltf = dir.path().join("BoxTextured.gltf");
     for (bytes, needle) in [
         (good[..good.len() / 2].to_vec(), "KTX2"),
         (good[..40].to_vec(), "KTX2"),
         (with_size(60_000, 256), "16384 per side"),
         (with_size(16_384, 16_384), "at most"),
+        // A level whose declared uncompressed size is absurd (the transcoder would allocate
+        // it before inflating: a capacity-overflow panic the fuzzer found).
+        (with_level_size(u64::MAX), "uncompressed bytes"),
+        (with_level_size(1 << 40), "uncompressed bytes"),
     ] {
         std::fs::write(dir.path().join("CesiumLogoFlat.ktx2"), &bytes).unwrap();
         let e = Scene::load(&gltf).unwrap_err().to_string();

@@ -48,6 +48,7 @@ pub(crate) struct Rgba8Image {
 
 /// Transcodes the base level of the KTX2 file `bytes` to RGBA8, or says why it cannot.
 pub(crate) fn decode(bytes: &[u8]) -> Result<Rgba8Image, String> {
+    check_levels(bytes)?;
     let tex =
         Transcoder::new(bytes).map_err(|e| format!("not a readable KTX2 file: {}", why(&e)))?;
     if tex.is_video() {
@@ -101,6 +102,55 @@ pub(crate) fn decode(bytes: &[u8]) -> Result<Rgba8Image, String> {
         rgba8: rgba,
         codec,
     })
+}
+
+/// Byte offset of the level index in a KTX2 file (after the 48-byte header and the 32-byte
+/// index of the data format descriptor, key/value data and supercompression global data).
+const LEVEL_INDEX: usize = 80;
+
+/// Reads the file's level index before the transcoder does: every level's declared
+/// (uncompressed) size must be one the budget allows, for the transcoder allocates a level's
+/// declared `uncompressedByteLength` before it inflates it.
+fn check_levels(bytes: &[u8]) -> Result<(), String> {
+    let u32_at = |o: usize| {
+        bytes
+            .get(o..o + 4)
+            .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+    };
+    let u64_at = |o: usize| {
+        bytes.get(o..o + 8).map(|b| {
+            let mut a = [0u8; 8];
+            a.copy_from_slice(b);
+            u64::from_le_bytes(a)
+        })
+    };
+    let truncated = || "not a readable KTX2 file: its header is truncated".to_string();
+    let levels = u32_at(40).ok_or_else(truncated)?.max(1);
+    if levels > 32 {
+        return Err(format!(
+            "the KTX2 file declares {levels} mip levels; at most 32 exist"
+        ));
+    }
+    let allowed = max_rgba_bytes(bytes.len());
+    for level in 0..levels as usize {
+        let at = LEVEL_INDEX + level * 24;
+        let length = u64_at(at + 8).ok_or_else(truncated)?;
+        let uncompressed = u64_at(at + 16).ok_or_else(truncated)?;
+        if length > bytes.len() as u64 {
+            return Err(format!(
+                "KTX2 level {level} declares {length} bytes in a file of {}",
+                bytes.len()
+            ));
+        }
+        if uncompressed > allowed {
+            return Err(format!(
+                "KTX2 level {level} declares {uncompressed} uncompressed bytes from a file of {} \
+                 bytes; at most {allowed} bytes are decoded from it",
+                bytes.len()
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// The transcoder's error in words (it implements only `Debug`).
