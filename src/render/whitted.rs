@@ -743,9 +743,14 @@ impl<A: Accelerator> Integrator<'_, A> {
         let (entering, ng, ns) = facing_normals(ray.dir, &s);
         let lobes = match self.settings.shading {
             // The view is known here: what depends on it alone is worked out once a hit.
-            ShadingModel::Gltf if p.lit => {
-                c.lobes.map(|l| l.seen_from(ns.dot(-ray.dir.normalize())))
-            }
+            // Only a thin film depends on it: other lobes skip the normalisation.
+            ShadingModel::Gltf if p.lit => c.lobes.map(|l| {
+                if l.iridescence > 0.0 {
+                    l.seen_from(ns.dot(-ray.dir.normalize()))
+                } else {
+                    l
+                }
+            }),
             _ => None,
         };
         let shadow_rays = self.plan.shadows
