@@ -585,3 +585,192 @@ fn the_command_line_lights_a_file_by_its_lights_and_the_environment() {
     );
     assert_eq!(info["plan"]["environment_lights"], 8);
 }
+
+/// An orthographic view straight down at a white metal plane (roughness 0.3, tangents along
+/// +X) lit by a point light above its centre, stretched by `KHR_materials_anisotropy`
+/// (strength 0.6, `anisotropyRotation` r): returns each pixel's red value and the world point
+/// (x, z) it sees.
+fn anisotropic_highlight(rotation: f32, size: u32) -> Vec<(f32, Vec2)> {
+    let mut m = gltf_material(Vec3::ONE, 1.0, 0.3, 1.0);
+    if let Some(p) = m.pbr.as_mut() {
+        p.anisotropy = Some(raytree::scene::material::Anisotropy {
+            strength: 0.6,
+            rotation,
+            texture: None,
+        });
+    }
+    let mut plane = common::floor(0.0, 2.0);
+    plane.primitives[0].material = Some(0);
+    plane.primitives[0].normals = vec![Vec3::Y; 4];
+    plane.primitives[0].uvs = vec![Vec2::ZERO; 4];
+    plane.primitives[0].tangents = vec![Vec4::new(1.0, 0.0, 0.0, 1.0); 4];
+    let mut scene = scene_with(vec![plane], m, map(4, 2, |_| Vec3::ZERO));
+    scene.environment = None;
+    let light = common::point_light(
+        Vec3::new(0.0, 1.0, 0.0),
+        Vec3::ONE,
+        raytree::render::Attenuation::NONE,
+    );
+    let cam = RenderCamera::look_at(
+        Vec3::new(0.0, 5.0, 0.0),
+        Vec3::ZERO,
+        Vec3::NEG_Z,
+        CameraProjection::Orthographic { half_height: 1.5 },
+    )
+    .unwrap();
+    let trace = TraceSettings {
+        ambient: Vec3::ZERO,
+        max_depth: 0,
+        ..Default::default()
+    };
+    let s = settings(size, size, trace);
+    let (film, _) = render(&scene, &accel(&scene), &cam, &[light], &s).unwrap();
+    (0..size * size)
+        .map(|i| {
+            let (x, y) = (i % size, i / size);
+            let ray = cam.ray(x as f32 + 0.5, y as f32 + 0.5, size, size);
+            let p = ray.origin + ray.dir * (-ray.origin.y / ray.dir.y);
+            (film.pixel(x, y).color[0], Vec2::new(p.x, p.z))
+        })
+        .collect()
+}
+
+/// f·(N·L) of the extension's anisotropic GGX for a white metal (F = 1) seen straight down
+/// (V = N = +Y) at world point (x, z) lit from (0, 1, 0), T = (cos r, 0, −sin r): the
+/// specification's D and Vis written out here, independently of the renderer's lobe.
+fn anisotropic_reference(p: Vec2, rotation: f32) -> f32 {
+    let (alpha, s) = (0.3f32 * 0.3, 0.6f32);
+    let (at, ab) = (alpha + (1.0 - alpha) * s * s, alpha);
+    let n = Vec3::Y;
+    let t = Vec3::new(rotation.cos(), 0.0, -rotation.sin());
+    let b = n.cross(t);
+    let v = n;
+    let l = (Vec3::new(0.0, 1.0, 0.0) - Vec3::new(p.x, 0.0, p.y)).normalize();
+    let h = (l + v).normalize();
+    let d = {
+        let q = (t.dot(h) / at).powi(2) + (b.dot(h) / ab).powi(2) + n.dot(h).powi(2);
+        1.0 / (std::f32::consts::PI * at * ab * q * q)
+    };
+    let lam = |w: Vec3| (Vec3::new(at * t.dot(w), ab * b.dot(w), n.dot(w))).length();
+    let vis = 0.5 / (n.dot(l) * lam(v) + n.dot(v) * lam(l));
+    d * vis * n.dot(l)
+}
+
+/// `KHR_materials_anisotropy`: the highlight of a point light on a flat metal is stretched along
+/// the tangent turned by `anisotropyRotation` — its principal axis (intensity-weighted second
+/// moments of the world points it covers) lies along the rotated tangent within 2°, it is
+/// over twice as long as it is wide — and its profile matches the specification's formula
+/// evaluated in this test (ratios to the centre, which cancel the energy compensation).
+#[test]
+fn the_anisotropic_highlight_stretches_along_the_rotated_tangent() {
+    let size = 160;
+    for degrees in [0.0f32, 30.0, -50.0] {
+        let r = degrees.to_radians();
+        let px = anisotropic_highlight(r, size);
+        let peak = px.iter().map(|(v, _)| *v).fold(0.0, f32::max);
+        assert!(peak > 0.1, "{degrees}°: no highlight ({peak})");
+        // Second moments of the highlight (the pixels over a tenth of its peak).
+        let (mut w, mut mxx, mut mzz, mut mxz) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+        for (v, p) in &px {
+            if *v > 0.1 * peak {
+                let v = f64::from(*v);
+                w += v;
+                mxx += v * f64::from(p.x * p.x);
+                mzz += v * f64::from(p.y * p.y);
+                mxz += v * f64::from(p.x * p.y);
+            }
+        }
+        let (mxx, mzz, mxz) = (mxx / w, mzz / w, mxz / w);
+        let axis = 0.5 * (2.0 * mxz).atan2(mxx - mzz);
+        // T = (cos r, 0, −sin r): its angle in the (x, z) plane is −r.
+        let off = ((axis + f64::from(r)).to_degrees() + 90.0).rem_euclid(180.0) - 90.0;
+        assert!(
+            off.abs() < 2.0,
+            "{degrees}°: axis {:.2}°",
+            axis.to_degrees()
+        );
+        let mean = 0.5 * (mxx + mzz);
+        let spread = (0.25 * (mxx - mzz).powi(2) + mxz * mxz).sqrt();
+        let ratio = ((mean + spread) / (mean - spread)).sqrt();
+        assert!(ratio > 2.0, "{degrees}°: length/width {ratio:.2}");
+        // The profile along T and along B against the formula, relative to the centre.
+        let centre = px
+            .iter()
+            .min_by(|a, b| a.1.length().total_cmp(&b.1.length()))
+            .unwrap();
+        let (t, b) = (Vec2::new(r.cos(), -r.sin()), Vec2::new(r.sin(), r.cos()));
+        for (dir, reach) in [(t, 0.5f32), (b, 0.12)] {
+            for k in [0.5f32, 1.0] {
+                let at = dir * reach * k;
+                let (v, p) = px
+                    .iter()
+                    .min_by(|a, b| (a.1 - at).length().total_cmp(&(b.1 - at).length()))
+                    .unwrap();
+                let want = anisotropic_reference(*p, r) / anisotropic_reference(centre.1, r);
+                let got = v / centre.0;
+                assert!(
+                    (got - want).abs() < 0.03 * want.max(0.1),
+                    "{degrees}° at {p}: {got:.4} of the centre, the formula {want:.4}"
+                );
+            }
+        }
+    }
+}
+
+/// Every combination of sheen, clear coat, thin film and anisotropy over a white base, metal
+/// and dielectric, in the white furnace: no sphere gains energy (mean ≤ 1.01, every pixel
+/// ≤ 1.03).
+#[test]
+fn no_combination_of_layers_on_a_white_base_gains_energy() {
+    use raytree::scene::material::{Anisotropy, Clearcoat, Iridescence, Sheen};
+    for metallic in [0.0f32, 1.0] {
+        for layers in 0u32..16 {
+            let mut m = gltf_material(Vec3::ONE, metallic, 0.4, 1.0);
+            if let Some(p) = m.pbr.as_mut() {
+                if layers & 1 != 0 {
+                    p.sheen = Some(Sheen {
+                        color: Vec3::ONE,
+                        color_texture: None,
+                        roughness: 0.5,
+                        roughness_texture: None,
+                    });
+                }
+                if layers & 2 != 0 {
+                    p.clearcoat = Some(Clearcoat {
+                        factor: 1.0,
+                        texture: None,
+                        roughness: 0.2,
+                        roughness_texture: None,
+                        normal_texture: None,
+                        normal_scale: 1.0,
+                    });
+                }
+                if layers & 4 != 0 {
+                    p.iridescence = Some(Iridescence {
+                        factor: 1.0,
+                        texture: None,
+                        ior: 1.3,
+                        thickness_min: 100.0,
+                        thickness_max: 400.0,
+                        thickness_texture: None,
+                    });
+                }
+                if layers & 8 != 0 {
+                    p.anisotropy = Some(Anisotropy {
+                        strength: 0.8,
+                        rotation: 0.5,
+                        texture: None,
+                    });
+                }
+            }
+            let px = furnace(m, 16, 256, 8);
+            let mean = mean(&px).max_element();
+            let top = px.iter().map(|c| c.max_element()).fold(0.0f32, f32::max);
+            assert!(
+                mean <= 1.01 && top <= 1.03,
+                "metallic {metallic}, layers {layers:04b} (anisotropy, film, coat, sheen): \
+                 mean {mean}, brightest {top}"
+            );
+        }
+    }
+}

@@ -709,23 +709,34 @@ fn quad_with_extensions(dir: &Path, used: &[&str], required: &[&str]) -> PathBuf
     path
 }
 
-/// A file that requires a material extension raytree does not shade yet (anisotropy) loads
-/// with the rest of its materials and the warning naming it.
+/// A file that requires any of the Khronos material extensions loads without a warning that
+/// raytree ignores it: each of them is shaded.
 #[test]
-fn a_required_material_extension_not_shaded_loads_with_a_warning() {
-    let ext = "KHR_materials_anisotropy";
-    let dir = tempfile::tempdir().unwrap();
-    let path = quad_with_extensions(dir.path(), &[ext], &[ext]);
-    let scene = Scene::load(&path).unwrap_or_else(|e| panic!("{ext}: {e}"));
-    assert!(
-        scene
-            .warnings
-            .messages
-            .iter()
-            .any(|m| m.contains(ext) && m.contains("ignores")),
-        "{ext}: {:?}",
-        scene.warnings.messages
-    );
+fn every_required_khronos_material_extension_loads_without_being_ignored() {
+    for ext in [
+        "KHR_materials_anisotropy",
+        "KHR_materials_clearcoat",
+        "KHR_materials_diffuse_transmission",
+        "KHR_materials_dispersion",
+        "KHR_materials_iridescence",
+        "KHR_materials_sheen",
+        "KHR_materials_specular",
+        "KHR_materials_transmission",
+        "KHR_materials_volume",
+    ] {
+        let dir = tempfile::tempdir().unwrap();
+        let path = quad_with_extensions(dir.path(), &[ext], &[ext]);
+        let scene = Scene::load(&path).unwrap_or_else(|e| panic!("{ext}: {e}"));
+        assert!(
+            !scene
+                .warnings
+                .messages
+                .iter()
+                .any(|m| m.contains("ignores")),
+            "{ext}: {:?}",
+            scene.warnings.messages
+        );
+    }
 }
 
 #[test]
@@ -758,14 +769,14 @@ fn a_required_extension_raytree_cannot_honour_is_an_error_naming_it() {
 #[test]
 fn an_extension_only_used_is_a_warning_and_supported_ones_load() {
     let dir = tempfile::tempdir().unwrap();
-    let path = quad_with_extensions(dir.path(), &["KHR_materials_anisotropy"], &[]);
+    let path = quad_with_extensions(dir.path(), &["EXT_lights_image_based"], &[]);
     let scene = Scene::load(&path).unwrap();
     assert!(
         scene
             .warnings
             .messages
             .iter()
-            .any(|m| m.contains("KHR_materials_anisotropy") && m.contains("ignores")),
+            .any(|m| m.contains("EXT_lights_image_based") && m.contains("ignores")),
         "{:?}",
         scene.warnings
     );
@@ -1247,4 +1258,37 @@ fn specular_textures_scale_the_weight_and_tint_f0() {
         "{l:?}"
     );
     assert!(l.f0.z.abs() < 1e-6, "{l:?}");
+}
+
+/// `KHR_materials_anisotropy` (strength, rotation, direction texture) and the coat's
+/// `clearcoatNormalTexture` (with its scale) are read, nothing of them is listed as ignored,
+/// the mesh gets tangents (the file gives none) and the plan names the anisotropy lobe.
+#[test]
+fn anisotropy_and_the_coat_normal_are_read_and_get_tangents() {
+    let dir = tempfile::tempdir().unwrap();
+    let material = json!({
+        "pbrMetallicRoughness": {"metallicFactor": 1.0, "roughnessFactor": 0.2},
+        "extensions": {
+            "KHR_materials_anisotropy": {
+                "anisotropyStrength": 0.7, "anisotropyRotation": 0.25,
+                "anisotropyTexture": {"index": 0}},
+            "KHR_materials_clearcoat": {
+                "clearcoatFactor": 1.0,
+                "clearcoatNormalTexture": {"index": 0, "scale": 0.5}}}});
+    let path = textured_quad(dir.path(), material, &[png(1, 1, &[255, 128, 255, 255])]);
+    let scene = Scene::load(&path).unwrap();
+    let p = scene.materials[0].pbr.as_ref().unwrap();
+    let a = p.anisotropy.expect("the anisotropy");
+    assert_eq!((a.strength, a.rotation), (0.7, 0.25));
+    assert!(a.texture.is_some());
+    let coat = p.clearcoat.expect("the coat");
+    assert!(coat.normal_texture.is_some());
+    assert_eq!(coat.normal_scale, 0.5);
+    assert!(p.ignored.is_empty(), "{:?}", p.ignored);
+    let prim = &scene.meshes[0].primitives[0];
+    assert_eq!(prim.tangents.len(), prim.positions.len());
+    let out = common::raytree(&["info", path.to_str().unwrap(), "--json"]);
+    let info: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let lobes = info["plan"]["lobes"].as_array().unwrap();
+    assert!(lobes.iter().any(|l| l == "anisotropy"), "{lobes:?}");
 }

@@ -221,6 +221,15 @@ fn write_text(out: &mut impl Write, r: &Report<'_>) -> std::io::Result<()> {
                     [
                         (l.coat > 0.0)
                             .then(|| format!(", coat {:.3} roughness {:.3}", l.coat, l.coat_roughness)),
+                        (l.anisotropy > 0.0).then(|| {
+                            format!(
+                                ", anisotropy {:.3} (α_t {:.4}, α_b {:.4}, along {})",
+                                l.anisotropy,
+                                l.alpha_t,
+                                l.alpha,
+                                v(l.anisotropy_t)
+                            )
+                        }),
                         (l.sheen_color != Vec3::ZERO).then(|| {
                             format!(", sheen {} roughness {:.3}", v(l.sheen_color), l.sheen_roughness)
                         }),

@@ -9,6 +9,7 @@
 
 use glam::{Vec3, Vec4};
 
+use super::bsdf::GltfLobes;
 use super::phong::{map_pbr, Coefficients, PbrSample, Phong};
 use super::surface::SurfaceHit;
 use super::texture::{lookup, lookup_data};
@@ -24,19 +25,40 @@ use crate::scene::{Material, Texture};
 pub fn mapped_normal(textures: &[Texture], s: &SurfaceHit<'_>) -> Option<Vec3> {
     let pbr = s.material.pbr.as_ref()?;
     let r = pbr.normal_texture.as_ref()?;
+    bent_normal(textures, s, r, pbr.normal_scale)
+}
+
+/// The hit's interpolated tangent frame (T along +u, B = w·(N × T)) about its shading normal,
+/// or `None` where the mesh has no tangents.
+fn tangent_frame(s: &SurfaceHit<'_>) -> Option<(Vec3, Vec3)> {
     if s.tangent == Vec4::ZERO {
         return None;
     }
     let n = s.shading_normal;
     // Gram–Schmidt: the interpolated tangent made perpendicular to the interpolated normal.
     let t = (s.tangent.truncate() - n * n.dot(s.tangent.truncate())).try_normalize()?;
-    let b = n.cross(t) * s.tangent.w;
-    let (t, b) = match &r.transform {
+    Some((t, n.cross(t) * s.tangent.w))
+}
+
+/// The tangent frame a texture `r` is looked up in (its `KHR_texture_transform` turns it).
+fn texture_frame(s: &SurfaceHit<'_>, r: &TextureRef) -> Option<(Vec3, Vec3)> {
+    let (t, b) = tangent_frame(s)?;
+    Some(match &r.transform {
         Some(x) => transformed_frame(x, t, b),
         None => (t, b),
-    };
+    })
+}
+
+/// The shading normal of `s` bent by the tangent-space normal texture `r` of scale `scale`.
+fn bent_normal(
+    textures: &[Texture],
+    s: &SurfaceHit<'_>,
+    r: &TextureRef,
+    scale: f32,
+) -> Option<Vec3> {
+    let n = s.shading_normal;
+    let (t, b) = texture_frame(s, r)?;
     let texel = lookup_data(textures, r, s.uv_for(r))?;
-    let scale = pbr.normal_scale;
     let local = Vec3::new(
         (2.0 * texel.x - 1.0) * scale,
         (2.0 * texel.y - 1.0) * scale,
@@ -70,6 +92,59 @@ fn transformed_frame(x: &TextureTransform, t: Vec3, b: Vec3) -> (Vec3, Vec3) {
         (Some(tu), Some(bv)) => (tu, bv),
         _ => (t, b),
     }
+}
+
+/// The glTF lobes' own frames at hit `s` (`interpolated` its shading normal before the base's
+/// normal map bent it), for a material whose [`Phong::layered_frames`] says it needs them:
+/// - the coat's normal: its `clearcoatNormalTexture`'s, else the interpolated normal (the
+///   base's normal map does not bend the coat), on the side of `ns`;
+/// - the anisotropy direction: (1, 0), or the `anisotropyTexture`'s RG·2 − 1, turned by
+///   `anisotropyRotation` in the tangent frame, the strength times the texture's B, in the
+///   plane of the (bent, facing) shading normal `ns`. A mesh without tangents (no UVs to
+///   make them from) takes an arbitrary but fixed frame about the normal.
+pub fn layer_frames(
+    textures: &[Texture],
+    s: &SurfaceHit<'_>,
+    interpolated: Vec3,
+    ns: Vec3,
+    mut lobes: GltfLobes,
+) -> GltfLobes {
+    let Some(pbr) = s.material.pbr.as_ref() else {
+        return lobes;
+    };
+    let mut unbent = *s;
+    unbent.shading_normal = interpolated;
+    let s = &unbent;
+    let side = |n: Vec3| if n.dot(ns) < 0.0 { -n } else { n };
+    if let Some(coat) = pbr.clearcoat.filter(|_| lobes.coat > 0.0) {
+        let own = coat
+            .normal_texture
+            .and_then(|r| bent_normal(textures, s, &r, coat.normal_scale));
+        let n = own.unwrap_or(s.shading_normal);
+        if own.is_some() || pbr.normal_texture.is_some() {
+            lobes.coat_normal = side(n);
+        }
+    }
+    if let Some(a) = pbr.anisotropy.filter(|a| a.strength > 0.0) {
+        let (direction, strength, frame) = match &a.texture {
+            Some(r) => {
+                let texel =
+                    lookup_data(textures, r, s.uv_for(r)).unwrap_or(Vec4::new(1.0, 0.5, 1.0, 1.0));
+                (
+                    (2.0 * texel.x - 1.0, 2.0 * texel.y - 1.0),
+                    a.strength * texel.z,
+                    texture_frame(s, r),
+                )
+            }
+            None => ((1.0, 0.0), a.strength, tangent_frame(s)),
+        };
+        let (t, b) = frame.unwrap_or_else(|| super::bsdf::ggx::frame(s.shading_normal));
+        lobes = match super::bsdf::anisotropy::frame(ns, t, b, direction, a.rotation) {
+            Some((t, _)) => lobes.oriented(ns, t, strength),
+            None => lobes,
+        };
+    }
+    lobes
 }
 
 /// How far above the geometric surface's horizon a bent normal is kept (cosine).

@@ -192,6 +192,14 @@ fn plan_prepared(
         if p.pbr.is_some_and(|f| f.diffuse_transmission > 0.0) {
             lobes.push("diffuse_transmission");
         }
+        let anisotropic = prepared.scene.materials.get(i).is_some_and(|m| {
+            m.pbr
+                .as_ref()
+                .is_some_and(|p| p.anisotropy.is_some_and(|a| a.strength > 0.0))
+        });
+        if anisotropic {
+            lobes.push("anisotropy");
+        }
         if p.refracts && p.pbr.is_some_and(|f| f.dispersion > 0.0) {
             lobes.push("dispersion");
         }

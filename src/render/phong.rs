@@ -53,6 +53,9 @@ pub struct Phong {
     pub textured: bool,
     /// Whether a normal texture bends the shading normal.
     pub normal_mapped: bool,
+    /// Whether the glTF lobes need frames of their own at each hit: the anisotropy direction,
+    /// or a coat normal that differs from the shading normal.
+    pub layered_frames: bool,
     /// Whether some texel of the material can reflect, transmit or emit (the plan's view: a
     /// metallic texture can make a fully metallic factor a transmitting dielectric).
     pub may_reflect: bool,
@@ -271,6 +274,12 @@ pub fn map_pbr(f: &PbrFactors, s: &PbrSample) -> Coefficients {
         film_metal: Vec3::ZERO,
         diffuse_transmission: diffuse_transmission.clamp(0.0, 1.0),
         diffuse_transmission_color: diffuse_transmission_color.clamp(Vec3::ZERO, Vec3::ONE),
+        // The hit orients these (render::hit_material::layer_frames).
+        coat_normal: Vec3::ZERO,
+        anisotropy: 0.0,
+        alpha_t: 0.0,
+        anisotropy_t: Vec3::ZERO,
+        anisotropy_b: Vec3::ZERO,
     });
     if coat > 0.0 {
         // A clear coat on top reflects coat·F0 (η 1.5) with its own roughness; what lies
@@ -384,6 +393,7 @@ fn from_mtl(m: &Material) -> Phong {
         alpha_cutoff: None,
         textured: m.diffuse_texture.is_some(),
         normal_mapped: false,
+        layered_frames: false,
         may_reflect: reflects && any_positive(m.specular),
         may_transmit: any_positive(kt),
         may_emit: any_positive(m.emission),
@@ -523,6 +533,11 @@ fn from_gltf(m: &Material) -> Phong {
         alpha_cutoff: (p.alpha_mode == AlphaMode::Mask).then_some(p.alpha_cutoff),
         textured: textured && !(unlit && p.base_color_texture.is_none()),
         normal_mapped: p.normal_texture.is_some() && !unlit,
+        layered_frames: !unlit
+            && (p.anisotropy.is_some_and(|a| a.strength > 0.0)
+                || coat.is_some_and(|c| {
+                    c.factor > 0.0 && (c.normal_texture.is_some() || p.normal_texture.is_some())
+                })),
         may_reflect: !unlit
             && ((any_positive(ks_hi) && roughness_lo < 1.0) || coat_reflects)
             && !(f.blend && a <= 0.0),

@@ -727,6 +727,8 @@ impl<A: Accelerator> Integrator<'_, A> {
     #[inline(always)]
     fn shading<'s>(&self, ray: &Ray, hit: Hit, mut s: SurfaceHit<'s>) -> Shading<'s> {
         let p = s.phong;
+        // The interpolated normal, before a normal map bends it: the coat's own frame.
+        let interpolated = s.shading_normal;
         let c = if self.plan.textures && p.textured || s.color.is_some() {
             let textures = &self.prepared.scene.textures;
             if p.normal_mapped {
@@ -745,6 +747,12 @@ impl<A: Accelerator> Integrator<'_, A> {
             // The view is known here: what depends on it alone is worked out once a hit.
             // Only a thin film depends on it: other lobes skip the normalisation.
             ShadingModel::Gltf if p.lit => c.lobes.map(|l| {
+                let l = if p.layered_frames {
+                    let textures = &self.prepared.scene.textures;
+                    hit_material::layer_frames(textures, &s, interpolated, ns, l)
+                } else {
+                    l
+                };
                 if l.iridescence > 0.0 {
                     l.seen_from(ns.dot(-ray.dir.normalize()))
                 } else {

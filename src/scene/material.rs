@@ -176,6 +176,8 @@ pub struct PbrMaterial {
     pub iridescence: Option<Iridescence>,
     /// `KHR_materials_diffuse_transmission`: diffuse light through a thin sheet.
     pub diffuse_transmission: Option<DiffuseTransmission>,
+    /// `KHR_materials_anisotropy`: the specular lobe stretched along a direction.
+    pub anisotropy: Option<Anisotropy>,
     /// `KHR_materials_dispersion` `dispersion` = 20 / Abbe number (0: none): the refractive
     /// index varies with the wavelength.
     pub dispersion: f32,
@@ -228,6 +230,7 @@ impl Default for PbrMaterial {
             sheen: None,
             iridescence: None,
             diffuse_transmission: None,
+            anisotropy: None,
             dispersion: 0.0,
             unlit: false,
             specular_glossiness: None,
@@ -240,8 +243,7 @@ impl Default for PbrMaterial {
     }
 }
 
-/// `KHR_materials_clearcoat` parameters (the coat's own normal texture is not used: the coat
-/// shades with the surface's normal).
+/// `KHR_materials_clearcoat` parameters.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct Clearcoat {
     /// `clearcoatFactor`: how much of the coat there is (0–1).
@@ -252,6 +254,25 @@ pub struct Clearcoat {
     pub roughness: f32,
     /// `clearcoatRoughnessTexture` (linear data: G, multiplying the roughness).
     pub roughness_texture: Option<TextureRef>,
+    /// `clearcoatNormalTexture` (linear data: a tangent-space normal, as `normalTexture`) and
+    /// its `scale`. Without it the coat shades with the interpolated normal, not the base's
+    /// normal map (the extension says so).
+    pub normal_texture: Option<TextureRef>,
+    pub normal_scale: f32,
+}
+
+impl PbrMaterial {
+    /// The UV set the tangents follow where a material needs a tangent frame (that of its
+    /// normal texture, the coat's, or the anisotropy's direction texture), or `None` where it
+    /// needs none. An anisotropic material without a direction texture follows TEXCOORD_0.
+    pub fn tangent_uv_set(&self) -> Option<u32> {
+        let anisotropic = self.anisotropy.is_some_and(|a| a.strength > 0.0);
+        self.normal_texture
+            .or(self.clearcoat.and_then(|c| c.normal_texture))
+            .or(self.anisotropy.and_then(|a| a.texture))
+            .map(|r| r.tex_coord)
+            .or(anisotropic.then_some(0))
+    }
 }
 
 /// `KHR_materials_sheen` parameters.
@@ -294,6 +315,18 @@ pub struct DiffuseTransmission {
     /// RGB (sRGB).
     pub color: Vec3,
     pub color_texture: Option<TextureRef>,
+}
+
+/// `KHR_materials_anisotropy` parameters.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Anisotropy {
+    /// `anisotropyStrength` (0–1) × `anisotropyTexture` B (linear).
+    pub strength: f32,
+    /// `anisotropyRotation`: radians, counter-clockwise in the tangent frame.
+    pub rotation: f32,
+    /// `anisotropyTexture` (linear data: RG the direction in the tangent frame as ·½ + ½, B
+    /// the strength).
+    pub texture: Option<TextureRef>,
 }
 
 /// `KHR_materials_pbrSpecularGlossiness` parameters besides the diffuse colour.
@@ -373,6 +406,10 @@ impl Material {
                     p.clearcoat.is_some_and(|c| c.roughness_texture.is_some()),
                 ),
                 (
+                    "clearcoatNormalTexture",
+                    p.clearcoat.is_some_and(|c| c.normal_texture.is_some()),
+                ),
+                (
                     "specularGlossinessTexture",
                     p.specular_glossiness.is_some_and(|c| c.texture.is_some()),
                 ),
@@ -392,6 +429,10 @@ impl Material {
                     "diffuseTransmissionColorTexture",
                     p.diffuse_transmission
                         .is_some_and(|d| d.color_texture.is_some()),
+                ),
+                (
+                    "anisotropyTexture",
+                    p.anisotropy.is_some_and(|a| a.texture.is_some()),
                 ),
                 (
                     "sheenColorTexture",

@@ -1,6 +1,7 @@
-//! Tangents for normal maps: where a primitive is drawn with a normal-mapped material and the
-//! file gives no `TANGENT`, glTF asks for MikkTSpace tangents computed from the positions,
-//! normals and the normal texture's texture coordinates. They are generated with the maintained
+//! Tangents for normal maps (and the other tangent frames: the coat's normal map, the
+//! anisotropy direction): where a primitive is drawn with such a material and the file gives no
+//! `TANGENT`, glTF asks for MikkTSpace tangents computed from the positions, normals and the
+//! texture's texture coordinates. They are generated with the maintained
 //! port `bevy_mikktspace` (byte-identical to the reference implementation), only for the
 //! primitives that need them: a scene without normal maps generates none.
 //!
@@ -11,15 +12,14 @@ use std::collections::HashMap;
 
 use glam::{Vec2, Vec3, Vec4};
 
-use super::material::TextureRef;
 use super::{Primitive, Scene};
 
-/// Generates the tangents every primitive drawn with a normal texture needs (none where the file
+/// Generates the tangents every primitive drawn with a material needing a tangent frame needs (none where the file
 /// gave them or the primitive has no texture coordinates); returns how many primitives got
 /// them.
 pub fn generate_where_needed(scene: &mut Scene) -> usize {
-    // (mesh, primitive) → the normal texture's reference (its UV set is the one tangents follow).
-    let mut needed: HashMap<(usize, usize), TextureRef> = HashMap::new();
+    // (mesh, primitive) → the UV set tangents follow (the normal texture's, …).
+    let mut needed: HashMap<(usize, usize), u32> = HashMap::new();
     for inst in &scene.instances {
         let Some(mesh) = scene.meshes.get(inst.mesh) else {
             continue;
@@ -29,21 +29,21 @@ pub fn generate_where_needed(scene: &mut Scene) -> usize {
                 continue;
             }
             let material = scene.material_at(inst.material(i, prim));
-            if let Some(r) = material.pbr.as_ref().and_then(|p| p.normal_texture) {
-                if !uv_set(prim, &r).is_empty() {
-                    needed.entry((inst.mesh, i)).or_insert(r);
+            if let Some(set) = material.pbr.as_ref().and_then(|p| p.tangent_uv_set()) {
+                if !uv_set(prim, set).is_empty() {
+                    needed.entry((inst.mesh, i)).or_insert(set);
                 }
             }
         }
     }
     let count = needed.len();
-    for ((mesh, prim), texture) in needed {
+    for ((mesh, prim), set) in needed {
         if let Some(p) = scene
             .meshes
             .get_mut(mesh)
             .and_then(|m| m.primitives.get_mut(prim))
         {
-            generate(p, &texture);
+            generate(p, set);
         }
     }
     count
@@ -54,8 +54,8 @@ pub fn generate_where_needed(scene: &mut Scene) -> usize {
 /// the origin at the bottom (as Blender's exporter does). The set is taken untransformed, as a
 /// file's own `TANGENT`s are: the texture's `KHR_texture_transform` turns either frame at the
 /// hit (`render::hit_material`), so generated and given tangents agree.
-fn generate(prim: &mut Primitive, texture: &TextureRef) {
-    let uvs: Vec<Vec2> = uv_set(prim, texture)
+fn generate(prim: &mut Primitive, set: u32) {
+    let uvs: Vec<Vec2> = uv_set(prim, set)
         .iter()
         .map(|&uv| Vec2::new(uv.x, 1.0 - uv.y))
         .collect();
@@ -70,9 +70,9 @@ fn generate(prim: &mut Primitive, texture: &TextureRef) {
     split_by_tangent(prim, &corners);
 }
 
-/// The texture coordinates texture reference `r` looks up with (`TEXCOORD_1` or `_0`).
-fn uv_set<'p>(prim: &'p Primitive, r: &TextureRef) -> &'p [Vec2] {
-    if r.tex_coord == 1 {
+/// The texture coordinates of UV set `set` (`TEXCOORD_1`, or `_0` for any other).
+fn uv_set(prim: &Primitive, set: u32) -> &[Vec2] {
+    if set == 1 {
         &prim.uvs1
     } else {
         &prim.uvs
@@ -201,7 +201,7 @@ mod tests {
             triangles: vec![[0, 1, 2], [0, 2, 3]],
             ..Default::default()
         };
-        generate(&mut p, &TextureRef::new(0));
+        generate(&mut p, 0);
         assert_eq!(p.tangents.len(), p.positions.len());
         for t in &p.tangents {
             assert!((t.truncate() - Vec3::X).length() < 1e-5, "{t}");

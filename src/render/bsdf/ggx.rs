@@ -71,23 +71,7 @@ pub fn schlick(f0: Vec3, f90: f32, v_dot_h: f32) -> Vec3 {
 /// unstretch).
 #[inline]
 pub fn sample_visible_normal(v: Vec3, alpha: f32, u1: f32, u2: f32) -> Vec3 {
-    let vh = Vec3::new(alpha * v.x, alpha * v.y, v.z).normalize();
-    let len2 = vh.x * vh.x + vh.y * vh.y;
-    let t1 = if len2 > 0.0 {
-        Vec3::new(-vh.y, vh.x, 0.0) / len2.sqrt()
-    } else {
-        Vec3::X
-    };
-    let t2 = vh.cross(t1);
-    let r = u1.sqrt();
-    let phi = 2.0 * PI * u2;
-    let (s, c) = phi.sin_cos();
-    let p1 = r * c;
-    let mut p2 = r * s;
-    let blend = 0.5 * (1.0 + vh.z);
-    p2 = (1.0 - blend) * (1.0 - p1 * p1).max(0.0).sqrt() + blend * p2;
-    let nh = t1 * p1 + t2 * p2 + vh * (1.0 - p1 * p1 - p2 * p2).max(0.0).sqrt();
-    Vec3::new(alpha * nh.x, alpha * nh.y, nh.z.max(1e-6)).normalize()
+    super::anisotropy::sample_visible_normal(v, alpha, alpha, u1, u2)
 }
 
 /// The density (per solid angle) of the reflected direction the visible-normal sampling

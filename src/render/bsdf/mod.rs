@@ -12,6 +12,8 @@
 //!   1 − coat · F_c(N·V) ([`clearcoat`]),
 //! - diffuse transmission (`KHR_materials_diffuse_transmission`): the diffuse lobe becomes
 //!   mix(c_diff/π, c_dt/π seen from behind, dt) ([`lambert`], for lights with N·L < 0),
+//! - anisotropy (`KHR_materials_anisotropy`): the base specular lobe's D and Vis stretched
+//!   along the rotated tangent, α_t = mix(α, 1, s²) ([`anisotropy`]),
 //! - a sheen between the coat and the base (`KHR_materials_sheen`): sheenColor · D_charlie ·
 //!   V_sheen, the base beneath scaled by 1 − max(sheenColor) · E(…) ([`sheen`]).
 //!
@@ -29,6 +31,7 @@
 //! (the specular lobes' share, lobe-sampled; a mirror when smooth), and
 //! [`GltfLobes::transmitted`] for the refraction child's weight.
 
+pub mod anisotropy;
 pub mod clearcoat;
 pub mod ggx;
 pub mod iridescence;
@@ -71,6 +74,9 @@ pub struct GltfLobes {
     pub coat: f32,
     pub coat_roughness: f32,
     pub coat_alpha: f32,
+    /// The coat's own normal (unit, facing the view's side), where it differs from the
+    /// shading normal; zero where it is the same ([`clearcoat`]).
+    pub coat_normal: Vec3,
     /// `KHR_materials_sheen` colour (zero without a sheen) and roughness.
     pub sheen_color: Vec3,
     pub sheen_roughness: f32,
@@ -88,6 +94,13 @@ pub struct GltfLobes {
     /// the (thin) surface instead, lighting it from behind, and its colour.
     pub diffuse_transmission: f32,
     pub diffuse_transmission_color: Vec3,
+    /// `KHR_materials_anisotropy`: the strength s (0 without), the roughness α_t along the
+    /// anisotropy direction (`alpha` is then α_b), and the world-space frame (T, B) of that
+    /// direction at the hit ([`GltfLobes::oriented`]).
+    pub anisotropy: f32,
+    pub alpha_t: f32,
+    pub anisotropy_t: Vec3,
+    pub anisotropy_b: Vec3,
 }
 
 /// The BRDF for one light direction, each term times N·L already.
@@ -112,6 +125,22 @@ pub struct Cosines {
     pub n_dot_v: f32,
     pub n_dot_h: f32,
     pub v_dot_h: f32,
+    /// H, V and L on the anisotropy frame (zero for isotropic lobes).
+    pub p: anisotropy::Projections,
+    /// The cosines about the coat's own normal, where it has one.
+    pub coat: Option<clearcoat::CoatCosines>,
+}
+
+impl Cosines {
+    /// N·L, N·V and N·H about the coat's normal.
+    #[inline]
+    pub fn about_coat(&self) -> clearcoat::CoatCosines {
+        self.coat.unwrap_or(clearcoat::CoatCosines {
+            n_dot_l: self.n_dot_l,
+            n_dot_v: self.n_dot_v,
+            n_dot_h: self.n_dot_h,
+        })
+    }
 }
 
 impl Cosines {
@@ -124,6 +153,8 @@ impl Cosines {
             n_dot_v: n.dot(v).max(1e-4),
             n_dot_h: n.dot(h).clamp(0.0, 1.0),
             v_dot_h: v.dot(h).clamp(0.0, 1.0),
+            p: anisotropy::Projections::default(),
+            coat: None,
         }
     }
 }
@@ -153,6 +184,100 @@ pub struct Reflection {
 }
 
 impl GltfLobes {
+    /// The cosines of `l` and `v` about `n`, with their projections on the anisotropy frame
+    /// where the base lobe is anisotropic.
+    #[inline]
+    pub fn cosines(&self, n: Vec3, v: Vec3, l: Vec3) -> Cosines {
+        let mut c = Cosines::of(n, v, l);
+        if self.is_anisotropic() {
+            c.p = anisotropy::Projections::of(self.anisotropy_t, self.anisotropy_b, v, l);
+        }
+        if self.has_coat_normal() {
+            c.coat = Some(clearcoat::CoatCosines::of(self.coat_normal, v, l));
+        }
+        c
+    }
+
+    /// Whether the coat has a normal of its own.
+    #[inline]
+    fn has_coat_normal(&self) -> bool {
+        self.coat > 0.0 && self.coat_normal != Vec3::ZERO
+    }
+
+    /// The coat's normal: its own, or the shading normal `n`.
+    #[inline]
+    fn coat_normal_or(&self, n: Vec3) -> Vec3 {
+        if self.has_coat_normal() {
+            self.coat_normal
+        } else {
+            n
+        }
+    }
+
+    /// Whether the base specular lobe is stretched (`KHR_materials_anisotropy`).
+    #[inline]
+    pub fn is_anisotropic(&self) -> bool {
+        self.anisotropy > 0.0
+    }
+
+    /// The lobes with their anisotropy frame at a hit: strength `strength`, direction T (unit,
+    /// in the tangent plane of the shading normal `n`), B = N × T. α_t and α_b follow from
+    /// the roughness ([`anisotropy::roughnesses`]); a strength of 0 leaves the lobes isotropic.
+    #[inline]
+    pub fn oriented(mut self, n: Vec3, t: Vec3, strength: f32) -> GltfLobes {
+        let s = strength.clamp(0.0, 1.0);
+        if s <= 0.0 || !t.is_finite() {
+            self.anisotropy = 0.0;
+            return self;
+        }
+        let (at, ab) = anisotropy::roughnesses(self.roughness * self.roughness, s);
+        self.anisotropy = s;
+        self.alpha_t = at;
+        self.alpha = ab;
+        self.anisotropy_t = t;
+        self.anisotropy_b = n.cross(t);
+        self
+    }
+
+    /// The isotropic roughness standing in for a stretched lobe's in its albedo tables: that of
+    /// α = √(α_t α_b).
+    #[inline]
+    fn albedo_roughness(&self) -> f32 {
+        if self.is_anisotropic() {
+            (self.alpha_t * self.alpha).sqrt().sqrt()
+        } else {
+            self.roughness
+        }
+    }
+
+    /// D and Vis of the base specular lobe.
+    #[inline]
+    fn base_terms(&self, c: &Cosines) -> (f32, f32) {
+        if self.is_anisotropic() {
+            let (at, ab) = (self.alpha_t, self.alpha);
+            (
+                anisotropy::distribution(c.n_dot_h, &c.p, at, ab),
+                anisotropy::visibility(c.n_dot_l, c.n_dot_v, &c.p, at, ab),
+            )
+        } else {
+            let a2 = self.alpha * self.alpha;
+            (
+                distribution(c.n_dot_h, a2),
+                visibility(c.n_dot_l, c.n_dot_v, a2),
+            )
+        }
+    }
+
+    /// The density of the base lobe's visible-normal sampling for `c`.
+    #[inline]
+    fn base_pdf(&self, c: &Cosines) -> f32 {
+        if self.is_anisotropic() {
+            anisotropy::reflection_pdf(c.n_dot_v, c.n_dot_h, &c.p, self.alpha_t, self.alpha)
+        } else {
+            reflection_pdf(c.n_dot_v, c.n_dot_h, self.alpha * self.alpha)
+        }
+    }
+
     /// The Fresnel-weighted specular colour of the base layer at V·H: (1 − m)·w·F_d + m·F_metal.
     #[inline]
     pub fn specular_fresnel(&self, v_dot_h: f32) -> Vec3 {
@@ -212,7 +337,7 @@ impl GltfLobes {
         let e = if self.base_is_mirror() {
             1.0
         } else {
-            let e = ggx::directional_albedo(n_dot_v, self.roughness);
+            let e = ggx::directional_albedo(n_dot_v, self.albedo_roughness());
             let f0 = self.f0.max_element();
             (e * (1.0 + f0 * (1.0 / e.max(0.05) - 1.0))).min(1.0)
         };
@@ -235,7 +360,7 @@ impl GltfLobes {
     fn compensation(&self, n_dot_v: f32) -> Vec3 {
         let f0 =
             self.f0 * ((1.0 - self.metallic) * self.specular_weight) + self.base * self.metallic;
-        ggx::energy_compensation(f0, n_dot_v, self.roughness)
+        ggx::energy_compensation(f0, n_dot_v, self.albedo_roughness())
     }
 
     /// Whether there is a sheen.
@@ -257,7 +382,7 @@ impl GltfLobes {
     /// Whether the base specular lobe is a mirror.
     #[inline]
     pub fn base_is_mirror(&self) -> bool {
-        self.roughness < MIRROR_ROUGHNESS
+        self.roughness < MIRROR_ROUGHNESS && !self.is_anisotropic()
     }
 
     /// Whether the coat is a mirror.
@@ -273,7 +398,8 @@ impl GltfLobes {
         if c.n_dot_l <= 0.0 {
             return self.through(c);
         }
-        let under_coat = (1.0 - self.coat_fresnel(c.n_dot_v)) * self.opacity;
+        let cc = c.about_coat();
+        let under_coat = (1.0 - self.coat_fresnel(cc.n_dot_v)) * self.opacity;
         let mut out = Eval::default();
         if self.has_sheen() {
             out.sheen = self.sheen_color
@@ -289,19 +415,17 @@ impl GltfLobes {
             * c.n_dot_l
             * beneath;
         if !self.base_is_mirror() {
-            let a2 = self.alpha * self.alpha;
-            out.d = distribution(c.n_dot_h, a2);
-            out.vis = visibility(c.n_dot_l, c.n_dot_v, a2);
+            (out.d, out.vis) = self.base_terms(c);
             out.f = self.specular_fresnel(c.v_dot_h);
             out.specular =
                 out.f * self.compensation(c.n_dot_v) * (out.d * out.vis * c.n_dot_l * beneath);
         }
-        if self.coat > 0.0 && !self.coat_is_mirror() {
+        if self.coat > 0.0 && !self.coat_is_mirror() && cc.n_dot_l > 0.0 {
             let a2 = self.coat_alpha * self.coat_alpha;
             let coat = self.coat_fresnel(c.v_dot_h)
-                * distribution(c.n_dot_h, a2)
-                * visibility(c.n_dot_l, c.n_dot_v, a2)
-                * c.n_dot_l
+                * distribution(cc.n_dot_h, a2)
+                * visibility(cc.n_dot_l, cc.n_dot_v, a2)
+                * cc.n_dot_l
                 * self.opacity;
             out.specular += Vec3::splat(coat);
         }
@@ -321,7 +445,7 @@ impl GltfLobes {
         if !(self.lit_from_behind() && c.n_dot_l < 0.0) {
             return Eval::default();
         }
-        let layers = (1.0 - self.coat_fresnel(c.n_dot_v))
+        let layers = (1.0 - self.coat_fresnel(c.about_coat().n_dot_v))
             * self.opacity
             * self.sheen_scaling(c.n_dot_v, c.n_dot_v)
             * self.dielectric_rest(c.n_dot_v);
@@ -358,11 +482,12 @@ impl GltfLobes {
         let pc = self.coat_probability(c.n_dot_v);
         let mut p = 0.0;
         if !self.base_is_mirror() {
-            p += (1.0 - pc) * reflection_pdf(c.n_dot_v, c.n_dot_h, self.alpha * self.alpha);
+            p += (1.0 - pc) * self.base_pdf(c);
         }
         if pc > 0.0 && !self.coat_is_mirror() {
             let a2 = self.coat_alpha * self.coat_alpha;
-            p += pc * reflection_pdf(c.n_dot_v, c.n_dot_h, a2);
+            let cc = c.about_coat();
+            p += pc * reflection_pdf(cc.n_dot_v, cc.n_dot_h, a2);
         }
         p
     }
@@ -386,10 +511,19 @@ impl GltfLobes {
         } else {
             (self.base_is_mirror(), self.alpha)
         };
+        let nc = self.coat_normal_or(n);
+        let coat_n_dot_v = nc.dot(v).max(1e-4);
         if mirror {
             // A delta lobe: its own Fresnel at N·V, over the chance it was picked.
-            let dir = 2.0 * n_dot_v * n - v;
-            let coat_f = self.coat_fresnel(n_dot_v);
+            let dir = if coat {
+                2.0 * coat_n_dot_v * nc - v
+            } else {
+                2.0 * n_dot_v * n - v
+            };
+            if coat && dir.dot(n) <= 0.0 {
+                return None;
+            }
+            let coat_f = self.coat_fresnel(coat_n_dot_v);
             let w = if coat {
                 Vec3::splat(coat_f) / pc
             } else {
@@ -403,12 +537,33 @@ impl GltfLobes {
                 pdf: f32::INFINITY,
             });
         }
-        let (t, b) = ggx::frame(n);
-        let vl = Vec3::new(v.dot(t), v.dot(b), n_dot_v);
-        let hl = ggx::sample_visible_normal(vl, alpha.max(MIN_ALPHA), u.0, u.1);
-        let h = t * hl.x + b * hl.y + n * hl.z;
+        // The lobe's own frame: the coat's about its normal, the base's along its anisotropy.
+        let (t, b, ax, nf, nf_dot_v) = if coat {
+            let (t, b) = ggx::frame(nc);
+            (t, b, alpha, nc, coat_n_dot_v)
+        } else if self.is_anisotropic() {
+            (
+                self.anisotropy_t,
+                self.anisotropy_b,
+                self.alpha_t,
+                n,
+                n_dot_v,
+            )
+        } else {
+            let (t, b) = ggx::frame(n);
+            (t, b, alpha, n, n_dot_v)
+        };
+        let vl = Vec3::new(v.dot(t), v.dot(b), nf_dot_v);
+        let hl = anisotropy::sample_visible_normal(
+            vl,
+            ax.max(MIN_ALPHA),
+            alpha.max(MIN_ALPHA),
+            u.0,
+            u.1,
+        );
+        let h = t * hl.x + b * hl.y + nf * hl.z;
         let dir = 2.0 * v.dot(h) * h - v;
-        let c = Cosines::of(n, v, dir);
+        let c = self.cosines(n, v, dir);
         if c.n_dot_l <= 0.0 {
             return None;
         }
@@ -553,6 +708,48 @@ mod tests {
         }
         .seen_from(0.8);
         assert_eq!(bare.specular_fresnel(0.6), schlick(metal.base, 1.0, 0.6));
+    }
+
+    /// A coat with a normal of its own reflects about that normal: its highlight for a view
+    /// along N moves to the mirror direction about the coat's normal, and the base's lobe
+    /// (a Lambert here) does not move with it.
+    #[test]
+    fn a_coat_reflects_about_its_own_normal() {
+        let tilt = Vec3::new(0.2, 0.0, 1.0).normalize();
+        let m = GltfLobes {
+            coat: 1.0,
+            coat_roughness: 0.2,
+            coat_alpha: 0.04,
+            coat_normal: tilt,
+            ..white_lambert()
+        };
+        let v = Vec3::Z;
+        let mirror = 2.0 * v.dot(tilt) * tilt - v;
+        let coat_at = |l: Vec3| {
+            let c = m.cosines(Vec3::Z, v, l);
+            m.eval(&c).specular.x
+        };
+        assert!(
+            coat_at(mirror) > 5.0 * coat_at(Vec3::Z),
+            "{} {}",
+            coat_at(mirror),
+            coat_at(Vec3::Z)
+        );
+        let flat = GltfLobes {
+            coat_normal: Vec3::ZERO,
+            ..m
+        };
+        let e = flat.eval(&flat.cosines(Vec3::Z, v, Vec3::Z));
+        assert!(e.specular.x > coat_at(Vec3::Z));
+        // Sampled reflections of the coat spread about its normal.
+        let mut mean = Vec3::ZERO;
+        for k in 0..64 {
+            let u = ((k % 8) as f32 / 8.0 + 0.0625, (k / 8) as f32 / 8.0 + 0.0625);
+            if let Some(r) = m.sample_reflection(Vec3::Z, v, u, 0.0) {
+                mean += r.dir;
+            }
+        }
+        assert!(mean.normalize().dot(mirror) > 0.99, "{}", mean.normalize());
     }
 
     /// With the transmission the diffuse lobe gives way to the refracted child.

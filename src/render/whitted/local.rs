@@ -250,7 +250,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                     continue;
                 };
                 let at = |a: &[[f32; N]; 3]| Vec3::new(a[0][lane], a[1][lane], a[2][lane]);
-                let cos = crate::render::bsdf::Cosines::of(at(&v.ns), at(&v.view), at(&l.to_light));
+                let cos = lobes.cosines(at(&v.ns), at(&v.view), at(&l.to_light));
                 let e = lobes.eval(&cos);
                 let vis = at(&visibility);
                 let term = light.intensity

@@ -15,7 +15,6 @@ use glam::Vec3;
 
 use super::{Integrator, RayCounts, Shading};
 use crate::accel::{lanes, Accelerator, LaneMask, Ray, Rays8};
-use crate::render::bsdf::Cosines;
 use crate::render::lights::environment::EnvironmentLights;
 use crate::render::sequence::{Purpose, SampleSeed};
 
@@ -115,7 +114,7 @@ impl<A: Accelerator> Integrator<'_, A> {
             let il = s.radiance_over_pdf / k as f32;
             let (diffuse, specular) = match &sh.lobes {
                 Some(l) => {
-                    let cos = Cosines::of(sh.ns, v, s.dir);
+                    let cos = l.cosines(sh.ns, v, s.dir);
                     let e = l.eval(&cos);
                     let w = if child_specular {
                         let pb = l.reflection_pdf(&cos);

@@ -34,6 +34,7 @@ const HANDLED_HERE: &[&str] = &[
     "KHR_materials_iridescence",
     "KHR_materials_diffuse_transmission",
     "KHR_materials_dispersion",
+    "KHR_materials_anisotropy",
     // Read from the root's and the primitives' JSON (`variants`).
     "KHR_materials_variants",
     // Integer positions/normals/texture coordinates: the accessor reader decodes every
@@ -91,9 +92,8 @@ pub(super) fn open(path: &Path) -> Result<Parsed, LoadError> {
         })
         .cloned()
         .collect();
-    root.extensions_required.retain(|ext| {
-        !HANDLED_HERE.contains(&ext.as_str()) && !UNSHADED_MATERIALS.contains(&ext.as_str())
-    });
+    root.extensions_required
+        .retain(|ext| !HANDLED_HERE.contains(&ext.as_str()));
     let document = validated(root).map_err(|e| gltf_error(describe(&e)))?;
     Ok(Parsed {
         document,
@@ -154,11 +154,6 @@ const SUPPORTED_REQUIRED: &[&str] = &[
     "KHR_texture_transform",
 ];
 
-/// Material extensions raytree reads past: a file that requires one loads with its materials'
-/// other parameters (and the warning that lists the extension as ignored), as viewers that do
-/// not shade the effect show it.
-const UNSHADED_MATERIALS: &[&str] = &["KHR_materials_anisotropy"];
-
 /// Extensions that carry metadata only: nothing to render, so nothing to warn of.
 const METADATA: &[&str] = &["KHR_xmp", "KHR_xmp_json_ld"];
 
@@ -169,10 +164,7 @@ fn check_required_extensions(required: &[String]) -> Result<(), String> {
         if let Some((_, why)) = REFUSED.iter().find(|(name, _)| name == ext) {
             return Err(format!("the file requires {ext}: {why}"));
         }
-        if !SUPPORTED_REQUIRED.contains(&ext.as_str())
-            && !HANDLED_HERE.contains(&ext.as_str())
-            && !UNSHADED_MATERIALS.contains(&ext.as_str())
-        {
+        if !SUPPORTED_REQUIRED.contains(&ext.as_str()) && !HANDLED_HERE.contains(&ext.as_str()) {
             return Err(format!(
                 "the file requires {ext}, an extension raytree does not support"
             ));
@@ -269,7 +261,8 @@ pub fn extension_status(name: &str) -> &'static str {
         "KHR_materials_ior" | "KHR_materials_specular" => "honoured (the glTF BRDF's F0)",
         "KHR_materials_transmission" => "honoured: the ray tree's refracted child",
         "KHR_materials_volume" => "honoured: Beer–Lambert attenuation inside",
-        "KHR_materials_clearcoat" => "honoured: a GGX coat over the base",
+        "KHR_materials_clearcoat" => "honoured: a GGX coat over the base, with its own normal",
+        "KHR_materials_anisotropy" => "honoured: anisotropic GGX along the rotated tangent",
         "KHR_materials_sheen" => "honoured: the Charlie sheen lobe over the base",
         "KHR_materials_iridescence" => "honoured: thin-film Fresnel (Belcour & Barla)",
         "KHR_materials_diffuse_transmission" => "honoured: diffuse light through thin sheets",
@@ -283,9 +276,6 @@ pub fn extension_status(name: &str) -> &'static str {
         "EXT_texture_webp" => "decoded (image)",
         "EXT_mesh_gpu_instancing" => "honoured: one Embree instance per placement",
         "KHR_xmp" | "KHR_xmp_json_ld" => "metadata: nothing to render",
-        n if UNSHADED_MATERIALS.contains(&n) => {
-            "loads, not shaded yet (the material renders without it)"
-        }
         _ => "ignored (not supported)",
     }
 }

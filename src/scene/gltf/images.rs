@@ -55,23 +55,13 @@ pub(super) fn source_key(document: &gltf::Document, image: usize) -> Option<Stri
         })
 }
 
-/// Material extensions whose textures raytree does not sample yet: their images are not
-/// decoded up front (the slot reader asks for what it uses).
-const UNSAMPLED_EXTENSIONS: &[&str] = &["KHR_materials_anisotropy"];
-
-/// Texture slots raytree reads past (the coat shades with the surface's normal).
-const UNSAMPLED_SLOTS: &[&str] = &["clearcoatNormalTexture"];
-
 /// The texture indices of a material's JSON: every `…Texture` object's `index`, in the core
-/// material and its extensions, but for the slots raytree does not sample.
+/// material and its extensions.
 fn texture_indices(value: &Value, out: &mut Vec<usize>) {
     let Value::Object(map) = value else {
         return;
     };
     for (key, v) in map {
-        if UNSAMPLED_EXTENSIONS.contains(&key.as_str()) || UNSAMPLED_SLOTS.contains(&key.as_str()) {
-            continue;
-        }
         if key.ends_with("Texture") {
             if let Some(i) = v.get("index").and_then(Value::as_u64) {
                 if let Ok(i) = usize::try_from(i) {
@@ -226,7 +216,7 @@ mod tests {
     use serde_json::json;
 
     #[test]
-    fn slots_are_found_in_the_core_and_extensions_but_not_unsampled_ones() {
+    fn slots_are_found_in_the_core_and_in_extensions() {
         let m = json!({
             "pbrMetallicRoughness": {"baseColorTexture": {"index": 0},
                                      "metallicRoughnessTexture": {"index": 1}},
@@ -240,6 +230,6 @@ mod tests {
         let mut out = Vec::new();
         texture_indices(&m, &mut out);
         out.sort_unstable();
-        assert_eq!(out, vec![0, 1, 2, 3]);
+        assert_eq!(out, vec![0, 1, 2, 3, 4, 5]);
     }
 }

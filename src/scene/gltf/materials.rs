@@ -12,7 +12,7 @@ use glam::{Vec2, Vec3, Vec4};
 use super::{images, Context};
 use crate::scene::decoded::{record, Decoded};
 use crate::scene::material::{
-    Clearcoat, DiffuseTransmission, Iridescence, Sheen, SpecularGlossiness, TextureRef,
+    Anisotropy, Clearcoat, DiffuseTransmission, Iridescence, Sheen, SpecularGlossiness, TextureRef,
     TextureTransform, Wrap,
 };
 use crate::scene::{AlphaMode, LoadError, Material, PbrMaterial, Texture, Warnings};
@@ -86,6 +86,13 @@ fn convert(
                 "clearcoatRoughnessTexture",
                 Slot::of_json(cx, json.get("clearcoatRoughnessTexture")),
             )?,
+            normal_texture: slot(
+                "clearcoatNormalTexture",
+                Slot::of_json(cx, json.get("clearcoatNormalTexture")),
+            )?,
+            normal_scale: json
+                .get("clearcoatNormalTexture")
+                .map_or(1.0, |t| json_number(t, "scale", 1.0)),
         }),
         None => None,
     };
@@ -115,6 +122,17 @@ fn convert(
             color_texture: slot(
                 "diffuseTransmissionColorTexture",
                 Slot::of_json(cx, json.get("diffuseTransmissionColorTexture")),
+            )?,
+        }),
+        None => None,
+    };
+    let anisotropy = match m.extension_value("KHR_materials_anisotropy") {
+        Some(json) => Some(Anisotropy {
+            strength: json_number(json, "anisotropyStrength", 0.0),
+            rotation: json_number(json, "anisotropyRotation", 0.0),
+            texture: slot(
+                "anisotropyTexture",
+                Slot::of_json(cx, json.get("anisotropyTexture")),
             )?,
         }),
         None => None,
@@ -229,6 +247,7 @@ fn convert(
         sheen,
         iridescence,
         diffuse_transmission,
+        anisotropy,
         dispersion: m
             .extension_value("KHR_materials_dispersion")
             .map_or(0.0, |d| json_number(d, "dispersion", 0.0)),
@@ -263,18 +282,13 @@ fn convert(
                 .into(),
         );
     }
-    if m.extension_value("KHR_materials_clearcoat")
-        .is_some_and(|c| c.get("clearcoatNormalTexture").is_some())
-    {
-        pbr.ignored
-            .push("clearcoatNormalTexture (the coat shades with the surface's normal)".into());
-    }
 
     Ok(phong_from_pbr(name, pbr))
 }
 
 /// The material extensions the loader reads and the renderer uses.
 const USED_EXTENSIONS: &[&str] = &[
+    "KHR_materials_anisotropy",
     "KHR_materials_clearcoat",
     "KHR_materials_diffuse_transmission",
     "KHR_materials_dispersion",
