@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Installs what raytree needs to build and test on Debian/Ubuntu: Embree (libembree-dev),
-# pkg-config, a C compiler (for the header layout check), and numpy and Pillow for the system
-# Python (the independent material check). Does nothing when all of it is already there.
+# pkg-config, a C compiler (for the header layout check), numpy and Pillow for the system
+# Python (the independent material check), and python3-venv (the Python package's venv). Does nothing when all of it is already there.
 # `./setup.sh --judges` also installs OpenImageIO's tools (openimageio-tools), which the
 # suite uses to read the EXRs as compositing tools do (CI does this; without them that test
 # skips).
@@ -27,6 +27,8 @@ command -v cc >/dev/null 2>&1 || need+=(gcc)
 if command -v apt-get >/dev/null 2>&1; then
   /usr/bin/python3 -c 'import numpy' >/dev/null 2>&1 || need+=(python3-numpy)
   /usr/bin/python3 -c 'import PIL' >/dev/null 2>&1 || need+=(python3-pil)
+  # The Python package installs into a venv (PEP 668): Debian splits venv/ensurepip out.
+  /usr/bin/python3 -c 'import ensurepip, venv' >/dev/null 2>&1 || need+=(python3-venv)
 fi
 
 if [ "${1:-}" = "--judges" ]; then

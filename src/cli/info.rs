@@ -4,7 +4,7 @@ use std::io::Write;
 
 use serde::Serialize;
 
-use super::args::InfoArgs;
+use super::args::{InfoArgs, SceneArgs};
 use super::{load_and_build, CliError};
 use crate::accel::embree::{Device, Isa};
 use crate::render::{EffectsPlan, TraceSettings};
@@ -12,7 +12,7 @@ use crate::scene::{Bounds, LightKind, Projection, Scene, Warnings};
 
 /// Everything `info` reports; serialised as is for `--json`.
 #[derive(Debug, Serialize)]
-struct Report {
+pub(super) struct Report {
     scene: String,
     triangles: usize,
     unique_triangles: usize,
@@ -274,17 +274,23 @@ fn report(
 
 pub(super) fn run(a: &InfoArgs) -> Result<(), CliError> {
     let l = load_and_build(&a.scene, a.json)?;
+    let r = report_of(&l, &a.scene)?;
+    super::print_report(a.json, &r, write_text)
+}
+
+/// What `info` says of `l`, loaded with the options `a`.
+pub(super) fn report_of(l: &super::Loaded, a: &SceneArgs) -> Result<Report, CliError> {
     // `info` reports the linked Embree library whichever backend built the BVH: with obvhs a
     // device is created only to read its version and packet support.
     let own_device;
     let dev = match l.accel.embree_device() {
         Some(d) => d,
         None => {
-            own_device = a.scene.embree.device()?;
+            own_device = a.embree.device()?;
             &own_device
         }
     };
-    let r = report(
+    Ok(report(
         &l.scene,
         l.name.clone(),
         l.load_seconds,
@@ -292,8 +298,7 @@ pub(super) fn run(a: &InfoArgs) -> Result<(), CliError> {
         l.accel.top_level_geometries(),
         l.accel.backend_text(),
         dev,
-    );
-    super::print_report(a.json, &r, write_text)
+    ))
 }
 
 fn write_text(out: &mut impl Write, r: &Report) -> std::io::Result<()> {

@@ -23,6 +23,7 @@ mod info;
 mod job;
 mod merge;
 mod render;
+pub mod session;
 mod study;
 
 use std::path::PathBuf;
@@ -299,28 +300,34 @@ pub(crate) fn print_report<R: serde::Serialize>(
 }
 
 fn print_warnings(scene: &Scene, name: &str) {
-    let w = &scene.warnings;
-    for m in &w.messages {
+    for m in warning_lines(scene, name) {
         eprintln!("warning: {m}");
     }
+}
+
+/// The loader's warnings about `scene` (file `name`), one message each.
+fn warning_lines(scene: &Scene, name: &str) -> Vec<String> {
+    let w = &scene.warnings;
+    let mut out = w.messages.clone();
     if w.skipped_non_triangle_primitives > 0 {
-        eprintln!(
-            "warning: {name}: skipped {} primitive(s) that are points or lines",
+        out.push(format!(
+            "{name}: skipped {} primitive(s) that are points or lines",
             w.skipped_non_triangle_primitives
-        );
+        ));
     }
     if w.degenerate_triangles > 0 {
-        eprintln!(
-            "warning: {name}: dropped {} zero-area triangle(s)",
+        out.push(format!(
+            "{name}: dropped {} zero-area triangle(s)",
             w.degenerate_triangles
-        );
+        ));
     }
     if w.repaired_normals > 0 {
-        eprintln!(
-            "warning: {name}: regenerated {} zero-length or non-finite normal(s)",
+        out.push(format!(
+            "{name}: regenerated {} zero-length or non-finite normal(s)",
             w.repaired_normals
-        );
+        ));
     }
+    out
 }
 
 /// The default output file of `render`.

@@ -130,15 +130,59 @@ fn frame_path(path: &Path, n: u32) -> Option<PathBuf> {
 type PartWindow = (Window, (&'static str, String));
 
 /// Which part of which render a process makes.
-struct Job {
+pub(super) struct Job {
     /// The crop or tile, with the attribute naming it; `None`: the whole frame.
-    window: Option<PartWindow>,
+    pub window: Option<PartWindow>,
     /// [`job::files_digest`] of the inputs, for a crop or tile.
-    files: Option<u64>,
+    pub files: Option<u64>,
     /// The animation time posed, if any.
-    time: Option<f32>,
+    pub time: Option<f32>,
     /// A turntable frame's camera turn, degrees.
-    orbit: Option<f32>,
+    pub orbit: Option<f32>,
+}
+
+impl Job {
+    /// The one image `a` asks of `loaded` (its crop or tile, at the time it was posed), for
+    /// a session that renders without the frame loop.
+    pub(super) fn single(a: &RenderArgs, loaded: &super::Loaded) -> Result<Job, CliError> {
+        let window = part_window(a)?;
+        Ok(Job {
+            files: job::part_digest(a, &loaded.scene.sources, &window)?,
+            window,
+            time: a.frame.scene.time,
+            orbit: None,
+        })
+    }
+}
+
+/// A rendered image with what its EXR file says besides the pixels, ready to be written as
+/// `raytree render` writes it.
+pub struct Image {
+    pub film: film::Film,
+    /// The header attributes (camera, settings, ray counts, times).
+    pub meta: ExrMetadata,
+    /// The layers, pixel type and compression `--aovs`, `--half`, … chose.
+    pub options: ExrOptions,
+    /// The ray counts, threads and tracing time.
+    pub stats: crate::render::RenderStats,
+    /// The samples a pixel took.
+    pub spp: u32,
+    /// The render phase as users pay it (the film's allocation and set-up included).
+    pub render_seconds: f64,
+}
+
+impl Image {
+    /// Writes the EXR file as `raytree render` does.
+    pub fn write_exr(&self, path: &Path) -> Result<(), CliError> {
+        film::write_exr(&self.film, path, &self.options, &self.meta)?;
+        Ok(())
+    }
+
+    /// Writes the sRGB preview PNG as `raytree render --preview` does.
+    pub fn write_preview(&self, path: &Path) -> Result<(), CliError> {
+        film::write_preview_png(&self.film, path)?;
+        Ok(())
+    }
 }
 
 /// The window `--crop` or `--tile` asks for, checked against the frame, with the header
@@ -168,8 +212,83 @@ fn render_one(
     total: Instant,
 ) -> Result<(), CliError> {
     let f = &a.frame;
+    let image = render_image(a, loaded, job, !a.quiet)?;
+    let (stats, render_seconds) = (&image.stats, image.render_seconds);
+    let r = &stats.rays;
+    let writing = Instant::now();
+    image.write_exr(output)?;
+    let write_seconds = writing.elapsed().as_secs_f64();
+    if let Some(p) = preview {
+        image.write_preview(p)?;
+    }
+    if a.json {
+        let size = |p: &std::path::Path| std::fs::metadata(p).map(|m| m.len()).ok();
+        let summary = serde_json::json!({
+            "scene": loaded.name,
+            "triangles": loaded.scene.rendered_triangle_count(),
+            "backend": loaded.accel.backend_text(),
+            "width": f.width,
+            "height": f.height,
+            "spp": image.spp,
+            "threads": stats.threads,
+            "seconds": {
+                "load": loaded.load_seconds,
+                "bvh": loaded.build_seconds,
+                "render": render_seconds,
+                "trace": stats.seconds,
+                "write": write_seconds,
+                "total": total.elapsed().as_secs_f64(),
+            },
+            "rays": {
+                "primary": r.primary,
+                "reflection": r.reflection,
+                "refraction": r.refraction,
+                "shadow": r.shadow,
+            },
+            "output": { "path": output, "bytes": size(output) },
+            "preview": preview.map(|p| serde_json::json!({ "path": p, "bytes": size(p) })),
+        });
+        super::print_report(true, &summary, |_, _| Ok(()))?;
+    }
+    if !a.quiet {
+        let mrays = r.total() as f64 / stats.seconds.max(1e-9) / 1e6;
+        eprintln!(
+            "{}: {} triangles, load {:.3} s, BVH ({}) {:.3} s, render {}×{} at {} spp {:.3} s, write {:.3} s, total {:.3} s → {}{}",
+            loaded.name,
+            loaded.scene.rendered_triangle_count(),
+            loaded.load_seconds,
+            loaded.accel.backend_text(),
+            loaded.build_seconds,
+            f.width,
+            f.height,
+            image.spp,
+            render_seconds,
+            write_seconds,
+            total.elapsed().as_secs_f64(),
+            output.display(),
+            preview
+                .map(|p| format!(" + {}", p.display()))
+                .unwrap_or_default(),
+        );
+        eprintln!(
+            "rays: {} primary, {} reflection, {} refraction, {} shadow ({:.1} Mrays/s on {} threads)",
+            r.primary, r.reflection, r.refraction, r.shadow, mrays, stats.threads
+        );
+    }
+    Ok(())
+}
+
+/// Renders the image `job` asks of `loaded` (posed and built) with its EXR header, as
+/// `raytree render` writes it; `progress` prints the camera and lights chosen.
+pub(super) fn render_image(
+    a: &RenderArgs,
+    loaded: &super::Loaded,
+    job: &Job,
+    progress: bool,
+) -> Result<Image, CliError> {
+    let f = &a.frame;
     let aovs = a.aovs.unwrap_or_default();
-    let mut fr = frame_orbited(f, loaded, !a.quiet, job.orbit)?;
+    let mut fr = frame_orbited(f, loaded, progress, job.orbit)?;
     fr.settings.coverage = aovs.crypto;
     fr.settings.crop = job.window.as_ref().map(|(w, _)| *w);
     // The render phase as users pay it: the film's allocation and the set-up included (the
@@ -274,67 +393,14 @@ fn render_one(
         aovs,
         multipart: a.multipart,
     };
-    let writing = Instant::now();
-    film::write_exr(&film, output, &options, &meta)?;
-    let write_seconds = writing.elapsed().as_secs_f64();
-    if let Some(p) = preview {
-        film::write_preview_png(&film, p)?;
-    }
-    if a.json {
-        let size = |p: &std::path::Path| std::fs::metadata(p).map(|m| m.len()).ok();
-        let summary = serde_json::json!({
-            "scene": loaded.name,
-            "triangles": loaded.scene.rendered_triangle_count(),
-            "backend": loaded.accel.backend_text(),
-            "width": f.width,
-            "height": f.height,
-            "spp": fr.settings.spp,
-            "threads": stats.threads,
-            "seconds": {
-                "load": loaded.load_seconds,
-                "bvh": loaded.build_seconds,
-                "render": render_seconds,
-                "trace": stats.seconds,
-                "write": write_seconds,
-                "total": total.elapsed().as_secs_f64(),
-            },
-            "rays": {
-                "primary": r.primary,
-                "reflection": r.reflection,
-                "refraction": r.refraction,
-                "shadow": r.shadow,
-            },
-            "output": { "path": output, "bytes": size(output) },
-            "preview": preview.map(|p| serde_json::json!({ "path": p, "bytes": size(p) })),
-        });
-        super::print_report(true, &summary, |_, _| Ok(()))?;
-    }
-    if !a.quiet {
-        let mrays = r.total() as f64 / stats.seconds.max(1e-9) / 1e6;
-        eprintln!(
-            "{}: {} triangles, load {:.3} s, BVH ({}) {:.3} s, render {}×{} at {} spp {:.3} s, write {:.3} s, total {:.3} s → {}{}",
-            loaded.name,
-            loaded.scene.rendered_triangle_count(),
-            loaded.load_seconds,
-            loaded.accel.backend_text(),
-            loaded.build_seconds,
-            f.width,
-            f.height,
-            fr.settings.spp,
-            render_seconds,
-            write_seconds,
-            total.elapsed().as_secs_f64(),
-            output.display(),
-            preview
-                .map(|p| format!(" + {}", p.display()))
-                .unwrap_or_default(),
-        );
-        eprintln!(
-            "rays: {} primary, {} reflection, {} refraction, {} shadow ({:.1} Mrays/s on {} threads)",
-            r.primary, r.reflection, r.refraction, r.shadow, mrays, stats.threads
-        );
-    }
-    Ok(())
+    Ok(Image {
+        film,
+        meta,
+        options,
+        stats,
+        spp: fr.settings.spp,
+        render_seconds,
+    })
 }
 
 /// The names Cryptomatte shows for the scene's ids: objects by node name (else mesh name, else
