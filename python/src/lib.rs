@@ -6,7 +6,9 @@
 
 use std::ffi::OsString;
 use std::path::PathBuf;
-use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{mpsc, Mutex};
+use std::time::Duration;
 
 use glam::Vec3;
 use numpy::ndarray::{Array1, Array2, Array3};
@@ -26,17 +28,27 @@ pyo3::create_exception!(
      unsupported; the message names the file and the problem."
 );
 
-/// The CLI's error as the Python exception of its kind: bad files raise `SceneError`, bad
-/// options `ValueError`, unwritable outputs `OSError`, the rest `RuntimeError`.
+/// The CLI's error as the Python exception of its kind: bad files (scenes, maps, merge parts)
+/// raise `SceneError`, bad options `ValueError`, unwritable outputs `OSError`, the rest
+/// `RuntimeError`.
 fn to_py(e: CliError) -> PyErr {
     let message = e.to_string();
     match e {
         CliError::Scene(_) | CliError::Camera(_) => SceneError::new_err(message),
         CliError::Usage(_) => PyValueError::new_err(message),
-        CliError::Output(_) | CliError::Stdout(_) => PyOSError::new_err(message),
+        CliError::Output(_)
+        | CliError::Stdout(_)
+        | CliError::Merge(raytree::film::merge::MergeError::Write(_)) => {
+            PyOSError::new_err(message)
+        }
+        // A missing, foreign or overlapping part is a bad input file, as a bad scene is.
+        CliError::Merge(_) => SceneError::new_err(message),
         _ => PyRuntimeError::new_err(message),
     }
 }
+
+/// How often a waiting render looks for Ctrl-C.
+const SIGNAL_POLL: Duration = Duration::from_millis(20);
 
 fn os_args(args: Vec<String>) -> Vec<OsString> {
     args.into_iter().map(OsString::from).collect()
@@ -79,16 +91,57 @@ impl NativeScene {
         Ok(self.lock()?.warnings())
     }
 
-    /// Renders with the render options `args` (the GIL released while rendering).
+    /// Renders with the render options `args`, on a thread of its own while this one waits
+    /// with the GIL released, checking for signals every few milliseconds: Ctrl-C
+    /// (KeyboardInterrupt) cancels the render, which stops within a band of rows.
     fn render(&self, py: Python<'_>, args: Vec<String>) -> PyResult<NativeImage> {
         let args = os_args(args);
-        let image = py.detach(|| match self.session.lock() {
-            Ok(mut s) => s.render(&args).map_err(to_py),
-            Err(_) => Err(PyRuntimeError::new_err(
-                "the scene is unusable after a failed render",
-            )),
+        let cancel = AtomicBool::new(false);
+        let image = std::thread::scope(|scope| {
+            let (done, finished) = mpsc::channel();
+            let (session, args, cancel) = (&self.session, &args, &cancel);
+            scope.spawn(move || {
+                let result = match session.lock() {
+                    Ok(mut s) => s.render(args, cancel),
+                    Err(_) => Err(CliError::Usage(
+                        "the scene is unusable after a failed render".into(),
+                    )),
+                };
+                // The receiver waits until this is sent (or has returned an error already).
+                let _ = done.send(result);
+            });
+            let mut finished = finished;
+            loop {
+                // The receiver goes into the GIL-free wait and comes back (it is not Sync).
+                let (back, got) = py.detach(move || {
+                    let got = finished.recv_timeout(SIGNAL_POLL);
+                    (finished, got)
+                });
+                finished = back;
+                match got {
+                    Ok(result) => return result.map_err(to_py),
+                    Err(mpsc::RecvTimeoutError::Timeout) => {
+                        if let Err(interrupt) = py.check_signals() {
+                            cancel.store(true, Ordering::Relaxed);
+                            // The scope joins the render thread, which now skips what is left.
+                            return Err(interrupt);
+                        }
+                    }
+                    Err(mpsc::RecvTimeoutError::Disconnected) => {
+                        return Err(PyRuntimeError::new_err("the render thread stopped"))
+                    }
+                }
+            }
         })?;
         Ok(NativeImage { image })
+    }
+
+    /// `raytree explain --json` of a pixel (`args` with `--pixel X,Y`), as a JSON string.
+    fn explain_json(&self, py: Python<'_>, args: Vec<String>) -> PyResult<String> {
+        let args = os_args(args);
+        let session = self.lock()?;
+        let report = py.detach(|| session.explain(&args)).map_err(to_py)?;
+        Ok(report.to_string())
     }
 
     /// Closest hits of N rays (N×3 origins and directions, one tmin and tmax): t (∞ for a
@@ -283,8 +336,19 @@ impl NativeImage {
     }
 }
 
+/// Joins the parts of a tiled or cropped render as `raytree merge PARTS -o OUTPUT` does.
+#[pyfunction]
+fn merge(py: Python<'_>, parts: Vec<PathBuf>, output: PathBuf) -> PyResult<()> {
+    let mut args: Vec<OsString> = parts.into_iter().map(OsString::from).collect();
+    args.push("-o".into());
+    args.push(output.into());
+    py.detach(|| raytree::cli::session::merge(&args))
+        .map_err(to_py)
+}
+
 #[pymodule]
 fn _raytree(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(merge, m)?)?;
     m.add_class::<NativeScene>()?;
     m.add_class::<NativeImage>()?;
     m.add("SceneError", m.py().get_type::<SceneError>())?;

@@ -132,3 +132,46 @@ def test_trace_finds_the_box_and_misses_beside_it():
     assert list(scene.occluded(origins, directions, tmax=4.0)) == [False, False]
     with pytest.raises(ValueError):
         scene.trace(origins[:, :2], directions[:, :2])
+
+
+def test_tiles_merge_into_the_full_render_bit_for_bit(tmp_path, oiiotool):
+    scene = raytree.load(BOX, environment=STUDIO)
+    options = dict(width=64, height=48, spp=2)
+    parts = []
+    for i in range(3):
+        part = tmp_path / f"part{i}.exr"
+        scene.render(tile=(i, 3), **options).write_exr(part)
+        parts.append(part)
+    raytree.merge(parts, tmp_path / "merged.exr")
+    scene.render(**options).write_exr(tmp_path / "full.exr")
+    same, report = same_pixels(oiiotool, tmp_path / "merged.exr", tmp_path / "full.exr")
+    assert same, report
+    with pytest.raises(raytree.SceneError):
+        raytree.merge([tmp_path / "nothing.exr"], tmp_path / "x.exr")
+
+
+def test_explain_gives_the_pixels_tree_as_dicts(cli):
+    import json
+
+    ours = raytree.load().explain(640, 300, max_depth=3)
+    theirs = json.loads(cli("explain", "--pixel", "640,300", "--max-depth", "3", "--json").stdout)
+    assert ours["nodes"] == theirs["nodes"]
+    assert ours["pixel_value"] == theirs["pixel_value"] and len(ours["nodes"]) >= 2
+
+
+def test_ctrl_c_cancels_a_render_promptly():
+    import os
+    import signal
+
+    scene = raytree.load(BOX, environment=STUDIO)
+    # A render of several seconds; SIGINT (Ctrl-C) a fraction of a second into it.
+    timer = threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGINT))
+    start = time.perf_counter()
+    timer.start()
+    with pytest.raises(KeyboardInterrupt):
+        scene.render(width=1280, height=720, spp=64)
+    elapsed = time.perf_counter() - start
+    timer.join()
+    assert elapsed < 2.0, f"the render went on for {elapsed:.2f} s after Ctrl-C"
+    # The scene renders again afterwards.
+    assert scene.render(width=16, height=12).rgba.shape == (12, 16, 4)

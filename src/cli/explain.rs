@@ -28,9 +28,28 @@ struct Report<'a> {
 }
 
 pub(super) fn run(a: &ExplainArgs) -> Result<(), CliError> {
+    let loaded = load_and_build(&a.frame.scene, a.json)?;
+    with_report(a, &loaded, |report| {
+        super::print_report(a.json, report, write_text)
+    })
+}
+
+/// `explain --json`'s report of pixel `a.pixel` of `loaded`, as JSON.
+pub(super) fn report_json(
+    a: &ExplainArgs,
+    loaded: &super::Loaded,
+) -> Result<serde_json::Value, CliError> {
+    with_report(a, loaded, |report| super::session::as_printed(report))
+}
+
+/// Traces the pixel's tree and hands its report to `then`.
+fn with_report<T>(
+    a: &ExplainArgs,
+    loaded: &super::Loaded,
+    then: impl FnOnce(&Report<'_>) -> Result<T, CliError>,
+) -> Result<T, CliError> {
     let f = &a.frame;
-    let loaded = load_and_build(&f.scene, a.json)?;
-    let fr = frame(f, &loaded, false)?;
+    let fr = frame(f, loaded, false)?;
     let (x, y) = a.pixel;
     let (nodes, rays, plan) = with_accel!(&loaded.accel, |accel| explain(
         &loaded.scene,
@@ -56,7 +75,7 @@ pub(super) fn run(a: &ExplainArgs) -> Result<(), CliError> {
         sum_of_shares,
         nodes: &nodes,
     };
-    super::print_report(a.json, &report, write_text)
+    then(&report)
 }
 
 fn v(c: Vec3) -> String {

@@ -7,7 +7,7 @@ use super::args::RenderArgs;
 use super::frame::frame_orbited;
 use super::{job, load_and_build, CliError};
 use crate::film::{self, ExrMetadata, ExrOptions, Window};
-use crate::render::{render, CameraProjection};
+use crate::render::{render_cancellable, CameraProjection};
 
 pub(super) fn run(a: &RenderArgs) -> Result<(), CliError> {
     let total = Instant::now();
@@ -212,7 +212,8 @@ fn render_one(
     total: Instant,
 ) -> Result<(), CliError> {
     let f = &a.frame;
-    let image = render_image(a, loaded, job, !a.quiet)?;
+    let never = std::sync::atomic::AtomicBool::new(false);
+    let image = render_image(a, loaded, job, !a.quiet, &never)?;
     let (stats, render_seconds) = (&image.stats, image.render_seconds);
     let r = &stats.rays;
     let writing = Instant::now();
@@ -285,6 +286,7 @@ pub(super) fn render_image(
     loaded: &super::Loaded,
     job: &Job,
     progress: bool,
+    cancel: &std::sync::atomic::AtomicBool,
 ) -> Result<Image, CliError> {
     let f = &a.frame;
     let aovs = a.aovs.unwrap_or_default();
@@ -294,12 +296,13 @@ pub(super) fn render_image(
     // The render phase as users pay it: the film's allocation and the set-up included (the
     // tracing alone is `stats.seconds`, the base of the rays per second).
     let rendering = Instant::now();
-    let (film, stats) = with_accel!(&loaded.accel, |accel| render(
+    let (film, stats) = with_accel!(&loaded.accel, |accel| render_cancellable(
         &loaded.scene,
         accel,
         &fr.camera,
         &fr.lights,
         &fr.settings,
+        cancel,
     ))?;
     let render_seconds = rendering.elapsed().as_secs_f64();
     let t = &fr.settings.trace;

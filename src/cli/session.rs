@@ -4,6 +4,7 @@
 //! the same code, so its images are the command's bit for bit.
 
 use std::ffi::OsString;
+use std::sync::atomic::AtomicBool;
 
 use clap::Parser;
 
@@ -30,16 +31,40 @@ pub struct TraceHit {
     pub normal: glam::Vec3,
 }
 
-/// `raytree render ARGS` parsed, or the parser's message as a usage error.
-fn parse(args: &[OsString]) -> Result<RenderArgs, CliError> {
-    let argv = ["raytree", "render"]
+/// `value` as `--json` prints it, read back: its f32 numbers are the printed shortest decimals
+/// (a direct conversion would widen them to f64 and print other digits).
+pub(super) fn as_printed(value: &impl serde::Serialize) -> Result<serde_json::Value, CliError> {
+    serde_json::to_string(value)
+        .and_then(|text| serde_json::from_str(&text))
+        .map_err(|e| CliError::Usage(format!("JSON: {e}")))
+}
+
+/// `raytree COMMAND ARGS` parsed, or the parser's message as a usage error.
+fn parse_command(command: &str, args: &[OsString]) -> Result<Command, CliError> {
+    let argv = ["raytree", command]
         .into_iter()
         .map(OsString::from)
         .chain(args.iter().cloned());
     let cli = Cli::try_parse_from(argv).map_err(|e| CliError::Usage(clap_message(&e)))?;
-    match cli.command {
+    Ok(cli.command)
+}
+
+/// `raytree render ARGS` parsed.
+fn parse(args: &[OsString]) -> Result<RenderArgs, CliError> {
+    match parse_command("render", args)? {
         Command::Render(a) => Ok(a),
         _ => Err(CliError::Usage("not a render command line".into())),
+    }
+}
+
+/// Joins the parts of a tiled or cropped render into `output` as `raytree merge` does, bit for
+/// bit (`args`: the part files, then `-o OUTPUT`).
+pub fn merge(args: &[OsString]) -> Result<(), CliError> {
+    let mut all = args.to_vec();
+    all.push("-q".into());
+    match parse_command("merge", &all)? {
+        Command::Merge(a) => super::merge::run(&a),
+        _ => Err(CliError::Usage("not a merge command line".into())),
     }
 }
 
@@ -72,12 +97,19 @@ impl Session {
     pub fn info(&self) -> Result<serde_json::Value, CliError> {
         let a = parse(&self.scene_args)?;
         let report = super::info::report_of(&self.loaded, &a.frame.scene)?;
-        serde_json::to_value(report).map_err(|e| CliError::Usage(format!("info: {e}")))
+        as_printed(&report)
     }
 
     /// Renders as `raytree render SCENE_ARGS RENDER_ARGS` would, the scene loaded once: only
-    /// options that change how it loads (`--time`, `--variant`, …) load it again.
-    pub fn render(&mut self, render_args: &[OsString]) -> Result<Image, CliError> {
+    /// options that change how it loads (`--time`, `--variant`, …) load it again. Setting
+    /// `cancel` (from another thread) stops it early with [`RenderError::Cancelled`].
+    ///
+    /// [`RenderError::Cancelled`]: crate::render::RenderError::Cancelled
+    pub fn render(
+        &mut self,
+        render_args: &[OsString],
+        cancel: &AtomicBool,
+    ) -> Result<Image, CliError> {
         let mut all = self.scene_args.clone();
         all.extend(render_args.iter().cloned());
         let a = parse(&all)?;
@@ -96,7 +128,24 @@ impl Session {
             self.scene_key = key;
         }
         let job = Job::single(&a, &self.loaded)?;
-        render_image(&a, &self.loaded, &job, false)
+        render_image(&a, &self.loaded, &job, false, cancel)
+    }
+
+    /// What `raytree explain SCENE_ARGS ARGS --json` reports (`ARGS` with `--pixel X,Y`): the
+    /// pixel's ray tree node by node, with every term. Scene options must be the load's.
+    pub fn explain(&self, args: &[OsString]) -> Result<serde_json::Value, CliError> {
+        let mut all = self.scene_args.clone();
+        all.extend(args.iter().cloned());
+        let a = match parse_command("explain", &all)? {
+            Command::Explain(a) => a,
+            _ => return Err(CliError::Usage("not an explain command line".into())),
+        };
+        if format!("{:?}", a.frame.scene) != self.scene_key {
+            return Err(CliError::Usage(
+                "explain: scene options (--time, --variant, …) belong to raytree.load()".into(),
+            ));
+        }
+        super::explain::report_json(&a, &self.loaded)
     }
 
     /// Closest hits of rays from `origins` along `directions` (not necessarily unit; `t` is

@@ -24,6 +24,7 @@ pub mod texture;
 mod texture_lookup;
 pub mod whitted;
 
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use glam::Vec3;
@@ -51,6 +52,9 @@ pub enum RenderError {
     /// The thread pool could not start.
     #[error("cannot start {threads} render threads: {message}")]
     Threads { threads: usize, message: String },
+    /// The render was cancelled before it finished.
+    #[error("the render was cancelled")]
+    Cancelled,
     /// `explain` was asked for a pixel outside the image.
     #[error("pixel {x},{y} is outside the {width}×{height} image")]
     PixelOutside {
@@ -244,6 +248,27 @@ pub fn render<A: Accelerator>(
     lights: &[RenderLight],
     settings: &RenderSettings,
 ) -> Result<(Film, RenderStats), RenderError> {
+    render_cancellable(
+        scene,
+        accel,
+        camera,
+        lights,
+        settings,
+        &AtomicBool::new(false),
+    )
+}
+
+/// [`render`], stopped early when `cancel` becomes true (another thread sets it: the Python
+/// package on Ctrl-C): the bands not yet begun are skipped and the render returns
+/// [`RenderError::Cancelled`].
+pub fn render_cancellable<A: Accelerator>(
+    scene: &Scene,
+    accel: &A,
+    camera: &RenderCamera,
+    lights: &[RenderLight],
+    settings: &RenderSettings,
+    cancel: &AtomicBool,
+) -> Result<(Film, RenderStats), RenderError> {
     let (width, height) = (settings.width, settings.height);
     // A crop is traced widened to the full frame's 4×2 packets (a pixel's bits can depend on
     // the packet Embree answers it in) and cut to size afterwards.
@@ -284,6 +309,9 @@ pub fn render<A: Accelerator>(
         bands
             .into_par_iter()
             .map(|band| {
+                if cancel.load(Ordering::Relaxed) {
+                    return RayCounts::default();
+                }
                 let counts = tracer.band(band);
                 bar.inc(1);
                 counts
@@ -294,6 +322,9 @@ pub fn render<A: Accelerator>(
             })
     });
     bar.finish_and_clear();
+    if cancel.load(Ordering::Relaxed) {
+        return Err(RenderError::Cancelled);
+    }
     let seconds = start.elapsed().as_secs_f64();
     if let Some(c) = crop.filter(|&c| c != traced) {
         film = film.cropped(c)?;

@@ -24,8 +24,9 @@ from typing import Any, Dict, Iterable, List, Optional, Sequence, Tuple, Union
 import numpy as np
 
 from ._raytree import NativeImage, NativeScene, SceneError, __version__
+from ._raytree import merge as _merge
 
-__all__ = ["load", "Scene", "Image", "Camera", "SceneError", "__version__"]
+__all__ = ["load", "merge", "Scene", "Image", "Camera", "SceneError", "__version__"]
 
 PathLike = Union[str, "os.PathLike[str]"]
 
@@ -60,6 +61,10 @@ def _flags(options: Dict[str, Any]) -> List[str]:
         if value is None or value is False:
             continue
         flag = "--" + name.replace("_", "-")
+        if name == "tile" and isinstance(value, (tuple, list)):
+            # Tile i of n is `--tile i/n`.
+            index, count = value
+            value = f"{index}/{count}"
         if value is True:
             out.append(flag)
         elif name == "light" and isinstance(value, (list, tuple)) and value and not isinstance(value[0], (int, float)):
@@ -172,14 +177,17 @@ class Scene:
         aovs: Optional[Union[str, Iterable[str]]] = None,
         time: Optional[float] = None,
         crop: Optional[Tuple[int, int, int, int]] = None,
+        tile: Optional[Tuple[int, int]] = None,
         **options: Any,
     ) -> Image:
         """Renders as ``raytree render`` would with these options; every one is optional and
-        defaults to the command's (the framing camera, 1280×720, 1 spp, the beauty alone).
+        defaults to the command's (the framing camera, 1280×720, 1 spp; the EXR's layers
+        depth, normal and albedo besides RGBA — every layer is in the image either way).
         ``camera`` is a :class:`Camera` or the name/index of a file's camera; ``width`` and
         ``height`` override the camera's; ``aovs`` a list or comma-separated string
-        (``["depth", "normal"]``, ``"all"``); ``crop`` (x, y, width, height). The GIL is
-        released while rendering."""
+        (``["depth", "normal"]``, ``"all"``) of the layers the EXR gets; ``crop`` (x, y,
+        width, height); ``tile`` (i, n), band i of n for :func:`merge`. The GIL is released
+        while rendering, and Ctrl-C (KeyboardInterrupt) cancels it."""
         opts: Dict[str, Any] = {}
         if isinstance(camera, Camera):
             opts.update(camera._options())
@@ -195,8 +203,17 @@ class Scene:
         if crop is not None:
             x, y, w, h = crop
             opts["crop"] = f"{x},{y},{w},{h}"
+        opts["tile"] = tile
         opts.update(options)
         return Image(self._native.render(_flags(opts)))
+
+    def explain(self, x: int, y: int, **options: Any) -> Dict[str, Any]:
+        """The ray tree of pixel (x, y) as nested dicts: ``raytree explain --pixel X,Y
+        --json`` (every node with its kind, depth, hit, local term, children's weights and
+        share of the pixel, the lights' and the sky's terms). ``options`` are the render's
+        (``width``, ``height``, ``max_depth``, a camera's ``look_from``…)."""
+        args = _flags(dict(options, pixel=f"{x},{y}", json=True))
+        return json.loads(self._native.explain_json(args))
 
     def trace(
         self, origins: np.ndarray, directions: np.ndarray, tmin: float = 0.0, tmax: float = float("inf")
@@ -221,6 +238,13 @@ class Scene:
 
     def __repr__(self) -> str:
         return f"<raytree.Scene {self.path or 'built-in'}>"
+
+
+def merge(parts: Iterable[PathLike], output: PathLike) -> None:
+    """Joins the part EXRs of one tiled or cropped render (``Scene.render(tile=(i, n))``,
+    written with ``write_exr``, or ``raytree render --tile``) into ``output`` as ``raytree
+    merge`` does: bit for bit the full render's pixels."""
+    _merge([os.fspath(p) for p in parts], os.fspath(output))
 
 
 def load(path: Optional[PathLike] = None, **options: Any) -> Scene:
