@@ -175,3 +175,11 @@ def test_ctrl_c_cancels_a_render_promptly():
     assert elapsed < 2.0, f"the render went on for {elapsed:.2f} s after Ctrl-C"
     # The scene renders again afterwards.
     assert scene.render(width=16, height=12).rgba.shape == (12, 16, 4)
+
+
+def test_a_crop_is_the_full_frames_pixels_and_numpy_values_are_options():
+    scene = raytree.load(BOX)
+    full = scene.render(width=40, height=30, look_from=np.array([2.0, 1.5, 3.0]), look_at=(0, 0, 0))
+    part = scene.render(width=40, height=30, look_from=(2.0, 1.5, 3.0), look_at=(0, 0, 0), crop=(4, 6, 20, 18))
+    assert part.rgba.shape == (12, 16, 4)
+    assert np.array_equal(part.rgba, full.rgba[6:18, 4:20])

@@ -49,8 +49,11 @@ SCENE_OPTIONS = (
 def _flag_value(value: Any) -> str:
     if isinstance(value, (tuple, list, np.ndarray)):
         return ",".join(_flag_value(v) for v in value)
-    if isinstance(value, float):
-        return repr(value)
+    # numpy's scalars too (their repr is `np.float64(2.0)` on numpy 2); repr keeps every digit.
+    if isinstance(value, (float, np.floating)):
+        return repr(float(value))
+    if isinstance(value, np.integer):
+        return str(int(value))
     return os.fspath(value) if isinstance(value, os.PathLike) else str(value)
 
 
@@ -185,9 +188,10 @@ class Scene:
         depth, normal and albedo besides RGBA — every layer is in the image either way).
         ``camera`` is a :class:`Camera` or the name/index of a file's camera; ``width`` and
         ``height`` override the camera's; ``aovs`` a list or comma-separated string
-        (``["depth", "normal"]``, ``"all"``) of the layers the EXR gets; ``crop`` (x, y,
-        width, height); ``tile`` (i, n), band i of n for :func:`merge`. The GIL is released
-        while rendering, and Ctrl-C (KeyboardInterrupt) cancels it."""
+        (``["depth", "normal"]``, ``"all"``) of the layers the EXR gets; ``crop`` (x0, y0,
+        x1, y1), the pixels x0 ≤ x < x1, y0 ≤ y < y1, as ``--crop``; ``tile`` (i, n), band i
+        of n for :func:`merge`. The GIL is released while rendering, and Ctrl-C
+        (KeyboardInterrupt) cancels it."""
         opts: Dict[str, Any] = {}
         if isinstance(camera, Camera):
             opts.update(camera._options())
@@ -200,9 +204,7 @@ class Scene:
         opts.update(spp=spp, max_depth=max_depth, time=time)
         if aovs is not None:
             opts["aov"] = aovs if isinstance(aovs, str) else ",".join(aovs)
-        if crop is not None:
-            x, y, w, h = crop
-            opts["crop"] = f"{x},{y},{w},{h}"
+        opts["crop"] = crop
         opts["tile"] = tile
         opts.update(options)
         return Image(self._native.render(_flags(opts)))
