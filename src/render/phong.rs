@@ -280,6 +280,7 @@ pub fn map_pbr(f: &PbrFactors, s: &PbrSample) -> Coefficients {
         alpha_t: 0.0,
         anisotropy_t: Vec3::ZERO,
         anisotropy_b: Vec3::ZERO,
+        view: None,
     });
     if coat > 0.0 {
         // A clear coat on top reflects coat·F0 (η 1.5) with its own roughness; what lies

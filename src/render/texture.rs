@@ -124,6 +124,16 @@ fn axis(c: f32, n: usize, wrap: Wrap) -> (usize, usize, f32) {
         let i = inner as usize;
         return (i, i + 1, ((x - inner) as f32).clamp(0.0, 1.0));
     }
+    // The repeating modes wrap the texel indices, not the coordinate: ⌊x⌋ and x − ⌊x⌋ are
+    // exact below 2⁵², and wrapping ⌊x⌋ by whole periods (integer remainders) gives the same
+    // texels and fraction as reducing x by f64's remainder first (a software fmod, ~100
+    // instructions, which UVs outside [0, 1] — common in real assets — paid at every lookup).
+    if matches!(wrap, Wrap::Repeat | Wrap::MirroredRepeat) && x.abs() < 4.0e15 {
+        let i = floor(x);
+        let f = ((x - i) as f32).clamp(0.0, 1.0);
+        let i = i as i64;
+        return (wrap_index(i, n, wrap), wrap_index(i + 1, n, wrap), f);
+    }
     let x = match wrap {
         Wrap::Repeat => x.rem_euclid(nf),
         Wrap::MirroredRepeat => x.rem_euclid(2.0 * nf),

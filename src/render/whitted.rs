@@ -744,8 +744,8 @@ impl<A: Accelerator> Integrator<'_, A> {
         };
         let (entering, ng, ns) = facing_normals(ray.dir, &s);
         let lobes = match self.settings.shading {
-            // The view is known here: what depends on it alone is worked out once a hit.
-            // Only a thin film depends on it: other lobes skip the normalisation.
+            // The view is known here: what depends on it alone is worked out once a hit,
+            // not once per light.
             ShadingModel::Gltf if p.lit => c.lobes.map(|l| {
                 let l = if p.layered_frames {
                     let textures = &self.prepared.scene.textures;
@@ -753,11 +753,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                 } else {
                     l
                 };
-                if l.iridescence > 0.0 {
-                    l.seen_from(ns.dot(-ray.dir.normalize()))
-                } else {
-                    l
-                }
+                l.seen_from(ns.dot(-ray.dir.normalize()))
             }),
             _ => None,
         };

@@ -17,7 +17,6 @@
 //! the same job), so a white rough metal reflects all of it.
 
 use std::f32::consts::PI;
-use std::sync::OnceLock;
 
 use glam::Vec3;
 
@@ -85,43 +84,44 @@ pub fn reflection_pdf(n_dot_v: f32, n_dot_h: f32, alpha2: f32) -> f32 {
 }
 
 /// Resolution of the directional-albedo table over (N·V, roughness).
-const ALBEDO_SIZE: usize = 32;
+pub(super) const ALBEDO_SIZE: usize = 32;
 
 /// E(μ, roughness): the albedo ∫ D Vis (N·L) dL of the lobe for F = 1, by the visible-normal
-/// estimator G₂/G₁ over a 32×32 grid of samples per entry.
-fn albedo_table() -> &'static [f32] {
-    static TABLE: OnceLock<Vec<f32>> = OnceLock::new();
-    TABLE.get_or_init(|| {
-        let n = ALBEDO_SIZE;
-        let mut t = vec![0.0f32; n * n];
-        for j in 0..n {
-            let roughness = j as f32 / (n - 1) as f32;
-            let alpha = (roughness * roughness).max(MIN_ALPHA);
-            let a2 = alpha * alpha;
-            for i in 0..n {
-                let mu = ((i as f32 + 0.5) / n as f32).max(1e-3);
-                let v = Vec3::new((1.0 - mu * mu).sqrt(), 0.0, mu);
-                let (m, mut sum) = (32u32, 0.0f64);
-                for k in 0..m * m {
-                    let u1 = ((k % m) as f32 + 0.5) / m as f32;
-                    let u2 = ((k / m) as f32 + 0.5) / m as f32;
-                    let h = sample_visible_normal(v, alpha, u1, u2);
-                    let l = 2.0 * v.dot(h) * h - v;
-                    if l.z > 0.0 {
-                        sum += f64::from(shadowing_masking(l.z, mu, a2) / masking(mu, a2));
-                    }
+/// estimator G₂/G₁ over a 32×32 grid of samples per entry, μ = (i + ½)/32 in columns and the
+/// roughness j/31 in rows. Computed here for the test that checks
+/// [`super::albedo_tables::GGX`], which the renderer reads (a million samples at start-up cost
+/// ~40 ms of a render, with the other threads waiting).
+#[cfg(test)]
+pub(super) fn compute_albedo_table() -> Vec<f32> {
+    let n = ALBEDO_SIZE;
+    let mut t = vec![0.0f32; n * n];
+    for j in 0..n {
+        let roughness = j as f32 / (n - 1) as f32;
+        let alpha = (roughness * roughness).max(MIN_ALPHA);
+        let a2 = alpha * alpha;
+        for i in 0..n {
+            let mu = ((i as f32 + 0.5) / n as f32).max(1e-3);
+            let v = Vec3::new((1.0 - mu * mu).sqrt(), 0.0, mu);
+            let (m, mut sum) = (32u32, 0.0f64);
+            for k in 0..m * m {
+                let u1 = ((k % m) as f32 + 0.5) / m as f32;
+                let u2 = ((k / m) as f32 + 0.5) / m as f32;
+                let h = sample_visible_normal(v, alpha, u1, u2);
+                let l = 2.0 * v.dot(h) * h - v;
+                if l.z > 0.0 {
+                    sum += f64::from(shadowing_masking(l.z, mu, a2) / masking(mu, a2));
                 }
-                t[j * n + i] = (sum / f64::from(m * m)) as f32;
             }
+            t[j * n + i] = (sum / f64::from(m * m)) as f32;
         }
-        t
-    })
+    }
+    t
 }
 
 /// E(μ, roughness), bilinear in the table.
 #[inline]
 pub fn directional_albedo(n_dot_v: f32, roughness: f32) -> f32 {
-    let t = albedo_table();
+    let t = &super::albedo_tables::GGX;
     let n = ALBEDO_SIZE;
     let x = (n_dot_v.clamp(0.0, 1.0) * n as f32 - 0.5).clamp(0.0, (n - 1) as f32);
     let y = (roughness.clamp(0.0, 1.0) * (n - 1) as f32).clamp(0.0, (n - 1) as f32);
@@ -156,6 +156,7 @@ pub fn frame(n: Vec3) -> (Vec3, Vec3) {
 
 /// ∫ f(L) dL over the upper hemisphere (z up) by the midpoint rule on an nt × np grid of
 /// (θ, φ): the tests' independent check of the lobes, and the sheen's albedo table.
+#[cfg(test)]
 pub(crate) fn hemisphere_quadrature(nt: usize, np: usize, f: impl Fn(Vec3) -> f32) -> f64 {
     use std::f64::consts::{FRAC_PI_2, TAU};
     let mut sum = 0.0f64;

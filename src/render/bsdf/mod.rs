@@ -31,6 +31,7 @@
 //! (the specular lobes' share, lobe-sampled; a mirror when smooth), and
 //! [`GltfLobes::transmitted`] for the refraction child's weight.
 
+mod albedo_tables;
 pub mod anisotropy;
 pub mod clearcoat;
 pub mod ggx;
@@ -101,6 +102,19 @@ pub struct GltfLobes {
     pub alpha_t: f32,
     pub anisotropy_t: Vec3,
     pub anisotropy_b: Vec3,
+    /// The terms that depend on the view only, worked out once a hit by
+    /// [`GltfLobes::seen_from`] rather than once per light (`None` until then).
+    #[serde(skip)]
+    pub view: Option<ViewTerms>,
+}
+
+/// A hit's view-only terms: N·V they hold for, what the dielectric's specular layer leaves
+/// beneath it there, and the base lobe's multiple-scattering compensation there.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ViewTerms {
+    n_dot_v: f32,
+    rest: f32,
+    compensation: Vec3,
 }
 
 /// The BRDF for one light direction, each term times N·L already.
@@ -225,6 +239,7 @@ impl GltfLobes {
     /// the roughness ([`anisotropy::roughnesses`]); a strength of 0 leaves the lobes isotropic.
     #[inline]
     pub fn oriented(mut self, n: Vec3, t: Vec3, strength: f32) -> GltfLobes {
+        self.view = None;
         let s = strength.clamp(0.0, 1.0);
         if s <= 0.0 || !t.is_finite() {
             self.anisotropy = 0.0;
@@ -303,7 +318,8 @@ impl GltfLobes {
     }
 
     /// The lobes as seen from a view at `n_dot_v`: the thin film's reflectance
-    /// ([`iridescence::fresnel`]) over the dielectric and the metal worked out once.
+    /// ([`iridescence::fresnel`]) over the dielectric and the metal, and the view's
+    /// [`ViewTerms`], worked out once.
     #[inline]
     pub fn seen_from(mut self, n_dot_v: f32) -> GltfLobes {
         if self.iridescence > 0.0 {
@@ -324,6 +340,15 @@ impl GltfLobes {
                 self.film_metal = film(self.base);
             }
         }
+        // Keyed by N·V as the lights' cosines have it ([`Cosines::of`]); a caller whose N·V
+        // differs gets the terms worked out afresh.
+        let key = n_dot_v.max(1e-4);
+        self.view = None;
+        self.view = Some(ViewTerms {
+            n_dot_v: key,
+            rest: self.dielectric_rest(key),
+            compensation: self.compensation(key),
+        });
         self
     }
 
@@ -331,6 +356,9 @@ impl GltfLobes {
     /// transmission) seen at N·V: 1 − w·max(F_d(N·V)).
     #[inline]
     fn dielectric_rest(&self, n_dot_v: f32) -> f32 {
+        if let Some(view) = self.view.filter(|t| t.n_dot_v == n_dot_v) {
+            return view.rest;
+        }
         // The layer's albedo: its Fresnel at N·V times what its microfacets let out, E(μ)
         // (compensated for multiple scattering); a rough layer reflects less than F(N·V) and
         // leaves the rest beneath.
@@ -358,6 +386,9 @@ impl GltfLobes {
     /// ([`ggx::energy_compensation`] with the lobe's F0 at normal incidence).
     #[inline]
     fn compensation(&self, n_dot_v: f32) -> Vec3 {
+        if let Some(view) = self.view.filter(|t| t.n_dot_v == n_dot_v) {
+            return view.compensation;
+        }
         let f0 =
             self.f0 * ((1.0 - self.metallic) * self.specular_weight) + self.base * self.metallic;
         ggx::energy_compensation(f0, n_dot_v, self.albedo_roughness())
@@ -619,6 +650,50 @@ impl GltfLobes {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The albedo tables the renderer reads are the ones their formulas give, bit for bit.
+    /// `RAYTREE_WRITE_ALBEDO_TABLES=1 cargo test --release --lib albedo_tables` rewrites
+    /// `albedo_tables.rs` after a formula changes.
+    #[test]
+    fn the_embedded_albedo_tables_are_what_their_formulas_give() {
+        let ggx_table = ggx::compute_albedo_table();
+        let sheen_table = sheen::compute_albedo_table();
+        if std::env::var_os("RAYTREE_WRITE_ALBEDO_TABLES").is_some() {
+            let rows = |t: &[f32]| {
+                t.chunks(8)
+                    .map(|c| {
+                        let v: Vec<String> = c.iter().map(|x| format!("{x:?}")).collect();
+                        format!("    {},\n", v.join(", "))
+                    })
+                    .collect::<String>()
+            };
+            let text = format!(
+                "//! The directional-albedo tables of the GGX and sheen lobes, generated from\n\
+                 //! `ggx::compute_albedo_table` and `sheen::compute_albedo_table` by\n\
+                 //! `RAYTREE_WRITE_ALBEDO_TABLES=1 cargo test --release --lib albedo_tables`\n\
+                 //! (a test checks they match bit for bit). Embedded so that no render waits\n\
+                 //! for them.\n\n\
+                 /// E(μ, roughness) of the GGX lobe: [`super::ggx::directional_albedo`].\n\
+                 #[rustfmt::skip]\n\
+                 pub(super) static GGX: [f32; {}] = [\n{}];\n\n\
+                 /// E(μ, roughness) of a white sheen: [`super::sheen::albedo`].\n\
+                 #[rustfmt::skip]\n\
+                 pub(super) static SHEEN: [f32; {}] = [\n{}];\n",
+                ggx_table.len(),
+                rows(&ggx_table),
+                sheen_table.len(),
+                rows(&sheen_table)
+            );
+            let path = concat!(env!("CARGO_MANIFEST_DIR"), "/src/render/bsdf/albedo_tables.rs");
+            std::fs::write(path, text).unwrap();
+            return;
+        }
+        let same = |a: &[f32], b: &[f32]| {
+            a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+        };
+        assert!(same(&ggx_table, &albedo_tables::GGX), "GGX table out of date");
+        assert!(same(&sheen_table, &albedo_tables::SHEEN), "sheen table out of date");
+    }
 
     fn white_lambert() -> GltfLobes {
         GltfLobes {

@@ -11,8 +11,6 @@
 //! min(1 − max(sheenColor)·E(N·V), 1 − max(sheenColor)·E(N·L)), E(μ) the lobe's directional
 //! albedo for a white sheen, tabulated once ([`albedo`]) over μ and the roughness.
 
-use std::sync::OnceLock;
-
 use glam::Vec3;
 
 /// The roughness below which the lobe is taken at this value: D's exponent 1/α grows without
@@ -79,28 +77,13 @@ pub fn white(n_dot_l: f32, n_dot_v: f32, n_dot_h: f32, roughness: f32) -> f32 {
 }
 
 /// Table resolution over μ = N·V (and over the roughness).
-const TABLE: usize = 16;
+pub(super) const TABLE: usize = 16;
 
 /// E(μ, roughness), the directional albedo of a white sheen: ∫ D·V·(N·L) dω over the
-/// hemisphere, tabulated once on a 16 × 16 grid by quadrature and interpolated bilinearly.
+/// hemisphere, tabulated on a 16 × 16 grid by quadrature ([`compute_albedo_table`], embedded as
+/// [`super::albedo_tables::SHEEN`]) and interpolated bilinearly.
 pub fn albedo(mu: f32, roughness: f32) -> f32 {
-    static E: OnceLock<Vec<f32>> = OnceLock::new();
-    let table = E.get_or_init(|| {
-        let mut t = vec![0.0; TABLE * TABLE];
-        for (i, row) in t.chunks_mut(TABLE).enumerate() {
-            let r = MIN_ROUGHNESS + (1.0 - MIN_ROUGHNESS) * i as f32 / (TABLE - 1) as f32;
-            for (j, cell) in row.iter_mut().enumerate() {
-                let mu = (j as f32 / (TABLE - 1) as f32).max(0.02);
-                let v = Vec3::new((1.0 - mu * mu).sqrt(), 0.0, mu);
-                *cell = super::ggx::hemisphere_quadrature(48, 48, |l| {
-                    let h = (l + v).normalize_or(Vec3::Z);
-                    white(l.z, mu, h.z.clamp(0.0, 1.0), r)
-                })
-                .min(1.0) as f32;
-            }
-        }
-        t
-    });
+    let table = &super::albedo_tables::SHEEN;
     let fi = ((roughness.clamp(MIN_ROUGHNESS, 1.0) - MIN_ROUGHNESS) / (1.0 - MIN_ROUGHNESS))
         * (TABLE - 1) as f32;
     let fj = mu.clamp(0.0, 1.0) * (TABLE - 1) as f32;
@@ -110,6 +93,26 @@ pub fn albedo(mu: f32, roughness: f32) -> f32 {
     let top = at(i0, j0) * (1.0 - tj) + at(i0, j0 + 1) * tj;
     let bottom = at(i0 + 1, j0) * (1.0 - tj) + at(i0 + 1, j0 + 1) * tj;
     top * (1.0 - ti) + bottom * ti
+}
+
+/// The table behind [`albedo`], roughness in rows (from [`MIN_ROUGHNESS`] to 1) and μ in
+/// columns (j/15, at least 0.02), each entry by a 48 × 48 quadrature.
+#[cfg(test)]
+pub(super) fn compute_albedo_table() -> Vec<f32> {
+    let mut t = vec![0.0; TABLE * TABLE];
+    for (i, row) in t.chunks_mut(TABLE).enumerate() {
+        let r = MIN_ROUGHNESS + (1.0 - MIN_ROUGHNESS) * i as f32 / (TABLE - 1) as f32;
+        for (j, cell) in row.iter_mut().enumerate() {
+            let mu = (j as f32 / (TABLE - 1) as f32).max(0.02);
+            let v = Vec3::new((1.0 - mu * mu).sqrt(), 0.0, mu);
+            *cell = super::ggx::hemisphere_quadrature(48, 48, |l| {
+                let h = (l + v).normalize_or(Vec3::Z);
+                white(l.z, mu, h.z.clamp(0.0, 1.0), r)
+            })
+            .min(1.0) as f32;
+        }
+    }
+    t
 }
 
 /// What the sheen leaves to the layer beneath, seen at N·V and lit from N·L (use N·V for
