@@ -448,16 +448,37 @@ impl Scene {
     }
 
     /// World-space bounds over every instance.
+    ///
+    /// Placements that share a mesh and a linear part (a grid of copies, glTF's GPU
+    /// instancing by translation) share one pass over the mesh's vertices: rounding is
+    /// monotonic, so the extremes of fl(A·p + t) are fl(extremes of A·p + t), and the bounds are
+    /// bit for bit those of transforming every vertex of every placement.
     pub fn bounds(&self) -> Bounds {
+        let mut linear: std::collections::HashMap<(usize, [u32; 9]), Bounds> =
+            std::collections::HashMap::new();
         let mut b = Bounds::empty();
         for inst in &self.instances {
             let Some(mesh) = self.meshes.get(inst.mesh) else {
                 continue;
             };
-            for prim in &mesh.primitives {
-                for p in &prim.positions {
-                    b.grow(inst.transform.transform_point3(*p));
+            let m = inst.transform;
+            let key = (inst.mesh, {
+                let (x, y, z) = (m.x_axis, m.y_axis, m.z_axis);
+                [x.x, x.y, x.z, y.x, y.y, y.z, z.x, z.y, z.z].map(f32::to_bits)
+            });
+            let extent = linear.entry(key).or_insert_with(|| {
+                let mut e = Bounds::empty();
+                for prim in &mesh.primitives {
+                    for p in &prim.positions {
+                        e.grow(m.transform_vector3(*p));
+                    }
                 }
+                e
+            });
+            if !extent.is_empty() {
+                let t = m.w_axis.truncate();
+                b.grow(extent.min + t);
+                b.grow(extent.max + t);
             }
         }
         b
@@ -542,4 +563,60 @@ fn load_mesh_file(
         instances: vec![Instance::new(0, Mat4::IDENTITY, name)],
         ..Scene::default()
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::Quat;
+
+    /// The bounds over placements sharing a linear part are bit for bit those of transforming
+    /// every vertex of every placement.
+    #[test]
+    fn bounds_of_shared_linear_parts_equal_every_vertex_transformed() {
+        let mut seed = 7u32;
+        let mut rand = move || {
+            seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            (seed >> 8) as f32 / (1u32 << 24) as f32 * 2.0 - 1.0
+        };
+        let mesh = |n: usize, rand: &mut dyn FnMut() -> f32| Mesh {
+            name: "m".into(),
+            primitives: vec![Primitive {
+                positions: (0..n)
+                    .map(|_| Vec3::new(rand(), rand(), rand()) * 3.7)
+                    .collect(),
+                ..Primitive::default()
+            }],
+        };
+        let meshes = vec![mesh(500, &mut rand), mesh(300, &mut rand)];
+        let linear = [
+            Mat4::IDENTITY,
+            Mat4::from_scale_rotation_translation(
+                Vec3::new(1.3, 0.7, 2.1),
+                Quat::from_euler(glam::EulerRot::XYZ, 0.3, -1.1, 2.0),
+                Vec3::ZERO,
+            ),
+            Mat4::from_scale(Vec3::new(-1.0, 1.0, 1.0)),
+        ];
+        let mut instances = Vec::new();
+        for k in 0..60 {
+            let t = Vec3::new(rand() * 1e3, rand() * 1e-3, rand() * 17.0);
+            let m = Mat4::from_translation(t) * linear[k % 3];
+            instances.push(Instance::new(k % 2, m, format!("i{k}")));
+        }
+        let scene = Scene {
+            meshes,
+            instances,
+            ..Scene::default()
+        };
+        let mut every = Bounds::empty();
+        for inst in &scene.instances {
+            for p in &scene.meshes[inst.mesh].primitives[0].positions {
+                every.grow(inst.transform.transform_point3(*p));
+            }
+        }
+        let got = scene.bounds();
+        assert_eq!(got.min.to_array().map(f32::to_bits), every.min.to_array().map(f32::to_bits));
+        assert_eq!(got.max.to_array().map(f32::to_bits), every.max.to_array().map(f32::to_bits));
+    }
 }
