@@ -223,7 +223,7 @@ def main():
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--width", type=int, default=1920)
     ap.add_argument("--height", type=int, default=1080)
-    ap.add_argument("--max-instanced", type=int, default=10**9)
+    ap.add_argument("--max-instanced", type=int, default=2 * 10**9)
     ap.add_argument("--max-unique", type=int, default=10**8)
     ap.add_argument("--svg", default=None, help="write the plot here")
     args = ap.parse_args()
@@ -233,33 +233,40 @@ def main():
     series = {"instanced": [], "unique": []}
     with tempfile.TemporaryDirectory() as tmp:
         scene = os.path.join(tmp, "scene.glb")
-        print("| scene | triangles | file | load | BVH | render | write | total | peak RSS | bytes/triangle |")
+        print("| scene | triangles | file | load | BVH | render | write | total | peak RSS "
+              "| bytes per unique triangle |")
         print("|---|---|---|---|---|---|---|---|---|---|")
+        # The smallest scene's peak is the film, the binary and its libraries: what a scene
+        # adds above it, per triangle stored once, is the geometry's cost.
+        baseline = []
 
-        def row(name, kind, r):
+        def row(name, kind, r, unique_triangles):
             series.setdefault(kind, []).append(r)
+            baseline.append(baseline[0] if baseline else r["peak"])
+            per = (r["peak"] - baseline[0]) / unique_triangles if len(baseline) > 2 else None
             print(f"| {name} | {r['triangles']:,} | {r['file'] / 1e6:.1f} MB | {r['load']:.3f} s "
                   f"| {r['bvh']:.3f} s | {r['render']:.3f} s | {r['write']:.3f} s "
                   f"| {r['total']:.3f} s | {r['peak'] / 1e6:.0f} MB "
-                  f"| {r['peak'] / r['triangles']:.0f} |", flush=True)
+                  f"| {'' if per is None else f'{per:.0f}'} |", flush=True)
 
         for k in (1000, 10000):
             instanced(scene, positions, indices[: 3 * k], 1)
             row(f"dragon's first {k:,} triangles", "instanced",
-                measure(args.raytree, scene, args.width, args.height, args.runs, tmp))
+                measure(args.raytree, scene, args.width, args.height, args.runs, tmp), k)
         for n in (1, 10, 100, 1024, 10240):
             if n * tris > args.max_instanced:
                 break
             instanced(scene, positions, indices, n)
             row(f"{n:,} instanced dragon(s)", "instanced",
-                measure(args.raytree, scene, args.width, args.height, args.runs, tmp))
+                measure(args.raytree, scene, args.width, args.height, args.runs, tmp), tris)
         # One dragon is both series' first point.
         series["unique"].append(series["instanced"][2])
         n = 10
         while n * tris <= args.max_unique:
             unique(scene, positions, indices, n)
             row(f"{n:,} unique dragons", "unique",
-                measure(args.raytree, scene, args.width, args.height, args.runs, tmp, n * tris))
+                measure(args.raytree, scene, args.width, args.height, args.runs, tmp, n * tris),
+                n * tris)
             n *= 10
         instanced(scene, positions, indices, 1)
         print()

@@ -109,9 +109,10 @@ pub struct SceneArgs {
     /// Scene file: .gltf, .glb, .obj, .ply or .stl. Omitted: the built-in scene.
     pub scene: Option<PathBuf>,
 
-    /// BVH build quality.
-    #[arg(long, value_enum, default_value_t = BuildQuality::Medium)]
-    pub quality: BuildQuality,
+    /// BVH build quality. auto: medium below 10⁶ triangles to build, low from there on (a
+    /// frame of such a scene takes less time with the faster build: docs/scale.md).
+    #[arg(long, value_enum, default_value_t = QualityArg::Auto)]
+    pub quality: QualityArg,
 
     /// Build with Embree's robust (watertight) traversal: slower, no cracks along edges.
     /// Embree only: obvhs has no robust mode.
@@ -165,11 +166,54 @@ pub struct EnvironmentArgs {
     pub environment_intensity: f32,
 }
 
+/// `--quality`: a build quality, or one chosen by the scene's size.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum QualityArg {
+    /// Medium below [`AUTO_LOW_QUALITY_TRIANGLES`] triangles to build, low from there on.
+    Auto,
+    /// Embree's Morton builder (obvhs's fast build).
+    Low,
+    /// Embree's binned SAH (obvhs's medium build).
+    Medium,
+    /// Spatial splits (obvhs's slow build).
+    High,
+}
+
+/// From this many triangles to build (each mesh counted once, however often it is placed)
+/// `--quality auto` builds at low quality. Measured on 2 cores with the dragon scenes of
+/// benches/scale.py: at 10⁶ unique triangles the medium build takes 0.33 s and the low one
+/// 0.13 s, while a 1080p frame traces ~20 % slower on the low BVH (~0.03 s); at 10⁷, 3.5 s
+/// against 1.5 s for +0.09 s of render. Below 10⁶ the builds differ by tens of milliseconds and
+/// the medium BVH is kept for its faster queries.
+pub const AUTO_LOW_QUALITY_TRIANGLES: usize = 1_000_000;
+
+impl QualityArg {
+    /// The quality to build a scene of `unique_triangles` with.
+    pub fn resolve(self, unique_triangles: usize) -> BuildQuality {
+        match self {
+            QualityArg::Auto if unique_triangles >= AUTO_LOW_QUALITY_TRIANGLES => BuildQuality::Low,
+            QualityArg::Auto | QualityArg::Medium => BuildQuality::Medium,
+            QualityArg::Low => BuildQuality::Low,
+            QualityArg::High => BuildQuality::High,
+        }
+    }
+}
+
+impl From<BuildQuality> for QualityArg {
+    fn from(q: BuildQuality) -> QualityArg {
+        match q {
+            BuildQuality::Low => QualityArg::Low,
+            BuildQuality::Medium => QualityArg::Medium,
+            BuildQuality::High => QualityArg::High,
+        }
+    }
+}
+
 impl SceneArgs {
-    /// The build options these flags select.
-    pub fn build_options(&self) -> BuildOptions {
+    /// The build options these flags select for a scene of `unique_triangles` to build.
+    pub fn build_options(&self, unique_triangles: usize) -> BuildOptions {
         BuildOptions {
-            quality: self.quality,
+            quality: self.quality.resolve(unique_triangles),
             robust: self.robust,
         }
     }
@@ -690,6 +734,22 @@ pub fn parse_light(s: &str) -> Result<Light, String> {
 mod tests {
     use super::*;
     use clap::CommandFactory;
+
+    #[test]
+    fn quality_auto_builds_large_scenes_at_low_quality_and_explicit_ones_are_kept() {
+        let n = AUTO_LOW_QUALITY_TRIANGLES;
+        assert_eq!(QualityArg::Auto.resolve(n - 1), BuildQuality::Medium);
+        assert_eq!(QualityArg::Auto.resolve(n), BuildQuality::Low);
+        for q in [BuildQuality::Low, BuildQuality::Medium, BuildQuality::High] {
+            assert_eq!(QualityArg::from(q).resolve(0), q);
+            assert_eq!(QualityArg::from(q).resolve(usize::MAX), q);
+        }
+        let cli = Cli::try_parse_from(["raytree", "render"]).unwrap();
+        let Command::Render(r) = cli.command else {
+            panic!("not render")
+        };
+        assert_eq!(r.frame.scene.quality, QualityArg::Auto);
+    }
 
     #[test]
     fn cli_definition_is_consistent() {

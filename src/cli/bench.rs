@@ -165,7 +165,7 @@ pub(super) fn run(a: &BenchArgs) -> Result<(), CliError> {
     super::check_pixels(a.width, a.height)?;
     let scene_args = SceneArgs {
         scene: a.scene.clone(),
-        quality: a.quality,
+        quality: a.quality.into(),
         robust: false,
         backend: Backend::Embree,
         embree: a.embree.clone(),
@@ -174,7 +174,10 @@ pub(super) fn run(a: &BenchArgs) -> Result<(), CliError> {
         animation: None,
         variant: None,
     };
-    let options = scene_args.build_options();
+    let options = BuildOptions {
+        quality: a.quality,
+        robust: false,
+    };
     let loaded = load_and_build(&scene_args, a.json)?;
     let frame_args = FrameArgs {
         scene: scene_args,

@@ -39,7 +39,7 @@ pub use study::StudyArgs;
 
 use crate::accel::embree::{Device, EmbreeScene};
 use crate::accel::obvhs::{ObvhsScene, OBVHS_VERSION};
-use crate::accel::Backend;
+use crate::accel::{Backend, BuildOptions};
 use crate::scene::{builtin, Scene};
 
 /// Runs a parsed command line.
@@ -96,6 +96,8 @@ pub(crate) struct Loaded {
     pub accel: Built,
     pub load_seconds: f64,
     pub build_seconds: f64,
+    /// The quality and flags the BVH was built with (`--quality auto` resolved).
+    pub build_options: BuildOptions,
     /// What the default camera, light rig and attenuation are fitted to: the scene's bounds
     /// at rest, or, when an animation is posed, all that it sweeps through
     /// ([`Scene::swept_bounds`]), so that they hold still through the animation and keep its
@@ -201,6 +203,7 @@ pub(crate) fn load_and_build(a: &SceneArgs, quiet: bool) -> Result<Loaded, CliEr
     }
     let (accel, build_seconds) = build(a, &scene, &name, quiet, None)?;
     Ok(Loaded {
+        build_options: a.build_options(scene.unique_triangle_count()),
         scene,
         name,
         accel,
@@ -221,7 +224,7 @@ fn build(
     quiet: bool,
     device: Option<Arc<Device>>,
 ) -> Result<(Built, f64), CliError> {
-    let options = a.build_options();
+    let options = a.build_options(scene.unique_triangle_count());
     let start = Instant::now();
     let accel = match a.backend {
         Backend::Embree => {

@@ -228,6 +228,10 @@ fn render_one(
             "scene": loaded.name,
             "triangles": loaded.scene.rendered_triangle_count(),
             "backend": loaded.accel.backend_text(),
+            "bvh": {
+                "quality": format!("{:?}", loaded.build_options.quality).to_lowercase(),
+                "robust": loaded.build_options.robust,
+            },
             "width": f.width,
             "height": f.height,
             "spp": image.spp,

@@ -481,7 +481,10 @@ pub(super) fn run(a: &StudyArgs) -> Result<(), CliError> {
     let base_settings = fr.settings;
     let base_key = BuildKey {
         backend: a.scene.backend,
-        quality: a.scene.quality,
+        quality: a
+            .scene
+            .quality
+            .resolve(loaded.scene.unique_triangle_count()),
         robust: a.scene.robust && a.scene.backend == Backend::Embree,
     };
     let base = (base_key, base_settings);

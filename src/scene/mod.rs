@@ -616,7 +616,13 @@ mod tests {
             }
         }
         let got = scene.bounds();
-        assert_eq!(got.min.to_array().map(f32::to_bits), every.min.to_array().map(f32::to_bits));
-        assert_eq!(got.max.to_array().map(f32::to_bits), every.max.to_array().map(f32::to_bits));
+        assert_eq!(
+            got.min.to_array().map(f32::to_bits),
+            every.min.to_array().map(f32::to_bits)
+        );
+        assert_eq!(
+            got.max.to_array().map(f32::to_bits),
+            every.max.to_array().map(f32::to_bits)
+        );
     }
 }

@@ -4,6 +4,9 @@
 //! (a test checks they match bit for bit). Embedded so that no render waits
 //! for them.
 
+// Generated numbers, some near named constants by chance.
+#![allow(clippy::approx_constant)]
+
 /// E(μ, roughness) of the GGX lobe: [`super::ggx::directional_albedo`].
 #[rustfmt::skip]
 pub(super) static GGX: [f32; 1024] = [

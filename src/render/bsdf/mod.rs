@@ -673,6 +673,8 @@ mod tests {
                  //! `RAYTREE_WRITE_ALBEDO_TABLES=1 cargo test --release --lib albedo_tables`\n\
                  //! (a test checks they match bit for bit). Embedded so that no render waits\n\
                  //! for them.\n\n\
+                 // Generated numbers, some near named constants by chance.\n\
+                 #![allow(clippy::approx_constant)]\n\n\
                  /// E(μ, roughness) of the GGX lobe: [`super::ggx::directional_albedo`].\n\
                  #[rustfmt::skip]\n\
                  pub(super) static GGX: [f32; {}] = [\n{}];\n\n\
@@ -684,15 +686,24 @@ mod tests {
                 sheen_table.len(),
                 rows(&sheen_table)
             );
-            let path = concat!(env!("CARGO_MANIFEST_DIR"), "/src/render/bsdf/albedo_tables.rs");
+            let path = concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/src/render/bsdf/albedo_tables.rs"
+            );
             std::fs::write(path, text).unwrap();
             return;
         }
         let same = |a: &[f32], b: &[f32]| {
             a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
         };
-        assert!(same(&ggx_table, &albedo_tables::GGX), "GGX table out of date");
-        assert!(same(&sheen_table, &albedo_tables::SHEEN), "sheen table out of date");
+        assert!(
+            same(&ggx_table, &albedo_tables::GGX),
+            "GGX table out of date"
+        );
+        assert!(
+            same(&sheen_table, &albedo_tables::SHEEN),
+            "sheen table out of date"
+        );
     }
 
     fn white_lambert() -> GltfLobes {
