@@ -235,6 +235,11 @@ fn header_layout(found: &Found, out: &Path) -> Option<String> {
         c.push_str(&format!("O(RTCHit, {f})\n"));
     }
     c.push_str("O(RTCRayHit, hit)\nO(RTCRayHit8, hit)\nO(RTCHit8, geomID)\nO(RTCHit8, instID)\n");
+    for flag in ["RTC_SCENE_FLAG_COMPACT", "RTC_SCENE_FLAG_ROBUST"] {
+        c.push_str(&format!(
+            "printf(\"pub const VALUE_{flag}: i32 = %d;\\n\", (int){flag});\n"
+        ));
+    }
     if major >= 4 && found.include_dir.is_some() {
         c.push_str("#if defined(RTC_GEOMETRY_INSTANCE_ARRAY)\nO(RTCHit, instPrimID)\n#endif\n");
         for s in ["RTCIntersectArguments", "RTCOccludedArguments"] {

@@ -34,6 +34,7 @@ from array import array
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DRAGON = os.path.join(ROOT, "scenes/obj/stanford-dragon-100k/dragon.obj")
 SPACING = 16.0  # the dragon is 14.1 x 9.9 x 6.3 units
+EXTRA = []  # --raytree-args
 
 
 def read_obj(path):
@@ -162,7 +163,7 @@ def measure(raytree, scene, width, height, runs, tmp, unique_triangles=0):
                 "print(json.dumps({'rc':p.returncode,'out':p.stdout,"
                 "'rss':resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss*1024}))")
         cmd = [sys.executable, "-c", code, raytree, "render", scene, "--width", str(width),
-               "--height", str(height), "--json", "-o", os.path.join(tmp, "out.exr")]
+               "--height", str(height), "--json", "-o", os.path.join(tmp, "out.exr")] + EXTRA
         p = subprocess.run(cmd, capture_output=True, text=True)
         res = json.loads(p.stdout)
         if res["rc"] != 0:
@@ -225,8 +226,12 @@ def main():
     ap.add_argument("--height", type=int, default=1080)
     ap.add_argument("--max-instanced", type=int, default=2 * 10**9)
     ap.add_argument("--max-unique", type=int, default=10**8)
+    ap.add_argument("--min-unique", type=int, default=10**6)
+    ap.add_argument("--no-pixels", action="store_true", help="skip the frame-size series")
+    ap.add_argument("--raytree-args", default="", help='e.g. "--bvh compact"')
     ap.add_argument("--svg", default=None, help="write the plot here")
     args = ap.parse_args()
+    EXTRA.extend(args.raytree_args.split())
 
     positions, indices = read_obj(DRAGON)
     tris = len(indices) // 3
@@ -260,22 +265,26 @@ def main():
             row(f"{n:,} instanced dragon(s)", "instanced",
                 measure(args.raytree, scene, args.width, args.height, args.runs, tmp), tris)
         # One dragon is both series' first point.
-        series["unique"].append(series["instanced"][2])
+        if len(series["instanced"]) > 2:
+            series["unique"].append(series["instanced"][2])
         n = 10
+        while n * tris < args.min_unique:
+            n *= 10
         while n * tris <= args.max_unique:
             unique(scene, positions, indices, n)
             row(f"{n:,} unique dragons", "unique",
                 measure(args.raytree, scene, args.width, args.height, args.runs, tmp, n * tris),
                 n * tris)
             n *= 10
-        instanced(scene, positions, indices, 1)
-        print()
-        print("| pixels | render | write | total |")
-        print("|---|---|---|---|")
-        for (w, h) in ((480, 270), (960, 540), (1920, 1080), (3840, 2160)):
-            r = measure(args.raytree, scene, w, h, args.runs, tmp)
-            print(f"| {w}×{h} | {r['render']:.3f} s | {r['write']:.3f} s | {r['total']:.3f} s |",
-                  flush=True)
+        if not args.no_pixels:
+            instanced(scene, positions, indices, 1)
+            print()
+            print("| pixels | render | write | total |")
+            print("|---|---|---|---|")
+            for (w, h) in ((480, 270), (960, 540), (1920, 1080), (3840, 2160)):
+                r = measure(args.raytree, scene, w, h, args.runs, tmp)
+                print(f"| {w}×{h} | {r['render']:.3f} s | {r['write']:.3f} s "
+                      f"| {r['total']:.3f} s |", flush=True)
     if args.svg:
         svg({k: v for k, v in series.items() if v}, args.svg)
         print(f"\nplot: {args.svg}")

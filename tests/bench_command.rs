@@ -18,6 +18,13 @@ fn bench_json_has_both_backends_rates_efficiency_and_memory() {
     ]);
     assert!(o.status.success(), "{}", common::stderr(&o));
     let r: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON on stdout");
+    // The scene's own memory: held and peak, per triangle stored once, in a plausible range
+    // (positions, normals, indices, Embree's copies and BVH: tens to hundreds of bytes).
+    let m = &r["scene_memory"];
+    assert_eq!(m["unique_triangles"].as_u64(), Some(69_451));
+    let held = m["held_bytes_per_triangle"].as_f64().unwrap();
+    let peak = m["peak_bytes_per_triangle"].as_f64().unwrap();
+    assert!((40.0..400.0).contains(&held) && peak >= held, "{m}");
     let backends = r["backends"].as_array().unwrap();
     let names: Vec<&str> = backends
         .iter()

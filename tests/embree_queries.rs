@@ -120,15 +120,18 @@ fn instances_map_back_to_their_placements() {
 }
 
 #[test]
-fn every_build_quality_and_robust_mode_find_the_same_hit() {
+fn every_build_quality_robust_and_compact_mode_find_the_same_hit() {
     let scene = common::scene_of(vec![common::unit_quad()], &[(0, Mat4::IDENTITY)]);
     for quality in [BuildQuality::Low, BuildQuality::Medium, BuildQuality::High] {
-        for robust in [false, true] {
-            let accel =
-                EmbreeScene::build(common::device(), &scene, BuildOptions { quality, robust })
-                    .unwrap();
+        for (robust, compact) in [(false, false), (true, false), (false, true), (true, true)] {
+            let options = BuildOptions {
+                quality,
+                robust,
+                compact,
+            };
+            let accel = EmbreeScene::build(common::device(), &scene, options).unwrap();
             let h = accel.intersect(&down(0.75, 0.25, 5.0)).unwrap();
-            assert_hit(&h, 5.0, 0.5, 0.25, &format!("{quality:?} robust={robust}"));
+            assert_hit(&h, 5.0, 0.5, 0.25, &format!("{options:?}"));
             assert_eq!((h.instance, h.primitive, h.triangle), (0, 0, 0));
         }
     }
@@ -208,4 +211,52 @@ fn a_configuration_embree_refuses_is_an_error_with_its_reason() {
         assert!(d.kernels() <= isa, "{isa}");
         assert_eq!(d.native_width(), d.kernels().native_width(), "{isa}");
     }
+}
+
+/// `--bvh compact` changes how Embree stores its leaves, not what rays find: over the bunny,
+/// every ray of a grid through its bounds hits or misses alike in both layouts, the same
+/// triangle at the same distance (but for rays through shared edges, which either triangle may
+/// answer at equal distance).
+#[test]
+fn the_compact_layout_finds_what_the_default_one_finds() {
+    let scene =
+        raytree::scene::Scene::load(&common::scene_path("obj/stanford-bunny/stanford-bunny.obj"))
+            .unwrap();
+    let fast = build(&scene);
+    let options = BuildOptions {
+        compact: true,
+        ..BuildOptions::default()
+    };
+    let compact = EmbreeScene::build(common::device(), &scene, options).unwrap();
+    let b = scene.bounds();
+    let (n, mut hits, mut other_triangle) = (96, 0, 0);
+    for j in 0..n {
+        for i in 0..n {
+            let f = |k: usize| (k as f32 + 0.5) / n as f32;
+            let x = b.min.x + (b.max.x - b.min.x) * f(i);
+            let y = b.min.y + (b.max.y - b.min.y) * f(j);
+            let ray = Ray {
+                origin: Vec3::new(x, y, b.max.z + 1.0),
+                dir: Vec3::NEG_Z,
+                tmin: 0.0,
+                tmax: f32::INFINITY,
+            };
+            match (fast.intersect(&ray), compact.intersect(&ray)) {
+                (None, None) => {}
+                (Some(a), Some(c)) => {
+                    hits += 1;
+                    assert!(
+                        (a.t - c.t).abs() <= 1e-5 * a.t,
+                        "({i}, {j}): {} vs {}",
+                        a.t,
+                        c.t
+                    );
+                    other_triangle += usize::from(a.triangle != c.triangle);
+                }
+                (a, c) => panic!("({i}, {j}): {a:?} vs {c:?}"),
+            }
+        }
+    }
+    assert!(hits > n * n / 3, "{hits} hits");
+    assert!(other_triangle * 1000 <= hits, "{other_triangle} of {hits}");
 }

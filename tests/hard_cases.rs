@@ -644,6 +644,7 @@ fn rays_at_shared_edges_and_vertices_never_pass_through_with_robust_on() {
             BuildOptions {
                 quality: BuildQuality::Medium,
                 robust,
+                ..BuildOptions::default()
             },
         )
         .unwrap();

@@ -172,6 +172,10 @@ pub struct BuildOptions {
     pub quality: BuildQuality,
     /// Embree's robust mode (watertight traversal, slower).
     pub robust: bool,
+    /// Embree's compact mode (`RTC_SCENE_FLAG_COMPACT`): leaves that index the vertex
+    /// buffers instead of copying the triangles' vertices, for scenes that do not fit
+    /// otherwise; slower to trace.
+    pub compact: bool,
 }
 
 /// Which BVH library answers the queries: [`embree::EmbreeScene`] or

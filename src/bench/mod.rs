@@ -394,16 +394,24 @@ pub fn timed<T>(repeat: u32, mut f: impl FnMut() -> T) -> (f64, T) {
 /// The process's peak resident memory (`VmHWM` of `/proc/self/status`), in bytes; `None` where
 /// there is no such file.
 pub fn peak_memory_bytes() -> Option<u64> {
+    status_kb("VmHWM:").map(|kb| kb * 1024)
+}
+
+/// The process's resident memory now (`VmRSS`), in bytes; `None` where there is no such file.
+pub fn resident_memory_bytes() -> Option<u64> {
+    status_kb("VmRSS:").map(|kb| kb * 1024)
+}
+
+/// A `kB` field of `/proc/self/status`.
+fn status_kb(field: &str) -> Option<u64> {
     let status = std::fs::read_to_string("/proc/self/status").ok()?;
-    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
-    let kb: u64 = line
-        .trim_start_matches("VmHWM:")
+    let line = status.lines().find(|l| l.starts_with(field))?;
+    line.trim_start_matches(field)
         .trim()
         .trim_end_matches("kB")
         .trim()
         .parse()
-        .ok()?;
-    Some(kb * 1024)
+        .ok()
 }
 
 /// Resets the peak resident memory to the current one (Linux: `5` to `/proc/self/clear_refs`),

@@ -119,6 +119,12 @@ pub struct SceneArgs {
     #[arg(long)]
     pub robust: bool,
 
+    /// BVH memory layout. compact: Embree's compact mode, leaves that index the vertices
+    /// instead of copying them (less memory per triangle, slower tracing: docs/scale.md).
+    /// Embree only.
+    #[arg(long, value_enum, default_value_t = BvhLayout::Fast)]
+    pub bvh: BvhLayout,
+
     /// BVH library: Embree, or the pure-Rust CWBVH of the obvhs crate (instances flattened to
     /// world space; --quality low/medium/high = obvhs's fast/medium/slow_build).
     #[arg(long, value_enum, default_value_t = Backend::Embree)]
@@ -164,6 +170,15 @@ pub struct EnvironmentArgs {
     /// Scale the environment map's radiance.
     #[arg(long, value_name = "K", default_value_t = 1.0, value_parser = parse_non_negative)]
     pub environment_intensity: f32,
+}
+
+/// `--bvh`: Embree's default layout or its compact one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum BvhLayout {
+    /// Leaves that hold copies of their triangles' vertices (fastest to trace).
+    Fast,
+    /// Leaves that index the vertex buffers (`RTC_SCENE_FLAG_COMPACT`).
+    Compact,
 }
 
 /// `--quality`: a build quality, or one chosen by the scene's size.
@@ -215,6 +230,7 @@ impl SceneArgs {
         BuildOptions {
             quality: self.quality.resolve(unique_triangles),
             robust: self.robust,
+            compact: self.bvh == BvhLayout::Compact,
         }
     }
 }

@@ -22,7 +22,7 @@ use std::sync::Arc;
 
 use serde::Serialize;
 
-use super::args::{BenchArgs, FrameArgs, SceneArgs};
+use super::args::{BenchArgs, BvhLayout, FrameArgs, SceneArgs};
 use super::frame::frame;
 use super::{load_and_build, Built, CliError};
 use crate::accel::embree::{Device, EmbreeScene};
@@ -59,6 +59,19 @@ struct Report {
     ratios: Vec<Ratio>,
     /// VmHWM at the end (over the whole run).
     peak_memory_bytes: Option<u64>,
+    /// What the loaded scene and its BVH hold, and their peak while loading and building.
+    scene_memory: SceneMemory,
+}
+
+/// Resident memory the scene and its Embree BVH take (RSS after loading and building less
+/// RSS before), and the peak on the way (VmHWM then, less RSS before), per triangle stored once.
+#[derive(Debug, Serialize)]
+struct SceneMemory {
+    unique_triangles: usize,
+    held_bytes: Option<u64>,
+    peak_bytes: Option<u64>,
+    held_bytes_per_triangle: Option<f64>,
+    peak_bytes_per_triangle: Option<f64>,
 }
 
 #[derive(Debug, Serialize)]
@@ -167,6 +180,7 @@ pub(super) fn run(a: &BenchArgs) -> Result<(), CliError> {
         scene: a.scene.clone(),
         quality: a.quality.into(),
         robust: false,
+        bvh: BvhLayout::Fast,
         backend: Backend::Embree,
         embree: a.embree.clone(),
         environment: Default::default(),
@@ -176,9 +190,24 @@ pub(super) fn run(a: &BenchArgs) -> Result<(), CliError> {
     };
     let options = BuildOptions {
         quality: a.quality,
-        robust: false,
+        ..BuildOptions::default()
     };
+    let before = bench::resident_memory_bytes();
     let loaded = load_and_build(&scene_args, a.json)?;
+    let unique_triangles = loaded.scene.unique_triangle_count();
+    let over = |now: Option<u64>| Some(now?.saturating_sub(before?));
+    let per = |b: Option<u64>| b.map(|b| b as f64 / unique_triangles.max(1) as f64);
+    let (held, peak) = (
+        over(bench::resident_memory_bytes()),
+        over(bench::peak_memory_bytes()),
+    );
+    let scene_memory = SceneMemory {
+        unique_triangles,
+        held_bytes: held,
+        peak_bytes: peak,
+        held_bytes_per_triangle: per(held),
+        peak_bytes_per_triangle: per(peak),
+    };
     let frame_args = FrameArgs {
         scene: scene_args,
         width: a.width,
@@ -276,6 +305,7 @@ pub(super) fn run(a: &BenchArgs) -> Result<(), CliError> {
         ratios: ratios(&backends),
         backends,
         peak_memory_bytes: process_peak,
+        scene_memory,
     };
     super::print_report(a.json, &report, write_text)
 }
@@ -294,7 +324,7 @@ fn embree_builds(
     for quality in QUALITIES {
         let options = BuildOptions {
             quality,
-            robust: false,
+            ..BuildOptions::default()
         };
         let (seconds, built) = bench::timed(repeat, || {
             EmbreeScene::build(device.clone(), scene, options)
@@ -746,6 +776,17 @@ fn write_text(out: &mut impl Write, r: &Report) -> std::io::Result<()> {
     }
     if let Some(p) = r.peak_memory_bytes {
         writeln!(out, "peak memory (VmHWM): {}", mb(p))?;
+    }
+    let m = &r.scene_memory;
+    if let (Some(held), Some(peak)) = (m.held_bytes, m.peak_bytes) {
+        writeln!(
+            out,
+            "scene and BVH: {} held ({:.0} bytes per triangle), {} at peak while loading and building ({:.0} per triangle)",
+            mb(held),
+            m.held_bytes_per_triangle.unwrap_or(0.0),
+            mb(peak),
+            m.peak_bytes_per_triangle.unwrap_or(0.0),
+        )?;
     }
     let eff: Vec<String> = r
         .backends

@@ -238,6 +238,9 @@ fn build(
             if options.robust && !quiet {
                 eprintln!("warning: --robust has no effect with --backend obvhs");
             }
+            if options.compact && !quiet {
+                eprintln!("warning: --bvh compact has no effect with --backend obvhs");
+            }
             // Only a scene past 2³² triangles fails, which is a usage limit of this backend.
             let built = ObvhsScene::build(scene, options)
                 .map_err(|e| CliError::Usage(format!("{name}: {e}")))?;

@@ -231,6 +231,7 @@ fn render_one(
             "bvh": {
                 "quality": format!("{:?}", loaded.build_options.quality).to_lowercase(),
                 "robust": loaded.build_options.robust,
+                "compact": loaded.build_options.compact,
             },
             "width": f.width,
             "height": f.height,

@@ -173,6 +173,7 @@ impl BuildKey {
         BuildOptions {
             quality: self.quality,
             robust: self.robust,
+            compact: false,
         }
     }
 }

@@ -42,6 +42,7 @@ SCENE_OPTIONS = (
     "backend",
     "quality",
     "robust",
+    "bvh",
     "embree_config",
 )
 
@@ -253,7 +254,7 @@ def load(path: Optional[PathLike] = None, **options: Any) -> Scene:
     """Loads and builds a scene once (no ``path``: the built-in scene), with the command
     line's scene options: ``environment="map.hdr"``, ``environment_rotate``,
     ``environment_intensity``, ``time``, ``animation``, ``variant``, ``backend``
-    (``"embree"``/``"obvhs"``), ``quality``, ``robust``, ``embree_config``. Bad files raise
+    (``"embree"``/``"obvhs"``), ``quality``, ``robust``, ``bvh``, ``embree_config``. Bad files raise
     :class:`SceneError`, bad options ``ValueError``, with the command line's messages."""
     unknown = sorted(set(options) - set(SCENE_OPTIONS))
     if unknown:

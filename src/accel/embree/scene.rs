@@ -257,11 +257,13 @@ fn new_scene(device: &Device, options: BuildOptions) -> Result<RawScene, EmbreeE
         });
     }
     let scene = RawScene(raw);
-    let flags = if options.robust {
-        sys::RTC_SCENE_FLAG_ROBUST
-    } else {
-        sys::RTC_SCENE_FLAG_NONE
-    };
+    let mut flags = sys::RTC_SCENE_FLAG_NONE;
+    if options.robust {
+        flags |= sys::RTC_SCENE_FLAG_ROBUST;
+    }
+    if options.compact {
+        flags |= sys::RTC_SCENE_FLAG_COMPACT;
+    }
     // SAFETY: the scene is live; flags and quality are valid enum values.
     unsafe {
         sys::rtcSetSceneFlags(scene.0, flags);

@@ -50,6 +50,7 @@ pub const RTC_BUILD_QUALITY_HIGH: RTCBuildQuality = 2;
 
 pub type RTCSceneFlags = c_int;
 pub const RTC_SCENE_FLAG_NONE: RTCSceneFlags = 0;
+pub const RTC_SCENE_FLAG_COMPACT: RTCSceneFlags = 1 << 1;
 pub const RTC_SCENE_FLAG_ROBUST: RTCSceneFlags = 1 << 2;
 
 pub type RTCErrorFunction =
@@ -432,6 +433,8 @@ mod layout_tests {
         assert_eq!(offset_of!(RTCRayHit8, hit), OFFSETOF_RTCRayHit8_hit);
         assert_eq!(offset_of!(RTCHit8, geomID), OFFSETOF_RTCHit8_geomID);
         assert_eq!(offset_of!(RTCHit8, instID), OFFSETOF_RTCHit8_instID);
+        assert_eq!(RTC_SCENE_FLAG_COMPACT, VALUE_RTC_SCENE_FLAG_COMPACT);
+        assert_eq!(RTC_SCENE_FLAG_ROBUST, VALUE_RTC_SCENE_FLAG_ROBUST);
         #[cfg(embree_api = "3")]
         {
             assert_eq!(
