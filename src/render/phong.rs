@@ -139,6 +139,42 @@ impl Coefficients {
     /// (kd = ks = kr = kt = 0), a terminal node with the source's intensity.
     #[inline]
     pub fn light_only(&self) -> bool {
+        self.terms().light_only()
+    }
+
+    /// The Phong terms alone, without the glTF lobes.
+    #[inline]
+    pub fn terms(&self) -> PhongTerms {
+        PhongTerms {
+            ka: self.ka,
+            kd: self.kd,
+            ks: self.ks,
+            ns: self.ns,
+            kr: self.kr,
+            kt: self.kt,
+            emission: self.emission,
+        }
+    }
+}
+
+/// What a ray-tree node keeps of its [`Coefficients`]: the Phong terms, without the glTF
+/// lobes (the node holds those apart, oriented and seen from its ray). A quarter of the size:
+/// copying whole coefficients into every node had cost four `memcpy` calls a hit (callgrind).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PhongTerms {
+    pub ka: Vec3,
+    pub kd: Vec3,
+    pub ks: Vec3,
+    pub ns: f32,
+    pub kr: Vec3,
+    pub kt: Vec3,
+    pub emission: Vec3,
+}
+
+impl PhongTerms {
+    /// [`Coefficients::light_only`].
+    #[inline]
+    pub fn light_only(&self) -> bool {
         any_positive(self.emission)
             && !any_positive(self.kd)
             && !any_positive(self.ks)
@@ -342,6 +378,12 @@ impl Phong {
     #[inline]
     pub fn coefficients(&self) -> Coefficients {
         self.c
+    }
+
+    /// [`Phong::coefficients`] without the copy.
+    #[inline]
+    pub fn coefficients_ref(&self) -> &Coefficients {
+        &self.c
     }
 }
 

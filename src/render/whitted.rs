@@ -26,7 +26,7 @@ use super::lights::{Attenuation, LightSample, RenderLight};
 use super::optics::{
     offset_by_error_bound, offset_ray_origin, reflect, refract, schlick, schlick_r0,
 };
-use super::phong::{any_positive, Coefficients};
+use super::phong::{any_positive, PhongTerms};
 use super::plan::{EffectsPlan, Shading as ShadingModel, ShadowMode};
 use super::sequence::SampleSeed;
 use super::surface::{PreparedScene, SurfaceHit};
@@ -610,8 +610,8 @@ struct Shading<'s> {
     ng: Vec3,
     /// The shading normal, turned to `ng`'s side.
     ns: Vec3,
-    /// The material's coefficients at this hit (its textures sampled).
-    c: Coefficients,
+    /// The material's Phong terms at this hit (its textures sampled).
+    c: PhongTerms,
     /// The glTF BRDF's lobes, where they shade this hit (`--shading gltf`, a lit glTF
     /// material).
     lobes: Option<GltfLobes>,
@@ -729,6 +729,7 @@ impl<A: Accelerator> Integrator<'_, A> {
         let p = s.phong;
         // The interpolated normal, before a normal map bends it: the coat's own frame.
         let interpolated = s.shading_normal;
+        let sampled;
         let c = if self.plan.textures && p.textured || s.color.is_some() {
             let textures = &self.prepared.scene.textures;
             if p.normal_mapped {
@@ -738,15 +739,16 @@ impl<A: Accelerator> Integrator<'_, A> {
                     s.shading_normal = bent;
                 }
             }
-            hit_material::evaluate(textures, &s)
+            sampled = hit_material::evaluate(textures, &s);
+            &sampled
         } else {
-            p.coefficients()
+            p.coefficients_ref()
         };
         let (entering, ng, ns) = facing_normals(ray.dir, &s);
         let lobes = match self.settings.shading {
             // The view is known here: what depends on it alone is worked out once a hit,
             // not once per light.
-            ShadingModel::Gltf if p.lit => c.lobes.map(|l| {
+            ShadingModel::Gltf if p.lit => c.lobes.as_ref().map(|&l| {
                 let l = if p.layered_frames {
                     let textures = &self.prepared.scene.textures;
                     hit_material::layer_frames(textures, &s, interpolated, ns, l)
@@ -776,7 +778,7 @@ impl<A: Accelerator> Integrator<'_, A> {
             entering,
             ng,
             ns,
-            c,
+            c: c.terms(),
             lobes,
             shadow_rays,
             outside,
