@@ -118,17 +118,13 @@ pub struct PbrFactors {
 /// specifies.
 pub const CLEARCOAT_F0: f32 = 0.04;
 
-/// A node's coefficients at one hit: the material's, with its textures sampled there.
+/// A node's coefficients at one hit: the material's, with its textures sampled there. Its
+/// Phong terms read as its own fields (`c.kd`: [`Deref`](std::ops::Deref) to [`PhongTerms`]).
 #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
 pub struct Coefficients {
-    /// Ambient reflectance, with ambient occlusion applied.
-    pub ka: Vec3,
-    pub kd: Vec3,
-    pub ks: Vec3,
-    pub ns: f32,
-    pub kr: Vec3,
-    pub kt: Vec3,
-    pub emission: Vec3,
+    /// ka…kt and the emission.
+    #[serde(flatten)]
+    pub terms: PhongTerms,
     /// The glTF BRDF's lobes at this hit (glTF materials that are lit; `None` for MTL and
     /// unlit materials), which `--shading gltf` shades with instead of ka…kt.
     pub lobes: Option<GltfLobes>,
@@ -139,29 +135,29 @@ impl Coefficients {
     /// (kd = ks = kr = kt = 0), a terminal node with the source's intensity.
     #[inline]
     pub fn light_only(&self) -> bool {
-        self.terms().light_only()
+        self.terms.light_only()
     }
+}
 
-    /// The Phong terms alone, without the glTF lobes.
-    #[inline]
-    pub fn terms(&self) -> PhongTerms {
-        PhongTerms {
-            ka: self.ka,
-            kd: self.kd,
-            ks: self.ks,
-            ns: self.ns,
-            kr: self.kr,
-            kt: self.kt,
-            emission: self.emission,
-        }
+impl std::ops::Deref for Coefficients {
+    type Target = PhongTerms;
+    fn deref(&self) -> &PhongTerms {
+        &self.terms
+    }
+}
+
+impl std::ops::DerefMut for Coefficients {
+    fn deref_mut(&mut self) -> &mut PhongTerms {
+        &mut self.terms
     }
 }
 
 /// What a ray-tree node keeps of its [`Coefficients`]: the Phong terms, without the glTF
 /// lobes (the node holds those apart, oriented and seen from its ray). A quarter of the size:
 /// copying whole coefficients into every node had cost four `memcpy` calls a hit (callgrind).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
 pub struct PhongTerms {
+    /// Ambient reflectance, with ambient occlusion applied.
     pub ka: Vec3,
     pub kd: Vec3,
     pub ks: Vec3,
@@ -245,7 +241,10 @@ pub fn map_pbr(f: &PbrFactors, s: &PbrSample) -> Coefficients {
     if f.unlit {
         // Colour only: I = kd (MTL illum 0); alpha still blends.
         let mut c = Coefficients {
-            kd: base,
+            terms: PhongTerms {
+                kd: base,
+                ..Default::default()
+            },
             ..Default::default()
         };
         if f.blend && a < 1.0 {
@@ -271,13 +270,15 @@ pub fn map_pbr(f: &PbrFactors, s: &PbrSample) -> Coefficients {
         (base, base)
     };
     let mut c = Coefficients {
-        ka: ambient * (1.0 - transmission) * ao.clamp(0.0, 1.0),
-        kd: diffuse * (1.0 - metallic) * (1.0 - transmission),
-        ks,
-        ns: phong_exponent(roughness),
-        kr: ks * (1.0 - roughness).powi(2),
-        kt: base * transmission * (1.0 - metallic),
-        emission: emission.max(Vec3::ZERO),
+        terms: PhongTerms {
+            ka: ambient * (1.0 - transmission) * ao.clamp(0.0, 1.0),
+            kd: diffuse * (1.0 - metallic) * (1.0 - transmission),
+            ks,
+            ns: phong_exponent(roughness),
+            kr: ks * (1.0 - roughness).powi(2),
+            kt: base * transmission * (1.0 - metallic),
+            emission: emission.max(Vec3::ZERO),
+        },
         lobes: None,
     };
     let coat = clearcoat.clamp(0.0, 1.0);
@@ -415,13 +416,15 @@ fn from_mtl(m: &Material) -> Phong {
     };
     Phong {
         c: Coefficients {
-            ka: m.ambient,
-            kd: m.diffuse,
-            ks: m.specular,
-            ns: m.shininess.max(0.0),
-            kr: if reflects { m.specular } else { Vec3::ZERO },
-            kt,
-            emission: m.emission.max(Vec3::ZERO),
+            terms: PhongTerms {
+                ka: m.ambient,
+                kd: m.diffuse,
+                ks: m.specular,
+                ns: m.shininess.max(0.0),
+                kr: if reflects { m.specular } else { Vec3::ZERO },
+                kt,
+                emission: m.emission.max(Vec3::ZERO),
+            },
             lobes: None,
         },
         eta: if m.ior > 0.0 && m.ior.is_finite() {

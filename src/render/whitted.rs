@@ -778,7 +778,7 @@ impl<A: Accelerator> Integrator<'_, A> {
             entering,
             ng,
             ns,
-            c: c.terms(),
+            c: c.terms,
             lobes,
             shadow_rays,
             outside,
