@@ -201,9 +201,10 @@ pub(crate) fn load_and_build(a: &SceneArgs, quiet: bool) -> Result<Loaded, CliEr
     if !quiet {
         print_warnings(&scene, &name);
     }
-    let (accel, build_seconds) = build(a, &scene, &name, quiet, None)?;
+    let build_options = a.build_options(scene.unique_triangle_count());
+    let (accel, build_seconds) = build(a, build_options, &scene, &name, quiet, None)?;
     Ok(Loaded {
-        build_options: a.build_options(scene.unique_triangle_count()),
+        build_options,
         scene,
         name,
         accel,
@@ -214,17 +215,17 @@ pub(crate) fn load_and_build(a: &SceneArgs, quiet: bool) -> Result<Loaded, CliEr
     })
 }
 
-/// The BVH of `scene` as `a` asks (backend, quality, Embree configuration), and its build
-/// seconds.
+/// The BVH of `scene` with `options` on the backend and Embree configuration `a` asks for,
+/// and its build seconds.
 /// `device`: an Embree device to build on (else a new one from `a`'s configuration).
 fn build(
     a: &SceneArgs,
+    options: BuildOptions,
     scene: &Scene,
     name: &str,
     quiet: bool,
     device: Option<Arc<Device>>,
 ) -> Result<(Built, f64), CliError> {
-    let options = a.build_options(scene.unique_triangle_count());
     let start = Instant::now();
     let accel = match a.backend {
         Backend::Embree => {
@@ -269,7 +270,8 @@ pub(crate) fn rebuild(a: &SceneArgs, loaded: &mut Loaded) -> Result<(), CliError
         Built::Embree(e) => Some(e.shared_device()),
         Built::Obvhs(_) => None,
     };
-    let (accel, seconds) = build(a, &loaded.scene, &loaded.name, true, device)?;
+    let options = loaded.build_options;
+    let (accel, seconds) = build(a, options, &loaded.scene, &loaded.name, true, device)?;
     loaded.accel = accel;
     loaded.build_seconds = seconds;
     Ok(())
