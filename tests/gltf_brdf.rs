@@ -7,7 +7,7 @@ mod common;
 
 use common::{accel, settings};
 use glam::{Mat4, Vec2, Vec3, Vec4};
-use raytree::render::{render, CameraProjection, RenderCamera, TraceSettings};
+use raytree::render::{render, CameraProjection, RenderCamera, ShadowMode, TraceSettings};
 use raytree::scene::environment::Environment;
 use raytree::scene::{Instance, Material, Mesh, PbrMaterial, Primitive, Scene};
 
@@ -196,8 +196,9 @@ fn a_smooth_white_metal_in_a_white_furnace_renders_one() {
 }
 
 /// On a 5×5 grid over metallic × roughness no white sphere gains energy (mean ≤ 1.01, every
-/// pixel ≤ 1.03) and none goes dark (multiple-scattering compensation keeps rough metals
-/// white). 512 samples a pixel keep the noise of the lobe-sampled reflections under the 3 %
+/// pixel ≤ 1.03) and none loses any (mean ≥ 0.98, every pixel ≥ 0.97, its grazing edge
+/// included): multiple-scattering compensation per part keeps rough metals and half-metals
+/// white, and the specular layer takes from the diffuse beneath only what it reflects. 512 samples a pixel keep the noise of the lobe-sampled reflections under the 3 %
 /// the pixels may be off by.
 #[test]
 fn no_white_sphere_over_metallic_and_roughness_gains_energy() {
@@ -213,9 +214,11 @@ fn no_white_sphere_over_metallic_and_roughness_gains_energy() {
             );
             let m = mean(&px).max_element();
             let top = px.iter().map(|c| c.max_element()).fold(0.0f32, f32::max);
+            let low = px.iter().map(|c| c.min_element()).fold(f32::MAX, f32::min);
             assert!(
-                m <= 1.01 && top <= PIXEL_BOUND && m > 0.75,
-                "metallic {metallic} roughness {roughness}: mean {m}, brightest {top}"
+                m <= 1.01 && top <= PIXEL_BOUND && m >= 0.98 && low >= 0.97,
+                "metallic {metallic} roughness {roughness}: mean {m}, brightest {top}, \
+                 darkest {low}"
             );
         }
     }
@@ -773,4 +776,75 @@ fn no_combination_of_layers_on_a_white_base_gains_energy() {
             );
         }
     }
+}
+
+/// A white Lambert floor under a clear glTF glass sheet (transmission 1, thin, smooth), lit
+/// by a uniform white sky above the horizon, seen from above through the sheet: by default
+/// (`--shadows auto`) the sky's shadow rays pass the glass (its kt, 1) and the floor shows
+/// the sky through it (about 1: the sheet's reflection of the sky plus what it transmits);
+/// `--shadows opaque` blocks them (the floor is dark), and so does the seed's Phong shading
+/// of the same material (`--shading phong` keeps the notes' opaque shadows under `auto`).
+#[test]
+fn the_skys_shadow_rays_pass_gltf_glass_by_default() {
+    let glass = Material {
+        name: "glass".into(),
+        pbr: Some(PbrMaterial {
+            base_color: Vec4::ONE,
+            metallic: 0.0,
+            roughness: 0.0,
+            transmission: 1.0,
+            ..Default::default()
+        }),
+        ..Default::default()
+    };
+    let mut floor = common::floor(0.0, 4.0);
+    floor.primitives[0].material = Some(0);
+    floor.primitives[0].uvs = vec![Vec2::ZERO; 4];
+    let mut sheet = common::floor(0.5, 4.0);
+    sheet.primitives[0].material = Some(1);
+    sheet.primitives[0].uvs = vec![Vec2::ZERO; 4];
+    let mut scene = Scene {
+        meshes: vec![floor, sheet],
+        instances: (0..2)
+            .map(|i| Instance::new(i, Mat4::IDENTITY, String::new()))
+            .collect(),
+        materials: vec![gltf_material(Vec3::ONE, 0.0, 1.0, 0.0), glass],
+        environment: Some(map(
+            64,
+            32,
+            |d| {
+                if d.y > 0.0 {
+                    Vec3::ONE
+                } else {
+                    Vec3::ZERO
+                }
+            },
+        )),
+        ..Default::default()
+    };
+    raytree::scene::validate::clean(&mut scene, std::path::Path::new("test")).unwrap();
+    let floor_seen = |shadows: ShadowMode, shading: raytree::render::Shading| {
+        let trace = TraceSettings {
+            environment_lights: 16,
+            shadows,
+            shading,
+            ..Default::default()
+        };
+        let mut s = settings(8, 8, trace);
+        s.spp = 4;
+        let (film, _) = render(&scene, &accel(&scene), &top_down_camera(), &[], &s).unwrap();
+        (0..64)
+            .map(|i| film.pixel(i % 8, i / 8).color[0])
+            .sum::<f32>()
+            / 64.0
+    };
+    let gltf = raytree::render::Shading::Gltf;
+    let auto = floor_seen(ShadowMode::Auto, gltf);
+    let transmit = floor_seen(ShadowMode::Transmit, gltf);
+    let opaque = floor_seen(ShadowMode::Opaque, gltf);
+    let phong = floor_seen(ShadowMode::Auto, raytree::render::Shading::Phong);
+    assert_eq!(auto, transmit, "auto is transmit for glTF glass");
+    assert!(auto > 0.85 && auto < 1.05, "through the glass: {auto}");
+    assert!(opaque < 0.2, "opaque shadows: {opaque}");
+    assert!(phong < 0.2, "Phong glass under auto: {phong}");
 }

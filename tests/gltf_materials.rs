@@ -312,6 +312,52 @@ fn occlusion_scales_the_ambient_term_only() {
     }
 }
 
+/// The environment's light is not dimmed by the occlusion map: each sky direction's shadow ray
+/// already finds what occludes it (Cycles, through Blender's importer, ignores the map too). The
+/// same quad with and without the map, under a uniform white sky, shades the same.
+#[test]
+fn an_occlusion_map_does_not_dim_the_environments_light() {
+    let dir = tempfile::tempdir().unwrap();
+    let occlusion = png(1, 1, &[64, 255, 255, 255]);
+    let pbr = json!({"baseColorFactor": [0.5, 0.5, 0.5, 1.0],
+                     "metallicFactor": 0.0, "roughnessFactor": 1.0});
+    let lit = |material: Value, images: &[Vec<u8>], name: &str| {
+        let sub = dir.path().join(name);
+        std::fs::create_dir_all(&sub).unwrap();
+        let mut scene = Scene::load(&textured_quad(&sub, material, images)).unwrap();
+        scene.environment = Some(raytree::scene::environment::Environment {
+            name: "white".into(),
+            width: 8,
+            height: 4,
+            texels: vec![Vec3::ONE; 32],
+            rotation: 0.0,
+            intensity: 1.0,
+        });
+        let (film, _) = render(
+            &scene,
+            &accel(&scene),
+            &quad_camera(),
+            &[],
+            &settings(SIZE, SIZE, TraceSettings::default()),
+        )
+        .unwrap();
+        let (px, py) = pixel_over(0.5, 0.5);
+        Vec3::from_array(film.pixel(px, py).color)
+    };
+    let bare = lit(json!({"pbrMetallicRoughness": pbr}), &[], "bare");
+    let baked = lit(
+        json!({"pbrMetallicRoughness": pbr, "occlusionTexture": {"index": 0}}),
+        &[occlusion],
+        "baked",
+    );
+    // A half-grey Lambert quad under a white sky shows about 0.5 (plus its Fresnel).
+    assert!(bare.x > 0.4 && bare.x < 0.7, "{bare}");
+    assert!(
+        close(bare, baked, 1e-6),
+        "without the map {bare}, with it {baked}"
+    );
+}
+
 #[test]
 fn a_transmission_texture_scales_kt_per_texel() {
     let dir = tempfile::tempdir().unwrap();

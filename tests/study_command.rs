@@ -125,7 +125,7 @@ fn quick_study_writes_the_report_and_its_errors_behave() {
     ] {
         assert!(header.iter().any(|h| h == column), "column {column}");
     }
-    assert_eq!(rows.len(), 3 + 6 + 2 + 3 + 2 + 2 + 3 + 2 + 4 + 2 + 2);
+    assert_eq!(rows.len(), 3 + 6 + 2 + 3 + 2 + 3 + 3 + 2 + 4 + 2 + 2);
     let family = |knob: &str| -> Vec<&HashMap<String, String>> {
         rows.iter().filter(|r| r["knob"] == knob).collect()
     };

@@ -431,7 +431,7 @@ pub struct TreeArgs {
     pub fresnel: bool,
 
     /// How semi-transparent surfaces shade shadow rays: opaque (as the notes), or transmit kt.
-    #[arg(long, value_enum, default_value_t = ShadowMode::Opaque)]
+    #[arg(long, value_enum, default_value_t = ShadowMode::Auto)]
     pub shadows: ShadowMode,
 
     /// Ambient intensity Ia, linear RGB (default: the scene's, else 0.05 grey).

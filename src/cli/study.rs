@@ -577,7 +577,7 @@ pub(super) fn run(a: &StudyArgs) -> Result<(), CliError> {
         s.trace.fresnel = f;
         plan.push(("fresnel", on_off(f), base_key, s));
     }
-    for m in [ShadowMode::Opaque, ShadowMode::Transmit] {
+    for m in [ShadowMode::Auto, ShadowMode::Opaque, ShadowMode::Transmit] {
         let mut s = base_settings;
         s.trace.shadows = m;
         plan.push(("shadows", shadows_text(m), base_key, s));

@@ -173,6 +173,14 @@ fn plan_prepared(
     plan.texture_slots = slots;
     plan.environment = prepared.scene.environment.is_some();
     plan.environment_lights = sky.map_or(0, |s| s.samples);
+    // Shadow rays walk through cut-outs, and through the transmitting surfaces the shadow
+    // mode lets light through; the sky's shadow rays as the lights' do.
+    let passes = used.iter().filter_map(|&i| table.get(i)).any(|p| {
+        let gltf = trace.shading == Shading::Gltf && p.lit && p.c.lobes.is_some();
+        p.transmits() && trace.shadows.passes(gltf)
+    });
+    plan.transmittance_walk =
+        (plan.lights > 0 || plan.environment_lights > 0) && (plan.alpha_mask || passes);
     // The lobes the used materials shade with; under the glTF BRDF every lit glTF material
     // reflects (its specular lobe), so the tree grows where it may.
     let mut lobes: Vec<&'static str> = Vec::new();

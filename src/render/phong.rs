@@ -293,7 +293,6 @@ pub fn map_pbr(f: &PbrFactors, s: &PbrSample) -> Coefficients {
         specular_weight: specular_weight.clamp(0.0, 1.0),
         transmission,
         opacity: if f.blend { a } else { 1.0 },
-        ao: ao.clamp(0.0, 1.0),
         coat,
         coat_roughness,
         coat_alpha: coat_roughness * coat_roughness,

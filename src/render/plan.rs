@@ -10,11 +10,29 @@ use super::phong::Phong;
 /// How semi-transparent surfaces shade shadow rays.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize)]
 pub enum ShadowMode {
-    /// Every surface blocks light, as in the course notes.
+    /// Transmitting surfaces shaded by the glTF BRDF let kt of the light through, as light
+    /// reaches what lies behind glass in Blender; every other surface (the seed's Phong
+    /// materials: MTL, the built-in scenes, `--shading phong`) blocks it, as in the course
+    /// notes.
     #[default]
+    Auto,
+    /// Every surface blocks light, as in the course notes.
     Opaque,
     /// Transmitting surfaces let kt of the light through (multiplied along the shadow ray).
     Transmit,
+}
+
+impl ShadowMode {
+    /// Whether a shadow ray passes through a transmitting surface, which the glTF BRDF
+    /// shades (`gltf`) or not.
+    #[inline]
+    pub fn passes(self, gltf: bool) -> bool {
+        match self {
+            ShadowMode::Auto => gltf,
+            ShadowMode::Opaque => false,
+            ShadowMode::Transmit => true,
+        }
+    }
 }
 
 /// What shades glTF materials (`--shading`).
@@ -99,8 +117,9 @@ impl EffectsPlan {
             emission: !emissive.is_empty(),
             environment: false,
             shadows: lights > 0,
+            // Refined where the shading is known ([`crate::render`]'s plan of a prepared scene).
             transmittance_walk: lights > 0
-                && (alpha_mask || (shadows == ShadowMode::Transmit && !transmissive.is_empty())),
+                && (alpha_mask || (shadows != ShadowMode::Opaque && !transmissive.is_empty())),
             textures,
             texture_slots: Vec::new(),
             vertex_colors: false,

@@ -108,7 +108,7 @@ impl Default for TraceSettings {
             max_depth: 5,
             cutoff: DEFAULT_CUTOFF,
             fresnel: false,
-            shadows: ShadowMode::Opaque,
+            shadows: ShadowMode::Auto,
             ambient: Vec3::splat(DEFAULT_AMBIENT),
             background: Vec3::ZERO,
             camera_sees_environment: true,
@@ -875,6 +875,12 @@ impl<A: Accelerator> Integrator<'_, A> {
         }
     }
 
+    /// Whether the glTF BRDF shades `s` (its material is a lit glTF one, `--shading gltf`).
+    fn gltf_shaded(&self, s: &SurfaceHit<'_>) -> bool {
+        let p = s.phong;
+        self.settings.shading == ShadingModel::Gltf && p.lit && p.c.lobes.is_some()
+    }
+
     fn is_hole(&self, s: &SurfaceHit<'_>) -> bool {
         match s.phong.alpha_cutoff {
             Some(cutoff) => super::texture_lookup::alpha(self.prepared.scene, s) < cutoff,
@@ -1222,7 +1228,7 @@ impl<A: Accelerator> Integrator<'_, A> {
             };
             if !self.is_hole(&s) {
                 // An opaque caster (or opaque shadows) blocks: no texture work to find out.
-                if self.settings.shadows != ShadowMode::Transmit || !s.phong.transmits() {
+                if !(s.phong.transmits() && self.settings.shadows.passes(self.gltf_shaded(&s))) {
                     return Vec3::ZERO;
                 }
                 let kt = hit_material::coefficients(&self.prepared.scene.textures, &s).kt;

@@ -86,15 +86,19 @@ pub fn reflection_pdf(n_dot_v: f32, n_dot_h: f32, alpha2: f32) -> f32 {
 /// Resolution of the directional-albedo table over (N·V, roughness).
 pub(super) const ALBEDO_SIZE: usize = 32;
 
-/// E(μ, roughness): the albedo ∫ D Vis (N·L) dL of the lobe for F = 1, by the visible-normal
-/// estimator G₂/G₁ over a 32×32 grid of samples per entry, μ = (i + ½)/32 in columns and the
-/// roughness j/31 in rows. Computed here for the test that checks
-/// [`super::albedo_tables::GGX`], which the renderer reads (a million samples at start-up cost
-/// ~40 ms of a render, with the other threads waiting).
+/// The lobe's two directional albedos over a 32×32 grid of (μ, roughness) entries, μ =
+/// (i + ½)/32 in columns and the roughness j/31 in rows: E(μ) = ∫ D Vis (N·L) dL, the
+/// albedo for F = 1, and E₅(μ) = ∫ (1 − V·H)⁵ D Vis (N·L) dL, Schlick's grazing part, so that
+/// the albedo of the lobe with Fresnel F0 + (1 − F0)(1 − V·H)⁵ is F0·(E − E₅) + E₅ (the
+/// split-sum terms, Karis 2013). Each by the visible-normal estimator G₂/G₁ over 32×32
+/// samples per entry. Computed here for the test that checks [`super::albedo_tables::GGX`]
+/// and [`super::albedo_tables::GGX_SCHLICK`], which the renderer reads (a million samples
+/// at start-up cost ~40 ms of a render, with the other threads waiting).
 #[cfg(test)]
-pub(super) fn compute_albedo_table() -> Vec<f32> {
+pub(super) fn compute_albedo_tables() -> (Vec<f32>, Vec<f32>) {
     let n = ALBEDO_SIZE;
     let mut t = vec![0.0f32; n * n];
+    let mut t5 = vec![0.0f32; n * n];
     for j in 0..n {
         let roughness = j as f32 / (n - 1) as f32;
         let alpha = (roughness * roughness).max(MIN_ALPHA);
@@ -102,26 +106,45 @@ pub(super) fn compute_albedo_table() -> Vec<f32> {
         for i in 0..n {
             let mu = ((i as f32 + 0.5) / n as f32).max(1e-3);
             let v = Vec3::new((1.0 - mu * mu).sqrt(), 0.0, mu);
-            let (m, mut sum) = (32u32, 0.0f64);
+            let (m, mut sum, mut sum5) = (32u32, 0.0f64, 0.0f64);
             for k in 0..m * m {
                 let u1 = ((k % m) as f32 + 0.5) / m as f32;
                 let u2 = ((k / m) as f32 + 0.5) / m as f32;
                 let h = sample_visible_normal(v, alpha, u1, u2);
                 let l = 2.0 * v.dot(h) * h - v;
                 if l.z > 0.0 {
-                    sum += f64::from(shadowing_masking(l.z, mu, a2) / masking(mu, a2));
+                    let w = f64::from(shadowing_masking(l.z, mu, a2) / masking(mu, a2));
+                    sum += w;
+                    sum5 += w * f64::from(1.0 - v.dot(h).clamp(0.0, 1.0)).powi(5);
                 }
             }
             t[j * n + i] = (sum / f64::from(m * m)) as f32;
+            t5[j * n + i] = (sum5 / f64::from(m * m)) as f32;
         }
     }
-    t
+    (t, t5)
 }
 
 /// E(μ, roughness), bilinear in the table.
 #[inline]
 pub fn directional_albedo(n_dot_v: f32, roughness: f32) -> f32 {
-    let t = &super::albedo_tables::GGX;
+    bilinear(&super::albedo_tables::GGX, n_dot_v, roughness)
+}
+
+/// The albedo of the single-scattering lobe with Schlick's Fresnel F0 + (1 − F0)(1 − V·H)⁵
+/// seen at N·V: F0·(E − E₅) + E₅ ([`compute_albedo_tables`]). Unlike F(N·V)·E, it keeps the
+/// Fresnel inside the integral: a rough lobe seen at a grazing angle reflects through
+/// microfacets turned towards the view, whose V·H is far from N·V.
+#[inline]
+pub fn fresnel_albedo(f0: f32, n_dot_v: f32, roughness: f32) -> f32 {
+    let e = directional_albedo(n_dot_v, roughness);
+    let e5 = bilinear(&super::albedo_tables::GGX_SCHLICK, n_dot_v, roughness);
+    f0 * (e - e5) + e5
+}
+
+/// A table over (μ, roughness), bilinear.
+#[inline]
+fn bilinear(t: &[f32; ALBEDO_SIZE * ALBEDO_SIZE], n_dot_v: f32, roughness: f32) -> f32 {
     let n = ALBEDO_SIZE;
     let x = (n_dot_v.clamp(0.0, 1.0) * n as f32 - 0.5).clamp(0.0, (n - 1) as f32);
     let y = (roughness.clamp(0.0, 1.0) * (n - 1) as f32).clamp(0.0, (n - 1) as f32);

@@ -69,8 +69,6 @@ pub struct GltfLobes {
     pub transmission: f32,
     /// `BLEND` alpha: the lobes are scaled by it, 1 − opacity goes straight through.
     pub opacity: f32,
-    /// Ambient occlusion (scales the environment's diffuse share only).
-    pub ao: f32,
     /// Clear coat amount and its roughness, α (0 without a coat).
     pub coat: f32,
     pub coat_roughness: f32,
@@ -109,12 +107,23 @@ pub struct GltfLobes {
 }
 
 /// A hit's view-only terms: N·V they hold for, what the dielectric's specular layer leaves
-/// beneath it there, and the base lobe's multiple-scattering compensation there.
+/// beneath it there, and the base lobe's multiple-scattering compensation there (of its
+/// dielectric and its metal part).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ViewTerms {
     n_dot_v: f32,
     rest: f32,
-    compensation: Vec3,
+    compensation: Compensation,
+}
+
+/// The multiple-scattering compensation of the base lobe's two parts, each by its own F0:
+/// the dielectric's (F0 from the IOR and specular colour) and the metal's (F0 = base colour).
+/// One compensation from their mixed F0 would take from the metal part what it gave the
+/// dielectric one: a white half-metal of roughness 1 lost 14 % of a white furnace.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Compensation {
+    dielectric: Vec3,
+    metal: Vec3,
 }
 
 /// The BRDF for one light direction, each term times N·L already.
@@ -353,23 +362,32 @@ impl GltfLobes {
     }
 
     /// What the dielectric's specular layer leaves to what lies beneath it (diffuse and
-    /// transmission) seen at N·V: 1 − w·max(F_d(N·V)).
+    /// transmission) seen at N·V: 1 − w·E_F(μ)·(1 + F0 (1/E(μ) − 1)), the layer's albedo
+    /// with its Fresnel inside the integral ([`ggx::fresnel_albedo`]) and compensated for
+    /// multiple scattering as its lobe is, so that a white dielectric reflects and passes on
+    /// all the light at every angle. (F(N·V)·E(μ) in its place takes too much at grazing
+    /// angles: a rough dielectric seen edge-on lost a third of a white furnace.)
     #[inline]
     fn dielectric_rest(&self, n_dot_v: f32) -> f32 {
         if let Some(view) = self.view.filter(|t| t.n_dot_v == n_dot_v) {
             return view.rest;
         }
-        // The layer's albedo: its Fresnel at N·V times what its microfacets let out, E(μ)
-        // (compensated for multiple scattering); a rough layer reflects less than F(N·V) and
-        // leaves the rest beneath.
-        let e = if self.base_is_mirror() {
-            1.0
+        let albedo = if self.base_is_mirror() {
+            self.dielectric_fresnel(n_dot_v).max_element()
         } else {
-            let e = ggx::directional_albedo(n_dot_v, self.albedo_roughness());
+            let r = self.albedo_roughness();
+            let e = ggx::directional_albedo(n_dot_v, r);
             let f0 = self.f0.max_element();
-            (e * (1.0 + f0 * (1.0 / e.max(0.05) - 1.0))).min(1.0)
+            let schlick = ggx::fresnel_albedo(f0, n_dot_v, r);
+            // The thin film's reflectance is worked out once, at N·V.
+            let layer = if self.iridescence > 0.0 {
+                schlick + (self.film_dielectric.max_element() * e - schlick) * self.iridescence
+            } else {
+                schlick
+            };
+            layer * (1.0 + f0 * (1.0 / e.max(0.05) - 1.0))
         };
-        1.0 - self.specular_weight * self.dielectric_fresnel(n_dot_v).max_element().min(1.0) * e
+        1.0 - self.specular_weight * albedo.min(1.0)
     }
 
     /// The coat's Fresnel at V·H, times its amount.
@@ -382,16 +400,27 @@ impl GltfLobes {
         }
     }
 
-    /// The base specular lobe's multiple-scattering compensation at N·V
-    /// ([`ggx::energy_compensation`] with the lobe's F0 at normal incidence).
+    /// The base specular lobe's multiple-scattering compensation at N·V, per part
+    /// ([`ggx::energy_compensation`] with each part's F0 at normal incidence).
     #[inline]
-    fn compensation(&self, n_dot_v: f32) -> Vec3 {
+    fn compensation(&self, n_dot_v: f32) -> Compensation {
         if let Some(view) = self.view.filter(|t| t.n_dot_v == n_dot_v) {
             return view.compensation;
         }
-        let f0 =
-            self.f0 * ((1.0 - self.metallic) * self.specular_weight) + self.base * self.metallic;
-        ggx::energy_compensation(f0, n_dot_v, self.albedo_roughness())
+        let r = self.albedo_roughness();
+        Compensation {
+            dielectric: ggx::energy_compensation(self.f0, n_dot_v, r),
+            metal: ggx::energy_compensation(self.base, n_dot_v, r),
+        }
+    }
+
+    /// The base lobe's Fresnel at V·H ([`GltfLobes::specular_fresnel`]) and the same with
+    /// each part's multiple-scattering compensation: (1 − m)·w·F_d·c_d + m·F_metal·c_m.
+    #[inline]
+    fn compensated_fresnel(&self, v_dot_h: f32, c: Compensation) -> (Vec3, Vec3) {
+        let fd = self.dielectric_fresnel(v_dot_h) * ((1.0 - self.metallic) * self.specular_weight);
+        let fm = self.film(schlick(self.base, 1.0, v_dot_h), self.film_metal) * self.metallic;
+        (fd + fm, fd * c.dielectric + fm * c.metal)
     }
 
     /// Whether there is a sheen.
@@ -447,9 +476,9 @@ impl GltfLobes {
             * beneath;
         if !self.base_is_mirror() {
             (out.d, out.vis) = self.base_terms(c);
-            out.f = self.specular_fresnel(c.v_dot_h);
-            out.specular =
-                out.f * self.compensation(c.n_dot_v) * (out.d * out.vis * c.n_dot_l * beneath);
+            let f;
+            (out.f, f) = self.compensated_fresnel(c.v_dot_h, self.compensation(c.n_dot_v));
+            out.specular = f * (out.d * out.vis * c.n_dot_l * beneath);
         }
         if self.coat > 0.0 && !self.coat_is_mirror() && cc.n_dot_l > 0.0 {
             let a2 = self.coat_alpha * self.coat_alpha;
@@ -656,7 +685,7 @@ mod tests {
     /// `albedo_tables.rs` after a formula changes.
     #[test]
     fn the_embedded_albedo_tables_are_what_their_formulas_give() {
-        let ggx_table = ggx::compute_albedo_table();
+        let (ggx_table, schlick_table) = ggx::compute_albedo_tables();
         let sheen_table = sheen::compute_albedo_table();
         if std::env::var_os("RAYTREE_WRITE_ALBEDO_TABLES").is_some() {
             let rows = |t: &[f32]| {
@@ -669,7 +698,7 @@ mod tests {
             };
             let text = format!(
                 "//! The directional-albedo tables of the GGX and sheen lobes, generated from\n\
-                 //! `ggx::compute_albedo_table` and `sheen::compute_albedo_table` by\n\
+                 //! `ggx::compute_albedo_tables` and `sheen::compute_albedo_table` by\n\
                  //! `RAYTREE_WRITE_ALBEDO_TABLES=1 cargo test --release --lib albedo_tables`\n\
                  //! (a test checks they match bit for bit). Embedded so that no render waits\n\
                  //! for them.\n\n\
@@ -678,11 +707,16 @@ mod tests {
                  /// E(μ, roughness) of the GGX lobe: [`super::ggx::directional_albedo`].\n\
                  #[rustfmt::skip]\n\
                  pub(super) static GGX: [f32; {}] = [\n{}];\n\n\
+                 /// E₅(μ, roughness) of the GGX lobe: [`super::ggx::fresnel_albedo`].\n\
+                 #[rustfmt::skip]\n\
+                 pub(super) static GGX_SCHLICK: [f32; {}] = [\n{}];\n\n\
                  /// E(μ, roughness) of a white sheen: [`super::sheen::albedo`].\n\
                  #[rustfmt::skip]\n\
                  pub(super) static SHEEN: [f32; {}] = [\n{}];\n",
                 ggx_table.len(),
                 rows(&ggx_table),
+                schlick_table.len(),
+                rows(&schlick_table),
                 sheen_table.len(),
                 rows(&sheen_table)
             );
@@ -701,6 +735,10 @@ mod tests {
             "GGX table out of date"
         );
         assert!(
+            same(&schlick_table, &albedo_tables::GGX_SCHLICK),
+            "GGX Schlick table out of date"
+        );
+        assert!(
             same(&sheen_table, &albedo_tables::SHEEN),
             "sheen table out of date"
         );
@@ -715,22 +753,25 @@ mod tests {
             f0: Vec3::splat(0.04),
             specular_weight: 0.0,
             opacity: 1.0,
-            ao: 1.0,
             ..GltfLobes::default()
         }
+    }
+
+    /// What `m` seen at N·V = `nv` reflects of a uniform white sky (every lobe, the largest
+    /// channel), by an n × n quadrature over the hemisphere.
+    fn albedo_by_quadrature(m: &GltfLobes, nv: f32, n: usize) -> f64 {
+        let v = Vec3::new((1.0 - nv * nv).sqrt(), 0.0, nv);
+        ggx::hemisphere_quadrature(n, n, |l| {
+            let e = m.eval(&Cosines::of(Vec3::Z, v, l));
+            (e.diffuse + e.specular + e.sheen).max_element()
+        })
     }
 
     /// The furnace by quadrature: a white material with no specular reflects exactly the
     /// uniform sky; with specular it never reflects more than it receives.
     #[test]
     fn albedo_is_one_without_specular_and_at_most_one_with_it() {
-        let albedo = |m: &GltfLobes, nv: f32| {
-            let v = Vec3::new((1.0 - nv * nv).sqrt(), 0.0, nv);
-            ggx::hemisphere_quadrature(300, 300, |l| {
-                let e = m.eval(&Cosines::of(Vec3::Z, v, l));
-                (e.diffuse + e.specular + e.sheen).max_element()
-            })
-        };
+        let albedo = |m: &GltfLobes, nv: f32| albedo_by_quadrature(m, nv, 300);
         let m = white_lambert();
         for nv in [0.2, 0.6, 1.0] {
             let a = albedo(&m, nv);
@@ -750,6 +791,53 @@ mod tests {
                     a <= 1.01 && a > 0.5,
                     "m {metallic} r {roughness} N·V {nv}: {a}"
                 );
+            }
+        }
+    }
+
+    /// A white rough dielectric loses no light at any angle: what its specular layer
+    /// reflects (Fresnel inside the integral) is what it takes from the diffuse beneath.
+    /// Taking F(N·V)·E(μ) instead took too much at grazing angles (a white dielectric of
+    /// roughness 1 seen at N·V = 0.1 reflected 0.55 of a white furnace).
+    #[test]
+    fn a_white_dielectric_reflects_all_the_light_at_every_angle() {
+        let albedo = |m: &GltfLobes, nv: f32| albedo_by_quadrature(m, nv, 400);
+        // Rough enough for the quadrature to resolve the lobe at grazing angles.
+        for roughness in [0.5, 0.75, 1.0] {
+            let m = GltfLobes {
+                roughness,
+                alpha: roughness * roughness,
+                specular_weight: 1.0,
+                ..white_lambert()
+            };
+            for nv in [0.05, 0.1, 0.3, 0.6, 0.95] {
+                let a = albedo(&m, nv);
+                assert!((a - 1.0).abs() < 0.02, "r {roughness} N·V {nv}: {a}");
+            }
+        }
+    }
+
+    /// The Fresnel-weighted albedo of the lobe from its two tables is the integral of
+    /// F(V·H)·D·Vis·(N·L) by quadrature over the hemisphere.
+    #[test]
+    fn the_fresnel_albedo_is_the_integral_of_the_fresnel_weighted_lobe() {
+        // Rough enough for a 600² quadrature to resolve the lobe at N·V = 0.1.
+        for roughness in [0.5f32, 0.75, 1.0] {
+            let a2 = (roughness * roughness).powi(2);
+            for f0 in [0.04f32, 0.5] {
+                for nv in [0.1f32, 0.5, 0.9] {
+                    let v = Vec3::new((1.0 - nv * nv).sqrt(), 0.0, nv);
+                    let want = ggx::hemisphere_quadrature(600, 600, |l| {
+                        let h = (v + l).normalize();
+                        let f = schlick(Vec3::splat(f0), 1.0, v.dot(h)).x;
+                        f * distribution(h.z, a2) * visibility(l.z, nv, a2) * l.z
+                    });
+                    let got = ggx::fresnel_albedo(f0, nv, roughness);
+                    assert!(
+                        (f64::from(got) - want).abs() < 0.005,
+                        "r {roughness} F0 {f0} N·V {nv}: {got} against {want}"
+                    );
+                }
             }
         }
     }

@@ -16,9 +16,12 @@ use crate::render::optics::refract;
 use crate::render::phong::any_positive;
 use crate::render::sequence::{Purpose, SampleSeed};
 
-/// Below this roughness, or with metal or a coat, the reflection child samples the specular
-/// lobes; a rougher plain dielectric's faint, wide lobe is left to the environment's samples
-/// alone (its reflection ray would cost as much as a mirror's and carry ~4 %).
+/// Below this roughness, or with metal, a coat or transmission, the reflection child samples
+/// the specular lobes; a rougher plain opaque dielectric's faint, wide lobe is left to the
+/// environment's samples alone (its reflection ray would cost as much as a mirror's and carry
+/// ~4 %). A transmitting one keeps its child: inside the medium the environment's shadow
+/// rays all end on the object itself, so only the child carries the light its inner surface
+/// reflects (total internal reflection beyond the critical angle, most of it).
 const ROUGH_DIELECTRIC: f32 = 0.5;
 
 impl<A: Accelerator> Integrator<'_, A> {
@@ -32,7 +35,10 @@ impl<A: Accelerator> Integrator<'_, A> {
         if self.sky.is_none() {
             return true;
         }
-        !(l.roughness >= ROUGH_DIELECTRIC && l.metallic <= 0.0 && l.coat <= 0.0)
+        !(l.roughness >= ROUGH_DIELECTRIC
+            && l.metallic <= 0.0
+            && l.coat <= 0.0
+            && l.transmission <= 0.0)
     }
 
     /// The reflection and refraction children of node `id` (weight `weight`, at `depth`) on

@@ -6,7 +6,10 @@
 //! sky's radiance). Where the
 //! node's reflection child samples the specular lobes, the lobes' share of each direction is
 //! weighed by the balance heuristic K·p(ω) / (K·p(ω) + p_lobe(ω)) (the child keeps the rest),
-//! so nothing is counted twice. Ambient occlusion scales the diffuse share.
+//! so nothing is counted twice. The occlusion map (baked ambient occlusion) scales only the
+//! ambient term it stands in for, not the environment's light: each direction's shadow ray
+//! already finds what occludes it (counting the bake too would darken crevices twice, and
+//! Cycles, whose glTF import ignores the map, shows them as the rays find them).
 //!
 //! The K shadow rays of a node start at one point: they go to the accelerator as 8-wide
 //! packets.
@@ -123,8 +126,9 @@ impl<A: Accelerator> Integrator<'_, A> {
                         1.0
                     };
                     // The sheen is not what the reflection child samples: no
-                    // heuristic weight; occlusion dims it as it dims the diffuse.
-                    (il * (e.diffuse + e.sheen) * l.ao, il * e.specular * w)
+                    // heuristic weight. The occlusion map is not applied: this
+                    // direction's shadow ray already finds what occludes it.
+                    (il * (e.diffuse + e.sheen), il * e.specular * w)
                 }
                 None => {
                     // The seed's formula with this direction as a light of intensity
