@@ -235,6 +235,9 @@ fn absurd_sizes_and_options_are_usage_errors() {
         vec!["--look-from", "1,2"],
         vec!["--look-from", "1,2,nan"],
         vec!["--threads", "100000"],
+        vec!["--filter-width", "0"],
+        vec!["--filter-width", "1e9"],
+        vec!["--filter", "gaussian"],
     ] {
         let mut all = vec![
             "render",

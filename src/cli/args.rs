@@ -395,9 +395,20 @@ pub struct FrameArgs {
     #[arg(long, default_value_t = 720, value_parser = clap::value_parser!(u32).range(1..=65536))]
     pub height: u32,
 
-    /// Camera samples per pixel: stratified jitter, box filter (1 = through the pixel centre).
+    /// Camera samples per pixel: stratified jitter placed by the pixel filter (1 = through the
+    /// pixel centre).
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=4096))]
     pub spp: u32,
+
+    /// Pixel filter of a render at several samples per pixel: blackman-harris (Cycles' default:
+    /// samples spread ± the filter width around the pixel centre, weighted to the centre) or box
+    /// (the pixel's own square, as in the course notes).
+    #[arg(long, value_enum, default_value_t = crate::render::pixel_filter::PixelFilter::BlackmanHarris)]
+    pub filter: crate::render::pixel_filter::PixelFilter,
+
+    /// Width of the Blackman–Harris filter in pixels (Cycles' `filter_width`), up to 8.
+    #[arg(long, value_name = "PIXELS", default_value_t = crate::render::pixel_filter::DEFAULT_FILTER_WIDTH, value_parser = parse_filter_width)]
+    pub filter_width: f32,
 
     /// Render threads (0 = one per core).
     #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u16).range(0..=1024))]
@@ -701,6 +712,16 @@ pub fn parse_positive(s: &str) -> Result<f32, String> {
     match parse_finite(s) {
         Ok(v) if v > 0.0 => Ok(v),
         _ => Err(format!("expected a finite number > 0, got '{s}'")),
+    }
+}
+
+/// Parses a pixel filter width: a finite number in (0, 8].
+pub fn parse_filter_width(s: &str) -> Result<f32, String> {
+    match parse_finite(s) {
+        Ok(v) if v > 0.0 && v <= crate::render::pixel_filter::MAX_FILTER_WIDTH => Ok(v),
+        _ => Err(format!(
+            "expected a filter width in (0, 8] pixels, got '{s}'"
+        )),
     }
 }
 

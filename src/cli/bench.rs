@@ -213,6 +213,8 @@ pub(super) fn run(a: &BenchArgs) -> Result<(), CliError> {
         width: a.width,
         height: a.height,
         spp: 1,
+        filter: crate::render::pixel_filter::PixelFilter::default(),
+        filter_width: crate::render::pixel_filter::DEFAULT_FILTER_WIDTH,
         threads: a.threads,
         no_packets: false,
         camera: a.camera.clone(),

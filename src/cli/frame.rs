@@ -111,6 +111,8 @@ pub(crate) fn frame_orbited(
             width: a.width,
             height: a.height,
             spp: a.spp,
+            filter: a.filter,
+            filter_width: a.filter_width,
             threads: a.threads as usize,
             packets: !a.no_packets,
             progress,

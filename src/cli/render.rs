@@ -348,6 +348,15 @@ pub(super) fn render_image(
         .chain([
             ("raytreeThreads".into(), stats.threads.to_string()),
             ("raytreeSpp".into(), fr.settings.spp.to_string()),
+            (
+                "raytreeFilter".into(),
+                match fr.settings.filter {
+                    crate::render::pixel_filter::PixelFilter::Box => "box".to_string(),
+                    crate::render::pixel_filter::PixelFilter::BlackmanHarris => {
+                        format!("blackman-harris {}", fr.settings.filter_width)
+                    }
+                },
+            ),
             ("raytreeMaxDepth".into(), t.max_depth.to_string()),
             ("raytreeCutoff".into(), t.cutoff.to_string()),
             ("raytreeFresnel".into(), t.fresnel.to_string()),

@@ -473,6 +473,8 @@ pub(super) fn run(a: &StudyArgs) -> Result<(), CliError> {
         width: a.width,
         height: a.height,
         spp: a.spp,
+        filter: crate::render::pixel_filter::PixelFilter::default(),
+        filter_width: crate::render::pixel_filter::DEFAULT_FILTER_WIDTH,
         threads: a.threads,
         no_packets: false,
         camera: a.camera.clone(),

@@ -17,6 +17,7 @@ pub mod hit_material;
 pub mod lights;
 pub mod optics;
 pub mod phong;
+pub mod pixel_filter;
 pub mod plan;
 pub mod sequence;
 pub mod surface;
@@ -72,8 +73,12 @@ pub struct RenderSettings {
     pub width: u32,
     /// Image height in pixels.
     pub height: u32,
-    /// Camera samples per pixel (stratified jitter, box filter); 1 = through the centre.
+    /// Camera samples per pixel (stratified, placed by `filter`); 1 = through the centre.
     pub spp: u32,
+    /// Where a pixel's samples land around it ([`pixel_filter`]), and the filter's width in
+    /// pixels (Blackman–Harris only; the box is the pixel).
+    pub filter: pixel_filter::PixelFilter,
+    pub filter_width: f32,
     /// Worker threads; 0 uses one per core.
     pub threads: usize,
     /// Trace camera rays in 8-wide packets (4×2 pixels) rather than one by one.
@@ -97,6 +102,8 @@ impl Default for RenderSettings {
             width: 1280,
             height: 720,
             spp: 1,
+            filter: pixel_filter::PixelFilter::default(),
+            filter_width: pixel_filter::DEFAULT_FILTER_WIDTH,
             threads: 0,
             packets: true,
             progress: false,
@@ -404,6 +411,9 @@ struct Tracer<'a, A> {
     /// The frame position of the film's pixel (0, 0): packets are traced at frame
     /// coordinates, stored at film ones.
     origin: (u32, u32),
+    /// The pixel filter's inverted CDF (`None`: the box, the stratified positions as they
+    /// are).
+    filter: Option<pixel_filter::FilterTable>,
 }
 
 /// The lanes of a 4×2 packet whose pixels lie within `columns` columns and `rows` rows of its
@@ -488,6 +498,7 @@ impl<'a, A: Accelerator> Tracer<'a, A> {
             settings,
             default_material_id: prepared.scene.materials.len() as u32 + 1,
             origin: (0, 0),
+            filter: pixel_filter::FilterTable::new(settings.filter, settings.filter_width),
         }
     }
 
@@ -594,6 +605,10 @@ impl<'a, A: Accelerator> Tracer<'a, A> {
             for lane in 0..8 {
                 let (x, y) = (bx + lane as u32 % 4, by + lane as u32 / 4);
                 let (ox, oy) = sample_offset(k, self.settings.spp, x, y);
+                let (ox, oy) = match &self.filter {
+                    Some(t) => (0.5 + t.offset(ox), 0.5 + t.offset(oy)),
+                    None => (ox, oy),
+                };
                 px[lane] = x as f32 + ox;
                 py[lane] = y as f32 + oy;
             }
