@@ -848,3 +848,62 @@ fn the_skys_shadow_rays_pass_gltf_glass_by_default() {
     assert!(opaque < 0.2, "opaque shadows: {opaque}");
     assert!(phong < 0.2, "Phong glass under auto: {phong}");
 }
+
+/// Total internal reflection inside tinted glTF glass reflects the share that could not leave
+/// untinted: nothing crossed the surface, so the base colour (which tints transmitted light)
+/// takes nothing from it. A ray enters a glass cube's top face at 80° from its normal, bends to
+/// 41.8° and meets the side face at 48° from its normal, past the critical angle (41.8°).
+#[test]
+fn total_internal_reflection_in_tinted_glass_is_not_tinted() {
+    let glass = Material {
+        name: "tinted glass".into(),
+        pbr: Some(PbrMaterial {
+            base_color: Vec4::new(1.0, 0.5, 0.25, 1.0),
+            metallic: 0.0,
+            roughness: 0.0,
+            transmission: 1.0,
+            ior: 1.5,
+            thickness: 1.0,
+            ..Default::default()
+        }),
+        ..Default::default()
+    };
+    let mut cube = common::cuboid(Vec3::splat(-1.0), Vec3::splat(1.0));
+    cube.primitives[0].material = Some(0);
+    let n = cube.primitives[0].positions.len();
+    cube.primitives[0].uvs = vec![Vec2::ZERO; n];
+    let mut scene = Scene {
+        meshes: vec![cube],
+        instances: vec![Instance::new(0, Mat4::IDENTITY, String::new())],
+        materials: vec![glass],
+        ..Default::default()
+    };
+    raytree::scene::validate::clean(&mut scene, std::path::Path::new("test")).unwrap();
+    let camera = RenderCamera::look_at(
+        Vec3::new(-3.0, 1.0 + 3.0 * 10f32.to_radians().tan(), 0.0),
+        Vec3::new(0.0, 1.0, 0.0),
+        Vec3::Y,
+        CameraProjection::Perspective { tan_half_fov: 0.05 },
+    )
+    .unwrap();
+    let s = settings(9, 9, TraceSettings::default());
+    let (nodes, _, _) =
+        raytree::render::explain(&scene, &accel(&scene), &camera, &[], &s, 4, 4).unwrap();
+    let inside = nodes
+        .iter()
+        .find(|n| n.kind == raytree::render::whitted::RayKind::Refraction && n.depth == 1)
+        .expect("the refracted ray");
+    let tir = nodes
+        .iter()
+        .filter(|n| {
+            n.parent == Some(inside.id) && n.kind == raytree::render::whitted::RayKind::Reflection
+        })
+        .max_by(|a, b| a.edge_coefficient.x.total_cmp(&b.edge_coefficient.x))
+        .expect("the totally reflected ray");
+    let k = tir.edge_coefficient;
+    assert!(k.x > 0.5, "{k}");
+    assert!(
+        (k.x - k.y).abs() < 1e-6 && (k.x - k.z).abs() < 1e-6,
+        "tinted: {k}"
+    );
+}

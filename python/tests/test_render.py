@@ -164,14 +164,20 @@ def test_ctrl_c_cancels_a_render_promptly():
     import signal
 
     scene = raytree.load(BOX, environment=STUDIO)
+    # Python turns SIGINT into KeyboardInterrupt only where its parent left the signal alone:
+    # a job started in the background by a non-interactive shell inherits it ignored.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     # A render of several seconds; SIGINT (Ctrl-C) a fraction of a second into it.
     timer = threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGINT))
     start = time.perf_counter()
     timer.start()
-    with pytest.raises(KeyboardInterrupt):
-        scene.render(width=1280, height=720, spp=64)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            scene.render(width=1280, height=720, spp=64)
+    finally:
+        timer.join()
+        signal.signal(signal.SIGINT, previous)
     elapsed = time.perf_counter() - start
-    timer.join()
     assert elapsed < 2.0, f"the render went on for {elapsed:.2f} s after Ctrl-C"
     # The scene renders again afterwards.
     assert scene.render(width=16, height=12).rgba.shape == (12, 16, 4)

@@ -647,14 +647,21 @@ impl GltfLobes {
     /// dielectric, (1 − m) · transmission · (1 − w·max(F_d)) · base, under the coat.
     #[inline]
     pub fn transmitted(&self, n_dot_v: f32) -> Vec3 {
+        self.base * self.transmitted_share(n_dot_v)
+    }
+
+    /// [`GltfLobes::transmitted`] without the base colour's tint: what a ray that cannot
+    /// leave (total internal reflection) reflects instead, untinted, since no light crossed
+    /// the surface.
+    #[inline]
+    pub fn transmitted_share(&self, n_dot_v: f32) -> f32 {
         let coat_f = self.coat_fresnel(n_dot_v);
-        self.base
-            * ((1.0 - self.metallic)
-                * self.transmission
-                * self.dielectric_rest(n_dot_v)
-                * (1.0 - coat_f)
-                * self.sheen_scaling(n_dot_v, n_dot_v)
-                * self.opacity)
+        (1.0 - self.metallic)
+            * self.transmission
+            * self.dielectric_rest(n_dot_v)
+            * (1.0 - coat_f)
+            * self.sheen_scaling(n_dot_v, n_dot_v)
+            * self.opacity
     }
 
     /// Whether a light can shade the hit at all (a diffuse lobe, or a specular lobe that is

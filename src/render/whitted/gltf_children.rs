@@ -5,7 +5,7 @@
 //! direction sampled from the lobe's visible normals weighted by F·G₂/G₁ for a rough one — and
 //! the refraction child the transmitted share (1 − m)·transmission·(1 − w·max F)·base, plus
 //! what a `BLEND` material lets through. Total internal reflection turns the transmitted share
-//! into a mirror reflection.
+//! into a mirror reflection, untinted by the base colour (no light crossed the surface).
 
 use glam::Vec3;
 
@@ -76,10 +76,14 @@ impl<A: Accelerator> Integrator<'_, A> {
         };
 
         // Refraction: the transmitted share, through the interface the media say.
-        let kt = if self.plan.refraction {
-            l.transmitted(n_dot_v) + Vec3::splat(1.0 - l.opacity)
+        let (kt, kt_reflected) = if self.plan.refraction {
+            let pass = Vec3::splat(1.0 - l.opacity);
+            (
+                l.transmitted(n_dot_v) + pass,
+                Vec3::splat(l.transmitted_share(n_dot_v)) + pass,
+            )
         } else {
-            Vec3::ZERO
+            (Vec3::ZERO, Vec3::ZERO)
         };
         // A dispersive material splits the refracted child into three bands, each with its
         // own index and one colour channel of the weight (a ray already carrying a band keeps
@@ -92,7 +96,7 @@ impl<A: Accelerator> Integrator<'_, A> {
             &[(0, Vec3::ONE)]
         };
         for &(band, mask) in bands {
-            let kt = kt * mask;
+            let (kt, kt_reflected) = (kt * mask, kt_reflected * mask);
             let media = if band > 0 {
                 media.with_band(band)
             } else {
@@ -132,11 +136,12 @@ impl<A: Accelerator> Integrator<'_, A> {
                     send(self, origin, dir, c, counts, obs);
                 }
                 None => {
-                    // Total internal reflection: the transmitted share is mirrored.
+                    // Total internal reflection: the transmitted share is mirrored, without
+                    // the base colour's tint (nothing crossed the surface).
                     let dir = super::mirror(u, ns, ng);
                     let c = Child {
                         kind: RayKind::Reflection,
-                        k: kt,
+                        k: kt_reflected,
                         weight,
                         parent: id,
                         media,
