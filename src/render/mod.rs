@@ -164,7 +164,6 @@ fn plan_prepared(
     let mut plan = EffectsPlan::derive(
         used.iter().map(|&i| (names(i), &table[i])),
         lights,
-        trace.shadows,
         trace.max_depth,
     );
     // The texture slots the used materials sample (none: no texture work at all).

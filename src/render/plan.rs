@@ -86,11 +86,12 @@ pub struct EffectsPlan {
 }
 
 impl EffectsPlan {
-    /// The plan for the used materials `(name, coefficients)`, `lights` lights, and `shadows`.
+    /// The plan for the used materials `(name, coefficients)` and `lights` lights. Whether
+    /// shadows need the transmittance walk depends on what shades each material and on the
+    /// environment's lights: the prepared scene's plan ([`crate::render`]) decides it.
     pub fn derive<'a>(
         used: impl IntoIterator<Item = (&'a str, &'a Phong)>,
         lights: usize,
-        shadows: ShadowMode,
         max_depth: u32,
     ) -> EffectsPlan {
         let mut reflective = Vec::new();
@@ -117,9 +118,7 @@ impl EffectsPlan {
             emission: !emissive.is_empty(),
             environment: false,
             shadows: lights > 0,
-            // Refined where the shading is known ([`crate::render`]'s plan of a prepared scene).
-            transmittance_walk: lights > 0
-                && (alpha_mask || (shadows != ShadowMode::Opaque && !transmissive.is_empty())),
+            transmittance_walk: false,
             textures,
             texture_slots: Vec::new(),
             vertex_colors: false,

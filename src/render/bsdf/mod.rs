@@ -305,9 +305,20 @@ impl GltfLobes {
     /// The Fresnel-weighted specular colour of the base layer at V·H: (1 − m)·w·F_d + m·F_metal.
     #[inline]
     pub fn specular_fresnel(&self, v_dot_h: f32) -> Vec3 {
+        let (fd, fm) = self.fresnel_parts(v_dot_h);
+        fd + fm
+    }
+
+    /// The base layer's Fresnel at V·H in its two weighted parts: the dielectric's
+    /// (1 − m)·w·F_d and the metal's m·F_metal.
+    #[inline]
+    fn fresnel_parts(&self, v_dot_h: f32) -> (Vec3, Vec3) {
         let fd = self.dielectric_fresnel(v_dot_h);
         let fm = self.film(schlick(self.base, 1.0, v_dot_h), self.film_metal);
-        fd * ((1.0 - self.metallic) * self.specular_weight) + fm * self.metallic
+        (
+            fd * ((1.0 - self.metallic) * self.specular_weight),
+            fm * self.metallic,
+        )
     }
 
     /// The dielectric's Fresnel at cos θ, F(F0, 1, cos θ), under the film where there is one.
@@ -418,8 +429,7 @@ impl GltfLobes {
     /// each part's multiple-scattering compensation: (1 − m)·w·F_d·c_d + m·F_metal·c_m.
     #[inline]
     fn compensated_fresnel(&self, v_dot_h: f32, c: Compensation) -> (Vec3, Vec3) {
-        let fd = self.dielectric_fresnel(v_dot_h) * ((1.0 - self.metallic) * self.specular_weight);
-        let fm = self.film(schlick(self.base, 1.0, v_dot_h), self.film_metal) * self.metallic;
+        let (fd, fm) = self.fresnel_parts(v_dot_h);
         (fd + fm, fd * c.dielectric + fm * c.metal)
     }
 
