@@ -312,6 +312,18 @@ fn occlusion_scales_the_ambient_term_only() {
     }
 }
 
+/// A uniform white environment of radiance 1.
+fn white_sky() -> raytree::scene::environment::Environment {
+    raytree::scene::environment::Environment {
+        name: "white".into(),
+        width: 8,
+        height: 4,
+        texels: vec![Vec3::ONE; 32],
+        rotation: 0.0,
+        intensity: 1.0,
+    }
+}
+
 /// The environment's light is not dimmed by the occlusion map: each sky direction's shadow ray
 /// already finds what occludes it (Cycles, through Blender's importer, ignores the map too). The
 /// same quad with and without the map, under a uniform white sky, shades the same.
@@ -325,14 +337,7 @@ fn an_occlusion_map_does_not_dim_the_environments_light() {
         let sub = dir.path().join(name);
         std::fs::create_dir_all(&sub).unwrap();
         let mut scene = Scene::load(&textured_quad(&sub, material, images)).unwrap();
-        scene.environment = Some(raytree::scene::environment::Environment {
-            name: "white".into(),
-            width: 8,
-            height: 4,
-            texels: vec![Vec3::ONE; 32],
-            rotation: 0.0,
-            intensity: 1.0,
-        });
+        scene.environment = Some(white_sky());
         let (film, _) = render(
             &scene,
             &accel(&scene),
@@ -355,6 +360,48 @@ fn an_occlusion_map_does_not_dim_the_environments_light() {
     assert!(
         close(bare, baked, 1e-6),
         "without the map {bare}, with it {baked}"
+    );
+}
+
+/// A normal map's bevel tilted away from a view at 45°: the bent normal's mirror direction
+/// would leave through the surface, and the smooth metal's reflection child was dropped (the
+/// DamagedHelmet's bevels rendered black where Cycles shows them catching the light). As in
+/// Cycles, the specular lobes then shade with the normal turned just far enough towards the
+/// geometric one to keep the mirror direction above the surface: under a white sky a white
+/// mirror shows white.
+#[test]
+fn a_mirror_whose_normal_map_tilts_from_the_view_still_reflects_the_sky() {
+    let dir = tempfile::tempdir().unwrap();
+    // Tangent-space normal tilted 30° towards −u (away from a camera on the +x side).
+    let (sin, cos) = 30f32.to_radians().sin_cos();
+    let texel = [-sin, 0.0, cos].map(|c| ((c + 1.0) * 0.5 * 255.0).round() as u8);
+    let material = json!({
+        "pbrMetallicRoughness": {"baseColorFactor": [1.0, 1.0, 1.0, 1.0],
+                                 "metallicFactor": 1.0, "roughnessFactor": 0.0},
+        "normalTexture": {"index": 0}});
+    let image = png(1, 1, &[texel[0], texel[1], texel[2], 255]);
+    let path = quad_with(dir.path(), material, &[image], Some([1.0, 0.0, 0.0, 1.0]));
+    let mut scene = Scene::load(&path).unwrap();
+    scene.environment = Some(white_sky());
+    let camera = RenderCamera::look_at(
+        Vec3::new(2.5, 0.5, 2.0),
+        Vec3::new(0.5, 0.5, 0.0),
+        Vec3::Y,
+        CameraProjection::Perspective { tan_half_fov: 0.1 },
+    )
+    .unwrap();
+    let (film, _) = render(
+        &scene,
+        &accel(&scene),
+        &camera,
+        &[],
+        &settings(SIZE, SIZE, TraceSettings::default()),
+    )
+    .unwrap();
+    let centre = Vec3::from_array(film.pixel(SIZE / 2, SIZE / 2).color);
+    assert!(
+        close(centre, Vec3::ONE, 0.02),
+        "the mirror shows {centre}, not the white sky"
     );
 }
 

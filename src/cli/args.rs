@@ -157,8 +157,9 @@ pub struct SceneArgs {
 pub struct EnvironmentArgs {
     /// Equirectangular (lat-long) environment map, .hdr or .exr: rays that leave the scene
     /// take its radiance in their direction (camera rays too, unless --background is given).
-    /// It lights nothing directly. Its centre lies along +X and its top is +Y (as Blender
-    /// shows the same map behind an imported glTF scene).
+    /// It also lights the scene (--environment-lights directions per hit, each with its shadow
+    /// ray); a file with no lights of its own is then lit by the map alone. Its centre lies
+    /// along +X and its top is +Y (as Blender shows the same map behind an imported glTF scene).
     #[arg(long, value_name = "FILE.hdr|FILE.exr")]
     pub environment: Option<PathBuf>,
 
@@ -479,7 +480,8 @@ pub struct TreeArgs {
     pub shading: crate::render::Shading,
 
     /// Directions drawn from the environment map per hit to light the scene, each with its
-    /// shadow ray (at the root of the tree; a quarter of them below it); with --spp S a pixel
+    /// shadow ray (N at the root of the tree; below it N times the node's share of the pixel, at
+    /// least 1); with --spp S a pixel
     /// gets S × N of them, stratified. 0: the map lights nothing (it is only the background
     /// and what reflections see). Only with --environment.
     #[arg(long, value_name = "N", default_value_t = crate::render::whitted::DEFAULT_ENVIRONMENT_LIGHTS, value_parser = clap::value_parser!(u32).range(0..=1024))]

@@ -108,7 +108,7 @@ fn write_text(out: &mut impl Write, r: &Report<'_>) -> std::io::Result<()> {
         s.shading,
         if r.plan.environment_lights > 0 {
             format!(
-                "{} directions a hit (a quarter below the root)",
+                "{} directions a hit (below the root: that many times the node's share, at least 1)",
                 r.plan.environment_lights
             )
         } else {
@@ -240,6 +240,12 @@ fn write_text(out: &mut impl Write, r: &Report<'_>) -> std::io::Result<()> {
                     [
                         (l.coat > 0.0)
                             .then(|| format!(", coat {:.3} roughness {:.3}", l.coat, l.coat_roughness)),
+                        (l.specular_normal != Vec3::ZERO).then(|| {
+                            format!(
+                                ", specular normal {} (the bent normal's mirror direction kept above the surface)",
+                                v(l.specular_normal)
+                            )
+                        }),
                         (l.anisotropy > 0.0).then(|| {
                             format!(
                                 ", anisotropy {:.3} (α_t {:.4}, α_b {:.4}, along {})",

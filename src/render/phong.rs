@@ -312,6 +312,7 @@ pub fn map_pbr(f: &PbrFactors, s: &PbrSample) -> Coefficients {
         diffuse_transmission_color: diffuse_transmission_color.clamp(Vec3::ZERO, Vec3::ONE),
         // The hit orients these (render::hit_material::layer_frames).
         coat_normal: Vec3::ZERO,
+        specular_normal: Vec3::ZERO,
         anisotropy: 0.0,
         alpha_t: 0.0,
         anisotropy_t: Vec3::ZERO,

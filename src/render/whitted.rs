@@ -66,7 +66,8 @@ pub struct TraceSettings {
     /// What shades glTF materials: the glTF BRDF or the seed's Phong.
     pub shading: ShadingModel,
     /// Directions drawn from the scene's environment map per hit to light it, each with its
-    /// shadow ray (K at the tree's root, K/4 below it); 0: the map lights nothing.
+    /// shadow ray (K at the tree's root, K times the node's weight below it, at least 1); 0: the
+    /// map lights nothing.
     pub environment_lights: u32,
 }
 
@@ -755,7 +756,11 @@ impl<A: Accelerator> Integrator<'_, A> {
                 } else {
                     l
                 };
-                l.seen_from(ns.dot(-ray.dir.normalize()))
+                // Cycles' bump map correction: a normal map's steep bevel keeps a mirror
+                // direction above the surface for the specular lobes.
+                let v = -ray.dir.normalize();
+                let l = l.with_valid_specular_normal(ng, v, ns);
+                l.seen_from(l.specular_normal_or(ns).dot(v))
             }),
             _ => None,
         };

@@ -1,8 +1,8 @@
 //! Surroundings: an equirectangular (latitude-longitude) map of the radiance reaching the scene
 //! from every direction, from a Radiance `.hdr` or an OpenEXR file. It is the ray tree's
 //! background terminal node made direction-dependent: a ray that leaves the scene takes the
-//! map's radiance in its direction. It lights nothing directly (no image-based lighting: the
-//! lights are punctual).
+//! map's radiance in its direction. The renderer also turns it into a light
+//! (`render::lights::environment`): directions drawn from it, each with its shadow ray.
 //!
 //! Orientation, as Blender shows the same map as a world's Environment Texture once a glTF scene
 //! is imported (+Y up here is Blender's +Z; Blender's Cycles maps direction b to

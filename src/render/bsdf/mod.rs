@@ -38,6 +38,7 @@ pub mod ggx;
 pub mod iridescence;
 pub mod lambert;
 pub mod sheen;
+pub mod specular_normal;
 
 use glam::Vec3;
 
@@ -76,6 +77,10 @@ pub struct GltfLobes {
     /// The coat's own normal (unit, facing the view's side), where it differs from the
     /// shading normal; zero where it is the same ([`clearcoat`]).
     pub coat_normal: Vec3,
+    /// The normal the specular lobes (base and coat) shade and sample with where it differs
+    /// from the shading normal the diffuse lobe keeps ([`specular_normal`]); zero where it
+    /// is the same.
+    pub specular_normal: Vec3,
     /// `KHR_materials_sheen` colour (zero without a sheen) and roughness.
     pub sheen_color: Vec3,
     pub sheen_roughness: f32,
@@ -148,6 +153,9 @@ pub struct Cosines {
     pub n_dot_v: f32,
     pub n_dot_h: f32,
     pub v_dot_h: f32,
+    /// N·L about the shading normal the diffuse lobe keeps (the others are about the
+    /// specular normal, [`GltfLobes::specular_normal`]; the same where there is none).
+    pub diffuse_n_dot_l: f32,
     /// H, V and L on the anisotropy frame (zero for isotropic lobes).
     pub p: anisotropy::Projections,
     /// The cosines about the coat's own normal, where it has one.
@@ -171,8 +179,10 @@ impl Cosines {
     #[inline]
     pub fn of(n: Vec3, v: Vec3, l: Vec3) -> Cosines {
         let h = (l + v).normalize_or(n);
+        let n_dot_l = n.dot(l);
         Cosines {
-            n_dot_l: n.dot(l),
+            n_dot_l,
+            diffuse_n_dot_l: n_dot_l,
             n_dot_v: n.dot(v).max(1e-4),
             n_dot_h: n.dot(h).clamp(0.0, 1.0),
             v_dot_h: v.dot(h).clamp(0.0, 1.0),
@@ -211,7 +221,13 @@ impl GltfLobes {
     /// where the base lobe is anisotropic.
     #[inline]
     pub fn cosines(&self, n: Vec3, v: Vec3, l: Vec3) -> Cosines {
-        let mut c = Cosines::of(n, v, l);
+        let mut c = if self.specular_normal == Vec3::ZERO {
+            Cosines::of(n, v, l)
+        } else {
+            let mut c = Cosines::of(self.specular_normal, v, l);
+            c.diffuse_n_dot_l = n.dot(l);
+            c
+        };
         if self.is_anisotropic() {
             c.p = anisotropy::Projections::of(self.anisotropy_t, self.anisotropy_b, v, l);
         }
@@ -235,6 +251,33 @@ impl GltfLobes {
         } else {
             n
         }
+    }
+
+    /// The normal the specular lobes use: [`Self::specular_normal`], or the shading normal
+    /// `n` where there is none.
+    #[inline]
+    pub fn specular_normal_or(&self, n: Vec3) -> Vec3 {
+        if self.specular_normal == Vec3::ZERO {
+            n
+        } else {
+            self.specular_normal
+        }
+    }
+
+    /// The lobes at a hit seen from unit `v` with geometric normal `ng` and shading normal
+    /// `ns` (both on `v`'s side): the specular lobes get [`specular_normal`]'s corrected
+    /// normal where `ns`'s mirror direction would go below the surface. Stretched
+    /// (anisotropic) lobes keep their frame about `ns`.
+    #[inline]
+    pub fn with_valid_specular_normal(mut self, ng: Vec3, v: Vec3, ns: Vec3) -> GltfLobes {
+        self.specular_normal = Vec3::ZERO;
+        if !self.is_anisotropic() {
+            let n = specular_normal::valid_specular_normal(ng, v, ns);
+            if n != ns {
+                self.specular_normal = n;
+            }
+        }
+        self
     }
 
     /// Whether the base specular lobe is stretched (`KHR_materials_anisotropy`).
@@ -465,26 +508,36 @@ impl GltfLobes {
     /// lobes give nothing here (the reflection child carries them).
     #[inline]
     pub fn eval(&self, c: &Cosines) -> Eval {
-        if c.n_dot_l <= 0.0 {
+        if c.n_dot_l <= 0.0 && c.diffuse_n_dot_l <= 0.0 {
             return self.through(c);
         }
         let cc = c.about_coat();
         let under_coat = (1.0 - self.coat_fresnel(cc.n_dot_v)) * self.opacity;
-        let mut out = Eval::default();
-        if self.has_sheen() {
+        // Where the specular normal differs, a light can be above one normal only.
+        let mut out = if c.diffuse_n_dot_l < 0.0 {
+            self.through(c)
+        } else {
+            Eval::default()
+        };
+        if self.has_sheen() && c.n_dot_l > 0.0 {
             out.sheen = self.sheen_color
                 * (sheen::white(c.n_dot_l, c.n_dot_v, c.n_dot_h, self.sheen_roughness)
                     * under_coat);
         }
-        let beneath = under_coat * self.sheen_scaling(c.n_dot_v, c.n_dot_l);
+        let l_above = if c.n_dot_l > 0.0 {
+            c.n_dot_l
+        } else {
+            c.diffuse_n_dot_l
+        };
+        let beneath = under_coat * self.sheen_scaling(c.n_dot_v, l_above);
         out.diffuse = lambert::lambert(self.diffuse_color)
             * ((1.0 - self.metallic)
                 * (1.0 - self.transmission)
                 * (1.0 - self.diffuse_transmission)
                 * self.dielectric_rest(c.n_dot_v))
-            * c.n_dot_l
+            * c.diffuse_n_dot_l.max(0.0)
             * beneath;
-        if !self.base_is_mirror() {
+        if !self.base_is_mirror() && c.n_dot_l > 0.0 {
             (out.d, out.vis) = self.base_terms(c);
             let f;
             (out.f, f) = self.compensated_fresnel(c.v_dot_h, self.compensation(c.n_dot_v));
@@ -512,7 +565,7 @@ impl GltfLobes {
     /// c_dt/π · dt, under what the layers above (specular, sheen, coat) leave at N·V.
     #[inline]
     fn through(&self, c: &Cosines) -> Eval {
-        if !(self.lit_from_behind() && c.n_dot_l < 0.0) {
+        if !(self.lit_from_behind() && c.diffuse_n_dot_l < 0.0) {
             return Eval::default();
         }
         let layers = (1.0 - self.coat_fresnel(c.about_coat().n_dot_v))
@@ -525,7 +578,7 @@ impl GltfLobes {
                     * (1.0 - self.transmission)
                     * self.diffuse_transmission
                     * layers
-                    * -c.n_dot_l),
+                    * -c.diffuse_n_dot_l),
             ..Eval::default()
         }
     }
@@ -573,6 +626,7 @@ impl GltfLobes {
         u: (f32, f32),
         pick: f32,
     ) -> Option<Reflection> {
+        let n = self.specular_normal_or(n);
         let n_dot_v = n.dot(v).max(1e-4);
         let pc = self.coat_probability(n_dot_v);
         let coat = pick < pc;
@@ -941,6 +995,68 @@ mod tests {
             }
         }
         assert!(mean.normalize().dot(mirror) > 0.99, "{}", mean.normalize());
+    }
+
+    /// A normal map's bevel tilted away from a grazing view: without the correction the
+    /// mirror child of a smooth metal would leave through the surface (and be dropped). With
+    /// it the child stays above the surface and a rough lobe's highlight is found there, while
+    /// the diffuse lobe still shades with the bent normal.
+    #[test]
+    fn a_bent_normal_tilted_from_the_view_still_reflects_above_the_surface() {
+        let ng = Vec3::Z;
+        let v = Vec3::new(0.9, 0.0, 0.3).normalize();
+        let ns = Vec3::new(-0.6, 0.0, 0.8).normalize();
+        assert!((2.0 * ns.dot(v) * ns - v).dot(ng) < 0.0);
+        let metal = GltfLobes {
+            metallic: 1.0,
+            roughness: 0.0,
+            alpha: 0.0,
+            ..white_lambert()
+        };
+        let fixed = metal.with_valid_specular_normal(ng, v, ns);
+        assert_ne!(fixed.specular_normal, Vec3::ZERO);
+        let r = fixed
+            .sample_reflection(ns, v, (0.5, 0.5), 0.5)
+            .expect("a mirror child");
+        assert!(r.dir.dot(ng) > 0.0, "{}", r.dir);
+        assert!(r.dir.dot(ng) < 0.02, "just above the horizon: {}", r.dir);
+        // The uncorrected lobe's mirror goes below the surface.
+        let bare = metal
+            .sample_reflection(ns, v, (0.5, 0.5), 0.5)
+            .expect("a child");
+        assert!(bare.dir.dot(ng) < 0.0);
+        // The diffuse lobe keeps the bent normal: a light along it is lit fully, one along
+        // the corrected normal at their cosine.
+        let plastic = GltfLobes {
+            specular_weight: 1.0,
+            roughness: 0.5,
+            alpha: 0.25,
+            ..white_lambert()
+        }
+        .with_valid_specular_normal(ng, v, ns);
+        let n = plastic.specular_normal;
+        let along_bent = plastic.cosines(ns, v, ns);
+        assert!((along_bent.diffuse_n_dot_l - 1.0).abs() < 1e-6);
+        assert!((along_bent.n_dot_l - n.dot(ns)).abs() < 1e-6);
+        // A light above the bent normal but below the corrected one still lights the
+        // diffuse lobe.
+        let l = (ns - n * 1.05 * n.dot(ns)).normalize();
+        let c = plastic.cosines(ns, v, l);
+        if c.diffuse_n_dot_l > 0.0 && c.n_dot_l <= 0.0 {
+            let e = plastic.eval(&c);
+            assert!(e.diffuse.x > 0.0 && e.specular == Vec3::ZERO);
+        }
+        // Stretched lobes keep their frame.
+        let brushed = GltfLobes {
+            anisotropy: 0.5,
+            ..metal
+        };
+        assert_eq!(
+            brushed
+                .with_valid_specular_normal(ng, v, ns)
+                .specular_normal,
+            Vec3::ZERO
+        );
     }
 
     /// With the transmission the diffuse lobe gives way to the refracted child.

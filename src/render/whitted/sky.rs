@@ -103,7 +103,13 @@ impl<A: Accelerator> Integrator<'_, A> {
                 continue;
             }
             let n_dot_l = sh.ns.dot(s.dir);
-            let front = n_dot_l > 0.0 && sh.ng.dot(s.dir) > 0.0;
+            // Above the diffuse lobe's normal or the specular lobes' (where a bent normal's
+            // mirror direction was corrected, the two differ).
+            let above = n_dot_l > 0.0
+                || sh
+                    .lobes
+                    .is_some_and(|l| l.specular_normal_or(sh.ns).dot(s.dir) > 0.0);
+            let front = above && sh.ng.dot(s.dir) > 0.0;
             // A thin diffusely transmitting surface takes the sky behind it too.
             let back = !front
                 && n_dot_l < 0.0
