@@ -95,6 +95,49 @@ fn packets_agree_with_single_rays_lane_by_lane() {
     }
 }
 
+/// Rays fanning out from one point (a hit's shadow rays towards the sky) go to Embree's
+/// incoherent packet traversal; lane by lane it answers as single rays do, on every mask.
+#[test]
+fn a_scattered_packet_agrees_with_single_rays_lane_by_lane() {
+    let scene = common::scene_of(vec![common::unit_quad()], &[(0, Mat4::IDENTITY)]);
+    let accel = build(&scene);
+    let origin = Vec3::new(0.5, 0.5, 1.0);
+    let rays: [Ray; 8] = std::array::from_fn(|i| {
+        let a = i as f32 * std::f32::consts::TAU / 8.0;
+        // Half of them steep enough to reach the quad below, half towards the horizon.
+        let down = if i % 2 == 0 { -1.0 } else { -0.1 };
+        Ray {
+            origin,
+            dir: Vec3::new(a.cos() * 0.4, a.sin() * 0.4, down).normalize(),
+            tmin: 0.0,
+            tmax: f32::INFINITY,
+        }
+    });
+    let packed = raytree::accel::Rays8::from_rays(&rays);
+    let mut seen = 0u8;
+    for active in [0xFFu8, 0b0110_1001, 0b1000_0000, 0] {
+        let occluded = accel.occluded8_scattered(&packed, active);
+        assert_eq!(
+            occluded,
+            accel.occluded8_soa(&packed, active),
+            "{active:#b}"
+        );
+        for (i, ray) in rays.iter().enumerate() {
+            let on = active & (1 << i) != 0;
+            assert_eq!(
+                occluded & (1 << i) != 0,
+                on && accel.occluded(ray),
+                "lane {i} active {active:#b}"
+            );
+        }
+        seen |= occluded;
+    }
+    assert!(
+        seen != 0 && seen != 0xFF,
+        "some lanes blocked, some not: {seen:#b}"
+    );
+}
+
 #[test]
 fn instances_map_back_to_their_placements() {
     // One quad mesh placed three times along x: the instanced (child scene) path.

@@ -151,6 +151,13 @@ pub trait Accelerator: Send + Sync {
     fn occluded8_soa(&self, rays: &Rays8, active: LaneMask) -> LaneMask {
         self.occluded8(&rays.to_rays(), active)
     }
+
+    /// [`Accelerator::occluded8_soa`] of rays that share an origin but not a direction (a
+    /// hit's shadow rays towards the sky), for backends with a traversal meant for such
+    /// packets; the default is `occluded8_soa`.
+    fn occluded8_scattered(&self, rays: &Rays8, active: LaneMask) -> LaneMask {
+        self.occluded8_soa(rays, active)
+    }
 }
 
 /// BVH build quality (Embree's low / medium / high).

@@ -22,6 +22,7 @@ enum Call {
     Occluded,
     Intersect8(LaneMask),
     Occluded8(LaneMask),
+    Occluded8Scattered(LaneMask),
 }
 
 /// One recorded call: its kind and where its rays are — `Replay::rays[at]` for single rays,
@@ -58,7 +59,9 @@ impl Replay {
             .iter()
             .map(|q| match q.call {
                 Call::Intersect | Call::Occluded => 1,
-                Call::Intersect8(m) | Call::Occluded8(m) => u64::from(m.count_ones()),
+                Call::Intersect8(m) | Call::Occluded8(m) | Call::Occluded8Scattered(m) => {
+                    u64::from(m.count_ones())
+                }
             })
             .sum()
     }
@@ -92,6 +95,11 @@ impl Replay {
                         Call::Occluded8(mask) => u64::from(
                             accel
                                 .occluded8_soa(&self.occlusion_packets[q.at], mask)
+                                .count_ones(),
+                        ),
+                        Call::Occluded8Scattered(mask) => u64::from(
+                            accel
+                                .occluded8_scattered(&self.occlusion_packets[q.at], mask)
                                 .count_ones(),
                         ),
                     };
@@ -174,6 +182,13 @@ impl<A: Accelerator> Accelerator for Recorder<'_, A> {
             push(&mut r.occlusion_packets, *rays)
         });
         self.inner.occluded8_soa(rays, active)
+    }
+
+    fn occluded8_scattered(&self, rays: &Rays8, active: LaneMask) -> LaneMask {
+        self.record(Call::Occluded8Scattered(active), |r| {
+            push(&mut r.occlusion_packets, *rays)
+        });
+        self.inner.occluded8_scattered(rays, active)
     }
 }
 

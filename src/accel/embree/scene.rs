@@ -535,11 +535,26 @@ impl Accelerator for EmbreeScene {
     }
 
     fn occluded8_soa(&self, rays: &Rays8, active: LaneMask) -> LaneMask {
+        self.occluded8_packet(rays, active, true)
+    }
+
+    /// Embree 3's coherent traversal follows a packet's rays as one frustum: fast for a
+    /// camera's or a light's packet, slow for rays that fan out from one point (the sky's
+    /// shadow rays of a hit), which take its incoherent (hybrid) traversal.
+    fn occluded8_scattered(&self, rays: &Rays8, active: LaneMask) -> LaneMask {
+        self.occluded8_packet(rays, active, false)
+    }
+}
+
+impl EmbreeScene {
+    /// Occlusion of the active lanes of `rays`, with Embree's coherent or incoherent
+    /// traversal.
+    fn occluded8_packet(&self, rays: &Rays8, active: LaneMask, coherent: bool) -> LaneMask {
         let valid = valid8(active);
         let mut ray = sys::RTCRay8::default();
         fill_ray8(&mut ray, rays);
         // SAFETY: as for intersect8.
-        unsafe { api::occluded8(&valid, self.top.0, &mut ray, true) };
+        unsafe { api::occluded8(&valid, self.top.0, &mut ray, coherent) };
         let mut out = 0;
         for i in 0..8 {
             if active & (1 << i) != 0 && ray.tfar[i] == f32::NEG_INFINITY {

@@ -176,7 +176,7 @@ impl<A: Accelerator> Integrator<'_, A> {
         if !self.plan.transmittance_walk {
             counts.shadow += u64::from(active.count_ones());
             let occluded = if active.count_ones() > 1 {
-                self.accel.occluded8_soa(rays, active)
+                self.accel.occluded8_scattered(rays, active)
             } else {
                 let mut m = 0;
                 for lane in lanes(active) {
