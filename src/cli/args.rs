@@ -121,8 +121,9 @@ pub struct SceneArgs {
 
     /// BVH memory layout. compact: Embree's compact mode, leaves that index the vertices
     /// instead of copying them (less memory per triangle, slower tracing: docs/scale.md).
-    /// Embree only.
-    #[arg(long, value_enum, default_value_t = BvhLayout::Fast)]
+    /// auto: fast below 10⁷ triangles to build, compact from there on (where its smaller,
+    /// faster build makes up for the slower tracing of a frame). Embree only.
+    #[arg(long, value_enum, default_value_t = BvhLayout::Auto)]
     pub bvh: BvhLayout,
 
     /// BVH library: Embree, or the pure-Rust CWBVH of the obvhs crate (instances flattened to
@@ -173,13 +174,33 @@ pub struct EnvironmentArgs {
     pub environment_intensity: f32,
 }
 
-/// `--bvh`: Embree's default layout or its compact one.
+/// `--bvh`: Embree's default layout or its compact one, or one chosen by the scene's size.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum BvhLayout {
+    /// Fast below [`AUTO_COMPACT_TRIANGLES`] triangles to build, compact from there on.
+    Auto,
     /// Leaves that hold copies of their triangles' vertices (fastest to trace).
     Fast,
     /// Leaves that index the vertex buffers (`RTC_SCENE_FLAG_COMPACT`).
     Compact,
+}
+
+/// From this many triangles to build (each mesh counted once) `--bvh auto` lays the BVH out
+/// compact. Measured with benches/scale.py's unique dragons on 2 cores (docs/scale.md): at 10⁷
+/// triangles the compact BVH peaks at 95 bytes a triangle against 138, builds in 1.0 s against
+/// 1.3 s and traces a 1080p frame in 0.60 s against 0.53 s, so the whole process is no slower;
+/// at 10⁸ it saves 4.3 GB and 3 s. Below, the fast layout's quicker tracing is kept.
+pub const AUTO_COMPACT_TRIANGLES: usize = 10_000_000;
+
+impl BvhLayout {
+    /// Whether a scene of `unique_triangles` to build gets the compact layout.
+    pub fn resolve(self, unique_triangles: usize) -> bool {
+        match self {
+            BvhLayout::Auto => unique_triangles >= AUTO_COMPACT_TRIANGLES,
+            BvhLayout::Fast => false,
+            BvhLayout::Compact => true,
+        }
+    }
 }
 
 /// `--quality`: a build quality, or one chosen by the scene's size.
@@ -231,7 +252,7 @@ impl SceneArgs {
         BuildOptions {
             quality: self.quality.resolve(unique_triangles),
             robust: self.robust,
-            compact: self.bvh == BvhLayout::Compact,
+            compact: self.bvh.resolve(unique_triangles),
         }
     }
 }
@@ -788,6 +809,22 @@ mod tests {
             panic!("not render")
         };
         assert_eq!(r.frame.scene.quality, QualityArg::Auto);
+    }
+
+    #[test]
+    fn bvh_auto_lays_large_scenes_out_compact_and_explicit_layouts_are_kept() {
+        let n = AUTO_COMPACT_TRIANGLES;
+        assert!(!BvhLayout::Auto.resolve(n - 1));
+        assert!(BvhLayout::Auto.resolve(n));
+        assert!(!BvhLayout::Fast.resolve(usize::MAX));
+        assert!(BvhLayout::Compact.resolve(0));
+        let cli = Cli::try_parse_from(["raytree", "render"]).unwrap();
+        let Command::Render(r) = cli.command else {
+            panic!("not render")
+        };
+        assert_eq!(r.frame.scene.bvh, BvhLayout::Auto);
+        assert!(!r.frame.scene.build_options(n - 1).compact);
+        assert!(r.frame.scene.build_options(n).compact);
     }
 
     #[test]

@@ -41,6 +41,7 @@ use crate::accel::embree::{Device, EmbreeScene};
 use crate::accel::obvhs::{ObvhsScene, OBVHS_VERSION};
 use crate::accel::{Backend, BuildOptions};
 use crate::scene::{builtin, Scene};
+use args::BvhLayout;
 
 /// Runs a parsed command line.
 pub fn run(cli: Cli) -> Result<(), CliError> {
@@ -239,7 +240,7 @@ fn build(
             if options.robust && !quiet {
                 eprintln!("warning: --robust has no effect with --backend obvhs");
             }
-            if options.compact && !quiet {
+            if a.bvh == BvhLayout::Compact && !quiet {
                 eprintln!("warning: --bvh compact has no effect with --backend obvhs");
             }
             // Only a scene past 2³² triangles fails, which is a usage limit of this backend.

@@ -13,6 +13,7 @@ pub mod deform;
 pub mod environment;
 pub mod error;
 pub mod gltf;
+mod image_decode;
 mod ktx2;
 pub mod material;
 pub mod obj;
@@ -420,18 +421,28 @@ impl Scene {
         }
         let mut scene = match ext.as_deref() {
             Some("obj") => obj::load(path)?,
+            // Prepared while its images decode.
             Some("gltf") | Some("glb") => gltf::load(path)?,
             Some("ply") => ply::load(path)?,
             Some("stl") => stl::load(path)?,
             _ => return Err(LoadError::UnknownFormat(path.to_path_buf())),
         };
-        validate::clean(&mut scene, path)?;
-        tangents::generate_where_needed(&mut scene);
+        if !matches!(ext.as_deref(), Some("gltf") | Some("glb")) {
+            scene.prepare(path)?;
+        }
         if !scene.deformations.is_empty() {
             let (world, _) = scene.visit_transforms(&[], 0.0);
             scene.deform(&world, &[], 0.0);
         }
         Ok(scene)
+    }
+
+    /// Checks and cleans a loaded scene ([`validate::clean`]) and generates the tangents its
+    /// normal maps need ([`tangents::generate_where_needed`]).
+    pub(crate) fn prepare(&mut self, path: &Path) -> Result<(), LoadError> {
+        validate::clean(self, path)?;
+        tangents::generate_where_needed(self);
+        Ok(())
     }
 
     /// Triangles as rendered: every instance's mesh counted once per instance.

@@ -415,28 +415,26 @@ impl TextureCache {
             referenced: file.to_string(),
             message: e.to_string(),
         })?;
-        let img = image::load_from_memory(&bytes).map_err(|e| LoadError::Texture {
+        let rgba = super::image_decode::decode_rgba8(&bytes).map_err(|e| LoadError::Texture {
             path: scene_path.to_path_buf(),
             texture: file.to_string(),
             message: format!("not a decodable PNG/JPEG image: {e}"),
         })?;
-        let rgba = img.to_rgba8();
-        if rgba.width() == 0 || rgba.height() == 0 {
+        if rgba.width == 0 || rgba.height == 0 {
             return Err(LoadError::Texture {
                 path: scene_path.to_path_buf(),
                 texture: file.to_string(),
                 message: format!(
                     "the image is {}×{} pixels; a texture needs at least one",
-                    rgba.width(),
-                    rgba.height()
+                    rgba.width, rgba.height
                 ),
             });
         }
         textures.push(Texture {
             name: file.to_string(),
-            width: rgba.width(),
-            height: rgba.height(),
-            rgba8: rgba.into_raw(),
+            width: rgba.width,
+            height: rgba.height,
+            rgba8: rgba.pixels,
         });
         self.by_path
             .insert(same_file_key(&full), textures.len() - 1);

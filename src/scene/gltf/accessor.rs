@@ -6,7 +6,7 @@
 //! accessor with too few values make it panic (or trip debug assertions). Scene files are
 //! untrusted, so accessors are read here, with every range checked and every failure an error.
 
-use std::cell::Cell;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 use gltf::accessor::{DataType, Dimensions};
 use gltf::Accessor;
@@ -31,10 +31,12 @@ pub(super) struct Buffers {
     pub accessors: std::collections::HashMap<usize, Vec<u8>>,
 }
 
-/// What is left of a file's decoding budget (see [`BUDGET_PER_BUFFER_BYTE`]).
+/// What is left of a file's decoding budget (see [`BUDGET_PER_BUFFER_BYTE`]). Atomic so that
+/// the loader's context can be shared with the thread decoding images (which take nothing
+/// from it); the geometry's reads take from it one after another.
 pub(super) struct Budget {
     total: usize,
-    left: Cell<usize>,
+    left: AtomicUsize,
 }
 
 impl Budget {
@@ -48,18 +50,20 @@ impl Budget {
             .saturating_add(BUDGET_SLACK_BYTES);
         Budget {
             total,
-            left: Cell::new(total),
+            left: AtomicUsize::new(total),
         }
     }
 
     /// Takes `bytes` from the budget, or says why not (before anything is allocated).
     pub(super) fn take(&self, bytes: usize) -> Result<(), String> {
-        match self.left.get().checked_sub(bytes) {
-            Some(left) => {
-                self.left.set(left);
-                Ok(())
-            }
-            None => Err(format!(
+        let taken = self
+            .left
+            .fetch_update(Ordering::Relaxed, Ordering::Relaxed, |left| {
+                left.checked_sub(bytes)
+            });
+        match taken {
+            Ok(_) => Ok(()),
+            Err(_) => Err(format!(
                 "decoding {bytes} more bytes would exceed the file's budget of {} bytes \
                  ({BUDGET_PER_BUFFER_BYTE} × its buffer bytes + {BUDGET_SLACK_BYTES}): too many \
                  elements without a buffer view, or accessors read too many times",

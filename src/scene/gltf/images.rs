@@ -102,11 +102,36 @@ pub(super) fn prefetch(cx: &Context<'_>) -> HashMap<usize, Fetched> {
         }
         wanted.push(image);
     }
+    // Largest first, one image per task: a big (often progressive) JPEG started last would
+    // leave one core decoding it alone at the end.
+    wanted.sort_by_key(|&image| std::cmp::Reverse(encoded_size(cx, image)));
     let (path, document, buffers) = (cx.path, cx.document, cx.buffers);
     wanted
         .into_par_iter()
+        .with_max_len(1)
         .map(|image| (image, decode(path, document, buffers, image)))
         .collect()
+}
+
+/// The encoded size of image `image` in bytes (its buffer view's, its data URI's, or its file's
+/// as the file system tells it), for ordering the decodes; 0 where it cannot tell.
+fn encoded_size(cx: &Context<'_>, image: usize) -> u64 {
+    let Some(json) = cx.document.as_json().images.get(image) else {
+        return 0;
+    };
+    match (&json.buffer_view, &json.uri) {
+        (Some(view), _) => cx
+            .document
+            .views()
+            .nth(view.value())
+            .map_or(0, |v| v.length() as u64),
+        (None, Some(u)) if uri::is_data_uri(u) => u.len() as u64,
+        (None, Some(u)) => uri::relative_path(u)
+            .ok()
+            .and_then(|r| std::fs::metadata(document::base_folder(cx.path).join(r)).ok())
+            .map_or(0, |m| m.len()),
+        (None, None) => 0,
+    }
 }
 
 /// Reads and decodes image `index` (from a buffer view, a data URI or a file).
@@ -159,15 +184,9 @@ pub(super) fn decode(
         let k = ktx2::decode(&bytes).map_err(texture_error)?;
         (k.width, k.height, k.rgba8, k.codec)
     } else {
-        let rgba = image::load_from_memory(&bytes)
-            .map_err(|e| texture_error(format!("not a decodable PNG/JPEG/WebP/KTX2 image: {e}")))?
-            .to_rgba8();
-        (
-            rgba.width(),
-            rgba.height(),
-            rgba.into_raw(),
-            codec_of(&bytes),
-        )
+        let rgba = crate::scene::image_decode::decode_rgba8(&bytes)
+            .map_err(|e| texture_error(format!("not a decodable PNG/JPEG/WebP/KTX2 image: {e}")))?;
+        (rgba.width, rgba.height, rgba.pixels, codec_of(&bytes))
     };
     if width == 0 || height == 0 {
         return Err(texture_error(format!(

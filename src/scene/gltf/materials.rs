@@ -17,26 +17,63 @@ use crate::scene::material::{
 };
 use crate::scene::{AlphaMode, LoadError, Material, PbrMaterial, Texture, Warnings};
 
-/// Converts every material in document order (glTF material `i` is `Material` `i`), decoding the
-/// images their base-colour and emissive slots use into `textures`.
+/// Converts every material in document order (glTF material `i` is `Material` `i`), giving each
+/// image its slots use a place in `textures`, in order of first use. The places hold no pixels
+/// yet: [`fill_textures`] puts in the images the returned list names.
 pub(super) fn materials(
     cx: &Context<'_>,
     textures: &mut Vec<Texture>,
-    decoded: &mut Vec<Decoded>,
     warnings: &mut Warnings,
-) -> Result<Vec<Material>, LoadError> {
+) -> Result<(Vec<Material>, Vec<PendingImage>), LoadError> {
     let mut loader = TextureLoader {
         cx,
         textures,
-        decoded,
+        pending: Vec::new(),
         by_image: HashMap::new(),
         by_source: HashMap::new(),
-        prefetched: images::prefetch(cx),
     };
-    cx.document
+    let materials = cx
+        .document
         .materials()
         .map(|m| convert(&mut loader, &m, warnings))
-        .collect()
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok((materials, loader.pending))
+}
+
+/// A place in the scene's textures and the glTF image whose pixels go there.
+pub(super) struct PendingImage {
+    texture: usize,
+    image: usize,
+}
+
+/// Puts the pixels of each pending image into its place in `textures` — from `prefetched`
+/// ([`images::prefetch`]), else decoded now — and logs each decode in `decoded`. The first image
+/// (in order of first use) that does not decode is the error.
+pub(super) fn fill_textures(
+    cx: &Context<'_>,
+    pending: Vec<PendingImage>,
+    mut prefetched: HashMap<usize, images::Fetched>,
+    textures: &mut [Texture],
+    decoded: &mut Vec<Decoded>,
+) -> Result<(), LoadError> {
+    for PendingImage { texture, image } in pending {
+        let fetched = match prefetched.remove(&image) {
+            Some(done) => done,
+            None => images::decode(cx.path, cx.document, cx.buffers, image),
+        };
+        let (pixels, log) = fetched?;
+        record(
+            decoded,
+            log.codec,
+            log.input_bytes,
+            pixels.rgba8.len(),
+            log.seconds,
+        );
+        if let Some(place) = textures.get_mut(texture) {
+            *place = pixels;
+        }
+    }
+    Ok(())
 }
 
 fn convert(
@@ -446,24 +483,23 @@ impl RawTransform {
     }
 }
 
-/// Decodes each image once, however many textures and materials use it.
+/// Gives each image one place in the scene's textures, however many textures and materials use
+/// it.
 struct TextureLoader<'c, 't> {
     cx: &'c Context<'c>,
     textures: &'t mut Vec<Texture>,
-    /// The load's codec log (each image's decoder, bytes and time).
-    decoded: &'t mut Vec<Decoded>,
+    /// The places given out, with the images whose pixels go there.
+    pending: Vec<PendingImage>,
     /// glTF image index → index into `textures`.
     by_image: HashMap<usize, usize>,
     /// Where an image's bytes are (`view N` or the URI) → index into `textures`: images sharing
     /// their bytes are decoded once (else a thousand images naming one small PNG of 10⁸ pixels
     /// would each decode it).
     by_source: HashMap<String, usize>,
-    /// The images the materials' slots name, decoded in parallel up front (by image index).
-    prefetched: HashMap<usize, images::Fetched>,
 }
 
 impl TextureLoader<'_, '_> {
-    /// The [`TextureRef`] of one material slot, decoding its image on first use.
+    /// The [`TextureRef`] of one material slot, giving its image a place on first use.
     fn texture(
         &mut self,
         material: &str,
@@ -499,20 +535,14 @@ impl TextureLoader<'_, '_> {
         let index = match known {
             Some(&t) => t,
             None => {
-                let fetched = match self.prefetched.remove(&image) {
-                    Some(done) => done,
-                    None => images::decode(self.cx.path, self.cx.document, self.cx.buffers, image),
-                };
-                let (texture, log) = fetched?;
-                record(
-                    self.decoded,
-                    log.codec,
-                    log.input_bytes,
-                    texture.rgba8.len(),
-                    log.seconds,
-                );
-                self.textures.push(texture);
+                self.textures.push(Texture {
+                    name: String::new(),
+                    width: 0,
+                    height: 0,
+                    rgba8: Vec::new(),
+                });
                 let t = self.textures.len() - 1;
+                self.pending.push(PendingImage { texture: t, image });
                 if let Some(s) = source {
                     self.by_source.insert(s, t);
                 }

@@ -97,32 +97,55 @@ pub fn load(path: &Path) -> Result<Scene, LoadError> {
         buffers: &buffers,
         budget: accessor::Budget::for_buffers(&buffers),
     };
-    let mut scene = Scene {
+    let scene = Scene {
         decoded,
         extensions: parsed.extensions_used.clone(),
         ..Scene::default()
     };
-    for ext in &parsed.ignored_extensions {
+    // The images — most of a textured file's load — decode on the other core while this one
+    // builds the rest of the scene and its tangents; their pixels are put in afterwards.
+    let (assembled, prefetched) = rayon::join(
+        || assemble(&cx, &parsed.ignored_extensions, scene),
+        || images::prefetch(&cx),
+    );
+    let (mut scene, pending) = assembled?;
+    materials::fill_textures(
+        &cx,
+        pending,
+        prefetched,
+        &mut scene.textures,
+        &mut scene.decoded,
+    )?;
+    Ok(scene)
+}
+
+/// Everything of the scene but its images' pixels: geometry, materials (their textures still
+/// without pixels: the images [`materials::PendingImage`] names), placements, deformations,
+/// variants, animations and settings, checked and with the tangents its normal maps need.
+fn assemble(
+    cx: &Context<'_>,
+    ignored_extensions: &[String],
+    mut scene: Scene,
+) -> Result<(Scene, Vec<materials::PendingImage>), LoadError> {
+    let path = cx.path;
+    for ext in ignored_extensions {
         scene.warnings.messages.push(format!(
             "{}: uses {ext}, which raytree ignores (the file renders without it)",
             path.display()
         ));
     }
-    let (meshes, uses) = geometry::meshes(&cx, &mut scene.warnings)?;
+    let (meshes, uses) = geometry::meshes(cx, &mut scene.warnings)?;
     scene.meshes = meshes;
-    scene.materials = materials::materials(
-        &cx,
-        &mut scene.textures,
-        &mut scene.decoded,
-        &mut scene.warnings,
-    )?;
-    nodes::place(&cx, &uses, &mut scene)?;
-    deform::attach(&cx, &mut scene)?;
-    variants::read(&cx, &mut scene);
-    scene.animations = animations::animations(&cx, &mut scene.warnings);
-    scene.settings = settings::settings(&cx, &mut scene.warnings)?;
-    scene.sources = uri::referenced_files(path, &parsed.document);
-    Ok(scene)
+    let (materials, pending) = materials::materials(cx, &mut scene.textures, &mut scene.warnings)?;
+    scene.materials = materials;
+    nodes::place(cx, &uses, &mut scene)?;
+    deform::attach(cx, &mut scene)?;
+    variants::read(cx, &mut scene);
+    scene.animations = animations::animations(cx, &mut scene.warnings);
+    scene.settings = settings::settings(cx, &mut scene.warnings)?;
+    scene.sources = uri::referenced_files(path, cx.document);
+    scene.prepare(path)?;
+    Ok((scene, pending))
 }
 
 #[cfg(test)]
