@@ -303,3 +303,33 @@ fn the_compact_layout_finds_what_the_default_one_finds() {
     assert!(hits > n * n / 3, "{hits} hits");
     assert!(other_triangle * 1000 <= hits, "{other_triangle} of {hits}");
 }
+
+#[test]
+fn the_bvh_reads_the_scenes_index_buffer_in_place_and_a_later_edit_of_the_scene_leaves_it_alone() {
+    // Placed once (baked) and twice (instanced): both layouts share the indices.
+    for placements in [
+        vec![(0, Mat4::IDENTITY)],
+        vec![
+            (0, Mat4::IDENTITY),
+            (0, Mat4::from_translation(Vec3::X * 3.0)),
+        ],
+    ] {
+        let mut scene = common::scene_of(vec![common::unit_quad()], &placements);
+        let triangles = &scene.meshes[0].primitives[0].triangles;
+        assert_eq!(std::sync::Arc::strong_count(triangles), 1);
+        let accel = build(&scene);
+        // One more owner, not one more copy: the Embree scene holds the scene's own buffer.
+        assert_eq!(
+            std::sync::Arc::strong_count(&scene.meshes[0].primitives[0].triangles),
+            2
+        );
+        // Editing the scene afterwards copies on write: the built BVH keeps what it was built
+        // from (triangle 1 still hit where it was), and the scene gets its own edited copy.
+        let edited = std::sync::Arc::make_mut(&mut scene.meshes[0].primitives[0].triangles);
+        edited.truncate(1);
+        let h = accel.intersect(&down(0.25, 0.75, 2.0)).expect("hit");
+        assert_eq!(h.triangle, 1);
+        assert_eq!(scene.meshes[0].primitives[0].triangles.len(), 1);
+        drop(accel);
+    }
+}

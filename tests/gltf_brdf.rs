@@ -44,7 +44,7 @@ fn sphere(rings: u32, segments: u32) -> Mesh {
         primitives: vec![Primitive {
             normals: positions.clone(),
             positions,
-            triangles,
+            triangles: triangles.into(),
             material: Some(0),
             ..Default::default()
         }],

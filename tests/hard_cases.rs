@@ -609,7 +609,7 @@ fn rays_at_shared_edges_and_vertices_never_pass_through_with_robust_on() {
     // Targets: every edge's midpoint and every vertex, hit from outside along directions
     // tilted around the radial one.
     let mut targets: Vec<Vec3> = prim.positions.iter().map(|v| *v + centre).collect();
-    for t in &prim.triangles {
+    for t in prim.triangles.iter() {
         for k in 0..3 {
             let (a, b) = (
                 prim.positions[t[k] as usize],

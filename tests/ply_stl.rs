@@ -69,7 +69,7 @@ fn ply_and_stl_conversions_of_the_bunny_render_as_its_obj() {
         let got = &scene.meshes[0].primitives[0];
         assert_eq!(got.triangles.len(), want.triangles.len(), "{ext}");
         // The same corners triangle by triangle (STL welds its own vertex order).
-        for (a, b) in got.triangles.iter().zip(&want.triangles) {
+        for (a, b) in got.triangles.iter().zip(want.triangles.iter()) {
             let pa = a.map(|i| got.positions[i as usize]);
             let pb = b.map(|i| want.positions[i as usize]);
             assert_eq!(pa, pb, "{ext}");

@@ -77,7 +77,7 @@ fn rasterised_coverage(scene: &Scene, cam: &RenderCamera, w: u32, h: u32) -> usi
     let edge = |a: Vec2, b: Vec2, p: Vec2| (b - a).perp_dot(p - a);
     for inst in &scene.instances {
         for prim in &scene.meshes[inst.mesh].primitives {
-            for t in &prim.triangles {
+            for t in prim.triangles.iter() {
                 let [a, b, c] =
                     t.map(|i| project(inst.transform.transform_point3(prim.positions[i as usize])));
                 let lo = a.min(b).min(c).floor().max(Vec2::ZERO);

@@ -397,7 +397,7 @@ mod tests {
                     Vec3::new(1.0, 1.0, 0.0),
                     Vec3::new(0.0, 1.0, 0.0),
                 ],
-                triangles: vec![[0, 1, 2], [0, 2, 3]],
+                triangles: vec![[0, 1, 2], [0, 2, 3]].into(),
                 ..Default::default()
             }],
         }
@@ -521,7 +521,7 @@ mod tests {
     #[test]
     fn a_single_triangle_builds_and_hits() {
         let mut m = quad();
-        m.primitives[0].triangles.truncate(1);
+        std::sync::Arc::make_mut(&mut m.primitives[0].triangles).truncate(1);
         let s = scene(vec![m], &[(0, Mat4::from_scale(Vec3::splat(2.0)))]);
         let accel = ObvhsScene::build(&s, BuildOptions::default()).unwrap();
         let h = accel.intersect(&down(1.5, 0.5, 5.0)).expect("hit");

@@ -292,7 +292,7 @@ mod tests {
                 positions: vec![Vec3::ZERO, Vec3::X, Vec3::Y],
                 normals: vec![Vec3::Z; 3],
                 tangents: vec![t4(Vec3::X); 3],
-                triangles: vec![[0, 1, 2]],
+                triangles: vec![[0, 1, 2]].into(),
                 ..Primitive::default()
             }],
         }

@@ -55,7 +55,9 @@ pub struct Primitive {
     /// material's base colour; empty when the file has none.
     pub colors: Vec<Vec4>,
     /// Triangles as indices into the vertex arrays, counter-clockwise seen from the front.
-    pub triangles: Vec<[u32; 3]>,
+    /// Shared: the Embree scene built from the primitive reads this very buffer (it holds a
+    /// clone of the `Arc`), so the index data is stored once; change it with `Arc::make_mut`.
+    pub triangles: std::sync::Arc<Vec<[u32; 3]>>,
     /// Index into [`Scene::materials`]; `None` uses the default material.
     pub material: Option<usize>,
     /// For the vertices tangent generation appended (the last `copied_from.len()`), the vertex

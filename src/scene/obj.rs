@@ -244,7 +244,8 @@ impl Indexer {
             triangles: indices
                 .chunks_exact(3)
                 .map(|t| [t[0], t[1], t[2]])
-                .collect(),
+                .collect::<Vec<_>>()
+                .into(),
             material,
             copied_from: Vec::new(),
         })

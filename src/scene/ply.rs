@@ -356,7 +356,8 @@ fn parse(bytes: &[u8]) -> Result<Primitive, String> {
                 }
             }
             "face" => {
-                prim.triangles.reserve(e.count);
+                let triangles = std::sync::Arc::make_mut(&mut prim.triangles);
+                triangles.reserve(e.count);
                 let mut corners: Vec<u32> = Vec::new();
                 for r in 0..e.count {
                     for prop in &e.properties {
@@ -378,8 +379,7 @@ fn parse(bytes: &[u8]) -> Result<Primitive, String> {
                                     corners.push(v as u32);
                                 }
                                 for k in 1..corners.len().saturating_sub(1) {
-                                    prim.triangles
-                                        .push([corners[0], corners[k], corners[k + 1]]);
+                                    triangles.push([corners[0], corners[k], corners[k + 1]]);
                                 }
                             }
                             Property::List { count, item, .. } => {
@@ -459,7 +459,7 @@ mod tests {
     fn an_ascii_quad_is_two_triangles_with_colours() {
         let p = parse(ASCII.as_bytes()).unwrap();
         assert_eq!(p.positions.len(), 4);
-        assert_eq!(p.triangles, vec![[0, 1, 2], [0, 2, 3]]);
+        assert_eq!(*p.triangles, vec![[0, 1, 2], [0, 2, 3]]);
         assert_eq!(p.colors[1], Vec4::new(0.0, 1.0, 0.0, 1.0));
         assert!(p.normals.is_empty());
     }

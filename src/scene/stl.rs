@@ -169,7 +169,11 @@ fn weld(corners: &[Vec3]) -> Primitive {
         });
         ids.push(id);
     }
-    prim.triangles = ids.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect();
+    prim.triangles = ids
+        .chunks_exact(3)
+        .map(|t| [t[0], t[1], t[2]])
+        .collect::<Vec<_>>()
+        .into();
     prim
 }
 
@@ -197,7 +201,7 @@ mod tests {
         let (a, b, c, d) = (Vec3::ZERO, Vec3::X, Vec3::new(1.0, 1.0, 0.0), Vec3::Y);
         let bin = parse(&binary_of(&[[a, b, c], [a, c, d]])).unwrap();
         assert_eq!(bin.positions, vec![a, b, c, d]);
-        assert_eq!(bin.triangles, vec![[0, 1, 2], [0, 2, 3]]);
+        assert_eq!(*bin.triangles, vec![[0, 1, 2], [0, 2, 3]]);
         let text = "solid quad\n facet normal 0 0 1\n  outer loop\n   vertex 0 0 0\n   vertex 1 0 0\n\
                     vertex 1 1 0\n  endloop\n endfacet\n facet normal 0 0 1\n  outer loop\n\
                     vertex 0 0 0\n vertex 1 1 0\n vertex 0 1 0\n endloop\n endfacet\nendsolid quad\n";

@@ -177,7 +177,7 @@ mod tests {
     fn rising_scene() -> Scene {
         let tri = Primitive {
             positions: vec![Vec3::ZERO, Vec3::X, Vec3::Y],
-            triangles: vec![[0, 1, 2]],
+            triangles: vec![[0, 1, 2]].into(),
             ..Primitive::default()
         };
         let mut scene = Scene::default();

@@ -87,7 +87,10 @@ fn split_by_tangent(prim: &mut Primitive, corners: &[Option<Vec4>]) {
     let mut tangents: Vec<Option<Vec4>> = vec![None; n];
     let mut extra: HashMap<(u32, [u32; 4]), u32> = HashMap::new();
     let key = |t: Vec4| t.to_array().map(f32::to_bits);
-    for (t, tri) in prim.triangles.iter_mut().enumerate() {
+    for (t, tri) in std::sync::Arc::make_mut(&mut prim.triangles)
+        .iter_mut()
+        .enumerate()
+    {
         for (c, v) in tri.iter_mut().enumerate() {
             let vi = *v as usize;
             let tangent = corners
@@ -198,7 +201,7 @@ mod tests {
                 Vec2::new(1.0, 0.0),
                 Vec2::new(0.0, 0.0),
             ],
-            triangles: vec![[0, 1, 2], [0, 2, 3]],
+            triangles: vec![[0, 1, 2], [0, 2, 3]].into(),
             ..Default::default()
         };
         generate(&mut p, 0);

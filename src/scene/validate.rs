@@ -114,7 +114,7 @@ pub fn clean(scene: &mut Scene, path: &Path) -> Result<(), LoadError> {
             // Zero-area triangles can never be hit meaningfully and give no normal: drop them.
             let before = prim.triangles.len();
             let positions = &prim.positions;
-            prim.triangles.retain(|t| {
+            std::sync::Arc::make_mut(&mut prim.triangles).retain(|t| {
                 let [a, b, c] = t.map(|i| positions[i as usize]);
                 let area2 = (b - a).cross(c - a).length_squared();
                 area2 > 0.0 && area2.is_finite()
@@ -321,7 +321,7 @@ mod tests {
                 name: "m".into(),
                 primitives: vec![Primitive {
                     positions,
-                    triangles: vec![tri],
+                    triangles: vec![tri].into(),
                     ..Default::default()
                 }],
             }],
@@ -359,7 +359,7 @@ mod tests {
         let mut s = one_triangle(vec![Vec3::ZERO, Vec3::X, Vec3::X * 2.0], [0, 1, 2]);
         s.meshes[0].primitives.push(Primitive {
             positions: vec![Vec3::ZERO, Vec3::X, Vec3::Y],
-            triangles: vec![[0, 1, 2]],
+            triangles: vec![[0, 1, 2]].into(),
             ..Default::default()
         });
         s.materials = vec![crate::scene::Material::default(); 2];

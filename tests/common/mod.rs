@@ -39,7 +39,7 @@ pub fn mesh(positions: Vec<Vec3>, triangles: Vec<[u32; 3]>) -> Mesh {
         name: "test".into(),
         primitives: vec![Primitive {
             positions,
-            triangles,
+            triangles: triangles.into(),
             ..Default::default()
         }],
     }

@@ -42,6 +42,9 @@ pub struct EmbreeScene {
     top: RawScene,
     /// Child scenes of instanced meshes; kept alive while instances reference them.
     _children: Vec<RawScene>,
+    /// The primitives' index buffers, which the geometries read in place
+    /// (`rtcSetSharedGeometryBuffer`). Declared after the scenes, so dropped after them.
+    _shared_indices: Vec<Arc<Vec<[u32; 3]>>>,
     geom_map: Vec<GeomRef>,
     /// Top-level geometry ids of the instances the posed animation moves.
     moving: Vec<u32>,
@@ -92,6 +95,7 @@ impl EmbreeScene {
             None
         };
         let mut static_map = Vec::new();
+        let mut shared = Vec::new();
         let mut moving_geoms = Vec::new();
         let mut children: Vec<Option<usize>> = vec![None; scene.meshes.len()];
         let mut child_scenes = Vec::new();
@@ -102,7 +106,13 @@ impl EmbreeScene {
             let mesh = &scene.meshes[inst.mesh];
             if counts[inst.mesh] <= 1 && !inst.animated {
                 for (pi, prim) in mesh.primitives.iter().enumerate() {
-                    let geom = triangle_geometry(&device, prim, Some(&inst.transform), options)?;
+                    let geom = triangle_geometry(
+                        &device,
+                        prim,
+                        Some(&inst.transform),
+                        options,
+                        &mut shared,
+                    )?;
                     let primitive = to_u32(pi, "primitives")?;
                     match &static_scene {
                         Some(child) => {
@@ -125,7 +135,7 @@ impl EmbreeScene {
                 None => {
                     let child = new_scene(&device, options)?;
                     for (pi, prim) in mesh.primitives.iter().enumerate() {
-                        let geom = triangle_geometry(&device, prim, None, options)?;
+                        let geom = triangle_geometry(&device, prim, None, options, &mut shared)?;
                         attach(&device, &child, geom, pi)?;
                     }
                     // SAFETY: the scene is live; committing builds its BVH.
@@ -160,6 +170,7 @@ impl EmbreeScene {
         Ok(EmbreeScene {
             top,
             _children: child_scenes,
+            _shared_indices: shared,
             geom_map,
             moving: moving_geoms,
             static_map,
@@ -296,12 +307,15 @@ fn new_geometry(device: &Device, kind: sys::RTCGeometryType) -> Result<RawGeomet
     Ok(RawGeometry(raw))
 }
 
-/// A triangle geometry with Embree-owned (padded) buffers, positions optionally transformed.
+/// A triangle geometry: its vertices (optionally transformed) in an Embree-owned buffer (padded
+/// for Embree's 16-byte loads), its indices read where the primitive holds them — `shared`
+/// keeps a reference to them for as long as the Embree scene lives.
 fn triangle_geometry(
     device: &Device,
     prim: &Primitive,
     transform: Option<&Mat4>,
     options: BuildOptions,
+    shared: &mut Vec<Arc<Vec<[u32; 3]>>>,
 ) -> Result<RawGeometry, EmbreeError> {
     let geom = new_geometry(device, sys::RTC_GEOMETRY_TYPE_TRIANGLE)?;
     let nv = prim.positions.len();
@@ -319,37 +333,39 @@ fn triangle_geometry(
         )
     } as *mut [f32; 3];
     device.check("allocating a vertex buffer")?;
-    // SAFETY: as above for nt uint3 items.
-    let iptr = unsafe {
-        sys::rtcSetNewGeometryBuffer(
-            geom.0,
-            sys::RTC_BUFFER_TYPE_INDEX,
-            0,
-            sys::RTC_FORMAT_UINT3,
-            12,
-            nt,
-        )
-    } as *mut [u32; 3];
-    device.check("allocating an index buffer")?;
-    if vptr.is_null() || iptr.is_null() {
+    if vptr.is_null() {
         return Err(EmbreeError::Operation {
-            during: "allocating geometry buffers".into(),
+            during: "allocating a vertex buffer".into(),
             message: "rtcSetNewGeometryBuffer returned NULL".into(),
         });
     }
-    // SAFETY: Embree returned buffers of exactly nv and nt 12-byte items, 4-byte aligned,
-    // owned by the geometry and not yet read by Embree.
-    let (verts, tris) = unsafe {
-        (
-            std::slice::from_raw_parts_mut(vptr, nv),
-            std::slice::from_raw_parts_mut(iptr, nt),
-        )
-    };
+    // SAFETY: Embree returned a buffer of exactly nv 12-byte items, 4-byte aligned, owned by
+    // the geometry and not yet read by Embree.
+    let verts = unsafe { std::slice::from_raw_parts_mut(vptr, nv) };
     for (dst, p) in verts.iter_mut().zip(&prim.positions) {
         let w = transform.map_or(*p, |m| m.transform_point3(*p));
         *dst = w.to_array();
     }
-    tris.copy_from_slice(&prim.triangles);
+    // The indices are shared, not copied (index buffers need no padding; only vertex buffers
+    // are read with 16-byte loads).
+    let triangles = Arc::clone(&prim.triangles);
+    // SAFETY: live geometry; `triangles` is nt contiguous [u32; 3] items (12-byte stride,
+    // 4-byte aligned), immutable while any clone of the `Arc` lives, and `shared` — moved into
+    // the `EmbreeScene` that owns this geometry — keeps a clone until the scene is released.
+    unsafe {
+        sys::rtcSetSharedGeometryBuffer(
+            geom.0,
+            sys::RTC_BUFFER_TYPE_INDEX,
+            0,
+            sys::RTC_FORMAT_UINT3,
+            triangles.as_ptr().cast(),
+            0,
+            12,
+            nt,
+        )
+    };
+    device.check("sharing an index buffer")?;
+    shared.push(triangles);
     // SAFETY: live geometry with both buffers set.
     unsafe {
         sys::rtcSetGeometryBuildQuality(geom.0, quality(options.quality));

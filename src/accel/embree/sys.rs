@@ -191,6 +191,16 @@ extern "C" {
         byte_stride: usize,
         item_count: usize,
     ) -> *mut c_void;
+    pub fn rtcSetSharedGeometryBuffer(
+        geometry: RTCGeometry,
+        kind: RTCBufferType,
+        slot: c_uint,
+        format: RTCFormat,
+        ptr: *const c_void,
+        byte_offset: usize,
+        byte_stride: usize,
+        item_count: usize,
+    );
     pub fn rtcSetGeometryInstancedScene(geometry: RTCGeometry, scene: RTCScene);
     pub fn rtcSetGeometryTransform(
         geometry: RTCGeometry,

@@ -177,7 +177,7 @@ fn convert_primitive(
         uvs1,
         tangents,
         colors,
-        triangles: triangulate(kind, &indices),
+        triangles: triangulate(kind, &indices).into(),
         material: prim.material().index(),
         copied_from: Vec::new(),
     })
