@@ -907,3 +907,84 @@ fn total_internal_reflection_in_tinted_glass_is_not_tinted() {
         "tinted: {k}"
     );
 }
+
+/// The shading normals' curvature across a hit triangle: 1/r on a sphere of radius r seen
+/// from outside (the instance's scale included), −1/r from inside, 0 on a flat quad.
+#[test]
+fn curvature_is_one_over_the_radius_and_signed_by_the_side() {
+    use raytree::accel::{Accelerator, Ray};
+    use raytree::render::surface::PreparedScene;
+    // A ray down −Z from `origin`.
+    let down = |origin: Vec3| Ray {
+        origin,
+        dir: Vec3::NEG_Z,
+        tmin: 0.0,
+        tmax: f32::INFINITY,
+    };
+    for radius in [1.0f32, 2.5] {
+        let mut scene = scene_with(
+            vec![sphere(48, 96)],
+            gltf_material(Vec3::ONE, 1.0, 0.0, 1.0),
+            map(8, 4, |_| Vec3::ONE),
+        );
+        scene.instances[0].transform = Mat4::from_scale(Vec3::splat(radius));
+        let bvh = accel(&scene);
+        let prepared = PreparedScene::new(&scene);
+        let hit = bvh
+            .intersect(&down(Vec3::new(0.3, 0.2, 10.0)))
+            .expect("the ray hits the sphere");
+        let outside = prepared.curvature(&hit, Vec3::Z);
+        assert!(
+            (outside * radius - 1.0).abs() < 0.02,
+            "r {radius}: {outside}"
+        );
+        let inside = prepared.curvature(&hit, Vec3::NEG_Z);
+        assert!((inside * radius + 1.0).abs() < 0.02, "r {radius}: {inside}");
+    }
+    let flat = common::scene_of(
+        vec![common::quad(
+            Vec3::new(-1.0, -1.0, 0.0),
+            Vec3::new(1.0, -1.0, 0.0),
+            Vec3::new(1.0, 1.0, 0.0),
+            Vec3::new(-1.0, 1.0, 0.0),
+        )],
+        &[(0, Mat4::IDENTITY)],
+    );
+    let bvh = accel(&flat);
+    let hit = bvh
+        .intersect(&down(Vec3::new(0.1, 0.2, 3.0)))
+        .expect("the ray hits the quad");
+    assert_eq!(PreparedScene::new(&flat).curvature(&hit, Vec3::Z), 0.0);
+}
+
+/// A mirror sphere's pixels reflect far more of the sky than a texel: with the ray cones, a
+/// pixel at one sample shows the sky's average over what it reflects. The map is 1-texel
+/// stripes of 0 and 2 (mean 1), so a point sample reads anything from 0 to 2; each pixel
+/// inside the sphere is within 10 % of 1, as Cycles' many samples per pixel would give.
+#[test]
+fn a_mirror_sphere_reflects_the_sky_averaged_over_each_pixels_footprint() {
+    let (w, h) = (1024u32, 512u32);
+    let mut env = map(w, h, |_| Vec3::ZERO);
+    for (i, t) in env.texels.iter_mut().enumerate() {
+        *t = Vec3::splat(if i % 2 == 0 { 0.0 } else { 2.0 });
+    }
+    let scene = scene_with(
+        vec![sphere(64, 128)],
+        gltf_material(Vec3::ONE, 1.0, 0.0, 1.0),
+        env,
+    );
+    let size = 40;
+    let s = settings(size, size, TraceSettings::default());
+    let (film, _) = render(&scene, &accel(&scene), &camera(), &[], &s).unwrap();
+    let px = sphere_pixels(&film, size);
+    assert!(px.len() as u32 > size * size / 3, "{} pixels", px.len());
+    let worst = px
+        .iter()
+        .map(|p| {
+            (p.max_element() - 1.0)
+                .abs()
+                .max((p.min_element() - 1.0).abs())
+        })
+        .fold(0.0f32, f32::max);
+    assert!(worst < 0.1, "a pixel is {worst} off the sky's mean");
+}

@@ -76,9 +76,16 @@ pub fn radiance_at(env: &Environment, s: f32, t: f32) -> Vec3 {
 }
 
 /// Bilinear lookup at (s, t) ∈ [0, 1]² from the image's left and top edges.
+#[inline]
 fn sample(env: &Environment, s: f32, t: f32) -> Vec3 {
-    let (w, h) = (env.width as usize, env.height as usize);
-    if w == 0 || h == 0 || env.texels.len() < w * h {
+    bilinear(env.width as usize, env.height as usize, &env.texels, s, t)
+}
+
+/// Bilinear lookup at (s, t) ∈ [0, 1]² of a `w`×`h` lat-long image (row-major, top row
+/// first): repeating around the horizon, clamped at the poles; zero for an empty one.
+#[inline]
+pub(crate) fn bilinear(w: usize, h: usize, texels: &[Vec3], s: f32, t: f32) -> Vec3 {
+    if w == 0 || h == 0 || texels.len() < w * h {
         return Vec3::ZERO;
     }
     // One period either side is what s ∈ [0, 1] gives: a conditional add instead of a
@@ -100,7 +107,7 @@ fn sample(env: &Environment, s: f32, t: f32) -> Vec3 {
     let y0 = iy.min(h - 1);
     let y1 = (y0 + 1).min(h - 1);
     let (fx, fy) = (x - ix as f32, y - iy as f32);
-    let at = |x: usize, y: usize| env.texels[y * w + x];
+    let at = |x: usize, y: usize| texels[y * w + x];
     let top = at(x0, y0).lerp(at(x1, y0), fx);
     let bottom = at(x0, y1).lerp(at(x1, y1), fx);
     top.lerp(bottom, fy)

@@ -13,12 +13,14 @@
 pub mod bsdf;
 pub mod camera;
 pub mod environment;
+pub mod environment_mips;
 pub mod hit_material;
 pub mod lights;
 pub mod optics;
 pub mod phong;
 pub mod pixel_filter;
 pub mod plan;
+pub mod ray_cone;
 pub mod sequence;
 pub mod surface;
 pub mod texture;
@@ -36,9 +38,11 @@ use crate::accel::{lanes, Accelerator, Hit, LaneMask, Ray};
 use crate::film::{Film, FilmError, FilmRows, HitSample, PixelAccumulator, PixelSample, Window};
 use crate::scene::Scene;
 pub use camera::{CameraError, CameraOverrides, CameraProjection, Raster, RenderCamera};
+use environment_mips::EnvironmentMips;
 use lights::environment::EnvironmentLights;
 pub use lights::{Attenuation, RenderLight};
 pub use plan::{EffectsPlan, Shading, ShadowMode};
+use ray_cone::RayCone;
 use sequence::SampleSeed;
 use surface::PreparedScene;
 use whitted::{Integrator, NoObserver, Observer, SampleResult};
@@ -299,6 +303,7 @@ pub fn render_cancellable<A: Accelerator>(
     }
     let prepared = PreparedScene::new(scene);
     let sky = environment_lights(scene, &settings.trace);
+    let mips = scene.environment.as_ref().map(EnvironmentMips::new);
     let plan = plan_prepared(&prepared, lights.len(), &settings.trace, sky.as_ref());
     let pool = thread_pool(settings.threads)?;
     let threads = pool.current_num_threads();
@@ -316,7 +321,7 @@ pub fn render_cancellable<A: Accelerator>(
         lights,
         settings,
         &plan,
-        sky.as_ref(),
+        (sky.as_ref(), mips.as_ref()),
     );
     tracer.origin = (traced.x0, traced.y0);
     let rays = pool.install(|| {
@@ -376,6 +381,7 @@ pub fn explain<A: Accelerator>(
     enable_flush_to_zero();
     let prepared = PreparedScene::new(scene);
     let sky = environment_lights(scene, &settings.trace);
+    let mips = scene.environment.as_ref().map(EnvironmentMips::new);
     let plan = plan_prepared(&prepared, lights.len(), &settings.trace, sky.as_ref());
     let tracer = Tracer::new(
         &prepared,
@@ -384,7 +390,7 @@ pub fn explain<A: Accelerator>(
         lights,
         settings,
         &plan,
-        sky.as_ref(),
+        (sky.as_ref(), mips.as_ref()),
     );
     let mut counts = RayCounts::default();
     // The packet the render traces the pixel in, with the render's active lanes (bands start
@@ -477,8 +483,9 @@ impl<'a, A: Accelerator> Tracer<'a, A> {
         lights: &'a [RenderLight],
         settings: &'a RenderSettings,
         plan: &'a EffectsPlan,
-        sky: Option<&'a EnvironmentLights>,
+        (sky, env_mips): (Option<&'a EnvironmentLights>, Option<&'a EnvironmentMips>),
     ) -> Self {
+        let raster = camera.raster(settings.width, settings.height);
         Tracer {
             integrator: Integrator {
                 prepared,
@@ -487,9 +494,14 @@ impl<'a, A: Accelerator> Tracer<'a, A> {
                 settings: &settings.trace,
                 plan,
                 sky,
+                env_mips,
+                camera_cone: RayCone::camera(
+                    pixel_angle(&raster, settings.width, settings.height),
+                    settings.spp,
+                ),
             },
             camera,
-            raster: camera.raster(settings.width, settings.height),
+            raster,
             skips_black_misses: settings.spp == 1
                 && settings.trace.background == Vec3::ZERO
                 && !(prepared.scene.environment.is_some()
@@ -680,6 +692,24 @@ impl<'a, A: Accelerator> Tracer<'a, A> {
 fn band_rows(height: u32, threads: usize) -> u32 {
     let per_band = height / (threads.max(1) as u32).saturating_mul(64).max(1);
     (per_band.clamp(2, TILE_SIZE)) & !1
+}
+
+/// The angle between the camera rays through the centres of the frame's middle pixel and its
+/// right neighbour: what one pixel subtends (0 for a degenerate camera).
+fn pixel_angle(raster: &camera::Raster, width: u32, height: u32) -> f32 {
+    let (x, y) = ((width / 2) as f32 + 0.5, (height / 2) as f32 + 0.5);
+    let rays = raster.rays8(&[x, x + 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0], &[y; 8]);
+    let (a, b) = (
+        rays.ray(0).dir.normalize_or_zero(),
+        rays.ray(1).dir.normalize_or_zero(),
+    );
+    // atan2 of |a × b| and a · b: acos of a dot product near 1 loses the small angle.
+    let angle = a.cross(b).length().atan2(a.dot(b));
+    if angle.is_finite() {
+        angle
+    } else {
+        0.0
+    }
 }
 
 /// No NaN, infinite or negative value reaches the film: a NaN (which a correct tree never

@@ -414,4 +414,68 @@ impl<'s> PreparedScene<'s> {
             phong,
         })
     }
+
+    /// The curvature of the shading normals across the hit's triangle, world space, per unit
+    /// length: positive where the surface bulges towards the side `facing` (a unit normal on
+    /// the side the ray came from), as a sphere of radius r seen from outside (1/r), negative
+    /// inside it, 0 on flat shading. The mean over the triangle's edges of Δn·Δp / |Δp|² of
+    /// the unit vertex normals: what widens a ray cone a mirror reflects (the reflected
+    /// directions turn by 2κ per unit of the cone's width).
+    pub fn curvature(&self, hit: &Hit, facing: Vec3) -> f32 {
+        let Some(inst) = self.scene.instances.get(hit.instance as usize) else {
+            return 0.0;
+        };
+        let Some(prim) = self
+            .scene
+            .meshes
+            .get(inst.mesh)
+            .and_then(|m| m.primitives.get(hit.primitive as usize))
+        else {
+            return 0.0;
+        };
+        let Some(&[a, b, c]) = prim.triangles.get(hit.triangle as usize) else {
+            return 0.0;
+        };
+        let Some(pi) = self.instances.get(hit.instance as usize) else {
+            return 0.0;
+        };
+        let corner = |i: u32| -> Option<(Vec3, Vec3)> {
+            let (p, n) = (
+                *prim.positions.get(i as usize)?,
+                *prim.normals.get(i as usize)?,
+            );
+            Some(if pi.identity {
+                (p, n.normalize_or_zero())
+            } else {
+                (
+                    inst.transform.transform_point3(p),
+                    (pi.normal_matrix * n).normalize_or_zero(),
+                )
+            })
+        };
+        let (Some(v0), Some(v1), Some(v2)) = (corner(a), corner(b), corner(c)) else {
+            return 0.0;
+        };
+        let mut sum = 0.0;
+        let mut edges = 0;
+        for ((pa, na), (pb, nb)) in [(v0, v1), (v1, v2), (v2, v0)] {
+            let dp = pb - pa;
+            let len2 = dp.length_squared();
+            if len2 > 0.0 {
+                sum += (nb - na).dot(dp) / len2;
+                edges += 1;
+            }
+        }
+        if edges == 0 {
+            return 0.0;
+        }
+        let k = sum / edges as f32;
+        let side = (v0.1 + v1.1 + v2.1).dot(facing);
+        let k = if side < 0.0 { -k } else { k };
+        if k.is_finite() {
+            k
+        } else {
+            0.0
+        }
+    }
 }

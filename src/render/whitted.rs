@@ -20,6 +20,7 @@
 use glam::Vec3;
 
 use super::bsdf::{Eval, GltfLobes};
+use super::environment_mips::EnvironmentMips;
 use super::hit_material;
 use super::lights::environment::EnvironmentLights;
 use super::lights::{Attenuation, LightSample, RenderLight};
@@ -28,6 +29,7 @@ use super::optics::{
 };
 use super::phong::{any_positive, PhongTerms};
 use super::plan::{EffectsPlan, Shading as ShadingModel, ShadowMode};
+use super::ray_cone::RayCone;
 use super::sequence::SampleSeed;
 use super::surface::{PreparedScene, SurfaceHit};
 use crate::accel::{lanes, Accelerator, Hit, LaneMask, Ray};
@@ -578,6 +580,11 @@ pub struct Integrator<'a, A> {
     pub plan: &'a EffectsPlan,
     /// The environment as a light (`None`: there is none, or it lights nothing).
     pub sky: Option<&'a EnvironmentLights>,
+    /// The environment map's coarser levels, which rays leaving the scene read over their
+    /// cone's footprint (`None` without an environment: cones are not followed).
+    pub env_mips: Option<&'a EnvironmentMips>,
+    /// A camera sample's ray cone.
+    pub camera_cone: RayCone,
 }
 
 /// A child edge of a node: its ray's kind, coefficient (kr or kt), the parent's weight and id,
@@ -592,6 +599,8 @@ struct Child {
     /// What the environment's radiance is worth if the ray leaves the scene (1, or the
     /// importance-sampling weight of a lobe-sampled direction).
     miss_weight: f32,
+    /// The child ray's footprint.
+    cone: RayCone,
 }
 
 /// What a child sends up its edge.
@@ -676,7 +685,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                 // answered here because calling `node` for it costs ~2 % of a render's
                 // instructions (callgrind, bunny at 960×540).
                 let background = SampleResult {
-                    intensity: self.background(&rays[lane], 0),
+                    intensity: self.background(&rays[lane], 0, self.camera_cone),
                     primary: None,
                     tree_depth: 0,
                 };
@@ -696,6 +705,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                 Media::default(),
                 &seeds[lane],
                 1.0,
+                self.camera_cone,
                 counts,
                 obs,
                 Some(&mut primary),
@@ -711,17 +721,50 @@ impl<A: Accelerator> Integrator<'_, A> {
         }
     }
 
-    /// What a ray at `depth` that leaves the scene takes: the environment map's radiance in its
-    /// direction where the scene has one (for camera rays unless a background colour is given
-    /// for them), else the background colour.
+    /// What a ray at `depth` with footprint `cone` that leaves the scene takes: the
+    /// environment map's radiance in its direction where the scene has one (for camera rays
+    /// unless a background colour is given for them), else the background colour. Below the
+    /// camera the map is averaged over the cone's footprint; a camera ray reads it as it is
+    /// (its pixel's samples already cover the pixel).
     #[inline]
-    fn background(&self, ray: &Ray, depth: u32) -> Vec3 {
+    fn background(&self, ray: &Ray, depth: u32, cone: RayCone) -> Vec3 {
         match &self.prepared.scene.environment {
-            Some(env) if depth > 0 || self.settings.camera_sees_environment => {
+            Some(env) if depth > 0 => match self.env_mips {
+                Some(mips) => mips.radiance(env, ray.dir, cone.solid_angle()),
+                None => super::environment::radiance(env, ray.dir),
+            },
+            Some(env) if self.settings.camera_sees_environment => {
                 super::environment::radiance(env, ray.dir)
             }
             _ => self.settings.background,
         }
+    }
+
+    /// The footprint of a mirror reflection off the node on `sh`, reached along `ray` with
+    /// footprint `cone` (followed only where an environment map is what leaving rays see).
+    ///
+    /// Only mirror (delta) reflections carry cones: a direction sampled from a rough lobe
+    /// shares the map's light with the environment's own samples by the heuristic, which
+    /// weighs the radiance at that direction, and a blurred radiance there would count a
+    /// lamp's light twice around its edges (a lobe-sampled child with the mirror's cone
+    /// measured 5–15 % brighter on MetalRoughSpheres' rough metals); those children read
+    /// the map sharp and carry no cone.
+    #[inline]
+    fn mirrored_cone(&self, ray: &Ray, sh: &Shading<'_>, cone: RayCone) -> RayCone {
+        if self.env_mips.is_none() {
+            return RayCone::default();
+        }
+        let d = sh.hit.t * ray.dir.length();
+        cone.reflected(d, self.prepared.curvature(&sh.hit, sh.ng))
+    }
+
+    /// The footprint of a refraction through the node on `sh` (see [`Self::mirrored_cone`]).
+    #[inline]
+    fn refracted_cone(&self, ray: &Ray, sh: &Shading<'_>, cone: RayCone) -> RayCone {
+        if self.env_mips.is_none() {
+            return RayCone::default();
+        }
+        cone.refracted(sh.hit.t * ray.dir.length())
     }
 
     /// The frame a node shades `s` in, the surface `ray` hit.
@@ -909,14 +952,16 @@ impl<A: Accelerator> Integrator<'_, A> {
         media: Media,
         seed: &SampleSeed,
         miss_weight: f32,
+        cone: RayCone,
         counts: &mut RayCounts,
         obs: &mut O,
         primary: Option<&mut Option<PrimaryHit>>,
     ) -> Up {
         let Some(sh) = hit else {
-            // Left the scene: the background (or the environment in its direction), f = 1;
-            // a lobe-sampled ray keeps its share of the map's radiance.
-            let background = self.background(ray, depth) * miss_weight;
+            // Left the scene: the background (or the environment in its direction, over the
+            // ray's footprint), f = 1; a lobe-sampled ray keeps its share of the map's
+            // radiance.
+            let background = self.background(ray, depth, cone) * miss_weight;
             let value = coefficient * background;
             if O::ENABLED {
                 obs.push(self.record(
@@ -1050,6 +1095,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                     l,
                     child_specular,
                     (id, weight, depth),
+                    cone,
                     media,
                     seed,
                     counts,
@@ -1111,6 +1157,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                     parent: id,
                     media,
                     miss_weight: 1.0,
+                    cone: self.mirrored_cone(ray, sh, cone),
                 };
                 let up = self.child(origin, dir, depth + 1, child, seed, counts, obs);
                 total += up.value;
@@ -1126,6 +1173,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                         parent: id,
                         media: inner,
                         miss_weight: 1.0,
+                        cone: self.refracted_cone(ray, sh, cone),
                     };
                     let up = self.child(origin, dir, depth + 1, child, seed, counts, obs);
                     total += up.value;
@@ -1193,6 +1241,7 @@ impl<A: Accelerator> Integrator<'_, A> {
             c.media,
             seed,
             c.miss_weight,
+            c.cone,
             counts,
             obs,
             None,

@@ -14,6 +14,7 @@ use crate::accel::{Accelerator, Ray};
 use crate::render::bsdf::{power_heuristic, GltfLobes};
 use crate::render::optics::refract;
 use crate::render::phong::any_positive;
+use crate::render::ray_cone::RayCone;
 use crate::render::sequence::{Purpose, SampleSeed};
 
 /// Below this roughness, or with metal, a coat or transmission, the reflection child samples
@@ -51,6 +52,7 @@ impl<A: Accelerator> Integrator<'_, A> {
         l: &GltfLobes,
         child_specular: bool,
         (id, weight, depth): (usize, Vec3, u32),
+        cone: RayCone,
         media: Media,
         seed: &SampleSeed,
         counts: &mut RayCounts,
@@ -132,6 +134,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                         parent: id,
                         media: inner,
                         miss_weight: 1.0,
+                        cone: self.refracted_cone(ray, sh, cone),
                     };
                     send(self, origin, dir, c, counts, obs);
                 }
@@ -146,6 +149,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                         parent: id,
                         media,
                         miss_weight: 1.0,
+                        cone: self.mirrored_cone(ray, sh, cone),
                     };
                     send(self, sh.outside, dir, c, counts, obs);
                 }
@@ -165,13 +169,15 @@ impl<A: Accelerator> Integrator<'_, A> {
                 {
                     // A sampled direction that reaches the sky is also one the environment's
                     // samples could draw: the balance heuristic shares it between the two.
-                    let miss_weight = match self.sky {
+                    let (miss_weight, cone) = match self.sky {
                         Some(sky) if r.pdf.is_finite() => {
                             let light =
                                 self.sky_samples(sky, depth, weight) as f32 * sky.pdf(r.dir);
-                            power_heuristic(r.pdf, light)
+                            (power_heuristic(r.pdf, light), RayCone::default())
                         }
-                        _ => 1.0,
+                        // A mirror's direction, or a lobe's where nothing else samples the
+                        // map: it alone reads the sky there, over its footprint.
+                        _ => (1.0, self.mirrored_cone(ray, sh, cone)),
                     };
                     let c = Child {
                         kind: RayKind::Reflection,
@@ -180,6 +186,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                         parent: id,
                         media,
                         miss_weight,
+                        cone,
                     };
                     send(self, sh.outside, r.dir, c, counts, obs);
                 }
