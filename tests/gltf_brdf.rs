@@ -988,3 +988,96 @@ fn a_mirror_sphere_reflects_the_sky_averaged_over_each_pixels_footprint() {
         .fold(0.0f32, f32::max);
     assert!(worst < 0.1, "a pixel is {worst} off the sky's mean");
 }
+
+/// A floor seen from afar: each pixel covers about five texels of an emissive texture of
+/// 1-texel stripes (sRGB 0 and 255). With the ray cones every pixel at one sample shows the
+/// stripes' mean in linear light (the emission is what the camera sees: no noise from any
+/// light), as a supersampled pixel would; a point sample would read anything from 0 to 1.
+/// Magnified, the lookup is the bilinear one.
+#[test]
+fn a_distant_textured_floor_reads_its_texture_averaged_over_each_pixels_footprint() {
+    use raytree::scene::material::{Texture, TextureRef};
+    let n = 512u32;
+    let mut rgba8 = Vec::with_capacity((n * n * 4) as usize);
+    for _y in 0..n {
+        for x in 0..n {
+            let v = if x % 2 == 0 { 0 } else { 255 };
+            rgba8.extend_from_slice(&[v, v, v, 255]);
+        }
+    }
+    let floor = Mesh {
+        name: "floor".into(),
+        primitives: vec![Primitive {
+            positions: vec![
+                Vec3::new(-1.0, 0.0, -1.0),
+                Vec3::new(-1.0, 0.0, 1.0),
+                Vec3::new(1.0, 0.0, 1.0),
+                Vec3::new(1.0, 0.0, -1.0),
+            ],
+            uvs: vec![
+                Vec2::new(0.0, 0.0),
+                Vec2::new(0.0, 1.0),
+                Vec2::new(1.0, 1.0),
+                Vec2::new(1.0, 0.0),
+            ],
+            triangles: vec![[0, 1, 2], [0, 2, 3]].into(),
+            material: Some(0),
+            ..Default::default()
+        }],
+    };
+    let material = Material {
+        name: "stripes".into(),
+        pbr: Some(PbrMaterial {
+            base_color: Vec4::new(0.0, 0.0, 0.0, 1.0),
+            emissive: Vec3::ONE,
+            emissive_texture: Some(TextureRef::new(0)),
+            ..Default::default()
+        }),
+        ..Default::default()
+    };
+    let mut scene = Scene {
+        meshes: vec![floor],
+        instances: vec![Instance::new(0, Mat4::IDENTITY, String::new())],
+        materials: vec![material],
+        textures: vec![Texture {
+            name: "stripes".into(),
+            width: n,
+            height: n,
+            rgba8,
+        }],
+        ..Default::default()
+    };
+    raytree::scene::validate::clean(&mut scene, std::path::Path::new("test")).unwrap();
+    let accel = accel(&scene);
+    let floor_pixels = |size: u32, tan_half_fov: f32| -> Vec<f32> {
+        let camera = RenderCamera::look_at(
+            Vec3::new(0.0, 3.0, 0.01),
+            Vec3::ZERO,
+            Vec3::Y,
+            CameraProjection::Perspective { tan_half_fov },
+        )
+        .unwrap();
+        let s = settings(size, size, TraceSettings::default());
+        let (film, _) = render(&scene, &accel, &camera, &[], &s).unwrap();
+        (0..size * size)
+            .map(|i| film.pixel(i % size, i / size))
+            .filter(|p| p.object_id == 1)
+            .map(|p| p.color[0])
+            .collect()
+    };
+    // 0.6 units across 32 pixels: 4.8 texels a pixel.
+    let far = floor_pixels(32, 0.1);
+    assert_eq!(far.len(), 32 * 32);
+    let mean = raytree::render::texture::decode_srgb8(188);
+    let worst = far.iter().map(|v| (v - mean).abs()).fold(0.0f32, f32::max);
+    assert!(
+        worst < 0.05 * mean,
+        "a pixel is {worst} off the stripes' mean {mean}"
+    );
+    // 0.006 units across 64 pixels: a texel spans ~10 pixels, so the stripes show.
+    let near = floor_pixels(64, 0.001);
+    let (lo, hi) = near
+        .iter()
+        .fold((f32::MAX, f32::MIN), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+    assert!(lo < 0.05 && hi > 0.95, "magnified stripes span {lo}..{hi}");
+}

@@ -508,6 +508,13 @@ pub struct TreeArgs {
     #[arg(long, value_name = "N", default_value_t = crate::render::whitted::DEFAULT_ENVIRONMENT_LIGHTS, value_parser = clap::value_parser!(u32).range(0..=1024))]
     pub environment_lights: u32,
 
+    /// How surfaces read their colour textures (base colour, emissive, specular and sheen
+    /// colour): footprint (averaged over what the ray that hit covers, from mip levels, so a
+    /// distant texture does not alias) or bilinear (the value at the hit point). Data textures
+    /// (normal, metallic-roughness, occlusion, ...) are always read bilinearly.
+    #[arg(long, value_enum, default_value_t = crate::render::TextureFilter::Footprint)]
+    pub texture_filter: crate::render::TextureFilter,
+
     /// Leave out the scene file's own lights (KHR_lights_punctual): the environment, the
     /// --light lights or, with neither, the default rig light the scene instead.
     #[arg(long)]

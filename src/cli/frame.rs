@@ -103,6 +103,7 @@ pub(crate) fn frame_orbited(
         ray_offset: a.tree.ray_offset,
         shading: t.shading,
         environment_lights: t.environment_lights,
+        texture_filter: t.texture_filter,
     };
     Ok(Frame {
         camera,

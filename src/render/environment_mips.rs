@@ -126,7 +126,7 @@ impl EnvironmentMips {
 /// mantissa): a level of detail needs no more, and libm's is a call. −∞ for 0, NaN for
 /// negative or NaN x.
 #[inline]
-fn fast_log2(x: f32) -> f32 {
+pub(crate) fn fast_log2(x: f32) -> f32 {
     if x.is_nan() || x < 0.0 {
         return f32::NAN;
     }

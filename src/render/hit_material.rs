@@ -12,9 +12,9 @@ use glam::{Vec3, Vec4};
 use super::bsdf::GltfLobes;
 use super::phong::{map_pbr, Coefficients, PbrSample, Phong};
 use super::surface::SurfaceHit;
-use super::texture::{lookup, lookup_data};
+use super::texture_mips::Texels;
 use crate::scene::material::{TextureRef, TextureTransform};
-use crate::scene::{Material, Texture};
+use crate::scene::Material;
 
 /// The shading normal at hit `s` bent by the material's normal texture (tangent space, RGB =
 /// (x, y, z)·½ + ½, x and y times the texture's `scale`), in the frame of the interpolated
@@ -22,7 +22,7 @@ use crate::scene::{Material, Texture};
 /// material has no normal texture or the mesh no tangents. The result never faces away from
 /// the geometric front side: a bent normal past the surface's horizon is brought back just
 /// above it, so it cannot face a light the surface itself does not.
-pub fn mapped_normal(textures: &[Texture], s: &SurfaceHit<'_>) -> Option<Vec3> {
+pub fn mapped_normal(textures: &Texels<'_>, s: &SurfaceHit<'_>) -> Option<Vec3> {
     let pbr = s.material.pbr.as_ref()?;
     let r = pbr.normal_texture.as_ref()?;
     bent_normal(textures, s, r, pbr.normal_scale)
@@ -51,14 +51,14 @@ fn texture_frame(s: &SurfaceHit<'_>, r: &TextureRef) -> Option<(Vec3, Vec3)> {
 
 /// The shading normal of `s` bent by the tangent-space normal texture `r` of scale `scale`.
 fn bent_normal(
-    textures: &[Texture],
+    textures: &Texels<'_>,
     s: &SurfaceHit<'_>,
     r: &TextureRef,
     scale: f32,
 ) -> Option<Vec3> {
     let n = s.shading_normal;
     let (t, b) = texture_frame(s, r)?;
-    let texel = lookup_data(textures, r, s.uv_for(r))?;
+    let texel = textures.data(r, s.uv_for(r))?;
     let local = Vec3::new(
         (2.0 * texel.x - 1.0) * scale,
         (2.0 * texel.y - 1.0) * scale,
@@ -103,7 +103,7 @@ fn transformed_frame(x: &TextureTransform, t: Vec3, b: Vec3) -> (Vec3, Vec3) {
 ///   plane of the (bent, facing) shading normal `ns`. A mesh without tangents (no UVs to
 ///   make them from) takes an arbitrary but fixed frame about the normal.
 pub fn layer_frames(
-    textures: &[Texture],
+    textures: &Texels<'_>,
     s: &SurfaceHit<'_>,
     interpolated: Vec3,
     ns: Vec3,
@@ -128,8 +128,9 @@ pub fn layer_frames(
     if let Some(a) = pbr.anisotropy.filter(|a| a.strength > 0.0) {
         let (direction, strength, frame) = match &a.texture {
             Some(r) => {
-                let texel =
-                    lookup_data(textures, r, s.uv_for(r)).unwrap_or(Vec4::new(1.0, 0.5, 1.0, 1.0));
+                let texel = textures
+                    .data(r, s.uv_for(r))
+                    .unwrap_or(Vec4::new(1.0, 0.5, 1.0, 1.0));
                 (
                     (2.0 * texel.x - 1.0, 2.0 * texel.y - 1.0),
                     a.strength * texel.z,
@@ -152,7 +153,7 @@ const HORIZON: f32 = 1e-3;
 
 /// The coefficients at hit `s` on the material `s.material` (coefficients `s.phong`).
 #[inline]
-pub fn coefficients(textures: &[Texture], s: &SurfaceHit<'_>) -> Coefficients {
+pub fn coefficients(textures: &Texels<'_>, s: &SurfaceHit<'_>) -> Coefficients {
     if !s.phong.textured && s.color.is_none() {
         return s.phong.coefficients();
     }
@@ -162,16 +163,16 @@ pub fn coefficients(textures: &[Texture], s: &SurfaceHit<'_>) -> Coefficients {
 /// [`coefficients`] of a textured material (each slot looked up with its own UV set). Out of
 /// line: most hits are on materials without textures.
 #[inline(never)]
-pub fn evaluate(textures: &[Texture], s: &SurfaceHit<'_>) -> Coefficients {
+pub fn evaluate(textures: &Texels<'_>, s: &SurfaceHit<'_>) -> Coefficients {
     let (m, p): (&Material, &Phong) = (s.material, s.phong);
     let color = |t: &Option<TextureRef>| {
         t.as_ref()
-            .and_then(|r| lookup(textures, r, s.uv_for(r)))
+            .and_then(|r| textures.color(r, s.uv_for(r)))
             .unwrap_or(Vec4::ONE)
     };
     let data = |t: &Option<TextureRef>| {
         t.as_ref()
-            .and_then(|r| lookup_data(textures, r, s.uv_for(r)))
+            .and_then(|r| textures.data(r, s.uv_for(r)))
             .unwrap_or(Vec4::ONE)
     };
     // COLOR_0 multiplies the base colour (glTF), and MTL's Kd and Ka likewise.
@@ -180,7 +181,8 @@ pub fn evaluate(textures: &[Texture], s: &SurfaceHit<'_>) -> Coefficients {
         (Some(pbr), Some(f)) => {
             let base = f.base * color(&pbr.base_color_texture) * vertex;
             let occlusion = pbr.occlusion_texture.as_ref().map_or(1.0, |r| {
-                lookup_data(textures, r, s.uv_for(r))
+                textures
+                    .data(r, s.uv_for(r))
                     .map_or(1.0, |o| 1.0 + f.occlusion_strength * (o.x - 1.0))
             });
             let (metallic, roughness, f0, specular_f0) = match &pbr.specular_glossiness {
@@ -227,7 +229,8 @@ pub fn evaluate(textures: &[Texture], s: &SurfaceHit<'_>) -> Coefficients {
                 Some(ir) => {
                     let (lo, hi) = f.iridescence_thickness;
                     let thickness = match &ir.thickness_texture {
-                        Some(t) => lookup_data(textures, t, s.uv_for(t))
+                        Some(t) => textures
+                            .data(t, s.uv_for(t))
                             .map_or(hi, |g| lo + (hi - lo) * g.y),
                         None => hi,
                     };
@@ -271,7 +274,7 @@ pub fn evaluate(textures: &[Texture], s: &SurfaceHit<'_>) -> Coefficients {
             // MTL: map_Kd multiplies the diffuse and ambient colours.
             let t: Vec3 = m
                 .base_color_texture()
-                .and_then(|r| lookup(textures, &r, s.uv_for(&r)))
+                .and_then(|r| textures.color(&r, s.uv_for(&r)))
                 .map_or(Vec3::ONE, |c| c.truncate())
                 * vertex.truncate();
             let mut c = p.coefficients();

@@ -25,6 +25,7 @@ pub mod sequence;
 pub mod surface;
 pub mod texture;
 mod texture_lookup;
+pub mod texture_mips;
 pub mod whitted;
 
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -41,10 +42,11 @@ pub use camera::{CameraError, CameraOverrides, CameraProjection, Raster, RenderC
 use environment_mips::EnvironmentMips;
 use lights::environment::EnvironmentLights;
 pub use lights::{Attenuation, RenderLight};
-pub use plan::{EffectsPlan, Shading, ShadowMode};
+pub use plan::{EffectsPlan, Shading, ShadowMode, TextureFilter};
 use ray_cone::RayCone;
 use sequence::SampleSeed;
 use surface::PreparedScene;
+use texture_mips::TextureMips;
 use whitted::{Integrator, NoObserver, Observer, SampleResult};
 pub use whitted::{NodeRecord, RayCounts, RayOffset, TraceSettings, TreeRecorder};
 
@@ -145,6 +147,15 @@ impl EffectsPlan {
 
 /// The scene's environment as a light, when it has one and the settings draw directions from
 /// it.
+/// Room for the textures' mip pyramids where the plan reads textures over footprints (built on
+/// first use).
+fn texture_mips(scene: &Scene, plan: &EffectsPlan, trace: &TraceSettings) -> Option<TextureMips> {
+    (plan.textures
+        && trace.texture_filter == TextureFilter::Footprint
+        && !scene.textures.is_empty())
+    .then(|| TextureMips::new(scene.textures.len()))
+}
+
 fn environment_lights(scene: &Scene, trace: &TraceSettings) -> Option<EnvironmentLights> {
     let env = scene.environment.as_ref()?;
     (trace.environment_lights > 0).then(|| EnvironmentLights::new(env, trace.environment_lights))
@@ -305,6 +316,7 @@ pub fn render_cancellable<A: Accelerator>(
     let sky = environment_lights(scene, &settings.trace);
     let mips = scene.environment.as_ref().map(EnvironmentMips::new);
     let plan = plan_prepared(&prepared, lights.len(), &settings.trace, sky.as_ref());
+    let texture_mips = texture_mips(scene, &plan, &settings.trace);
     let pool = thread_pool(settings.threads)?;
     let threads = pool.current_num_threads();
     let bands = film.rows_mut(band_rows(traced.height(), threads));
@@ -321,7 +333,7 @@ pub fn render_cancellable<A: Accelerator>(
         lights,
         settings,
         &plan,
-        (sky.as_ref(), mips.as_ref()),
+        (sky.as_ref(), mips.as_ref(), texture_mips.as_ref()),
     );
     tracer.origin = (traced.x0, traced.y0);
     let rays = pool.install(|| {
@@ -383,6 +395,7 @@ pub fn explain<A: Accelerator>(
     let sky = environment_lights(scene, &settings.trace);
     let mips = scene.environment.as_ref().map(EnvironmentMips::new);
     let plan = plan_prepared(&prepared, lights.len(), &settings.trace, sky.as_ref());
+    let texture_mips = texture_mips(scene, &plan, &settings.trace);
     let tracer = Tracer::new(
         &prepared,
         accel,
@@ -390,7 +403,7 @@ pub fn explain<A: Accelerator>(
         lights,
         settings,
         &plan,
-        (sky.as_ref(), mips.as_ref()),
+        (sky.as_ref(), mips.as_ref(), texture_mips.as_ref()),
     );
     let mut counts = RayCounts::default();
     // The packet the render traces the pixel in, with the render's active lanes (bands start
@@ -483,7 +496,11 @@ impl<'a, A: Accelerator> Tracer<'a, A> {
         lights: &'a [RenderLight],
         settings: &'a RenderSettings,
         plan: &'a EffectsPlan,
-        (sky, env_mips): (Option<&'a EnvironmentLights>, Option<&'a EnvironmentMips>),
+        (sky, env_mips, texture_mips): (
+            Option<&'a EnvironmentLights>,
+            Option<&'a EnvironmentMips>,
+            Option<&'a TextureMips>,
+        ),
     ) -> Self {
         let raster = camera.raster(settings.width, settings.height);
         Tracer {
@@ -495,6 +512,7 @@ impl<'a, A: Accelerator> Tracer<'a, A> {
                 plan,
                 sky,
                 env_mips,
+                texture_mips,
                 camera_cone: RayCone::camera(
                     pixel_angle(&raster, settings.width, settings.height),
                     settings.spp,

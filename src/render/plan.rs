@@ -47,6 +47,18 @@ pub enum Shading {
     Phong,
 }
 
+/// How surfaces read their colour textures (`--texture-filter`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TextureFilter {
+    /// Over the footprint of the ray that hit (its ray cone), from mip levels: a distant
+    /// textured surface shows each pixel's average, not one point of it.
+    #[default]
+    Footprint,
+    /// The texture's bilinear value at the hit point, whatever the distance.
+    Bilinear,
+}
+
 /// Which effects a render simulates, and the facts that decided it.
 #[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
 pub struct EffectsPlan {

@@ -282,22 +282,12 @@ impl<'s> PreparedScene<'s> {
     /// and for a sliver.
     #[inline(always)]
     pub fn surface<'p>(&'p self, hit: &Hit) -> Option<SurfaceHit<'p>> {
-        let inst = self.scene.instances.get(hit.instance as usize)?;
-        let prim = self
-            .scene
-            .meshes
-            .get(inst.mesh)?
-            .primitives
-            .get(hit.primitive as usize)?;
-        let [a, b, c] = prim
-            .triangles
-            .get(hit.triangle as usize)?
-            .map(|i| i as usize);
+        let (inst, pi, prim, corners) = self.hit_triangle(hit)?;
+        let [a, b, c] = corners.map(|i| i as usize);
         let (p0, p1, p2) = (prim.positions[a], prim.positions[b], prim.positions[c]);
         let (u, v) = (hit.u, hit.v);
         let w = 1.0 - u - v;
         let n = prim.normals[a] * w + prim.normals[b] * u + prim.normals[c] * v;
-        let pi = self.instances.get(hit.instance as usize)?;
         let (w0, w1, w2, n) = if pi.identity {
             (p0, p1, p2, n)
         } else {
@@ -415,6 +405,70 @@ impl<'s> PreparedScene<'s> {
         })
     }
 
+    /// The instance, its prepared transforms, the primitive and the vertex indices of the
+    /// triangle `hit` names (`None` for ids the scene does not have).
+    #[inline(always)]
+    fn hit_triangle(
+        &self,
+        hit: &Hit,
+    ) -> Option<(
+        &crate::scene::Instance,
+        &PreparedInstance,
+        &crate::scene::Primitive,
+        [u32; 3],
+    )> {
+        let inst = self.scene.instances.get(hit.instance as usize)?;
+        let prim = self
+            .scene
+            .meshes
+            .get(inst.mesh)?
+            .primitives
+            .get(hit.primitive as usize)?;
+        let &corners = prim.triangles.get(hit.triangle as usize)?;
+        let pi = self.instances.get(hit.instance as usize)?;
+        Some((inst, pi, prim, corners))
+    }
+
+    /// How many units of each UV set (0 and 1) a unit of length on the hit's triangle spans,
+    /// world space: √(A_uv / A) of its areas in the set and in the world (0 where the mesh has
+    /// no such set or the triangle no area). What turns a ray cone's width into a texture
+    /// footprint ([`super::texture_mips`]).
+    pub fn uv_density(&self, hit: &Hit) -> [f32; 2] {
+        let none = [0.0; 2];
+        let Some((inst, pi, prim, [a, b, c])) = self.hit_triangle(hit) else {
+            return none;
+        };
+        let corners = [a, b, c].map(|i| prim.positions.get(i as usize).copied());
+        let [Some(p0), Some(p1), Some(p2)] = corners else {
+            return none;
+        };
+        let (p0, p1, p2) = if pi.identity {
+            (p0, p1, p2)
+        } else {
+            let m = &inst.transform;
+            (
+                m.transform_point3(p0),
+                m.transform_point3(p1),
+                m.transform_point3(p2),
+            )
+        };
+        let area = (p1 - p0).cross(p2 - p0).length();
+        let density = |set: &[glam::Vec2]| -> f32 {
+            let uv = [a, b, c].map(|i| set.get(i as usize).copied());
+            let [Some(t0), Some(t1), Some(t2)] = uv else {
+                return 0.0;
+            };
+            let uv_area = (t1 - t0).perp_dot(t2 - t0).abs();
+            let d = (uv_area / area).sqrt();
+            if d.is_finite() {
+                d
+            } else {
+                0.0
+            }
+        };
+        [density(&prim.uvs), density(&prim.uvs1)]
+    }
+
     /// The curvature of the shading normals across the hit's triangle, world space, per unit
     /// length: positive where the surface bulges towards the side `facing` (a unit normal on
     /// the side the ray came from), as a sphere of radius r seen from outside (1/r), negative
@@ -422,21 +476,7 @@ impl<'s> PreparedScene<'s> {
     /// the unit vertex normals: what widens a ray cone a mirror reflects (the reflected
     /// directions turn by 2κ per unit of the cone's width).
     pub fn curvature(&self, hit: &Hit, facing: Vec3) -> f32 {
-        let Some(inst) = self.scene.instances.get(hit.instance as usize) else {
-            return 0.0;
-        };
-        let Some(prim) = self
-            .scene
-            .meshes
-            .get(inst.mesh)
-            .and_then(|m| m.primitives.get(hit.primitive as usize))
-        else {
-            return 0.0;
-        };
-        let Some(&[a, b, c]) = prim.triangles.get(hit.triangle as usize) else {
-            return 0.0;
-        };
-        let Some(pi) = self.instances.get(hit.instance as usize) else {
+        let Some((inst, pi, prim, [a, b, c])) = self.hit_triangle(hit) else {
             return 0.0;
         };
         let corner = |i: u32| -> Option<(Vec3, Vec3)> {

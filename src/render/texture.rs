@@ -54,11 +54,34 @@ fn sample_with(
     uv: Vec2,
     decode: impl Fn(u8) -> f32,
 ) -> Vec4 {
-    let (w, h) = (tex.width as usize, tex.height as usize);
+    bilinear_rgba8(
+        tex.width as usize,
+        tex.height as usize,
+        &tex.rgba8,
+        wrap_s,
+        wrap_t,
+        uv,
+        decode,
+    )
+}
+
+/// Bilinear filtering of a `w` × `h` RGBA8 image (row-major, top row first) at `uv`, its colour
+/// channels decoded by `decode`: opaque white when the image has no pixels or fewer bytes than
+/// its size says (also a mip level, [`super::texture_mips`]).
+#[inline]
+pub(crate) fn bilinear_rgba8(
+    w: usize,
+    h: usize,
+    rgba8: &[u8],
+    wrap_s: Wrap,
+    wrap_t: Wrap,
+    uv: Vec2,
+    decode: impl Fn(u8) -> f32,
+) -> Vec4 {
     let complete = w
         .checked_mul(h)
         .and_then(|n| n.checked_mul(4))
-        .is_some_and(|n| n > 0 && tex.rgba8.len() >= n);
+        .is_some_and(|n| n > 0 && rgba8.len() >= n);
     if !complete {
         return Vec4::ONE;
     }
@@ -66,7 +89,7 @@ fn sample_with(
     let (y0, y1, fy) = axis(uv.y, h, wrap_t);
     let texel = |x: usize, y: usize| {
         let i = (y * w + x) * 4;
-        let p = &tex.rgba8[i..i + 4];
+        let p = &rgba8[i..i + 4];
         Vec4::new(
             decode(p[0]),
             decode(p[1]),
@@ -180,7 +203,7 @@ fn wrap_index(i: i64, n: usize, wrap: Wrap) -> usize {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::scene::material::{PbrMaterial, TextureTransform};
     use crate::scene::AlphaMode;
@@ -194,8 +217,8 @@ mod tests {
         }) as f32
     }
 
-    /// A texture whose texel (x, y) is `f(x, y)`.
-    fn texture(w: u32, h: u32, f: impl Fn(u32, u32) -> [u8; 4]) -> Texture {
+    /// A texture whose texel (x, y) is `f(x, y)` (also the mip pyramids' tests').
+    pub(crate) fn texture(w: u32, h: u32, f: impl Fn(u32, u32) -> [u8; 4]) -> Texture {
         let mut rgba8 = Vec::new();
         for y in 0..h {
             for x in 0..w {

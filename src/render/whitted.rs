@@ -28,10 +28,11 @@ use super::optics::{
     offset_by_error_bound, offset_ray_origin, reflect, refract, schlick, schlick_r0,
 };
 use super::phong::{any_positive, PhongTerms};
-use super::plan::{EffectsPlan, Shading as ShadingModel, ShadowMode};
+use super::plan::{EffectsPlan, Shading as ShadingModel, ShadowMode, TextureFilter};
 use super::ray_cone::RayCone;
 use super::sequence::SampleSeed;
 use super::surface::{PreparedScene, SurfaceHit};
+use super::texture_mips::{Texels, TextureMips};
 use crate::accel::{lanes, Accelerator, Hit, LaneMask, Ray};
 
 mod gltf_children;
@@ -71,6 +72,8 @@ pub struct TraceSettings {
     /// shadow ray (K at the tree's root, K times the node's weight below it, at least 1); 0: the
     /// map lights nothing.
     pub environment_lights: u32,
+    /// How colour textures are read: over the ray's footprint or bilinearly at the hit.
+    pub texture_filter: TextureFilter,
 }
 
 /// How spawned rays start off their surface, always along the geometric normal on the side
@@ -119,6 +122,7 @@ impl Default for TraceSettings {
             ray_offset: RayOffset::ErrorBound,
             shading: ShadingModel::Gltf,
             environment_lights: DEFAULT_ENVIRONMENT_LIGHTS,
+            texture_filter: TextureFilter::Footprint,
         }
     }
 }
@@ -583,6 +587,9 @@ pub struct Integrator<'a, A> {
     /// The environment map's coarser levels, which rays leaving the scene read over their
     /// cone's footprint (`None` without an environment: cones are not followed).
     pub env_mips: Option<&'a EnvironmentMips>,
+    /// The textures' mip pyramids, which surfaces read over the cone's footprint (`None`
+    /// where no surface is textured).
+    pub texture_mips: Option<&'a TextureMips>,
     /// A camera sample's ray cone.
     pub camera_cone: RayCone,
 }
@@ -669,7 +676,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                 &mut ignored
             };
             if let Some((h, s)) = self.skip_cutouts(&rays[lane], Some(h), RayKind::Primary, c) {
-                roots[lane] = Some(self.shading(&rays[lane], h, s));
+                roots[lane] = Some(self.shading(&rays[lane], h, s, self.camera_cone));
             }
         }
         let mut locals = self
@@ -751,7 +758,7 @@ impl<A: Accelerator> Integrator<'_, A> {
     /// the map sharp and carry no cone.
     #[inline]
     fn mirrored_cone(&self, ray: &Ray, sh: &Shading<'_>, cone: RayCone) -> RayCone {
-        if self.env_mips.is_none() {
+        if !self.follows_cones() {
             return RayCone::default();
         }
         let d = sh.hit.t * ray.dir.length();
@@ -761,21 +768,61 @@ impl<A: Accelerator> Integrator<'_, A> {
     /// The footprint of a refraction through the node on `sh` (see [`Self::mirrored_cone`]).
     #[inline]
     fn refracted_cone(&self, ray: &Ray, sh: &Shading<'_>, cone: RayCone) -> RayCone {
-        if self.env_mips.is_none() {
+        if !self.follows_cones() {
             return RayCone::default();
         }
         cone.refracted(sh.hit.t * ray.dir.length())
     }
 
-    /// The frame a node shades `s` in, the surface `ray` hit.
+    /// Whether rays carry cones: where an environment map or a texture is read over them.
+    #[inline]
+    fn follows_cones(&self) -> bool {
+        self.env_mips.is_some() || self.texture_mips.is_some()
+    }
+
+    /// What the textures of the surface `s`, hit by `ray` (footprint `cone`) at `hit`, are
+    /// read from: over the cone's footprint in each UV set (see [`super::texture_mips`]).
+    #[inline]
+    fn texels(&self, ray: &Ray, hit: &Hit, s: &SurfaceHit<'_>, cone: RayCone) -> Texels<'_> {
+        let images = &self.prepared.scene.textures;
+        let Some(mips) = self.texture_mips else {
+            return Texels::sharp(images);
+        };
+        let length = ray.dir.length();
+        let width = cone.width_at(hit.t * length).abs();
+        let cos = (s.geometric_normal.dot(ray.dir) / length).abs().max(1e-3);
+        let along = width / cos.sqrt();
+        if along.is_nan() || along <= 0.0 || along.is_infinite() {
+            return Texels::sharp(images);
+        }
+        let density = self.prepared.uv_density(hit);
+        Texels {
+            images,
+            mips: Some(mips),
+            footprint: density.map(|d| along * d),
+        }
+    }
+
+    /// The frame a node shades `s` in, the surface `ray` (footprint `cone`) hit.
     #[inline(always)]
-    fn shading<'s>(&self, ray: &Ray, hit: Hit, mut s: SurfaceHit<'s>) -> Shading<'s> {
+    fn shading<'s>(
+        &self,
+        ray: &Ray,
+        hit: Hit,
+        mut s: SurfaceHit<'s>,
+        cone: RayCone,
+    ) -> Shading<'s> {
         let p = s.phong;
         // The interpolated normal, before a normal map bends it: the coat's own frame.
         let interpolated = s.shading_normal;
         let sampled;
+        let textures = if self.plan.textures && p.textured {
+            self.texels(ray, &hit, &s, cone)
+        } else {
+            Texels::sharp(&self.prepared.scene.textures)
+        };
         let c = if self.plan.textures && p.textured || s.color.is_some() {
-            let textures = &self.prepared.scene.textures;
+            let textures = &textures;
             if p.normal_mapped {
                 // The normal map bends the shading normal; the geometric one still decides the
                 // side, the offsets and whether a light is above the surface.
@@ -794,8 +841,7 @@ impl<A: Accelerator> Integrator<'_, A> {
             // not once per light.
             ShadingModel::Gltf if p.lit => c.lobes.as_ref().map(|&l| {
                 let l = if p.layered_frames {
-                    let textures = &self.prepared.scene.textures;
-                    hit_material::layer_frames(textures, &s, interpolated, ns, l)
+                    hit_material::layer_frames(&textures, &s, interpolated, ns, l)
                 } else {
                     l
                 };
@@ -1227,7 +1273,7 @@ impl<A: Accelerator> Integrator<'_, A> {
         };
         let hit = [self
             .trace(&ray, c.kind, counts)
-            .map(|(h, s)| self.shading(&ray, h, s))];
+            .map(|(h, s)| self.shading(&ray, h, s, c.cone))];
         let [local] = self.local(&[ray], &hit, false, O::ENABLED, 1, counts);
         self.node(
             &ray,
@@ -1285,7 +1331,9 @@ impl<A: Accelerator> Integrator<'_, A> {
                 if !(s.phong.transmits() && self.settings.shadows.passes(self.gltf_shaded(&s))) {
                     return Vec3::ZERO;
                 }
-                let kt = hit_material::coefficients(&self.prepared.scene.textures, &s).kt;
+                let kt =
+                    hit_material::coefficients(&Texels::sharp(&self.prepared.scene.textures), &s)
+                        .kt;
                 if any_positive(kt) {
                     t *= kt;
                     let sigma = s.phong.absorption;

@@ -475,10 +475,12 @@ def main():
     work = args.work or tempfile.mkdtemp()
     exr = os.path.join(work, "aovs.exr")
     fmt = lambda v: ",".join(f"{x:.9g}" for x in v)  # noqa: E731
+    # The check samples each texture at the hit point (bilinearly): raytree reads colour
+    # textures over each ray's footprint unless told to do the same.
     subprocess.run(
         [args.raytree, "render", args.model, "--width", str(w), "--height", str(h),
          "--look-from", fmt(eye), "--look-at", fmt(centre), "--fov", str(fov),
-         "--aov", "depth,normal,albedo,ids", "--float-aovs",
+         "--aov", "depth,normal,albedo,ids", "--float-aovs", "--texture-filter", "bilinear",
          "--compression", "none", "--quiet", "-o", exr],
         check=True,
     )
