@@ -66,31 +66,12 @@ impl EnvironmentMips {
         EnvironmentMips { coarser }
     }
 
-    /// The solid angle of the map's largest texels (on the horizon), steradians: footprints
-    /// below it read the map as it is everywhere.
-    #[inline]
-    pub fn finest_texel(&self, env: &Environment) -> f32 {
-        (2.0 * PI / env.width.max(1) as f32) * (PI / env.height.max(1) as f32)
-    }
-
     /// The radiance `env` sends towards a ray along `dir` whose footprint on the sky is
     /// `solid_angle` steradians, times its intensity: the map's average over the footprint
     /// (its bilinear lookup where the footprint is below a texel).
     #[inline]
     pub fn radiance(&self, env: &Environment, dir: Vec3, solid_angle: f32) -> Vec3 {
         let (s, t, sin_theta) = map_coordinates(env.rotation, dir.normalize_or(Vec3::Y));
-        self.radiance_at(env, [s, t, sin_theta], solid_angle)
-    }
-
-    /// [`Self::radiance`] at map coordinates (s, t) ∈ [0, 1]² (the map's own, unrotated)
-    /// with sin θ of their polar angle, for a direction whose coordinates are known.
-    #[inline]
-    pub fn radiance_at(
-        &self,
-        env: &Environment,
-        [s, t, sin_theta]: [f32; 3],
-        solid_angle: f32,
-    ) -> Vec3 {
         let (w, h) = (env.width as f32, env.height as f32);
         let texel = (2.0 * PI / w) * (PI / h) * sin_theta.max(1e-6);
         let lambda = 0.5 * fast_log2(solid_angle / texel);

@@ -145,8 +145,6 @@ impl EffectsPlan {
     }
 }
 
-/// The scene's environment as a light, when it has one and the settings draw directions from
-/// it.
 /// Room for the textures' mip pyramids where the plan reads textures over footprints (built on
 /// first use).
 fn texture_mips(scene: &Scene, plan: &EffectsPlan, trace: &TraceSettings) -> Option<TextureMips> {
@@ -156,6 +154,8 @@ fn texture_mips(scene: &Scene, plan: &EffectsPlan, trace: &TraceSettings) -> Opt
     .then(|| TextureMips::new(scene.textures.len()))
 }
 
+/// The scene's environment as a light, when it has one and the settings draw directions from
+/// it.
 fn environment_lights(scene: &Scene, trace: &TraceSettings) -> Option<EnvironmentLights> {
     let env = scene.environment.as_ref()?;
     (trace.environment_lights > 0).then(|| EnvironmentLights::new(env, trace.environment_lights))

@@ -816,12 +816,13 @@ impl<A: Accelerator> Integrator<'_, A> {
         // The interpolated normal, before a normal map bends it: the coat's own frame.
         let interpolated = s.shading_normal;
         let sampled;
-        let textures = if self.plan.textures && p.textured {
+        let textured = self.plan.textures && p.textured;
+        let textures = if textured {
             self.texels(ray, &hit, &s, cone)
         } else {
             Texels::sharp(&self.prepared.scene.textures)
         };
-        let c = if self.plan.textures && p.textured || s.color.is_some() {
+        let c = if textured || s.color.is_some() {
             let textures = &textures;
             if p.normal_mapped {
                 // The normal map bends the shading normal; the geometric one still decides the
