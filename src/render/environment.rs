@@ -19,7 +19,7 @@ pub fn radiance(env: &Environment, dir: Vec3) -> Vec3 {
 
 /// Where the unit direction `d` (world space) lands on a map turned by `rotation` about +Y:
 /// the column and row fractions (s, t) ∈ [0, 1]² and sin θ of its polar angle.
-#[inline]
+#[inline(always)]
 pub fn map_coordinates(rotation: f32, d: Vec3) -> (f32, f32, f32) {
     // Undo the map's rotation about +Y: the map turned by r is looked up at R(−r)·d.
     let d = if rotation == 0.0 {
@@ -37,34 +37,46 @@ pub fn map_coordinates(rotation: f32, d: Vec3) -> (f32, f32, f32) {
 
 /// atan2(y, x) to within 2·10⁻⁷ rad (libm's is a call and a third of a background lookup): the
 /// octant reduced to [0, tan π/8] and Cephes' atanf polynomial there. atan2(0, 0) is 0.
-#[inline]
+///
+/// Written with selects rather than branches: the octant of a reflection or shadow direction
+/// is random, so branches on it mispredict, and eight lanes of selects vectorise
+/// ([`radiance8`]).
+#[inline(always)]
 pub fn atan2(y: f32, x: f32) -> f32 {
     use std::f32::consts::{FRAC_PI_2, FRAC_PI_4};
     let (ax, ay) = (x.abs(), y.abs());
-    let (num, den) = if ay > ax { (ax, ay) } else { (ay, ax) };
-    if den == 0.0 || den.is_nan() || num.is_nan() {
-        return if den == 0.0 { 0.0 } else { f32::NAN };
-    }
+    let swap = ay > ax;
+    let num = if swap { ax } else { ay };
+    let den = if swap { ay } else { ax };
+    // NaN where either is NaN (and for 0/0, answered at the end).
     let q = num / den;
-    let (t, offset) = if q > 0.414_213_57 {
-        ((q - 1.0) / (q + 1.0), FRAC_PI_4)
-    } else {
-        (q, 0.0)
-    };
+    let big = q > 0.414_213_57;
+    let t = if big { (q - 1.0) / (q + 1.0) } else { q };
+    let offset = if big { FRAC_PI_4 } else { 0.0 };
     let z = t * t;
     let p = (((8.053_744_5e-2 * z - 1.387_768_6e-1) * z + 1.997_771_1e-1) * z - 3.333_295e-1) * z;
-    let mut r = offset + t + t * p;
-    if ay > ax {
-        r = FRAC_PI_2 - r;
-    }
-    if x < 0.0 {
-        r = PI - r;
-    }
-    if y < 0.0 {
-        -r
+    let r = offset + t + t * p;
+    let r = if swap { FRAC_PI_2 - r } else { r };
+    let r = if x < 0.0 { PI - r } else { r };
+    let r = if y < 0.0 { -r } else { r };
+    if den == 0.0 {
+        0.0
     } else {
         r
     }
+}
+
+/// [`radiance`] along eight directions at once (one array per axis): the camera rays of a
+/// packet that all left the scene. The same values lane by lane; the coordinates are worked
+/// out side by side, the texel reads one by one.
+#[inline]
+pub fn radiance8(env: &Environment, dir: &[[f32; 8]; 3]) -> [Vec3; 8] {
+    let (mut s, mut t) = ([0.0f32; 8], [0.0f32; 8]);
+    for i in 0..8 {
+        let d = Vec3::new(dir[0][i], dir[1][i], dir[2][i]).normalize_or(Vec3::Y);
+        (s[i], t[i], _) = map_coordinates(env.rotation, d);
+    }
+    std::array::from_fn(|i| sample(env, s[i], t[i]) * env.intensity)
 }
 
 /// The radiance of `env` at map coordinates (s, t) ∈ [0, 1]² (from the image's left and top
@@ -154,6 +166,27 @@ mod tests {
         }
         assert_eq!(atan2(0.0, 0.0), 0.0);
         assert!(atan2(f32::NAN, 1.0).is_nan());
+    }
+
+    /// Eight lanes at once give each lane's own lookup, bit for bit, turned or not.
+    #[test]
+    fn eight_directions_at_once_are_eight_lookups() {
+        for rotation in [0.0, 0.7] {
+            let env = Environment { rotation, ..map() };
+            let angle = |i: usize| i as f32 * 0.9 - 3.0;
+            // Lane 7 is zero: it reads the map's top texel, as `radiance` does.
+            let lane = |i: usize, f: fn(f32) -> f32| if i < 7 { f(angle(i)) } else { 0.0 };
+            let dir = [
+                std::array::from_fn(|i| lane(i, |a| a.cos() * 2.0)),
+                std::array::from_fn(|i| lane(i, |a| (a * 1.7).sin())),
+                std::array::from_fn(|i| lane(i, |a| a.sin() * 0.5)),
+            ];
+            let all = radiance8(&env, &dir);
+            for i in 0..8 {
+                let d = Vec3::new(dir[0][i], dir[1][i], dir[2][i]);
+                assert_eq!(all[i], radiance(&env, d), "lane {i}");
+            }
+        }
     }
 
     #[test]

@@ -432,6 +432,8 @@ struct Tracer<'a, A> {
     /// The pixel filter's inverted CDF (`None`: the box, the stratified positions as they
     /// are).
     filter: Option<pixel_filter::FilterTable>,
+    /// Where a pixel's samples lie.
+    strata: Strata,
 }
 
 /// The lanes of a 4×2 packet whose pixels lie within `columns` columns and `rows` rows of its
@@ -464,26 +466,66 @@ pub(crate) fn unit(v: u32) -> f32 {
     (v >> 8) as f32 * (1.0 / 16_777_216.0)
 }
 
-/// Position of sample `k` of `n` inside its pixel, in [0, 1)²: the centre for one sample;
+/// Where the `n` samples of a pixel lie: sample `k` in [0, 1)², the centre for one sample;
 /// jittered cells of an m×m grid when n = m²; otherwise jittered Latin-hypercube strata (each
-/// row and column of an n×n grid used once).
-fn sample_offset(k: u32, n: u32, x: u32, y: u32) -> (f32, f32) {
-    if n <= 1 {
-        return (0.5, 0.5);
+/// row and column of an n×n grid used once). What depends on `n` alone is worked out once: for
+/// n a power of two the divisions are masks, shifts and multiplications by the exact
+/// reciprocal, the same numbers without an integer division per sample.
+#[derive(Debug, Clone, Copy)]
+struct Strata {
+    n: u32,
+    m: u32,
+    square: bool,
+    power_of_two: bool,
+    inv_n: f32,
+    inv_m: f32,
+}
+
+impl Strata {
+    fn new(n: u32) -> Strata {
+        let m = ((n as f32).sqrt() as u32).max(1);
+        Strata {
+            n,
+            m,
+            square: m * m == n,
+            power_of_two: n.is_power_of_two(),
+            inv_n: 1.0 / n.max(1) as f32,
+            inv_m: 1.0 / m as f32,
+        }
     }
-    let seed = hash(x ^ hash(y ^ hash(k.wrapping_mul(0x9E37_79B9))));
-    let (jx, jy) = (unit(seed), unit(hash(seed)));
-    let m = (n as f32).sqrt() as u32;
-    if m * m == n {
-        (
-            ((k % m) as f32 + jx) / m as f32,
-            ((k / m) as f32 + jy) / m as f32,
-        )
-    } else {
-        // 7919 is prime and n ≤ 4096, so k ↦ (7919 k + s) mod n is a permutation.
-        let shift = hash(x.wrapping_mul(31) ^ y) % n;
-        let row = (k as u64 * 7919 + shift as u64) % n as u64;
-        ((k as f32 + jx) / n as f32, (row as f32 + jy) / n as f32)
+
+    /// The position of sample `k` in pixel (`x`, `y`).
+    #[inline]
+    fn offset(&self, k: u32, x: u32, y: u32) -> (f32, f32) {
+        let (n, m) = (self.n, self.m);
+        if n <= 1 {
+            return (0.5, 0.5);
+        }
+        let seed = hash(x ^ hash(y ^ hash(k.wrapping_mul(0x9E37_79B9))));
+        let (jx, jy) = (unit(seed), unit(hash(seed)));
+        match (self.square, self.power_of_two) {
+            // m = 2^j too.
+            (true, true) => (
+                ((k & (m - 1)) as f32 + jx) * self.inv_m,
+                ((k >> m.trailing_zeros()) as f32 + jy) * self.inv_m,
+            ),
+            (true, false) => (
+                ((k % m) as f32 + jx) / m as f32,
+                ((k / m) as f32 + jy) / m as f32,
+            ),
+            (false, true) => {
+                // Modulo 2^j, the low bits of the 32-bit products are those of the 64-bit ones.
+                let shift = hash(x.wrapping_mul(31) ^ y) & (n - 1);
+                let row = k.wrapping_mul(7919).wrapping_add(shift) & (n - 1);
+                ((k as f32 + jx) * self.inv_n, (row as f32 + jy) * self.inv_n)
+            }
+            (false, false) => {
+                // 7919 is prime and n ≤ 4096, so k ↦ (7919 k + s) mod n is a permutation.
+                let shift = hash(x.wrapping_mul(31) ^ y) % n;
+                let row = (k as u64 * 7919 + shift as u64) % n as u64;
+                ((k as f32 + jx) / n as f32, (row as f32 + jy) / n as f32)
+            }
+        }
     }
 }
 
@@ -528,6 +570,7 @@ impl<'a, A: Accelerator> Tracer<'a, A> {
             default_material_id: prepared.scene.materials.len() as u32 + 1,
             origin: (0, 0),
             filter: pixel_filter::FilterTable::new(settings.filter, settings.filter_width),
+            strata: Strata::new(settings.spp),
         }
     }
 
@@ -633,7 +676,7 @@ impl<'a, A: Accelerator> Tracer<'a, A> {
         } else {
             for lane in 0..8 {
                 let (x, y) = (bx + lane as u32 % 4, by + lane as u32 / 4);
-                let (ox, oy) = sample_offset(k, self.settings.spp, x, y);
+                let (ox, oy) = self.strata.offset(k, x, y);
                 let (ox, oy) = match &self.filter {
                     Some(t) => (0.5 + t.offset(ox), 0.5 + t.offset(oy)),
                     None => (ox, oy),
@@ -654,11 +697,24 @@ impl<'a, A: Accelerator> Tracer<'a, A> {
                 hits[lane] = self.integrator.accel.intersect(&rays8.ray(lane));
             }
         }
-        if !O::ENABLED && self.skips_black_misses && hits.iter().all(Option::is_none) {
-            // Every lane left the scene into a black background at one sample: nothing to
-            // shade and nothing to write (the film starts empty). Most packets of a frame
-            // whose object covers part of it are such.
+        if !O::ENABLED && hits.iter().all(Option::is_none) {
             counts.primary += u64::from(active.count_ones());
+            if self.skips_black_misses {
+                // Every lane left the scene into a black background at one sample: nothing
+                // to shade and nothing to write (the film starts empty). Most packets of a
+                // frame whose object covers part of it are such.
+                return;
+            }
+            // Every lane sees the background: no trees, no sample seeds.
+            let colors = self.integrator.camera_misses(&rays8);
+            for lane in lanes(active) {
+                let miss = SampleResult {
+                    intensity: colors[lane],
+                    primary: None,
+                    tree_depth: 0,
+                };
+                each(lane, &rays8.ray(lane), miss);
+            }
             return;
         }
         let rays = rays8.to_rays();
@@ -747,6 +803,45 @@ fn sanitize(c: Vec3) -> Vec3 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The positions as first written, one division after another: [`Strata`] must give
+    /// these numbers bit for bit.
+    fn sample_offset(k: u32, n: u32, x: u32, y: u32) -> (f32, f32) {
+        if n <= 1 {
+            return (0.5, 0.5);
+        }
+        let seed = hash(x ^ hash(y ^ hash(k.wrapping_mul(0x9E37_79B9))));
+        let (jx, jy) = (unit(seed), unit(hash(seed)));
+        let m = (n as f32).sqrt() as u32;
+        if m * m == n {
+            (
+                ((k % m) as f32 + jx) / m as f32,
+                ((k / m) as f32 + jy) / m as f32,
+            )
+        } else {
+            let shift = hash(x.wrapping_mul(31) ^ y) % n;
+            let row = (k as u64 * 7919 + shift as u64) % n as u64;
+            ((k as f32 + jx) / n as f32, (row as f32 + jy) / n as f32)
+        }
+    }
+
+    #[test]
+    fn strata_are_the_positions_as_first_written() {
+        for n in (1..=70).chain([128, 256, 1024, 1000, 4096]) {
+            let strata = Strata::new(n);
+            for (x, y) in [(0u32, 0u32), (3, 9), (1919, 1079), (123_456, 7)] {
+                for k in 0..n {
+                    let (a, b) = strata.offset(k, x, y);
+                    let (c, d) = sample_offset(k, n, x, y);
+                    assert_eq!(
+                        (a.to_bits(), b.to_bits()),
+                        (c.to_bits(), d.to_bits()),
+                        "{n} {k}"
+                    );
+                }
+            }
+        }
+    }
 
     #[test]
     fn packet_lanes_are_the_pixels_inside() {

@@ -33,7 +33,7 @@ use super::ray_cone::RayCone;
 use super::sequence::SampleSeed;
 use super::surface::{PreparedScene, SurfaceHit};
 use super::texture_mips::{Texels, TextureMips};
-use crate::accel::{lanes, Accelerator, Hit, LaneMask, Ray};
+use crate::accel::{lanes, Accelerator, Hit, LaneMask, Ray, Rays8};
 
 mod gltf_children;
 mod local;
@@ -744,6 +744,17 @@ impl<A: Accelerator> Integrator<'_, A> {
                 super::environment::radiance(env, ray.dir)
             }
             _ => self.settings.background,
+        }
+    }
+
+    /// What the camera rays of a packet that all left the scene take: [`Self::background`] at
+    /// the root, lane by lane, with the eight map lookups' coordinates worked out side by side.
+    pub fn camera_misses(&self, rays: &Rays8) -> [Vec3; 8] {
+        match &self.prepared.scene.environment {
+            Some(env) if self.settings.camera_sees_environment => {
+                super::environment::radiance8(env, &rays.dir)
+            }
+            _ => [self.settings.background; 8],
         }
     }
 
