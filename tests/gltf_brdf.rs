@@ -1081,3 +1081,81 @@ fn a_distant_textured_floor_reads_its_texture_averaged_over_each_pixels_footprin
         .fold((f32::MAX, f32::MIN), |(lo, hi), &v| (lo.min(v), hi.max(v)));
     assert!(lo < 0.05 && hi > 0.95, "magnified stripes span {lo}..{hi}");
 }
+
+/// A thin-walled glass sheet (transmission 1, no volume, no specular) in front of a small
+/// bright disc of sky: smooth, it shows the disc sharp (nothing a few disc radii off it); rough,
+/// it blurs the disc (the specification's thin-walled BTDF: the specular lobe mirrored through
+/// the sheet), so those pixels see its light and the disc's centre dims.
+#[test]
+fn a_rough_thin_glass_sheet_blurs_what_lies_behind_it() {
+    let disc = |d: Vec3| {
+        if d.dot(Vec3::NEG_Z) > 3f32.to_radians().cos() {
+            Vec3::splat(100.0)
+        } else {
+            Vec3::ZERO
+        }
+    };
+    let sheet = Mesh {
+        name: "sheet".into(),
+        primitives: vec![Primitive {
+            positions: vec![
+                Vec3::new(-2.0, -2.0, 0.0),
+                Vec3::new(2.0, -2.0, 0.0),
+                Vec3::new(2.0, 2.0, 0.0),
+                Vec3::new(-2.0, 2.0, 0.0),
+            ],
+            normals: vec![Vec3::Z; 4],
+            triangles: vec![[0, 1, 2], [0, 2, 3]].into(),
+            material: Some(0),
+            ..Default::default()
+        }],
+    };
+    let size = 40u32;
+    let render_with = |roughness: f32| {
+        let mut m = gltf_material(Vec3::ONE, 0.0, roughness, 0.0);
+        if let Some(p) = m.pbr.as_mut() {
+            p.transmission = 1.0;
+            p.double_sided = true;
+        }
+        let scene = scene_with(vec![sheet.clone()], m, map(512, 256, disc));
+        let mut s = settings(size, size, TraceSettings::default());
+        s.spp = 16;
+        let (film, _) = render(&scene, &accel(&scene), &camera(), &[], &s).unwrap();
+        let at = |x: u32, y: u32| Vec3::from_array(film.pixel(x, y).color).max_element();
+        // The centre, and the ring of pixels 6–9° off the disc's centre (it is 3° wide;
+        // a pixel is 0.75°).
+        let centre = at(size / 2, size / 2);
+        let mut ring = 0.0;
+        let mut count = 0;
+        for y in 0..size {
+            for x in 0..size {
+                let r = ((x as f32 + 0.5 - size as f32 / 2.0).powi(2)
+                    + (y as f32 + 0.5 - size as f32 / 2.0).powi(2))
+                .sqrt();
+                if (8.0..12.0).contains(&r) {
+                    ring += at(x, y);
+                    count += 1;
+                }
+            }
+        }
+        (centre, ring / count as f32)
+    };
+    let (sharp_centre, sharp_ring) = render_with(0.0);
+    let (rough_centre, rough_ring) = render_with(0.6);
+    assert!(
+        sharp_centre > 50.0,
+        "the disc through smooth glass: {sharp_centre}"
+    );
+    assert!(
+        sharp_ring < 1e-3,
+        "smooth glass shows nothing beside the disc: {sharp_ring}"
+    );
+    assert!(
+        rough_ring > 0.1,
+        "rough glass spreads the disc's light: {rough_ring}"
+    );
+    assert!(
+        rough_centre < 0.5 * sharp_centre,
+        "rough glass dims the disc's centre: {rough_centre} of {sharp_centre}"
+    );
+}

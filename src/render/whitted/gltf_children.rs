@@ -111,16 +111,26 @@ impl<A: Accelerator> Integrator<'_, A> {
             // A rough surface refracts through a microfacet drawn from its visible normals
             // (the transmission blurs with roughness); a smooth one through its normal.
             let facet = if p.refracts && !l.base_is_mirror() {
-                let uv = seed.point(Purpose::Refraction(depth));
-                let (t, b) = crate::render::bsdf::ggx::frame(ns);
-                let vl = Vec3::new(v.dot(t), v.dot(b), n_dot_v);
-                let hl = crate::render::bsdf::ggx::sample_visible_normal(vl, l.alpha, uv.0, uv.1);
-                Some(t * hl.x + b * hl.y + ns * hl.z)
+                Some(self.visible_facet(seed, depth, ns, v, n_dot_v, l.alpha))
             } else {
                 None
             };
-            let refracted = facet
-                .and_then(|h| refract(u, h, ei / er))
+            // A thin-walled surface (no volume) does not bend what it lets through, but a
+            // rough one blurs it: the specification's thin-walled BTDF is the specular lobe
+            // mirrored through the surface, of α·clamp(2η − 2, 0, 1) (the Khronos sample
+            // viewer's l_mirror and applyIorToRoughness). Light that passes where BLEND alpha
+            // is below 1 goes through a hole: it stays sharp.
+            let thin_alpha = l.alpha * (2.0 * p.eta - 2.0).clamp(0.0, 1.0);
+            let thin_blur =
+                (!p.refracts && !l.base_is_mirror() && l.opacity >= 1.0 && thin_alpha > 0.0)
+                    .then(|| {
+                        let h = self.visible_facet(seed, depth, ns, v, n_dot_v, thin_alpha);
+                        let r = 2.0 * v.dot(h) * h - v;
+                        r - 2.0 * r.dot(ns) * ns
+                    })
+                    .filter(|t| t.dot(ng) < 0.0 && t.dot(ns) < 0.0);
+            let refracted = thin_blur
+                .or_else(|| facet.and_then(|h| refract(u, h, ei / er)))
                 .filter(|t| t.dot(ng) < 0.0)
                 .or_else(|| refract(u, ns, ei / er).filter(|t| t.dot(ng) < 0.0))
                 .or_else(|| refract(u, ng, ei / er));
@@ -196,5 +206,24 @@ impl<A: Accelerator> Integrator<'_, A> {
             value: total,
             depth: deepest,
         }
+    }
+    /// A microfacet normal drawn from the GGX distribution of visible normals of roughness
+    /// `alpha` about `ns`, seen from `v` (the node's refraction numbers).
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    fn visible_facet(
+        &self,
+        seed: &SampleSeed,
+        depth: u32,
+        ns: Vec3,
+        v: Vec3,
+        n_dot_v: f32,
+        alpha: f32,
+    ) -> Vec3 {
+        let uv = seed.point(Purpose::Refraction(depth));
+        let (t, b) = crate::render::bsdf::ggx::frame(ns);
+        let vl = Vec3::new(v.dot(t), v.dot(b), n_dot_v);
+        let hl = crate::render::bsdf::ggx::sample_visible_normal(vl, alpha, uv.0, uv.1);
+        t * hl.x + b * hl.y + ns * hl.z
     }
 }
