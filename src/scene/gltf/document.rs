@@ -259,7 +259,7 @@ pub fn extension_status(name: &str) -> &'static str {
             "honoured"
         }
         "KHR_materials_ior" | "KHR_materials_specular" => "honoured (the glTF BRDF's F0)",
-        "KHR_materials_transmission" => "honoured: the ray tree's refracted child",
+        "KHR_materials_transmission" => "honoured: the ray tree's refracted child (thin-walled without a volume: straight through, blurred by roughness)",
         "KHR_materials_volume" => "honoured: Beer–Lambert attenuation inside",
         "KHR_materials_clearcoat" => "honoured: a GGX coat over the base, with its own normal",
         "KHR_materials_anisotropy" => "honoured: anisotropic GGX along the rotated tangent",
