@@ -78,11 +78,7 @@ pub(crate) fn bilinear_rgba8(
     uv: Vec2,
     decode: impl Fn(u8) -> f32,
 ) -> Vec4 {
-    let complete = w
-        .checked_mul(h)
-        .and_then(|n| n.checked_mul(4))
-        .is_some_and(|n| n > 0 && rgba8.len() >= n);
-    if !complete {
+    if !holds_rgba8(w, h, rgba8) {
         return Vec4::ONE;
     }
     let (x0, x1, fx) = axis(uv.x, w, wrap_s);
@@ -100,6 +96,14 @@ pub(crate) fn bilinear_rgba8(
     let top = texel(x0, y0).lerp(texel(x1, y0), fx);
     let bottom = texel(x0, y1).lerp(texel(x1, y1), fx);
     top.lerp(bottom, fy)
+}
+
+/// Whether `rgba8` holds a whole `w` × `h` RGBA8 image (at least one texel).
+#[inline]
+pub(crate) fn holds_rgba8(w: usize, h: usize, rgba8: &[u8]) -> bool {
+    w.checked_mul(h)
+        .and_then(|n| n.checked_mul(4))
+        .is_some_and(|n| n > 0 && rgba8.len() >= n)
 }
 
 /// What a material's texture slot shows at a surface point whose texture coordinates (of the

@@ -36,7 +36,7 @@ use std::sync::{LazyLock, OnceLock};
 use glam::{Vec2, Vec4};
 
 use super::environment_mips::fast_log2;
-use super::texture::{bilinear_rgba8, decode_srgb8, lookup, lookup_data};
+use super::texture::{bilinear_rgba8, decode_srgb8, holds_rgba8, lookup, lookup_data};
 use crate::scene::material::{Texture, TextureRef};
 
 /// log₂ 3: a footprint F texels wide reads level λ = log₂(F / √3) (see the module's
@@ -83,11 +83,7 @@ impl Pyramid {
     fn new(tex: &Texture) -> Pyramid {
         let (mut w, mut h) = (tex.width as usize, tex.height as usize);
         let mut levels: Vec<Level> = Vec::new();
-        let complete = w
-            .checked_mul(h)
-            .and_then(|n| n.checked_mul(4))
-            .is_some_and(|n| n > 0 && tex.rgba8.len() >= n);
-        if !complete {
+        if !holds_rgba8(w, h, &tex.rgba8) {
             return Pyramid { levels };
         }
         // The render's other threads wait for this pyramid (or have their own work): the
@@ -240,26 +236,11 @@ impl<'a> Texels<'a> {
         let f = lambda - k as f32;
         let uv = r.transform_uv(uv);
         let at = |level: usize| -> Vec4 {
-            match level.checked_sub(1).and_then(|i| pyramid.levels.get(i)) {
-                Some(l) => bilinear_rgba8(
-                    l.width,
-                    l.height,
-                    &l.rgba8,
-                    r.wrap_s,
-                    r.wrap_t,
-                    uv,
-                    decode_srgb8,
-                ),
-                None => bilinear_rgba8(
-                    tex.width as usize,
-                    tex.height as usize,
-                    &tex.rgba8,
-                    r.wrap_s,
-                    r.wrap_t,
-                    uv,
-                    decode_srgb8,
-                ),
-            }
+            let (w, h, rgba8) = match level.checked_sub(1).and_then(|i| pyramid.levels.get(i)) {
+                Some(l) => (l.width, l.height, &l.rgba8),
+                None => (tex.width as usize, tex.height as usize, &tex.rgba8),
+            };
+            bilinear_rgba8(w, h, rgba8, r.wrap_s, r.wrap_t, uv, decode_srgb8)
         };
         let fine = at(k);
         if f > 0.0 && k < pyramid.levels.len() {

@@ -12,7 +12,7 @@ use glam::Vec3;
 use super::{Child, Integrator, Media, Observer, RayCounts, RayKind, Shading, Up};
 use crate::accel::{Accelerator, Ray};
 use crate::render::bsdf::{power_heuristic, GltfLobes};
-use crate::render::optics::refract;
+use crate::render::optics::{reflect, refract};
 use crate::render::phong::any_positive;
 use crate::render::ray_cone::RayCone;
 use crate::render::sequence::{Purpose, SampleSeed};
@@ -125,10 +125,10 @@ impl<A: Accelerator> Integrator<'_, A> {
                 (!p.refracts && !l.base_is_mirror() && l.opacity >= 1.0 && thin_alpha > 0.0)
                     .then(|| {
                         let h = self.visible_facet(seed, depth, ns, v, n_dot_v, thin_alpha);
-                        let r = 2.0 * v.dot(h) * h - v;
-                        r - 2.0 * r.dot(ns) * ns
+                        reflect(reflect(u, h), ns)
                     })
-                    .filter(|t| t.dot(ng) < 0.0 && t.dot(ns) < 0.0);
+                    // A facet reflecting below the horizon: straight through instead.
+                    .filter(|t| t.dot(ns) < 0.0);
             let refracted = thin_blur
                 .or_else(|| facet.and_then(|h| refract(u, h, ei / er)))
                 .filter(|t| t.dot(ng) < 0.0)
@@ -207,9 +207,9 @@ impl<A: Accelerator> Integrator<'_, A> {
             depth: deepest,
         }
     }
+
     /// A microfacet normal drawn from the GGX distribution of visible normals of roughness
     /// `alpha` about `ns`, seen from `v` (the node's refraction numbers).
-    #[allow(clippy::too_many_arguments)]
     #[inline]
     fn visible_facet(
         &self,
