@@ -8,13 +8,14 @@ For each MODEL x ENVIRONMENT the script
    `raytree render MODEL --environment ENV --spp SPP --width W --height H
    -o OUT/<model>-<env>.raytree.exr --no-default-lights -q` (plus `--no-file-lights` when
    `raytree render --help` lists it, so the file's own KHR_lights_punctual lights are left out,
-   as they are from Cycles) plus any extra arguments given after `--`;
+   as they are from Cycles; `--file-lights` keeps them in both) plus any extra arguments given
+   after `--`;
 2. reads raytree's camera from the EXR header (`cameraPosition` v3f, `worldToCamera` m44f in
    OpenEXR's convention — camera looking down +Z, left-handed, Imath row-vector layout —, and
    `fov`, the vertical field of view in degrees) and builds the same camera in Blender
    (glTF's Y-up world (x, y, z) is Blender's Z-up (x, -z, y); sensor fit vertical);
 3. renders with Cycles in-process (bpy): factory settings, the model through Blender's own glTF
-   importer, every imported light and camera deleted, world = an Environment Texture of the
+   importer, every imported light (unless `--file-lights`) and camera deleted, world = an Environment Texture of the
    same .hdr (not rotated: raytree's map convention is the one Blender shows), CPU, a fixed
    number of samples (adaptive sampling and the denoiser off), max bounces 8, the default pixel
    filter, view transform Standard, look None, exposure 0, gamma 1, film transparent (for the
@@ -187,7 +188,7 @@ def render_raytree(a, model, env, out_path, help_text):
         "--width", str(a.width), "--height", str(a.height), "-o", out_path,
         "--no-default-lights", "-q",
     ]
-    if "--no-file-lights" in help_text:
+    if "--no-file-lights" in help_text and not a.file_lights:
         cmd.append("--no-file-lights")
     cmd += a.raytree_args
     start = time.perf_counter()
@@ -270,8 +271,10 @@ def material_summary():
     return summary
 
 
-def setup_cycles_scene(model, env, blender_from_camera, fov, clip, width, height):
-    """Fresh scene: the imported model (no lights, no cameras), the environment, our camera."""
+def setup_cycles_scene(model, env, blender_from_camera, fov, clip, width, height,
+                       keep_lights=False):
+    """Fresh scene: the imported model (no cameras, and no lights unless `keep_lights`), the
+    environment, our camera."""
     import bpy
     from mathutils import Matrix
 
@@ -279,7 +282,7 @@ def setup_cycles_scene(model, env, blender_from_camera, fov, clip, width, height
     bpy.ops.import_scene.gltf(filepath=model)
     removed = {"LIGHT": 0, "CAMERA": 0}
     for obj in list(bpy.data.objects):
-        if obj.type in removed:
+        if obj.type in removed and not (keep_lights and obj.type == "LIGHT"):
             removed[obj.type] += 1
             bpy.data.objects.remove(obj, do_unlink=True)
     scene = bpy.context.scene
@@ -356,6 +359,8 @@ def cycles_renders(a, model, env, name, blender_from_camera, fov, clip):
         "fov": round(fov, 6), "clip": [float(f"{c:.6g}") for c in clip],
         "setup": CYCLES_SETUP_VERSION, "blender": bpy.app.version_string,
     }
+    if a.file_lights:
+        key_src["file_lights"] = True
     key = hashlib.sha256(json.dumps(key_src, sort_keys=True).encode()).hexdigest()[:16]
     cache = os.path.join(a.out, "cycles")
     os.makedirs(cache, exist_ok=True)
@@ -371,7 +376,7 @@ def cycles_renders(a, model, env, name, blender_from_camera, fov, clip):
     blender_log = os.path.join(a.out, "blender.log")
     with redirect_fds(blender_log):
         scene, removed = setup_cycles_scene(
-            model, env, blender_from_camera, fov, clip, a.width, a.height)
+            model, env, blender_from_camera, fov, clip, a.width, a.height, a.file_lights)
         materials = material_summary()
         seconds = cycles_render(scene, a.cycles_samples, True, obj_path + ".tmp.exr")
         for obj in scene.objects:
@@ -493,6 +498,8 @@ def parse_args(argv):
     ap.add_argument("--height", type=int, default=240)
     ap.add_argument("--spp", type=int, default=8, help="raytree's samples per pixel")
     ap.add_argument("--cycles-samples", type=int, default=256)
+    ap.add_argument("--file-lights", action="store_true",
+                    help="keep the files' own lights (KHR_lights_punctual) in both renders")
     ap.add_argument("--environment", action="append", metavar="FILE.hdr",
                     help="equirectangular map, repeatable (default: studio_small_03_1k and "
                     "venice_sunset_1k from ../shared/scenes/environments)")
@@ -577,7 +584,7 @@ def main(argv):
                      "cycles_background_samples": BACKGROUND_SAMPLES,
                      "raytree": a.raytree, "raytree_args": a.raytree_args,
                      "blender": bpy.app.version_string,
-                     "no_file_lights": "--no-file-lights" in help_text,
+                     "no_file_lights": "--no-file-lights" in help_text and not a.file_lights,
                      "command": shlex.join([sys.executable] + sys.argv)},
         "results": rows,
     }

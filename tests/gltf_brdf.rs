@@ -310,6 +310,29 @@ fn a_bright_disc_behind_a_diffusely_transmitting_sheet_shows_through_it() {
 /// A point light below a diffusely transmitting sheet (no attenuation, straight below the
 /// centre): the sheet's centre seen from above shows I·c_dt/π (|N·L| = 1), with its shadow
 /// ray traced from the far side; an opaque sheet shows nothing of it.
+/// The pixel straight above a 2×2 sheet of material `m` (no environment, no ambient) lit only
+/// by a point light of intensity 2 (no attenuation) half a unit below its centre.
+fn sheet_over_point_light(m: Material) -> Vec3 {
+    let mut plane = common::floor(0.0, 1.0);
+    plane.primitives[0].material = Some(0);
+    plane.primitives[0].uvs = vec![Vec2::ZERO; 4];
+    let mut scene = scene_with(vec![plane], m, map(4, 2, |_| Vec3::ZERO));
+    scene.environment = None;
+    let light = common::point_light(
+        Vec3::new(0.0, -0.5, 0.0),
+        Vec3::splat(2.0),
+        raytree::render::Attenuation::NONE,
+    );
+    let trace = TraceSettings {
+        ambient: Vec3::ZERO,
+        ..Default::default()
+    };
+    let s = settings(9, 9, trace);
+    let (film, _) = render(&scene, &accel(&scene), &top_down_camera(), &[light], &s).unwrap();
+    let c = film.pixel(4, 4).color;
+    Vec3::new(c[0], c[1], c[2])
+}
+
 #[test]
 fn a_point_light_behind_a_thin_sheet_lights_it_through() {
     let sheet = |dt: f32| {
@@ -323,27 +346,34 @@ fn a_point_light_behind_a_thin_sheet_lights_it_through() {
             });
             p.double_sided = true;
         }
-        let mut plane = common::floor(0.0, 1.0);
-        plane.primitives[0].material = Some(0);
-        plane.primitives[0].uvs = vec![Vec2::ZERO; 4];
-        let mut scene = scene_with(vec![plane], m, map(4, 2, |_| Vec3::ZERO));
-        scene.environment = None;
-        let light = common::point_light(
-            Vec3::new(0.0, -0.5, 0.0),
-            Vec3::splat(2.0),
-            raytree::render::Attenuation::NONE,
-        );
-        let trace = TraceSettings {
-            ambient: Vec3::ZERO,
-            ..Default::default()
-        };
-        let s = settings(9, 9, trace);
-        let (film, _) = render(&scene, &accel(&scene), &top_down_camera(), &[light], &s).unwrap();
-        let c = film.pixel(4, 4).color;
-        Vec3::new(c[0], c[1], c[2])
+        sheet_over_point_light(m)
     };
     let want = Vec3::new(1.0, 0.5, 0.25) * 2.0 / std::f32::consts::PI;
     let got = sheet(1.0);
+    assert!(
+        (got - want).abs().max_element() < 0.02 * want.x,
+        "{got} vs {want}"
+    );
+    assert_eq!(sheet(0.0), Vec3::ZERO);
+}
+
+/// A point light behind a rough thin glass sheet (transmission, no volume) glows through it
+/// by the thin-walled BTDF: straight below the light, seen head-on, T·D(1)·Vis(1, 1) =
+/// T / (4π α_t²) of the light's irradiance, α_t = roughness²·clamp(2η − 2, 0, 1); through a
+/// smooth sheet it is a point no camera ray sees (nothing).
+#[test]
+fn a_point_light_glows_through_rough_thin_glass() {
+    let sheet = |roughness: f32| {
+        let mut m = gltf_material(Vec3::new(1.0, 0.8, 0.5), 0.0, roughness, 0.0);
+        if let Some(p) = m.pbr.as_mut() {
+            p.transmission = 1.0;
+            p.double_sided = true;
+        }
+        sheet_over_point_light(m)
+    };
+    let alpha_t = 0.5f32 * 0.5;
+    let want = Vec3::new(1.0, 0.8, 0.5) * 2.0 / (4.0 * std::f32::consts::PI * alpha_t * alpha_t);
+    let got = sheet(0.5);
     assert!(
         (got - want).abs().max_element() < 0.02 * want.x,
         "{got} vs {want}"
@@ -545,6 +575,27 @@ fn the_command_line_lights_a_file_by_its_lights_and_the_environment() {
     let lights = root["lights"].as_array().unwrap();
     assert_eq!(lights.len(), 5, "the lamp's five point lights");
     assert!(lights.iter().any(|l| l["brdf"].is_object()), "{lights:?}");
+    // The lamp's bulb and shade emit: they light the node too.
+    assert_eq!(root["emitters"]["samples"], 2, "{root}");
+
+    // Candela in scene-linear units: 683 cd are one unit (`--light-units standard`, the
+    // default, as Blender imports them), or the intensity as it is (`unitless`).
+    let unitless = explain(&["--light-units", "unitless"]);
+    let raw = unitless["nodes"][0]["lights"].as_array().unwrap();
+    let mut compared = 0;
+    for (l, r) in lights.iter().zip(raw) {
+        for axis in 0..3 {
+            let (a, b) = (
+                l["contribution"][axis].as_f64().unwrap(),
+                r["contribution"][axis].as_f64().unwrap(),
+            );
+            if b > 0.0 {
+                assert!((a * 683.0 / b - 1.0).abs() < 1e-4, "{a} vs {b}");
+                compared += 1;
+            }
+        }
+    }
+    assert!(compared > 0, "{lights:?}");
 
     let alone = explain(&["--no-file-lights"]);
     let root = &alone["nodes"][0];
@@ -587,6 +638,8 @@ fn the_command_line_lights_a_file_by_its_lights_and_the_environment() {
         "{lobes:?}"
     );
     assert_eq!(info["plan"]["environment_lights"], 8);
+    assert_eq!(info["plan"]["emitter_samples"], 2);
+    assert!(info["plan"]["emitter_triangles"].as_u64().unwrap() > 100);
 }
 
 /// An orthographic view straight down at a white metal plane (roughness 0.3, tangents along

@@ -73,9 +73,11 @@ doc = {
     "asset": {"version": "2.0", "generator": "raytree scenes/glass-bunny/generate.py"},
     "extensionsUsed": ["KHR_materials_transmission", "KHR_materials_ior", "KHR_materials_volume",
                        "KHR_lights_punctual"],
+    # Candela, as glTF has it: 683 cd are one unit of radiant intensity in Blender's (and
+    # raytree's default) photometric conversion.
     "extensions": {"KHR_lights_punctual": {"lights": [
-        {"name": "key", "type": "point", "color": [1.0, 0.95, 0.9], "intensity": 28.0},
-        {"name": "fill", "type": "point", "color": [0.8, 0.9, 1.0], "intensity": 9.0},
+        {"name": "key", "type": "point", "color": [1.0, 0.95, 0.9], "intensity": 28.0 * 683},
+        {"name": "fill", "type": "point", "color": [0.8, 0.9, 1.0], "intensity": 9.0 * 683},
     ]}},
     "scene": 0,
     "scenes": [{"nodes": [0, 1, 2, 3, 4],

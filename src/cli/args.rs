@@ -508,6 +508,13 @@ pub struct TreeArgs {
     #[arg(long, value_name = "N", default_value_t = crate::render::whitted::DEFAULT_ENVIRONMENT_LIGHTS, value_parser = clap::value_parser!(u32).range(0..=1024))]
     pub environment_lights: u32,
 
+    /// Points drawn on the emitting surfaces of glTF materials per hit, each with its shadow
+    /// ray, so what glows lights its surroundings (N at the root of the tree; below it N times
+    /// the node's share of the pixel, at least 1; triangles drawn by their emitted power). 0:
+    /// emission lights nothing (it is still seen). Only with the glTF BRDF.
+    #[arg(long, value_name = "N", default_value_t = crate::render::whitted::DEFAULT_EMITTER_SAMPLES, value_parser = clap::value_parser!(u32).range(0..=1024))]
+    pub emitter_samples: u32,
+
     /// How surfaces read their colour textures (base colour, emissive, specular and sheen
     /// colour): footprint (averaged over what the ray that hit covers, from mip levels, so a
     /// distant texture does not alias) or bilinear (the value at the hit point). Data textures
@@ -519,6 +526,14 @@ pub struct TreeArgs {
     /// --light lights or, with neither, the default rig light the scene instead.
     #[arg(long)]
     pub no_file_lights: bool,
+
+    /// What the file's light intensities (KHR_lights_punctual: candela, lux) are in the
+    /// render's scene-linear units: standard (photometric, 683 lm/W: a light of 683 cd gives the
+    /// radiance of one unit of an environment map or of emission, as Blender's glTF importer
+    /// has it by default) or unitless (the intensity as it is, Blender's "Unitless" mode and the
+    /// Khronos sample viewer's).
+    #[arg(long, value_enum, default_value_t = crate::render::lights::LightUnits::Standard)]
+    pub light_units: crate::render::lights::LightUnits,
 
     /// How far spawned rays start off their surface: error-bound (a bound on the hit point's
     /// rounding error, a few ULPs), ulps (Wächter & Binder's 256 ULPs of each coordinate), or a

@@ -115,6 +115,13 @@ fn write_text(out: &mut impl Write, r: &Report<'_>) -> std::io::Result<()> {
             "off".to_string()
         }
     )?;
+    if r.plan.emitter_samples > 0 {
+        writeln!(
+            out,
+            "emitter lights: {} points a hit on {} emitting triangles (below the root: that many times the node's share, at least 1)",
+            r.plan.emitter_samples, r.plan.emitter_triangles
+        )?;
+    }
     for (i, l) in r.lights.iter().enumerate() {
         let at = match l.position {
             Some(p) => format!("point at {}", v(p)),
@@ -224,6 +231,17 @@ fn write_text(out: &mut impl Write, r: &Report<'_>) -> std::io::Result<()> {
                     v(sky.diffuse),
                     v(sky.specular),
                     v(sky.contribution)
+                )?;
+            }
+            if let Some(e) = &n.emitters {
+                writeln!(
+                    out,
+                    "{indent}    emitters: {} points, {} the surface faces (shadow rays) → diffuse (and sheen) {} + specular {} → {}",
+                    e.samples,
+                    e.shadow_rays,
+                    v(e.diffuse),
+                    v(e.specular),
+                    v(e.contribution)
                 )?;
             }
             if let Some(l) = &n.lobes {

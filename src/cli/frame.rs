@@ -69,6 +69,14 @@ pub(crate) fn frame_orbited(
         &bounds,
         !t.no_default_lights && !environment_lights,
     );
+    // The file's photometric intensities in the render's units.
+    let units = t.light_units.scale();
+    for l in lights
+        .iter_mut()
+        .filter(|l| l.source == crate::render::lights::LightSource::File)
+    {
+        l.intensity *= units;
+    }
     // The rig's intensities are the Phong formula's (a white diffuse surface facing the key
     // light shows its f(d)); the glTF BRDF's diffuse lobe is base/π, so for glTF materials the
     // rig is π times as strong and a glTF file looks as bright as before.
@@ -103,6 +111,7 @@ pub(crate) fn frame_orbited(
         ray_offset: a.tree.ray_offset,
         shading: t.shading,
         environment_lights: t.environment_lights,
+        emitter_samples: t.emitter_samples,
         texture_filter: t.texture_filter,
     };
     Ok(Frame {

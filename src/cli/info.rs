@@ -479,10 +479,18 @@ fn write_text(out: &mut impl Write, r: &Report) -> std::io::Result<()> {
     }
     writeln!(
         out,
-        "  lobes: {}  environment lights: {}",
+        "  lobes: {}  environment lights: {}  emitter lights: {}",
         p.lobes.join(", "),
         if p.environment_lights > 0 {
             format!("{} directions a hit", p.environment_lights)
+        } else {
+            "none".to_string()
+        },
+        if p.emitter_samples > 0 {
+            format!(
+                "{} points a hit on {} emitting triangles",
+                p.emitter_samples, p.emitter_triangles
+            )
         } else {
             "none".to_string()
         }

@@ -604,6 +604,23 @@ pub(super) fn run(a: &StudyArgs) -> Result<(), CliError> {
             plan.push(("environment_lights", n.to_string(), base_key, s));
         }
     }
+    // Emitting surfaces as lights: how many points a hit draws on them (only where a glTF
+    // material emits).
+    let emits = loaded.scene.materials.iter().any(|m| {
+        m.pbr
+            .as_ref()
+            .is_some_and(|p| !p.unlit && p.emissive.max_element() > 0.0)
+    });
+    if emits {
+        let mut counts = vec![0u32, 1, 4, 16, base_settings.trace.emitter_samples];
+        counts.sort_unstable();
+        counts.dedup();
+        for n in counts {
+            let mut s = base_settings;
+            s.trace.emitter_samples = n;
+            plan.push(("emitter_samples", n.to_string(), base_key, s));
+        }
+    }
     if loaded.scene.materials.iter().any(|m| m.pbr.is_some()) {
         for shading in [Shading::Gltf, Shading::Phong] {
             let mut s = base_settings;

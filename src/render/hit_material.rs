@@ -160,6 +160,25 @@ pub fn coefficients(textures: &Texels<'_>, s: &SurfaceHit<'_>) -> Coefficients {
     evaluate(textures, s)
 }
 
+/// What the surface `s` emits (radiance): emissiveFactor × emissiveStrength × emissiveTexture
+/// for a lit glTF material, as [`evaluate`] gives it, without the rest of the material (an
+/// emitter's light sample needs only this). Zero for other materials.
+#[inline]
+pub fn emission(textures: &Texels<'_>, s: &SurfaceHit<'_>) -> Vec3 {
+    let (Some(pbr), Some(f)) = (&s.material.pbr, &s.phong.pbr) else {
+        return Vec3::ZERO;
+    };
+    if f.unlit {
+        return Vec3::ZERO;
+    }
+    let t = pbr
+        .emissive_texture
+        .as_ref()
+        .and_then(|r| textures.color(r, s.uv_for(r)))
+        .map_or(Vec3::ONE, |c| c.truncate());
+    (f.emission * t).max(Vec3::ZERO)
+}
+
 /// [`coefficients`] of a textured material (each slot looked up with its own UV set). Out of
 /// line: most hits are on materials without textures.
 #[inline(never)]

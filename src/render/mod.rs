@@ -40,6 +40,7 @@ use crate::film::{Film, FilmError, FilmRows, HitSample, PixelAccumulator, PixelS
 use crate::scene::Scene;
 pub use camera::{CameraError, CameraOverrides, CameraProjection, Raster, RenderCamera};
 use environment_mips::EnvironmentMips;
+use lights::emitters::EmitterLights;
 use lights::environment::EnvironmentLights;
 pub use lights::{Attenuation, RenderLight};
 pub use plan::{EffectsPlan, Shading, ShadowMode, TextureFilter};
@@ -141,7 +142,9 @@ impl EffectsPlan {
     /// The plan for `scene` lit by `lights` lights under `trace`.
     pub fn derive_for_scene(scene: &Scene, lights: usize, trace: &TraceSettings) -> EffectsPlan {
         let sky = environment_lights(scene, trace);
-        plan_prepared(&PreparedScene::new(scene), lights, trace, sky.as_ref())
+        let prepared = PreparedScene::new(scene);
+        let emitters = emitter_lights(&prepared, trace);
+        plan_prepared(&prepared, lights, trace, (sky.as_ref(), emitters.as_ref()))
     }
 }
 
@@ -161,11 +164,19 @@ fn environment_lights(scene: &Scene, trace: &TraceSettings) -> Option<Environmen
     (trace.environment_lights > 0).then(|| EnvironmentLights::new(env, trace.environment_lights))
 }
 
+/// The scene's emitting surfaces as lights, when the glTF BRDF shades and the settings draw
+/// points on them.
+fn emitter_lights(prepared: &PreparedScene<'_>, trace: &TraceSettings) -> Option<EmitterLights> {
+    (trace.shading == Shading::Gltf)
+        .then(|| EmitterLights::new(prepared, trace.emitter_samples))
+        .flatten()
+}
+
 fn plan_prepared(
     prepared: &PreparedScene<'_>,
     lights: usize,
     trace: &TraceSettings,
-    sky: Option<&EnvironmentLights>,
+    (sky, emitters): (Option<&EnvironmentLights>, Option<&EmitterLights>),
 ) -> EffectsPlan {
     let table = prepared.phong_table();
     let names = |i: usize| -> &str {
@@ -194,6 +205,8 @@ fn plan_prepared(
     plan.texture_slots = slots;
     plan.environment = prepared.scene.environment.is_some();
     plan.environment_lights = sky.map_or(0, |s| s.samples);
+    plan.emitter_samples = emitters.map_or(0, |e| e.samples);
+    plan.emitter_triangles = emitters.map_or(0, EmitterLights::len);
     // Shadow rays walk through cut-outs, and through the transmitting surfaces the shadow
     // mode lets light through; the sky's shadow rays as the lights' do.
     let passes = used.iter().filter_map(|&i| table.get(i)).any(|p| {
@@ -201,7 +214,8 @@ fn plan_prepared(
         p.transmits() && trace.shadows.passes(gltf)
     });
     plan.transmittance_walk =
-        (plan.lights > 0 || plan.environment_lights > 0) && (plan.alpha_mask || passes);
+        (plan.lights > 0 || plan.environment_lights > 0 || plan.emitter_samples > 0)
+            && (plan.alpha_mask || passes);
     // The lobes the used materials shade with; under the glTF BRDF every lit glTF material
     // reflects (its specular lobe), so the tree grows where it may.
     let mut lobes: Vec<&'static str> = Vec::new();
@@ -314,8 +328,14 @@ pub fn render_cancellable<A: Accelerator>(
     }
     let prepared = PreparedScene::new(scene);
     let sky = environment_lights(scene, &settings.trace);
+    let emitters = emitter_lights(&prepared, &settings.trace);
     let mips = scene.environment.as_ref().map(EnvironmentMips::new);
-    let plan = plan_prepared(&prepared, lights.len(), &settings.trace, sky.as_ref());
+    let plan = plan_prepared(
+        &prepared,
+        lights.len(),
+        &settings.trace,
+        (sky.as_ref(), emitters.as_ref()),
+    );
     let texture_mips = texture_mips(scene, &plan, &settings.trace);
     let pool = thread_pool(settings.threads)?;
     let threads = pool.current_num_threads();
@@ -333,7 +353,12 @@ pub fn render_cancellable<A: Accelerator>(
         lights,
         settings,
         &plan,
-        (sky.as_ref(), mips.as_ref(), texture_mips.as_ref()),
+        (
+            sky.as_ref(),
+            emitters.as_ref(),
+            mips.as_ref(),
+            texture_mips.as_ref(),
+        ),
     );
     tracer.origin = (traced.x0, traced.y0);
     let rays = pool.install(|| {
@@ -393,8 +418,14 @@ pub fn explain<A: Accelerator>(
     enable_flush_to_zero();
     let prepared = PreparedScene::new(scene);
     let sky = environment_lights(scene, &settings.trace);
+    let emitters = emitter_lights(&prepared, &settings.trace);
     let mips = scene.environment.as_ref().map(EnvironmentMips::new);
-    let plan = plan_prepared(&prepared, lights.len(), &settings.trace, sky.as_ref());
+    let plan = plan_prepared(
+        &prepared,
+        lights.len(),
+        &settings.trace,
+        (sky.as_ref(), emitters.as_ref()),
+    );
     let texture_mips = texture_mips(scene, &plan, &settings.trace);
     let tracer = Tracer::new(
         &prepared,
@@ -403,7 +434,12 @@ pub fn explain<A: Accelerator>(
         lights,
         settings,
         &plan,
-        (sky.as_ref(), mips.as_ref(), texture_mips.as_ref()),
+        (
+            sky.as_ref(),
+            emitters.as_ref(),
+            mips.as_ref(),
+            texture_mips.as_ref(),
+        ),
     );
     let mut counts = RayCounts::default();
     // The packet the render traces the pixel in, with the render's active lanes (bands start
@@ -538,8 +574,9 @@ impl<'a, A: Accelerator> Tracer<'a, A> {
         lights: &'a [RenderLight],
         settings: &'a RenderSettings,
         plan: &'a EffectsPlan,
-        (sky, env_mips, texture_mips): (
+        (sky, emitters, env_mips, texture_mips): (
             Option<&'a EnvironmentLights>,
+            Option<&'a EmitterLights>,
             Option<&'a EnvironmentMips>,
             Option<&'a TextureMips>,
         ),
@@ -553,6 +590,7 @@ impl<'a, A: Accelerator> Tracer<'a, A> {
                 settings: &settings.trace,
                 plan,
                 sky,
+                emitters,
                 env_mips,
                 texture_mips,
                 camera_cone: RayCone::camera(

@@ -88,6 +88,10 @@ pub struct EffectsPlan {
     /// Directions drawn from the environment per hit to light it (0: it lights nothing,
     /// rays that leave the scene still see it).
     pub environment_lights: u32,
+    /// Points drawn on the emitting surfaces per hit to light it (0: emission lights
+    /// nothing), and how many triangles emit.
+    pub emitter_samples: u32,
+    pub emitter_triangles: usize,
     /// The lobes the used materials shade with: `phong`, or the glTF BRDF's `lambert`,
     /// `ggx`, `clearcoat`, `transmission`.
     pub lobes: Vec<&'static str>,
@@ -137,6 +141,8 @@ impl EffectsPlan {
             alpha_mask,
             lights,
             environment_lights: 0,
+            emitter_samples: 0,
+            emitter_triangles: 0,
             lobes: Vec::new(),
             reflective_materials: reflective,
             transmissive_materials: transmissive,

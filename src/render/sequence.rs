@@ -18,6 +18,8 @@ pub enum Purpose {
     Reflection(u32),
     /// The microfacet a rough refraction child crosses at a node of this depth.
     Refraction(u32),
+    /// The points drawn on emitting surfaces at a node of this depth.
+    Emitter(u32),
 }
 
 impl Purpose {
@@ -27,6 +29,7 @@ impl Purpose {
             Purpose::Sky(d) => d.wrapping_mul(4),
             Purpose::Reflection(d) => d.wrapping_mul(4) | 1,
             Purpose::Refraction(d) => d.wrapping_mul(4) | 2,
+            Purpose::Emitter(d) => d.wrapping_mul(4) | 3,
         }
     }
 }
@@ -94,6 +97,16 @@ impl SampleSeed {
         let r = hash(self.pixel ^ hash(purpose.code() ^ 0x7F4A_7C15));
         let a = (self.index as f32 + 0.5) / n as f32 + unit(r);
         a - a.floor()
+    }
+}
+
+impl SampleSeed {
+    /// A uniform number in [0, 1) for draw `j` of `purpose` of this camera sample, unrelated
+    /// to its points (a coin for Russian roulette).
+    #[inline]
+    pub fn coin(&self, purpose: Purpose, j: u32) -> f32 {
+        let k = hash(self.index.wrapping_mul(0x9E37_79B9) ^ j.wrapping_mul(0x85EB_CA6B));
+        unit(hash(self.pixel ^ hash(purpose.code() ^ 0x1B87_3593 ^ k)))
     }
 }
 

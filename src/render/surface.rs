@@ -429,6 +429,30 @@ impl<'s> PreparedScene<'s> {
         Some((inst, pi, prim, corners))
     }
 
+    /// The world-space corners of the triangle `hit` names (its barycentrics unused).
+    pub fn world_corners(&self, hit: &Hit) -> Option<[Vec3; 3]> {
+        let (inst, pi, prim, corners) = self.hit_triangle(hit)?;
+        Self::placed_corners(inst, pi, prim, corners)
+    }
+
+    /// The corners `corners` of `prim` placed in the world by `inst`.
+    #[inline]
+    fn placed_corners(
+        inst: &crate::scene::Instance,
+        pi: &PreparedInstance,
+        prim: &crate::scene::Primitive,
+        corners: [u32; 3],
+    ) -> Option<[Vec3; 3]> {
+        let [p0, p1, p2] = corners.map(|i| prim.positions.get(i as usize).copied());
+        let (p0, p1, p2) = (p0?, p1?, p2?);
+        Some(if pi.identity {
+            [p0, p1, p2]
+        } else {
+            let m = &inst.transform;
+            [p0, p1, p2].map(|p| m.transform_point3(p))
+        })
+    }
+
     /// How many units of each UV set (0 and 1) a unit of length on the hit's triangle spans,
     /// world space: √(A_uv / A) of its areas in the set and in the world (0 where the mesh has
     /// no such set or the triangle no area). What turns a ray cone's width into a texture
@@ -438,19 +462,8 @@ impl<'s> PreparedScene<'s> {
         let Some((inst, pi, prim, [a, b, c])) = self.hit_triangle(hit) else {
             return none;
         };
-        let corners = [a, b, c].map(|i| prim.positions.get(i as usize).copied());
-        let [Some(p0), Some(p1), Some(p2)] = corners else {
+        let Some([p0, p1, p2]) = Self::placed_corners(inst, pi, prim, [a, b, c]) else {
             return none;
-        };
-        let (p0, p1, p2) = if pi.identity {
-            (p0, p1, p2)
-        } else {
-            let m = &inst.transform;
-            (
-                m.transform_point3(p0),
-                m.transform_point3(p1),
-                m.transform_point3(p2),
-            )
         };
         let area = (p1 - p0).cross(p2 - p0).length();
         let density = |set: &[glam::Vec2]| -> f32 {

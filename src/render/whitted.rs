@@ -22,6 +22,7 @@ use glam::Vec3;
 use super::bsdf::{Eval, GltfLobes};
 use super::environment_mips::EnvironmentMips;
 use super::hit_material;
+use super::lights::emitters::EmitterLights;
 use super::lights::environment::EnvironmentLights;
 use super::lights::{Attenuation, LightSample, RenderLight};
 use super::optics::{
@@ -35,9 +36,11 @@ use super::surface::{PreparedScene, SurfaceHit};
 use super::texture_mips::{Texels, TextureMips};
 use crate::accel::{lanes, Accelerator, Hit, LaneMask, Ray, Rays8};
 
+mod emitters;
 mod gltf_children;
 mod local;
 mod sky;
+pub use emitters::EmitterTerm;
 use local::Local;
 pub use sky::SkyTerm;
 
@@ -72,6 +75,10 @@ pub struct TraceSettings {
     /// shadow ray (K at the tree's root, K times the node's weight below it, at least 1); 0: the
     /// map lights nothing.
     pub environment_lights: u32,
+    /// Points drawn on the emitting surfaces of glTF materials per hit to light it, each with
+    /// its shadow ray (counted as `environment_lights` is); 0: emission lights nothing (it is
+    /// still seen).
+    pub emitter_samples: u32,
     /// How colour textures are read: over the ray's footprint or bilinearly at the hit.
     pub texture_filter: TextureFilter,
 }
@@ -122,6 +129,7 @@ impl Default for TraceSettings {
             ray_offset: RayOffset::ErrorBound,
             shading: ShadingModel::Gltf,
             environment_lights: DEFAULT_ENVIRONMENT_LIGHTS,
+            emitter_samples: DEFAULT_EMITTER_SAMPLES,
             texture_filter: TextureFilter::Footprint,
         }
     }
@@ -129,6 +137,9 @@ impl Default for TraceSettings {
 
 /// Default number of directions an environment map lights a hit with.
 pub const DEFAULT_ENVIRONMENT_LIGHTS: u32 = 8;
+
+/// Default number of points the emitting surfaces light a hit with.
+pub const DEFAULT_EMITTER_SAMPLES: u32 = 2;
 
 /// Default contribution cutoff: branches that can change the pixel by less than 1/1000 of
 /// their intensity are pruned.
@@ -264,6 +275,9 @@ pub struct NodeRecord {
     /// The environment's light (`None` where it lights nothing).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub sky: Option<SkyTerm>,
+    /// The emitting surfaces' light (`None` where they light nothing).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub emitters: Option<EmitterTerm>,
     /// The glTF BRDF's lobes at the hit, when it shades the node.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub lobes: Option<GltfLobes>,
@@ -584,6 +598,8 @@ pub struct Integrator<'a, A> {
     pub plan: &'a EffectsPlan,
     /// The environment as a light (`None`: there is none, or it lights nothing).
     pub sky: Option<&'a EnvironmentLights>,
+    /// The emitting surfaces as lights (`None`: nothing emits, or they light nothing).
+    pub emitters: Option<&'a EmitterLights>,
     /// The environment map's coarser levels, which rays leaving the scene read over their
     /// cone's footprint (`None` without an environment: cones are not followed).
     pub env_mips: Option<&'a EnvironmentMips>,
@@ -868,12 +884,15 @@ impl<A: Accelerator> Integrator<'_, A> {
         let shadow_rays = self.plan.shadows
             && p.lit
             && match &lobes {
-                Some(l) => l.lit_by_lights(),
+                Some(l) => l.lit_by_lights() || gltf_children::frosted_alpha(p, l).is_some(),
                 None => any_positive(c.kd) || (p.highlight && any_positive(c.ks)),
             };
         let outside = self.spawn(&s, ng, ray.origin);
-        // Lights behind a thin diffusely transmitting surface reach it from the far side.
-        let behind = if lobes.is_some_and(|l| l.lit_from_behind()) {
+        // Lights behind a thin diffusely transmitting surface, or a rough thin wall, reach it
+        // from the far side.
+        let behind = if lobes
+            .is_some_and(|l| l.lit_from_behind() || gltf_children::frosted_alpha(p, &l).is_some())
+        {
             self.spawn(&s, -ng, ray.origin)
         } else {
             outside
@@ -1130,12 +1149,32 @@ impl<A: Accelerator> Integrator<'_, A> {
             }
             _ => None,
         };
+        // The emitting surfaces' light, likewise (glTF materials).
+        let glow = match (self.emitters, &sh.lobes) {
+            (Some(em), Some(l)) if p.lit && l.lit_by_lights() => {
+                let term = self.emitter_term(
+                    em,
+                    ray,
+                    sh,
+                    l,
+                    seed,
+                    (depth, weight),
+                    child_specular,
+                    0.2126 * local.x + 0.7152 * local.y + 0.0722 * local.z,
+                    counts,
+                );
+                local += term.contribution;
+                Some(term)
+            }
+            _ => None,
+        };
         if O::ENABLED {
             if let Some(r) = obs.get_mut(id) {
                 r.ambient = ambient;
                 r.emission = emission;
                 r.lights = terms;
                 r.sky = sky;
+                r.emitters = glow;
                 r.lobes = sh.lobes;
                 r.local = local;
                 r.contribution = weight * local;
@@ -1426,6 +1465,7 @@ impl<A: Accelerator> Integrator<'_, A> {
             emission: Vec3::ZERO,
             lights: Vec::new(),
             sky: None,
+            emitters: None,
             lobes: None,
             miss_weight: 1.0,
             local,

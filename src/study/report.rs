@@ -135,6 +135,13 @@ pub const FAMILIES: &[Family] = &[
         iso: "sampling",
     },
     Family {
+        knob: "emitter_samples",
+        title: "Emitter lights: points drawn on emitting surfaces per hit",
+        metric: Metric::ReferenceRmse,
+        diff: DiffBasis::Reference,
+        iso: "sampling",
+    },
+    Family {
         knob: "shading",
         title: "Shading of glTF materials: the glTF BRDF or the seed's Phong mapping",
         metric: Metric::ReferenceRmse,

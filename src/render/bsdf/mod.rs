@@ -39,6 +39,7 @@ pub mod iridescence;
 pub mod lambert;
 pub mod sheen;
 pub mod specular_normal;
+pub mod thin_transmission;
 
 use glam::Vec3;
 

@@ -2,7 +2,8 @@
 //! distance attenuation f(d).
 //!
 //! - A file's point and spot lights (glTF `KHR_lights_punctual`) are in their glTF units:
-//!   Il = colour × intensity (candela) with glTF's inverse-square law, f(d) = 1/d²
+//!   Il = colour × intensity (candela; the command line converts it to scene-linear units,
+//!   [`LightUnits`]) with glTF's inverse-square law, f(d) = 1/d²
 //!   (a0 = 0, a1 = 0, a2 = 1), unless the file declares its own attenuation; times glTF's
 //!   smooth `range` window; spot lights fade between their inner and outer cone as glTF's
 //!   reference does. Directional lights (lux) have f = 1.
@@ -14,9 +15,37 @@ use glam::Vec3;
 
 use crate::scene::{Bounds, Light, LightKind};
 
+pub mod emitters;
 pub mod environment;
 
 use super::camera::RenderCamera;
+
+/// What a file's light intensities (glTF: candela for point and spot lights, lux for
+/// directional ones) are in the render's scene-linear units (`--light-units`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LightUnits {
+    /// Photometric at 683 lm/W: 683 cd (lx) give one unit of radiant intensity (irradiance),
+    /// so a file's lights sit beside an environment map's and its emission's radiance as in
+    /// Blender (its glTF importer's default "Standard" lighting mode).
+    #[default]
+    Standard,
+    /// The intensity as it is (Blender's "Unitless" mode, the Khronos sample viewer's).
+    Unitless,
+}
+
+/// Lumens per watt of the photometric conversion (Blender's `PBR_WATTS_TO_LUMENS`).
+pub const LUMENS_PER_WATT: f32 = 683.0;
+
+impl LightUnits {
+    /// What a file light's intensity is multiplied by.
+    pub fn scale(self) -> f32 {
+        match self {
+            LightUnits::Standard => 1.0 / LUMENS_PER_WATT,
+            LightUnits::Unitless => 1.0,
+        }
+    }
+}
 
 /// f(d) = 1 / (a0 + a1 d + a2 d²), the distance attenuation of the course notes.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]

@@ -11,9 +11,9 @@ use glam::Vec3;
 
 use super::{Child, Integrator, Media, Observer, RayCounts, RayKind, Shading, Up};
 use crate::accel::{Accelerator, Ray};
-use crate::render::bsdf::{power_heuristic, GltfLobes};
+use crate::render::bsdf::{power_heuristic, thin_transmission, GltfLobes};
 use crate::render::optics::{reflect, refract};
-use crate::render::phong::any_positive;
+use crate::render::phong::{any_positive, Phong};
 use crate::render::ray_cone::RayCone;
 use crate::render::sequence::{Purpose, SampleSeed};
 
@@ -24,6 +24,16 @@ use crate::render::sequence::{Purpose, SampleSeed};
 /// rays all end on the object itself, so only the child carries the light its inner surface
 /// reflects (total internal reflection beyond the critical angle, most of it).
 const ROUGH_DIELECTRIC: f32 = 0.5;
+
+/// The roughness α_t of the thin-walled BTDF of a rough thin transmitting surface (a glTF
+/// transmission without a volume, Phong terms `p`, lobes `l`): `None` where it lets light
+/// through unblurred (smooth, refracting, or through BLEND alpha's holes).
+#[inline]
+pub(super) fn frosted_alpha(p: &Phong, l: &GltfLobes) -> Option<f32> {
+    let alpha = thin_transmission::roughness(l.alpha, p.eta);
+    (!p.refracts && !l.base_is_mirror() && l.opacity >= 1.0 && l.transmission > 0.0 && alpha > 0.0)
+        .then_some(alpha)
+}
 
 impl<A: Accelerator> Integrator<'_, A> {
     /// Whether a node at `depth` with lobes `l` sends a reflection child for its specular
@@ -120,15 +130,13 @@ impl<A: Accelerator> Integrator<'_, A> {
             // mirrored through the surface, of α·clamp(2η − 2, 0, 1) (the Khronos sample
             // viewer's l_mirror and applyIorToRoughness). Light that passes where BLEND alpha
             // is below 1 goes through a hole: it stays sharp.
-            let thin_alpha = l.alpha * (2.0 * p.eta - 2.0).clamp(0.0, 1.0);
-            let thin_blur =
-                (!p.refracts && !l.base_is_mirror() && l.opacity >= 1.0 && thin_alpha > 0.0)
-                    .then(|| {
-                        let h = self.visible_facet(seed, depth, ns, v, n_dot_v, thin_alpha);
-                        reflect(reflect(u, h), ns)
-                    })
-                    // A facet reflecting below the horizon: straight through instead.
-                    .filter(|t| t.dot(ns) < 0.0);
+            let thin_blur = frosted_alpha(p, l)
+                .map(|thin_alpha| {
+                    let h = self.visible_facet(seed, depth, ns, v, n_dot_v, thin_alpha);
+                    reflect(reflect(u, h), ns)
+                })
+                // A facet reflecting below the horizon: straight through instead.
+                .filter(|t| t.dot(ns) < 0.0);
             let refracted = thin_blur
                 .or_else(|| facet.and_then(|h| refract(u, h, ei / er)))
                 .filter(|t| t.dot(ng) < 0.0)

@@ -14,6 +14,7 @@ use glam::Vec3;
 
 use super::{shadow_tmax, Integrator, LightTerm, RayCounts, Shading};
 use crate::accel::{lanes, Accelerator, LaneMask, Ray, Rays8};
+use crate::render::bsdf::thin_transmission;
 use crate::render::lights::RenderLight;
 
 /// A node's local intensity, and for an observer its parts.
@@ -50,10 +51,12 @@ struct Lanes<const N: usize> {
     highlight: LaneMask,
     /// Lanes the glTF BRDF shades (their terms come from their lobes, not kd and ks).
     gltf: LaneMask,
-    /// Lanes lit from behind too (diffuse transmission), and where their shadow rays to
-    /// lights behind start.
+    /// Lanes lit from behind too (diffuse transmission, or a rough thin wall's transmission),
+    /// and where their shadow rays to lights behind start.
     thin: LaneMask,
     behind: [[f32; N]; 3],
+    /// Of those, the rough thin walls: α_t of their thin-walled BTDF (0 elsewhere).
+    frosted: [f32; N],
 }
 
 /// One light as seen from every lane: unit direction to it, distance, f(d) (with the range
@@ -97,6 +100,7 @@ impl<A: Accelerator> Integrator<'_, A> {
             gltf: 0,
             thin: 0,
             behind: [[0.0; N]; 3],
+            frosted: [0.0; N],
         };
         let mut value = [[0.0f32; N]; 3];
         for (lane, sh) in nodes.iter().enumerate() {
@@ -128,7 +132,12 @@ impl<A: Accelerator> Integrator<'_, A> {
             // metallic texture can give a highlight where the factors have none.
             let gltf = sh.lobes.is_some();
             v.gltf |= LaneMask::from(gltf) << lane;
-            let thin = sh.lobes.is_some_and(|l| l.lit_from_behind());
+            let frosted = sh
+                .lobes
+                .as_ref()
+                .and_then(|l| super::gltf_children::frosted_alpha(p, l));
+            v.frosted[lane] = frosted.unwrap_or(0.0);
+            let thin = sh.lobes.is_some_and(|l| l.lit_from_behind()) || frosted.is_some();
             v.thin |= LaneMask::from(thin) << lane;
             for axis in 0..3 {
                 v.behind[axis][lane] = sh.behind[axis];
@@ -171,7 +180,8 @@ impl<A: Accelerator> Integrator<'_, A> {
             for i in 0..N {
                 let front = !(ng_dot_l[i] <= 0.0 || n_dot_l[i] <= 0.0);
                 traced |= LaneMask::from(front) << i;
-                // A thin diffusely transmitting surface is lit from behind as well.
+                // A thin diffusely transmitting surface, or a rough thin wall, is lit from
+                // behind as well.
                 let back = v.thin & (1 << i) != 0 && ng_dot_l[i] < 0.0 && n_dot_l[i] < 0.0;
                 behind |= LaneMask::from(back) << i;
             }
@@ -251,7 +261,18 @@ impl<A: Accelerator> Integrator<'_, A> {
                 };
                 let at = |a: &[[f32; N]; 3]| Vec3::new(a[0][lane], a[1][lane], a[2][lane]);
                 let cos = lobes.cosines(at(&v.ns), at(&v.view), at(&l.to_light));
-                let e = lobes.eval(&cos);
+                let mut e = lobes.eval(&cos);
+                if behind & (1 << lane) != 0 && v.frosted[lane] > 0.0 {
+                    // Through a rough thin wall: its thin-walled BTDF (a ray cannot find a
+                    // punctual light, so the refraction child never does).
+                    e.specular += thin_transmission::eval(
+                        lobes.transmitted(cos.n_dot_v),
+                        v.frosted[lane],
+                        at(&v.ns),
+                        at(&v.view),
+                        at(&l.to_light),
+                    );
+                }
                 let vis = at(&visibility);
                 let term = light.intensity
                     * vis

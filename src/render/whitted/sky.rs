@@ -39,12 +39,7 @@ impl<A: Accelerator> Integrator<'_, A> {
     /// many as one seen directly, one seen in a 4 % reflection one.
     #[inline]
     pub(super) fn sky_samples(&self, sky: &EnvironmentLights, depth: u32, weight: Vec3) -> u32 {
-        if depth == 0 {
-            sky.samples
-        } else {
-            let w = weight.max_element().clamp(0.0, 1.0);
-            ((sky.samples as f32 * w).ceil() as u32).clamp(1, sky.samples)
-        }
+        super::emitters::scaled_samples(sky.samples, depth, weight)
     }
 
     /// The environment's light at node `sh` reached along `ray`.
@@ -72,32 +67,7 @@ impl<A: Accelerator> Integrator<'_, A> {
         let p = sh.surface.phong;
         let highlight = p.highlight && super::any_positive(c.ks);
         // Per direction: its ray and its two shares before visibility.
-        let mut rays = Rays8 {
-            origin: [[0.0; 8]; 3],
-            dir: [[0.0; 8]; 3],
-            tmin: [0.0; 8],
-            tmax: [f32::INFINITY; 8],
-        };
-        let mut shares = [(Vec3::ZERO, Vec3::ZERO); 8];
-        let mut filled = 0usize;
-        let flush = |this: &Self,
-                     rays: &Rays8,
-                     shares: &[(Vec3, Vec3); 8],
-                     n: usize,
-                     out: &mut SkyTerm,
-                     counts: &mut RayCounts| {
-            if n == 0 {
-                return;
-            }
-            let active: LaneMask = if n >= 8 { 0xFF } else { (1u8 << n) - 1 };
-            let clear = this.sky_visibility(rays, active, counts);
-            for lane in lanes(active) {
-                let t = clear[lane];
-                out.diffuse += shares[lane].0 * t;
-                out.specular += shares[lane].1 * t;
-            }
-            out.shadow_rays += n as u32;
-        };
+        let mut batch = ShadowBatch::new();
         for s in sky.draws(seed.pool_pick(Purpose::Sky(depth)), k) {
             if s.pdf <= 0.0 {
                 continue;
@@ -153,23 +123,21 @@ impl<A: Accelerator> Integrator<'_, A> {
             if !(diffuse + specular).is_finite() {
                 continue;
             }
-            for axis in 0..3 {
-                rays.origin[axis][filled] = origin[axis];
-                rays.dir[axis][filled] = s.dir[axis];
-            }
-            shares[filled] = (diffuse, specular);
-            filled += 1;
-            if filled == 8 {
-                flush(self, &rays, &shares, 8, &mut out, counts);
-                filled = 0;
-            }
+            batch.push(
+                self,
+                origin,
+                s.dir,
+                f32::INFINITY,
+                (diffuse, specular),
+                counts,
+            );
         }
-        flush(self, &rays, &shares, filled, &mut out, counts);
+        (out.diffuse, out.specular, out.shadow_rays) = batch.finish(self, counts);
         out.contribution = out.diffuse + out.specular;
         out
     }
 
-    /// What reaches along each active lane of `rays` (towards the sky): 1 or 0 per lane, or the
+    /// What reaches along each active lane of `rays` (towards the sky or an emitter): 1 or 0 per lane, or the
     /// transmittance walk's colour, per lane.
     fn sky_visibility(&self, rays: &Rays8, active: LaneMask, counts: &mut RayCounts) -> [Vec3; 8] {
         let mut out = [Vec3::ZERO; 8];
@@ -195,5 +163,86 @@ impl<A: Accelerator> Integrator<'_, A> {
             out[lane] = self.shadow(rays.ray(lane), counts);
         }
         out
+    }
+}
+
+/// A node's shadow rays towards the environment or the emitters, gathered into 8-wide packets
+/// (they start at one point), each with the two shares (diffuse, specular) it carries if
+/// nothing blocks it.
+pub(super) struct ShadowBatch {
+    rays: Rays8,
+    shares: [(Vec3, Vec3); 8],
+    filled: usize,
+    diffuse: Vec3,
+    specular: Vec3,
+    shadow_rays: u32,
+}
+
+impl ShadowBatch {
+    pub(super) fn new() -> ShadowBatch {
+        ShadowBatch {
+            rays: Rays8 {
+                origin: [[0.0; 8]; 3],
+                dir: [[0.0; 8]; 3],
+                tmin: [0.0; 8],
+                tmax: [f32::INFINITY; 8],
+            },
+            shares: [(Vec3::ZERO, Vec3::ZERO); 8],
+            filled: 0,
+            diffuse: Vec3::ZERO,
+            specular: Vec3::ZERO,
+            shadow_rays: 0,
+        }
+    }
+
+    /// One more ray from `origin` along unit `dir` up to `tmax`, carrying `share`; a full
+    /// packet is traced at once.
+    #[inline]
+    pub(super) fn push<A: Accelerator>(
+        &mut self,
+        this: &Integrator<'_, A>,
+        origin: Vec3,
+        dir: Vec3,
+        tmax: f32,
+        share: (Vec3, Vec3),
+        counts: &mut RayCounts,
+    ) {
+        let i = self.filled;
+        for axis in 0..3 {
+            self.rays.origin[axis][i] = origin[axis];
+            self.rays.dir[axis][i] = dir[axis];
+        }
+        self.rays.tmax[i] = tmax;
+        self.shares[i] = share;
+        self.filled += 1;
+        if self.filled == 8 {
+            self.flush(this, counts);
+        }
+    }
+
+    fn flush<A: Accelerator>(&mut self, this: &Integrator<'_, A>, counts: &mut RayCounts) {
+        let n = self.filled;
+        if n == 0 {
+            return;
+        }
+        let active: LaneMask = if n >= 8 { 0xFF } else { (1u8 << n) - 1 };
+        let clear = this.sky_visibility(&self.rays, active, counts);
+        for lane in lanes(active) {
+            let t = clear[lane];
+            self.diffuse += self.shares[lane].0 * t;
+            self.specular += self.shares[lane].1 * t;
+        }
+        self.shadow_rays += n as u32;
+        self.filled = 0;
+    }
+
+    /// The rest traced: the diffuse and specular shares that reached, and the rays traced.
+    pub(super) fn finish<A: Accelerator>(
+        mut self,
+        this: &Integrator<'_, A>,
+        counts: &mut RayCounts,
+    ) -> (Vec3, Vec3, u32) {
+        self.flush(this, counts);
+        (self.diffuse, self.specular, self.shadow_rays)
     }
 }

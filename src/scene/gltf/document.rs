@@ -254,12 +254,13 @@ fn check_before_validation(root: &json::Root) -> Result<(), String> {
 /// file uses; docs/gltf-extensions.md says more).
 pub fn extension_status(name: &str) -> &'static str {
     match name {
-        "KHR_lights_punctual" => "honoured: point, spot and directional lights",
-        "KHR_materials_emissive_strength" | "KHR_materials_unlit" | "KHR_texture_transform" => {
-            "honoured"
+        "KHR_lights_punctual" => {
+            "honoured: point, spot and directional lights (photometric, 683 lm/W: --light-units)"
         }
+        "KHR_materials_emissive_strength" => "honoured (emitting surfaces light others)",
+        "KHR_materials_unlit" | "KHR_texture_transform" => "honoured",
         "KHR_materials_ior" | "KHR_materials_specular" => "honoured (the glTF BRDF's F0)",
-        "KHR_materials_transmission" => "honoured: the ray tree's refracted child (thin-walled without a volume: straight through, blurred by roughness)",
+        "KHR_materials_transmission" => "honoured: the ray tree's refracted child (thin-walled without a volume: straight through, blurred by roughness, lit from behind)",
         "KHR_materials_volume" => "honoured: Beer–Lambert attenuation inside",
         "KHR_materials_clearcoat" => "honoured: a GGX coat over the base, with its own normal",
         "KHR_materials_anisotropy" => "honoured: anisotropic GGX along the rotated tangent",

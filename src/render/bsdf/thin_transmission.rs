@@ -1,0 +1,86 @@
+//! The thin-walled transmission lobe lit by a light behind the surface (glTF
+//! `KHR_materials_transmission` without `KHR_materials_volume`): the specular lobe of roughness
+//! α_t = α·clamp(2η − 2, 0, 1) mirrored through the surface, as the specification's
+//! thin-walled BTDF and the Khronos sample viewer's `getPunctualRadianceTransmission` have it:
+//!
+//! f_t·|N·L| = T(N·V) · D(H; α_t) · Vis(N·L′, N·V; α_t) · N·L′,
+//!
+//! L′ = L − 2(N·L)N the light's direction mirrored to the viewer's side, H = (V + L′)/|V + L′|,
+//! and T(N·V) the transmitted share the refraction child carries (base colour × transmission
+//! × (1 − metallic), less what the specular layer and the coat reflect:
+//! [`super::GltfLobes::transmitted`]).
+//!
+//! The refraction child samples this lobe (a facet drawn from the visible normals of α_t, the
+//! view reflected about it and mirrored through the surface), so whatever a ray can find —
+//! the environment, emitting surfaces — it finds; only lights a ray cannot hit, the punctual
+//! ones, need the lobe evaluated: a lamp's bulb glowing through its frosted shade.
+
+use glam::Vec3;
+
+use super::ggx;
+
+/// f_t·|N·L| of a thin-walled surface of normal `n` (on the viewer's side) transmitting
+/// `transmitted` = T(N·V), of roughness `alpha_t`, for unit view `v` and unit light direction
+/// `l` behind the surface (N·L < 0). Zero for a light in front, or past grazing once mirrored.
+#[inline]
+pub fn eval(transmitted: Vec3, alpha_t: f32, n: Vec3, v: Vec3, l: Vec3) -> Vec3 {
+    let n_dot_l = n.dot(l);
+    if n_dot_l >= 0.0 || alpha_t < ggx::MIN_ALPHA {
+        return Vec3::ZERO;
+    }
+    let mirrored = l - 2.0 * n_dot_l * n;
+    let n_dot_v = n.dot(v).max(1e-4);
+    let h = (mirrored + v).normalize_or(n);
+    let a2 = alpha_t * alpha_t;
+    let n_dot_m = -n_dot_l;
+    let d = ggx::distribution(n.dot(h).clamp(0.0, 1.0), a2);
+    transmitted * (d * ggx::visibility(n_dot_m, n_dot_v, a2) * n_dot_m)
+}
+
+/// α_t = α·clamp(2η − 2, 0, 1): the roughness of a thin wall of index `eta` and specular α
+/// `alpha` (the sample viewer's `applyIorToRoughness`).
+#[inline]
+pub fn roughness(alpha: f32, eta: f32) -> f32 {
+    alpha * (2.0 * eta - 2.0).clamp(0.0, 1.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Over the hemisphere behind the surface the lobe transmits at most T (what the child
+    /// carries): nearly all of it for a moderately rough wall seen head-on, less for a rough
+    /// one seen obliquely (single scattering: what bounces between facets is lost, and some
+    /// mirrored directions fall past the horizon); a light in front gets nothing.
+    #[test]
+    fn the_lobe_transmits_at_most_what_the_child_carries() {
+        let n = Vec3::Z;
+        let t = Vec3::new(0.9, 0.6, 0.3);
+        for (alpha, view, least) in [
+            (0.3f32, Vec3::Z, 0.85),
+            (0.6, Vec3::new(0.5, 0.0, 0.866), 0.5),
+        ] {
+            let v = view.normalize();
+            // ∫ f_t |N·L| dω over the lower hemisphere, midpoint rule in (cos θ, φ).
+            let (nt, np) = (400, 200);
+            let mut sum = Vec3::ZERO;
+            for i in 0..nt {
+                let c = (i as f32 + 0.5) / nt as f32;
+                let s = (1.0 - c * c).sqrt();
+                for j in 0..np {
+                    let phi = std::f32::consts::TAU * (j as f32 + 0.5) / np as f32;
+                    let l = Vec3::new(s * phi.cos(), s * phi.sin(), -c);
+                    sum += eval(t, alpha, n, v, l);
+                }
+            }
+            let integral = sum * (std::f32::consts::TAU / (nt * np) as f32);
+            let share = integral / t;
+            assert!(
+                share.max_element() <= 1.001 && share.min_element() > least,
+                "α {alpha}: {share}"
+            );
+        }
+        assert_eq!(eval(t, 0.5, n, Vec3::Z, Vec3::Z), Vec3::ZERO);
+        assert_eq!(eval(t, 0.0, n, Vec3::Z, -Vec3::Z), Vec3::ZERO);
+    }
+}

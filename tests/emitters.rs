@@ -1,0 +1,154 @@
+//! Emitting glTF surfaces light what is around them: a white Lambert floor under an emitting
+//! square shows the square's radiance times the form factor between them (computed here in
+//! closed form), a textured emitter lights by its texture, `--emitter-samples 0` turns it
+//! off, and crops keep the full frame's bits.
+
+mod common;
+
+use common::{accel, settings};
+use glam::{Mat4, Vec3};
+use raytree::render::{render, CameraProjection, RenderCamera, TraceSettings};
+use raytree::scene::{Instance, Material, PbrMaterial, Scene};
+
+fn material(name: &str, base: Vec3, emissive: Vec3) -> Material {
+    Material {
+        name: name.into(),
+        pbr: Some(PbrMaterial {
+            base_color: base.extend(1.0),
+            metallic: 0.0,
+            roughness: 1.0,
+            specular_factor: 0.0,
+            emissive,
+            ..Default::default()
+        }),
+        ..Default::default()
+    }
+}
+
+/// A white Lambert floor at y = 0 and, at height `h`, a 2×2 square emitting `le` (both
+/// sides), no lights and no environment: the emitter is the only light.
+fn scene(h: f32, le: Vec3) -> Scene {
+    let mut floor = common::floor(0.0, 20.0);
+    floor.primitives[0].material = Some(0);
+    let mut lamp = common::floor(h, 1.0);
+    lamp.primitives[0].material = Some(1);
+    let mut s = Scene {
+        meshes: vec![floor, lamp],
+        instances: (0..2)
+            .map(|i| Instance::new(i, Mat4::IDENTITY, String::new()))
+            .collect(),
+        materials: vec![
+            material("floor", Vec3::ONE, Vec3::ZERO),
+            material("lamp", Vec3::ZERO, le),
+        ],
+        ..Default::default()
+    };
+    raytree::scene::validate::clean(&mut s, std::path::Path::new("test")).unwrap();
+    s
+}
+
+/// A narrow camera between the floor and the emitter, looking straight down.
+fn camera() -> RenderCamera {
+    RenderCamera::look_at(
+        Vec3::new(0.0, 0.3, 0.0001),
+        Vec3::ZERO,
+        Vec3::Y,
+        CameraProjection::Perspective { tan_half_fov: 0.05 },
+    )
+    .unwrap()
+}
+
+/// The form factor from a point to an `a`×`b` rectangle parallel to it at distance `c`, the
+/// point below one of its corners (Howell's catalogue, C-11).
+fn corner_form_factor(a: f32, b: f32, c: f32) -> f32 {
+    let (x, y) = (a / c, b / c);
+    let (sx, sy) = ((1.0 + x * x).sqrt(), (1.0 + y * y).sqrt());
+    (x / sx * (y / sx).atan() + y / sy * (x / sy).atan()) / std::f32::consts::TAU
+}
+
+fn mean_color(film: &raytree::film::Film, w: u32, h: u32) -> Vec3 {
+    let mut sum = Vec3::ZERO;
+    for y in 0..h {
+        for x in 0..w {
+            sum += Vec3::from_array(film.pixel(x, y).color);
+        }
+    }
+    sum / (w * h) as f32
+}
+
+/// A white Lambert surface below the centre of an emitting square of radiance L_e shows
+/// L_e·F (E = π L_e F, L = E/π), F the form factor, within 2 %.
+#[test]
+fn an_emitting_square_lights_a_lambert_floor_by_its_form_factor() {
+    for (h, le) in [(1.0f32, Vec3::new(1.0, 0.5, 0.25)), (3.0, Vec3::splat(8.0))] {
+        let scene = scene(h, le);
+        let trace = TraceSettings {
+            ambient: Vec3::ZERO,
+            ..Default::default()
+        };
+        let mut s = settings(24, 24, trace);
+        s.spp = 16;
+        let (film, stats) = render(&scene, &accel(&scene), &camera(), &[], &s).unwrap();
+        assert_eq!(stats.plan.emitter_triangles, 2);
+        assert!(stats.rays.shadow > 0);
+        let f = 4.0 * corner_form_factor(1.0, 1.0, h);
+        let expected = le * f;
+        let got = mean_color(&film, 24, 24);
+        let err = (got / expected - Vec3::ONE).abs().max_element();
+        assert!(
+            err < 0.02,
+            "height {h}: {got} against L_e·F = {expected} (F = {f})"
+        );
+    }
+}
+
+/// `--emitter-samples 0`: the emitter is seen but lights nothing.
+#[test]
+fn emitter_samples_zero_turns_emitter_lighting_off() {
+    let scene = scene(1.0, Vec3::ONE);
+    let trace = TraceSettings {
+        ambient: Vec3::ZERO,
+        emitter_samples: 0,
+        ..Default::default()
+    };
+    let (film, stats) = render(
+        &scene,
+        &accel(&scene),
+        &camera(),
+        &[],
+        &settings(8, 8, trace),
+    )
+    .unwrap();
+    assert_eq!(stats.plan.emitter_samples, 0);
+    assert_eq!(stats.rays.shadow, 0);
+    assert_eq!(mean_color(&film, 8, 8), Vec3::ZERO);
+}
+
+/// A crop lit by an emitter holds the full frame's very pixels.
+#[test]
+fn crops_lit_by_emitters_are_the_full_frames_pixels() {
+    let scene = scene(1.0, Vec3::splat(2.0));
+    let a = accel(&scene);
+    let cam = RenderCamera::look_at(
+        Vec3::new(0.0, 0.8, 2.5),
+        Vec3::ZERO,
+        Vec3::Y,
+        CameraProjection::Perspective { tan_half_fov: 0.6 },
+    )
+    .unwrap();
+    let mut s = settings(40, 30, TraceSettings::default());
+    s.spp = 3;
+    let (full, _) = render(&scene, &a, &cam, &[], &s).unwrap();
+    s.crop = Some(raytree::film::Window::parse("5,3,31,27").unwrap());
+    s.threads = 1;
+    let (crop, _) = render(&scene, &a, &cam, &[], &s).unwrap();
+    let mut lit = 0;
+    for y in 3..27 {
+        for x in 5..31 {
+            let (f, c) = (full.pixel(x, y), crop.pixel(x - 5, y - 3));
+            assert_eq!(f.color, c.color, "pixel {x},{y}");
+            lit += usize::from(f.color[0] > 0.0);
+        }
+    }
+    assert!(lit > 100, "{lit} lit pixels");
+}
