@@ -491,6 +491,12 @@ fn write_text(out: &mut impl Write, r: &Report) -> std::io::Result<()> {
                 "{} points a hit on {} emitting triangles",
                 p.emitter_samples, p.emitter_triangles
             )
+        } else if p.emitters_over_budget > 0 {
+            format!(
+                "none ({} placed triangles emit, more than the {} the emitter lights hold)",
+                p.emitters_over_budget,
+                crate::render::lights::emitters::MAX_EMITTER_TRIANGLES
+            )
         } else {
             "none".to_string()
         }

@@ -207,6 +207,9 @@ fn plan_prepared(
     plan.environment_lights = sky.map_or(0, |s| s.samples);
     plan.emitter_samples = emitters.map_or(0, |e| e.samples);
     plan.emitter_triangles = emitters.map_or(0, EmitterLights::len);
+    if emitters.is_none() && trace.emitter_samples > 0 && trace.shading == Shading::Gltf {
+        plan.emitters_over_budget = EmitterLights::over_budget(prepared);
+    }
     // Shadow rays walk through cut-outs, and through the transmitting surfaces the shadow
     // mode lets light through; the sky's shadow rays as the lights' do.
     let passes = used.iter().filter_map(|&i| table.get(i)).any(|p| {

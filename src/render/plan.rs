@@ -92,6 +92,9 @@ pub struct EffectsPlan {
     /// nothing), and how many triangles emit.
     pub emitter_samples: u32,
     pub emitter_triangles: usize,
+    /// How many placed triangles emit where more than the emitter lights' budget do (they
+    /// then light nothing; 0 otherwise).
+    pub emitters_over_budget: usize,
     /// The lobes the used materials shade with: `phong`, or the glTF BRDF's `lambert`,
     /// `ggx`, `clearcoat`, `transmission`.
     pub lobes: Vec<&'static str>,
@@ -143,6 +146,7 @@ impl EffectsPlan {
             environment_lights: 0,
             emitter_samples: 0,
             emitter_triangles: 0,
+            emitters_over_budget: 0,
             lobes: Vec::new(),
             reflective_materials: reflective,
             transmissive_materials: transmissive,

@@ -80,33 +80,25 @@ const ESTIMATE_POINTS: [(f32, f32); 7] = [
     (1.0 / 3.0, 1.0 / 3.0),
 ];
 
+/// The most emitting triangles (placed: an instanced emitter counts once per placement) the
+/// table holds, ~300 MB of it: beyond, emission lights nothing and the plan says so
+/// ([`crate::render::EffectsPlan::emitters_over_budget`]), rather than a file of many
+/// instanced emitters exhausting memory.
+pub const MAX_EMITTER_TRIANGLES: usize = 1 << 22;
+
 impl EmitterLights {
     /// The emitters of `prepared`: the triangles of every placed primitive whose material is a
-    /// lit glTF material that emits. `None` when nothing emits or `samples` is 0.
+    /// lit glTF material that emits. `None` when nothing emits, `samples` is 0 or more than
+    /// [`MAX_EMITTER_TRIANGLES`] triangles would emit.
     pub fn new(prepared: &PreparedScene<'_>, samples: u32) -> Option<EmitterLights> {
         if samples == 0 {
             return None;
         }
-        let scene = prepared.scene;
-        let table = prepared.phong_table();
-        let default = table.len() - 1;
-        // Per placed primitive that emits: its triangles with their power.
-        let mut groups: Vec<(u32, u32)> = Vec::new();
-        for (ii, inst) in scene.instances.iter().enumerate() {
-            let Some(mesh) = scene.meshes.get(inst.mesh) else {
-                continue;
-            };
-            for (pi, prim) in mesh.primitives.iter().enumerate() {
-                let m = inst.material(pi, prim).unwrap_or(default).min(default);
-                let Some(p) = table.get(m) else { continue };
-                if p.lit && p.emits() && p.pbr.is_some() && !prim.triangles.is_empty() {
-                    groups.push((ii as u32, pi as u32));
-                }
-            }
-        }
-        if groups.is_empty() {
+        let groups = emitting_primitives(prepared);
+        if groups.is_empty() || placed_triangles(prepared, &groups) > MAX_EMITTER_TRIANGLES {
             return None;
         }
+        let default = prepared.phong_table().len() - 1;
         let per_group: Vec<Vec<(Emitter, f32)>> = groups
             .par_iter()
             .map(|&(ii, pi)| primitive_emitters(prepared, ii, pi, default))
@@ -141,6 +133,17 @@ impl EmitterLights {
         })
     }
 
+    /// How many placed triangles emit, when more than [`MAX_EMITTER_TRIANGLES`] do (the
+    /// emitters then light nothing); 0 otherwise.
+    pub fn over_budget(prepared: &PreparedScene<'_>) -> usize {
+        let n = placed_triangles(prepared, &emitting_primitives(prepared));
+        if n > MAX_EMITTER_TRIANGLES {
+            n
+        } else {
+            0
+        }
+    }
+
     /// How many triangles emit.
     pub fn len(&self) -> usize {
         self.triangles.len()
@@ -168,6 +171,41 @@ impl EmitterLights {
             probability,
         })
     }
+}
+
+/// The placed primitives (instance, primitive) whose material is a lit glTF material that
+/// emits.
+fn emitting_primitives(prepared: &PreparedScene<'_>) -> Vec<(u32, u32)> {
+    let scene = prepared.scene;
+    let table = prepared.phong_table();
+    let default = table.len() - 1;
+    let mut groups = Vec::new();
+    for (ii, inst) in scene.instances.iter().enumerate() {
+        let Some(mesh) = scene.meshes.get(inst.mesh) else {
+            continue;
+        };
+        for (pi, prim) in mesh.primitives.iter().enumerate() {
+            let m = inst.material(pi, prim).unwrap_or(default).min(default);
+            let Some(p) = table.get(m) else { continue };
+            if p.lit && p.emits() && p.pbr.is_some() && !prim.triangles.is_empty() {
+                groups.push((ii as u32, pi as u32));
+            }
+        }
+    }
+    groups
+}
+
+/// The triangles of the placed primitives `groups`.
+fn placed_triangles(prepared: &PreparedScene<'_>, groups: &[(u32, u32)]) -> usize {
+    let scene = prepared.scene;
+    groups
+        .iter()
+        .filter_map(|&(ii, pi)| {
+            let inst = scene.instances.get(ii as usize)?;
+            let prim = scene.meshes.get(inst.mesh)?.primitives.get(pi as usize)?;
+            Some(prim.triangles.len())
+        })
+        .sum()
 }
 
 /// Entry g of G + 1 (G = a power of two near the triangle count, at most 4096): the triangle
@@ -298,6 +336,52 @@ mod tests {
             samples: 1,
             power: total,
         }
+    }
+
+    /// An instanced emitter counts once per placement toward the budget, and only emitting
+    /// primitives count.
+    #[test]
+    fn placed_emitting_triangles_are_counted_per_instance() {
+        use crate::scene::{Instance, Material, Mesh, PbrMaterial, Primitive, Scene};
+        let quad = |material| Primitive {
+            positions: vec![Vec3::ZERO, Vec3::X, Vec3::new(1.0, 1.0, 0.0), Vec3::Y],
+            normals: vec![Vec3::Z; 4],
+            triangles: vec![[0, 1, 2], [0, 2, 3]].into(),
+            material: Some(material),
+            ..Default::default()
+        };
+        let pbr = |emissive| Material {
+            pbr: Some(PbrMaterial {
+                emissive,
+                ..Default::default()
+            }),
+            ..Default::default()
+        };
+        let scene = Scene {
+            meshes: vec![Mesh {
+                name: "m".into(),
+                primitives: vec![quad(0), quad(1)],
+            }],
+            instances: (0..3)
+                .map(|i| {
+                    Instance::new(
+                        0,
+                        glam::Mat4::from_translation(Vec3::Z * i as f32),
+                        String::new(),
+                    )
+                })
+                .collect(),
+            materials: vec![pbr(Vec3::ONE), pbr(Vec3::ZERO)],
+            ..Default::default()
+        };
+        let prepared = PreparedScene::new(&scene);
+        let groups = emitting_primitives(&prepared);
+        assert_eq!(groups, vec![(0, 0), (1, 0), (2, 0)]);
+        assert_eq!(placed_triangles(&prepared, &groups), 6);
+        assert_eq!(EmitterLights::over_budget(&prepared), 0);
+        let lights = EmitterLights::new(&prepared, 2).unwrap();
+        assert_eq!(lights.len(), 6);
+        assert!(EmitterLights::new(&prepared, 0).is_none());
     }
 
     /// The guide table draws what a search of the whole CDF draws, for every u.
