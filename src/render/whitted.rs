@@ -648,6 +648,9 @@ struct Shading<'s> {
     /// The glTF BRDF's lobes, where they shade this hit (`--shading gltf`, a lit glTF
     /// material).
     lobes: Option<GltfLobes>,
+    /// α_t of the thin-walled BTDF where the lobes are a rough thin wall
+    /// ([`gltf_children::frosted_alpha`]).
+    frosted: Option<f32>,
     /// Whether the local term needs shadow rays: shadows are on and the surface is lit, not
     /// a light source, and has a diffuse or highlight term (without them every light's term
     /// is zero whatever a shadow ray would say).
@@ -881,18 +884,19 @@ impl<A: Accelerator> Integrator<'_, A> {
             }),
             _ => None,
         };
+        let frosted = lobes
+            .as_ref()
+            .and_then(|l| gltf_children::frosted_alpha(p, l));
         let shadow_rays = self.plan.shadows
             && p.lit
             && match &lobes {
-                Some(l) => l.lit_by_lights() || gltf_children::frosted_alpha(p, l).is_some(),
+                Some(l) => l.lit_by_lights() || frosted.is_some(),
                 None => any_positive(c.kd) || (p.highlight && any_positive(c.ks)),
             };
         let outside = self.spawn(&s, ng, ray.origin);
         // Lights behind a thin diffusely transmitting surface, or a rough thin wall, reach it
         // from the far side.
-        let behind = if lobes
-            .is_some_and(|l| l.lit_from_behind() || gltf_children::frosted_alpha(p, &l).is_some())
-        {
+        let behind = if lobes.is_some_and(|l| l.lit_from_behind()) || frosted.is_some() {
             self.spawn(&s, -ng, ray.origin)
         } else {
             outside
@@ -905,6 +909,7 @@ impl<A: Accelerator> Integrator<'_, A> {
             ns,
             c: c.terms,
             lobes,
+            frosted,
             shadow_rays,
             outside,
             behind,
@@ -1160,7 +1165,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                     seed,
                     (depth, weight),
                     child_specular,
-                    0.2126 * local.x + 0.7152 * local.y + 0.0722 * local.z,
+                    super::lights::emitters::luminance(local),
                     counts,
                 );
                 local += term.contribution;

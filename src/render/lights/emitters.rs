@@ -62,9 +62,9 @@ pub struct Drawn<'a> {
     pub probability: f32,
 }
 
-/// Luminance (Rec. 709).
+/// Luminance (Rec. 709 weights) of a linear RGB colour.
 #[inline]
-fn luminance(c: Vec3) -> f32 {
+pub fn luminance(c: Vec3) -> f32 {
     0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z
 }
 

@@ -95,7 +95,7 @@ impl EnvironmentLights {
     /// lookup spreads a bright texel into its neighbours).
     pub fn new(env: &Environment, samples: u32) -> EnvironmentLights {
         let (w, h) = (env.width as usize, env.height as usize);
-        let lum = |c: Vec3| 0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z;
+        let lum = super::emitters::luminance;
         let mut weight = vec![0.0f32; w * h];
         if env.texels.len() >= w * h && w > 0 && h > 0 {
             for y in 0..h {

@@ -130,7 +130,8 @@ impl<A: Accelerator> Integrator<'_, A> {
             // mirrored through the surface, of α·clamp(2η − 2, 0, 1) (the Khronos sample
             // viewer's l_mirror and applyIorToRoughness). Light that passes where BLEND alpha
             // is below 1 goes through a hole: it stays sharp.
-            let thin_blur = frosted_alpha(p, l)
+            let thin_blur = sh
+                .frosted
                 .map(|thin_alpha| {
                     let h = self.visible_facet(seed, depth, ns, v, n_dot_v, thin_alpha);
                     reflect(reflect(u, h), ns)

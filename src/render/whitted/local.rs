@@ -132,12 +132,8 @@ impl<A: Accelerator> Integrator<'_, A> {
             // metallic texture can give a highlight where the factors have none.
             let gltf = sh.lobes.is_some();
             v.gltf |= LaneMask::from(gltf) << lane;
-            let frosted = sh
-                .lobes
-                .as_ref()
-                .and_then(|l| super::gltf_children::frosted_alpha(p, l));
-            v.frosted[lane] = frosted.unwrap_or(0.0);
-            let thin = sh.lobes.is_some_and(|l| l.lit_from_behind()) || frosted.is_some();
+            v.frosted[lane] = sh.frosted.unwrap_or(0.0);
+            let thin = sh.lobes.is_some_and(|l| l.lit_from_behind()) || sh.frosted.is_some();
             v.thin |= LaneMask::from(thin) << lane;
             for axis in 0..3 {
                 v.behind[axis][lane] = sh.behind[axis];
