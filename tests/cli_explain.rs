@@ -113,3 +113,64 @@ fn info_json_has_the_plan_and_render_counts_follow_it() {
     assert_eq!(attr("raytreePrimaryRays"), (32 * 24).to_string());
     assert_eq!(attr("raytreeMaxDepth"), "5");
 }
+
+/// At several samples a pixel, `--sample K` follows the K-th: with the box filter the pixel in
+/// the EXR is the mean of its samples' roots, and a sample past the last is refused.
+#[test]
+fn explain_sample_follows_each_of_the_pixels_samples() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("s.exr");
+    let opts = [
+        "--width", "80", "--height", "45", "--spp", "4", "--filter", "box",
+    ];
+    let mut args = vec!["render", "-o", out.to_str().unwrap(), "--quiet"];
+    args.extend_from_slice(&opts);
+    let o = common::raytree(&args);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    // The glass sphere's edge: its samples' trees differ.
+    let (x, y) = (47, 22);
+    let pixel = format!("{x},{y}");
+    let mut sum = [0.0f32; 3];
+    let mut roots = Vec::new();
+    for k in 0..4 {
+        let k = k.to_string();
+        let mut args = vec![
+            "explain",
+            "--pixel",
+            pixel.as_str(),
+            "--json",
+            "--sample",
+            k.as_str(),
+        ];
+        args.extend_from_slice(&opts);
+        let o = common::raytree(&args);
+        assert!(o.status.success(), "{}", common::stderr(&o));
+        let report: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        let root: Vec<f32> = report["pixel_value"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap() as f32)
+            .collect();
+        for c in 0..3 {
+            sum[c] += root[c] / 4.0;
+        }
+        roots.push(root);
+    }
+    let want = exr_pixel(&out, x, y);
+    for c in 0..3 {
+        assert!(
+            (sum[c] - want[c]).abs() <= 1e-5 * want[c].abs().max(1.0),
+            "{sum:?} against {want:?}"
+        );
+    }
+    assert!(
+        roots.windows(2).any(|w| w[0] != w[1]),
+        "the samples differ: {roots:?}"
+    );
+    let mut args = vec!["explain", "--pixel", pixel.as_str(), "--sample", "4"];
+    args.extend_from_slice(&opts);
+    let o = common::raytree(&args);
+    assert_ne!(o.status.code(), Some(0));
+    common::assert_stderr_contains(&o, "sample 4 is not one of the pixel's 4");
+}

@@ -152,3 +152,55 @@ fn crops_lit_by_emitters_are_the_full_frames_pixels() {
     }
     assert!(lit > 100, "{lit} lit pixels");
 }
+
+/// Per-pixel spread (standard deviation over the mean, red channel) and mean of a film.
+fn spread(film: &raytree::film::Film, w: u32, h: u32) -> (f32, f32) {
+    let m = mean_color(film, w, h).x;
+    let mut var = 0.0;
+    for y in 0..h {
+        for x in 0..w {
+            let d = film.pixel(x, y).color[0] - m;
+            var += d * d;
+        }
+    }
+    ((var / (w * h) as f32).sqrt() / m, m)
+}
+
+/// A rough metal floor reflecting a small emitter: its reflection child and the emitter's
+/// points share the specular lobe by the power heuristic. The mean is what the child alone
+/// converges to (nothing counted twice or lost), and the noise is far below the child's
+/// alone.
+#[test]
+fn a_rough_metal_reflects_an_emitter_by_both_strategies_at_once() {
+    let mut scene = scene(3.0, Vec3::splat(4.0));
+    if let Some(pbr) = scene.materials[0].pbr.as_mut() {
+        pbr.metallic = 1.0;
+        pbr.roughness = 0.5;
+    }
+    let render_with = |points: u32| {
+        let trace = TraceSettings {
+            ambient: Vec3::ZERO,
+            emitter_samples: points,
+            ..Default::default()
+        };
+        let mut s = settings(24, 24, trace);
+        s.spp = 16;
+        let (film, _) = render(&scene, &accel(&scene), &camera(), &[], &s).unwrap();
+        spread(&film, 24, 24)
+    };
+    let (child_noise, child_mean) = render_with(0);
+    let (mis_noise, mis_mean) = render_with(2);
+    eprintln!("child alone: mean {child_mean} spread {child_noise}; MIS: mean {mis_mean} spread {mis_noise}");
+    assert!(
+        child_mean > 0.05,
+        "the floor reflects the emitter: {child_mean}"
+    );
+    assert!(
+        (mis_mean / child_mean - 1.0).abs() < 0.03,
+        "MIS mean {mis_mean} against the child's alone {child_mean}"
+    );
+    assert!(
+        mis_noise < 0.5 * child_noise,
+        "MIS spread {mis_noise} against the child's alone {child_noise}"
+    );
+}

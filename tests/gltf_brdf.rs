@@ -1212,3 +1212,53 @@ fn a_rough_thin_glass_sheet_blurs_what_lies_behind_it() {
         "rough glass dims the disc's centre: {rough_centre} of {sharp_centre}"
     );
 }
+
+/// A bright spot of the map seen through a rough thin glass sheet: the sheet's refraction
+/// child and the map's directions share the thin-walled lobe by the power heuristic, so the
+/// mean is what the child alone converges to and the noise (the child hitting or missing
+/// the spot) is about halved (the rest: the facets that mirror past the horizon go straight
+/// through, a direction only the child takes).
+#[test]
+fn a_bright_spot_of_the_map_glows_through_rough_thin_glass_without_fireflies() {
+    let mut m = gltf_material(Vec3::new(1.0, 0.8, 0.5), 0.0, 0.5, 0.0);
+    if let Some(p) = m.pbr.as_mut() {
+        p.transmission = 1.0;
+        p.double_sided = true;
+    }
+    let mut plane = common::floor(0.0, 1.0);
+    plane.primitives[0].material = Some(0);
+    plane.primitives[0].uvs = vec![Vec2::ZERO; 4];
+    // Black but for a spot of radiance 50 about 23° across straight below the sheet.
+    let spot = map(128, 64, |d| {
+        Vec3::splat(if d.y < -0.98 { 50.0 } else { 0.0 })
+    });
+    let scene = scene_with(vec![plane], m, spot);
+    let render_with = |directions: u32| {
+        let trace = TraceSettings {
+            ambient: Vec3::ZERO,
+            environment_lights: directions,
+            ..Default::default()
+        };
+        let mut s = settings(24, 24, trace);
+        s.spp = 16;
+        let (film, _) = render(&scene, &accel(&scene), &top_down_camera(), &[], &s).unwrap();
+        let px: Vec<f32> = (0..24 * 24)
+            .map(|i| film.pixel(i % 24, i / 24).color[0])
+            .collect();
+        let mean = px.iter().sum::<f32>() / px.len() as f32;
+        let var = px.iter().map(|v| (v - mean) * (v - mean)).sum::<f32>() / px.len() as f32;
+        (mean, var.sqrt() / mean)
+    };
+    let (child_mean, child_noise) = render_with(0);
+    let (mis_mean, mis_noise) = render_with(8);
+    eprintln!("child alone: {child_mean} ± {child_noise}; with the map's directions: {mis_mean} ± {mis_noise}");
+    assert!(child_mean > 0.1, "the spot glows through: {child_mean}");
+    assert!(
+        (mis_mean / child_mean - 1.0).abs() < 0.05,
+        "{mis_mean} against the child's alone {child_mean}"
+    );
+    assert!(
+        mis_noise < 0.6 * child_noise,
+        "spread {mis_noise} against the child's alone {child_noise}"
+    );
+}

@@ -398,6 +398,11 @@ pub struct ExplainArgs {
     #[arg(long, value_name = "X,Y", value_parser = parse_pixel)]
     pub pixel: (u32, u32),
 
+    /// Which of the pixel's --spp camera samples to follow (0 to spp − 1): the tree of one
+    /// sample, e.g. the one that makes a firefly.
+    #[arg(long, value_name = "K", default_value_t = 0)]
+    pub sample: u32,
+
     /// Print JSON instead of text.
     #[arg(long)]
     pub json: bool,

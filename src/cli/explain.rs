@@ -8,7 +8,9 @@ use serde::Serialize;
 use super::args::ExplainArgs;
 use super::frame::frame;
 use super::{load_and_build, CliError};
-use crate::render::{explain, EffectsPlan, NodeRecord, RayCounts, RenderLight, TraceSettings};
+use crate::render::{
+    explain_sample, EffectsPlan, NodeRecord, RayCounts, RenderLight, TraceSettings,
+};
 
 #[derive(Serialize)]
 struct Report<'a> {
@@ -51,14 +53,14 @@ fn with_report<T>(
     let f = &a.frame;
     let fr = frame(f, loaded, false)?;
     let (x, y) = a.pixel;
-    let (nodes, rays, plan) = with_accel!(&loaded.accel, |accel| explain(
+    let (nodes, rays, plan) = with_accel!(&loaded.accel, |accel| explain_sample(
         &loaded.scene,
         accel,
         &fr.camera,
         &fr.lights,
         &fr.settings,
-        x,
-        y,
+        (x, y),
+        a.sample,
     ))?;
     let pixel_value = nodes.first().map_or(Vec3::ZERO, |n| n.total);
     let sum_of_shares = nodes.iter().map(|n| n.contribution).sum();

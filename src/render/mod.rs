@@ -71,6 +71,9 @@ pub enum RenderError {
         width: u32,
         height: u32,
     },
+    /// `explain` was asked for a camera sample the pixel does not take.
+    #[error("sample {sample} is not one of the pixel's {spp} (they are numbered 0 to {last})", last = spp - 1)]
+    SampleOutside { sample: u32, spp: u32 },
 }
 
 /// Settings of a render.
@@ -410,12 +413,32 @@ pub fn explain<A: Accelerator>(
     x: u32,
     y: u32,
 ) -> Result<(Vec<NodeRecord>, RayCounts, EffectsPlan), RenderError> {
+    explain_sample(scene, accel, camera, lights, settings, (x, y), 0)
+}
+
+/// The ray tree of camera sample `sample` (0 to spp − 1) of pixel `(x, y)`, as [`explain`]:
+/// the one tree of a render's pixel at several samples that, say, makes a firefly.
+pub fn explain_sample<A: Accelerator>(
+    scene: &Scene,
+    accel: &A,
+    camera: &RenderCamera,
+    lights: &[RenderLight],
+    settings: &RenderSettings,
+    (x, y): (u32, u32),
+    sample: u32,
+) -> Result<(Vec<NodeRecord>, RayCounts, EffectsPlan), RenderError> {
     if x >= settings.width || y >= settings.height {
         return Err(RenderError::PixelOutside {
             x,
             y,
             width: settings.width,
             height: settings.height,
+        });
+    }
+    if sample >= settings.spp.max(1) {
+        return Err(RenderError::SampleOutside {
+            sample,
+            spp: settings.spp.max(1),
         });
     }
     enable_flush_to_zero();
@@ -452,7 +475,15 @@ pub fn explain<A: Accelerator>(
     let lane = (x - bx) + 4 * (y - by);
     let mut recorder = TreeRecorder::of_lane(lane as usize);
     let active = packet_lanes(settings.width - bx, settings.height - by);
-    tracer.trace_packet(bx, by, active, 0, &mut counts, &mut recorder, |_, _, _| {});
+    tracer.trace_packet(
+        bx,
+        by,
+        active,
+        sample,
+        &mut counts,
+        &mut recorder,
+        |_, _, _| {},
+    );
     Ok((recorder.nodes, counts, plan))
 }
 

@@ -39,6 +39,7 @@ use crate::accel::{lanes, Accelerator, Hit, LaneMask, Ray, Rays8};
 mod emitters;
 mod gltf_children;
 mod local;
+mod mis;
 mod sky;
 pub use emitters::EmitterTerm;
 use local::Local;
@@ -619,11 +620,35 @@ struct Child {
     weight: Vec3,
     parent: usize,
     media: Media,
-    /// What the environment's radiance is worth if the ray leaves the scene (1, or the
-    /// importance-sampling weight of a lobe-sampled direction).
-    miss_weight: f32,
+    /// How its direction was drawn: what the environment and the emitters it finds are
+    /// worth.
+    draw: LobeDraw,
     /// The child ray's footprint.
     cone: RayCone,
+}
+
+/// How a child ray's direction was drawn, for multiple importance sampling of what it finds
+/// against the parent's light samples.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct LobeDraw {
+    /// What the environment's radiance is worth if the ray leaves the scene (1, or the
+    /// power-heuristic weight of a lobe-sampled direction against the map's samples).
+    miss_weight: f32,
+    /// The density per solid angle with which the parent's specular lobes drew the direction
+    /// (0: not drawn from a lobe, so the emission it finds counts whole).
+    pdf: f32,
+    /// The points the parent drew on the emitting surfaces (K of its emitter term; 0: none,
+    /// so the emission it finds counts whole).
+    emitter_points: u32,
+}
+
+impl LobeDraw {
+    /// A direction no light sampling competes with: a mirror's, a refraction's, the camera's.
+    const WHOLE: LobeDraw = LobeDraw {
+        miss_weight: 1.0,
+        pdf: 0.0,
+        emitter_points: 0,
+    };
 }
 
 /// What a child sends up its edge.
@@ -730,7 +755,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                 None,
                 Media::default(),
                 &seeds[lane],
-                1.0,
+                LobeDraw::WHOLE,
                 self.camera_cone,
                 counts,
                 obs,
@@ -1033,7 +1058,7 @@ impl<A: Accelerator> Integrator<'_, A> {
         parent: Option<usize>,
         media: Media,
         seed: &SampleSeed,
-        miss_weight: f32,
+        draw: LobeDraw,
         cone: RayCone,
         counts: &mut RayCounts,
         obs: &mut O,
@@ -1043,7 +1068,7 @@ impl<A: Accelerator> Integrator<'_, A> {
             // Left the scene: the background (or the environment in its direction, over the
             // ray's footprint), f = 1; a lobe-sampled ray keeps its share of the map's
             // radiance.
-            let background = self.background(ray, depth, cone) * miss_weight;
+            let background = self.background(ray, depth, cone) * draw.miss_weight;
             let value = coefficient * background;
             if O::ENABLED {
                 obs.push(self.record(
@@ -1059,7 +1084,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                     background,
                 ));
                 if let Some(r) = obs.get_mut(obs.next_id().wrapping_sub(1)) {
-                    r.miss_weight = miss_weight;
+                    r.miss_weight = draw.miss_weight;
                 }
             }
             return Up { value, depth };
@@ -1090,10 +1115,17 @@ impl<A: Accelerator> Integrator<'_, A> {
             });
         }
         let id = obs.next_id();
+        // A lobe-sampled ray that finds an emitter shares its emission with the parent's
+        // points on the emitters (multiple importance sampling).
+        let emission_weight = if any_positive(c.emission) {
+            self.emission_weight(ray, sh, draw)
+        } else {
+            1.0
+        };
         if c.light_only() {
             // A light source (it emits and has nothing else to do): a terminal node with the
             // source's intensity.
-            let e = c.emission;
+            let e = c.emission * emission_weight;
             if O::ENABLED {
                 let mut r = self.record(
                     ray,
@@ -1138,17 +1170,31 @@ impl<A: Accelerator> Integrator<'_, A> {
             value: local,
             lights: terms,
         } = local;
+        let (emission, local) = if emission_weight < 1.0 {
+            (
+                emission * emission_weight,
+                local - emission * (1.0 - emission_weight),
+            )
+        } else {
+            (emission, local)
+        };
         // The environment's light, through its shadow rays; with the glTF BRDF, weighed
         // against the reflection child where that samples the specular lobes.
         let child_specular = sh
             .lobes
             .as_ref()
             .is_some_and(|l| self.child_takes_specular(l, depth));
+        // Which lobes the children sample, so the light samples leave them their share.
+        let children = mis::Children {
+            specular: child_specular,
+            transmission: sh.frosted.is_some()
+                && depth < self.settings.max_depth
+                && self.plan.refraction,
+        };
         let mut local = local;
         let sky = match self.sky {
             Some(sky) if p.lit => {
-                let term =
-                    self.sky_term(sky, ray, sh, seed, (depth, weight), child_specular, counts);
+                let term = self.sky_term(sky, ray, sh, seed, (depth, weight), children, counts);
                 local += term.contribution;
                 Some(term)
             }
@@ -1156,7 +1202,7 @@ impl<A: Accelerator> Integrator<'_, A> {
         };
         // The emitting surfaces' light, likewise (glTF materials).
         let glow = match (self.emitters, &sh.lobes) {
-            (Some(em), Some(l)) if p.lit && l.lit_by_lights() => {
+            (Some(em), Some(l)) if self.emitter_points(sh, l, depth, weight) > 0 => {
                 let term = self.emitter_term(
                     em,
                     ray,
@@ -1164,7 +1210,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                     l,
                     seed,
                     (depth, weight),
-                    child_specular,
+                    children,
                     super::lights::emitters::luminance(local),
                     counts,
                 );
@@ -1258,7 +1304,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                     weight,
                     parent: id,
                     media,
-                    miss_weight: 1.0,
+                    draw: LobeDraw::WHOLE,
                     cone: self.mirrored_cone(ray, sh, cone),
                 };
                 let up = self.child(origin, dir, depth + 1, child, seed, counts, obs);
@@ -1274,7 +1320,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                         weight,
                         parent: id,
                         media: inner,
-                        miss_weight: 1.0,
+                        draw: LobeDraw::WHOLE,
                         cone: self.refracted_cone(ray, sh, cone),
                     };
                     let up = self.child(origin, dir, depth + 1, child, seed, counts, obs);
@@ -1342,7 +1388,7 @@ impl<A: Accelerator> Integrator<'_, A> {
             Some(c.parent),
             c.media,
             seed,
-            c.miss_weight,
+            c.draw,
             c.cone,
             counts,
             obs,

@@ -37,6 +37,22 @@ pub fn eval(transmitted: Vec3, alpha_t: f32, n: Vec3, v: Vec3, l: Vec3) -> Vec3 
     transmitted * (d * ggx::visibility(n_dot_m, n_dot_v, a2) * n_dot_m)
 }
 
+/// The density per solid angle with which the refraction child draws unit direction `l`
+/// behind a thin wall of normal `n` and roughness `alpha_t` seen from unit `v`: a facet H from
+/// the visible normals, V reflected about it and mirrored through the surface, so the
+/// reflection's density G₁(N·V)·D(H)/(4 N·V) at L′ (mirroring keeps solid angle). Zero for a
+/// direction in front.
+#[inline]
+pub fn pdf(alpha_t: f32, n: Vec3, v: Vec3, l: Vec3) -> f32 {
+    let n_dot_l = n.dot(l);
+    if n_dot_l >= 0.0 || alpha_t < ggx::MIN_ALPHA {
+        return 0.0;
+    }
+    let mirrored = l - 2.0 * n_dot_l * n;
+    let h = (mirrored + v).normalize_or(n);
+    ggx::reflection_pdf(n.dot(v), n.dot(h).clamp(0.0, 1.0), alpha_t * alpha_t)
+}
+
 /// α_t = α·clamp(2η − 2, 0, 1): the roughness of a thin wall of index `eta` and specular α
 /// `alpha` (the sample viewer's `applyIorToRoughness`).
 #[inline]
@@ -47,6 +63,42 @@ pub fn roughness(alpha: f32, eta: f32) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The child's density integrates to the share of its facets that mirror the view behind
+    /// the surface; head-on that is P(tan²θ_H < 1) = 1/(1 + α²) of GGX (the rest go straight
+    /// through), obliquely at most 1.
+    #[test]
+    fn the_childs_density_integrates_to_its_facets_share() {
+        let n = Vec3::Z;
+        for (alpha, view) in [
+            (0.3f32, Vec3::Z),
+            (0.6, Vec3::Z),
+            (0.6, Vec3::new(0.5, 0.0, 0.866)),
+        ] {
+            let v = view.normalize();
+            let (nt, np) = (1600, 200);
+            let mut sum = 0.0f64;
+            for i in 0..nt {
+                let c = (i as f32 + 0.5) / nt as f32;
+                let s = (1.0 - c * c).sqrt();
+                for j in 0..np {
+                    let phi = std::f32::consts::TAU * (j as f32 + 0.5) / np as f32;
+                    let l = Vec3::new(s * phi.cos(), s * phi.sin(), -c);
+                    sum += f64::from(pdf(alpha, n, v, l));
+                }
+            }
+            let integral = sum as f32 * std::f32::consts::TAU / (nt * np) as f32;
+            if view == Vec3::Z {
+                let want = 1.0 / (1.0 + alpha * alpha);
+                assert!(
+                    (integral / want - 1.0).abs() < 0.005,
+                    "α {alpha}: {integral} against {want}"
+                );
+            } else {
+                assert!(integral <= 1.005 && integral > 0.5, "α {alpha}: {integral}");
+            }
+        }
+    }
 
     /// Over the hemisphere behind the surface the lobe transmits at most T (what the child
     /// carries): nearly all of it for a moderately rough wall seen head-on, less for a rough
@@ -81,6 +133,7 @@ mod tests {
             );
         }
         assert_eq!(eval(t, 0.5, n, Vec3::Z, Vec3::Z), Vec3::ZERO);
+        assert_eq!(pdf(0.5, n, Vec3::Z, Vec3::Z), 0.0);
         assert_eq!(eval(t, 0.0, n, Vec3::Z, -Vec3::Z), Vec3::ZERO);
     }
 }

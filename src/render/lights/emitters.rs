@@ -103,9 +103,16 @@ impl EmitterLights {
             .par_iter()
             .map(|&(ii, pi)| primitive_emitters(prepared, ii, pi, default))
             .collect();
-        let mut triangles = Vec::new();
-        let mut powers = Vec::new();
-        for (e, w) in per_group.into_iter().flatten() {
+        let mut pairs: Vec<(Emitter, f32)> = per_group.into_iter().flatten().collect();
+        // `find` searches by (instance, primitive, triangle): the groups come in that order
+        // already, so this only guards the invariant.
+        let key = |e: &Emitter| (e.instance, e.primitive, e.triangle);
+        if !pairs.windows(2).all(|w| key(&w[0].0) < key(&w[1].0)) {
+            pairs.sort_by_key(|(e, _)| key(e));
+        }
+        let mut triangles = Vec::with_capacity(pairs.len());
+        let mut powers = Vec::with_capacity(pairs.len());
+        for (e, w) in pairs {
             triangles.push(e);
             powers.push(w);
         }
@@ -152,6 +159,26 @@ impl EmitterLights {
     /// Whether no triangle emits (never, for a built distribution).
     pub fn is_empty(&self) -> bool {
         self.triangles.is_empty()
+    }
+
+    /// The emitting triangle a ray hit (`instance`, `primitive`, `triangle` as the hit names
+    /// it), with the probability a draw picks it: `None` for a triangle the table does not
+    /// hold (no emission at its seven points), which light sampling never finds. Binary
+    /// search: the table is ordered by that key (instances, their primitives and their
+    /// triangles are visited in order).
+    #[inline]
+    pub fn find(&self, instance: u32, primitive: u32, triangle: u32) -> Option<Drawn<'_>> {
+        let key = (instance, primitive, triangle);
+        let i = self
+            .triangles
+            .binary_search_by(|e| (e.instance, e.primitive, e.triangle).cmp(&key))
+            .ok()?;
+        let probability = self.cdf.get(i + 1)? - self.cdf.get(i)?;
+        let emitter = self.triangles.get(i)?;
+        (probability > 0.0).then_some(Drawn {
+            emitter,
+            probability,
+        })
     }
 
     /// The triangle `u` ∈ [0, 1) draws, with its probability (the CDF's step at it, so the
@@ -381,6 +408,15 @@ mod tests {
         assert_eq!(EmitterLights::over_budget(&prepared), 0);
         let lights = EmitterLights::new(&prepared, 2).unwrap();
         assert_eq!(lights.len(), 6);
+        // Every triangle is found by the key a hit names it with, with the probability a
+        // draw gives it (the table's order is the key's).
+        for e in &lights.triangles {
+            let found = lights.find(e.instance, e.primitive, e.triangle).unwrap();
+            assert_eq!(found.emitter, e);
+            assert!((found.probability - 1.0 / 6.0).abs() < 1e-6);
+        }
+        assert!(lights.find(0, 1, 0).is_none(), "a non-emitting primitive");
+        assert!(lights.find(3, 0, 0).is_none(), "no such instance");
         assert!(EmitterLights::new(&prepared, 0).is_none());
     }
 

@@ -3,24 +3,25 @@
 //! f·(N·L)·L_e(x) / (K·p(ω)), p(ω) = P(T)/A(T)·d²/|cos θ_x| the density per solid angle of
 //! the point x on triangle T at distance d.
 //!
-//! Only the lobes the reflection child does not sample take it: the diffuse lobe and the
-//! sheen always, the specular lobes where the node sends no reflection child for them (a
-//! rough dielectric, the tree's last level). Where the child samples the specular lobes, it
-//! finds the emitters itself (the emission of the surface it hits is its local term), so
-//! nothing is counted twice and no weighting between the two is needed. glTF materials only:
-//! the seed's Phong materials keep their own lights.
+//! Every lobe takes it: the diffuse lobe and the sheen whole; the specular lobes, and a rough
+//! thin wall's transmission for points behind it, shared with the child that samples them by
+//! the power heuristic ([`super::mis`]): the child finds the emitters too (the emission of
+//! the surface it hits is its local term) and keeps the rest of each direction, so nothing is
+//! counted twice and a small emitter in a rough reflection is no speckle. glTF materials
+//! only: the seed's Phong materials keep their own lights.
 //!
 //! The K shadow rays of a node start at one point: they go to the accelerator as 8-wide
 //! packets, as the sky's do.
 
 use glam::Vec3;
 
+use super::mis::Children;
 use super::sky::ShadowBatch;
 use super::{shadow_tmax, Integrator, RayCounts, Shading};
 use crate::accel::{Accelerator, Hit, Ray};
 use crate::render::bsdf::GltfLobes;
 use crate::render::hit_material;
-use crate::render::lights::emitters::EmitterLights;
+use crate::render::lights::emitters::{luminance, EmitterLights};
 use crate::render::sequence::{Purpose, SampleSeed};
 use crate::render::texture_mips::Texels;
 
@@ -45,6 +46,24 @@ const ROULETTE: f32 = 0.1;
 const R2: (f32, f32) = (0.754_877_7, 0.569_840_3);
 
 impl<A: Accelerator> Integrator<'_, A> {
+    /// The points a node at `depth` of share `weight` on `sh` (lobes `l`) draws on the
+    /// emitters: 0 where they do not light it.
+    #[inline]
+    pub(super) fn emitter_points(
+        &self,
+        sh: &Shading<'_>,
+        l: &GltfLobes,
+        depth: u32,
+        weight: Vec3,
+    ) -> u32 {
+        match self.emitters {
+            Some(em) if sh.surface.phong.lit && l.lit_by_lights() => {
+                scaled_samples(em.samples, depth, weight)
+            }
+            _ => 0,
+        }
+    }
+
     /// The emitters' light at node `sh` (lobes `l`) reached along `ray`, at `depth` with
     /// share `weight` of the pixel (K points at the root, K × the weight below it, at least 1),
     /// whose local term is `reference` (luminance) without them.
@@ -57,7 +76,7 @@ impl<A: Accelerator> Integrator<'_, A> {
         l: &GltfLobes,
         seed: &SampleSeed,
         (depth, weight): (u32, Vec3),
-        child_specular: bool,
+        children: Children,
         reference: f32,
         counts: &mut RayCounts,
     ) -> EmitterTerm {
@@ -71,6 +90,8 @@ impl<A: Accelerator> Integrator<'_, A> {
         let (a, b) = seed.point(Purpose::Emitter(depth));
         let pick = seed.pick(Purpose::Emitter(depth));
         let mut batch = ShadowBatch::new();
+        // Points behind a rough thin wall: blocked by any surface, as the sky's are.
+        let mut through = ShadowBatch::opaque();
         let inv_k = 1.0 / k as f32;
         // The sample's point shifted j steps along R2, kept in [0, 1) by subtraction (no
         // floor: a libm call on baseline x86-64).
@@ -103,19 +124,25 @@ impl<A: Accelerator> Integrator<'_, A> {
             let n_dot_l = sh.ns.dot(dir);
             let above = n_dot_l > 0.0 || l.specular_normal_or(sh.ns).dot(dir) > 0.0;
             let front = above && sh.ng.dot(dir) > 0.0;
-            let back = !front && n_dot_l < 0.0 && sh.ng.dot(dir) < 0.0 && l.lit_from_behind();
+            let behind = !front && n_dot_l < 0.0 && sh.ng.dot(dir) < 0.0;
+            // Behind the surface: its diffuse transmission, and a rough thin wall's
+            // thin-walled BTDF (a bulb glowing through its frosted shade).
+            let frosted = behind && sh.frosted.is_some();
+            let back = frosted || (behind && l.lit_from_behind());
             if cos_x <= 0.0 || !(front || back) {
                 continue;
             }
             // Russian roulette: a point that would add little to what the node already has
-            // (its lights and the environment, `reference`; the estimate a white Lambert
-            // surface's share of the triangle's mean emission) is taken with probability
-            // q ∝ that share and weighted 1/q, so the estimate stays unbiased and the faint
-            // points of a dim or distant emitter cost neither the surface, the texture nor a
-            // shadow ray.
-            let estimate = e.mean * cos_x * n_dot_l.abs() * e.area / (drawn.probability * d2)
-                * inv_k
-                * std::f32::consts::FRAC_1_PI;
+            // (its lights and the environment, `reference`; the estimate: the lobes' share
+            // of the triangle's mean emission from the stored corners' point) is taken with
+            // probability q ∝ that share and weighted 1/q, so the estimate stays unbiased
+            // and the faint points of a dim or distant emitter cost neither the surface, the
+            // texture nor a shadow ray. The specular lobes are in the estimate: a glossy
+            // lobe's share can be far above a Lambert surface's, and rouletting it on a
+            // Lambert estimate would make fireflies.
+            let guess_pdf = drawn.probability / e.area * d2 / cos_x;
+            let guess = self.lobe_share(sh, l, v, dir, (k, guess_pdf), children);
+            let estimate = e.mean * luminance(guess.0 + guess.1) * inv_k / guess_pdf;
             let q = if reference > 0.0 {
                 (estimate / (ROULETTE * reference)).min(1.0)
             } else {
@@ -154,21 +181,19 @@ impl<A: Accelerator> Integrator<'_, A> {
             // L_e / (K p(ω)), p(ω) = P(T) / A(T) · d² / |cos θ_x|.
             let pdf = drawn.probability / e.area * d2 / cos_x;
             let il = le * (inv_k / (pdf * q));
-            let cos = l.cosines(sh.ns, v, dir);
-            let f = l.eval(&cos);
-            let diffuse = il * (f.diffuse + f.sheen);
-            let specular = if child_specular {
-                Vec3::ZERO
-            } else {
-                il * f.specular
-            };
+            let (diffuse, specular) = self.lobe_share(sh, l, v, dir, (k, pdf), children);
+            let (diffuse, specular) = (il * diffuse, il * specular);
             if !(diffuse + specular).is_finite() || (diffuse + specular).max_element() <= 0.0 {
                 continue;
             }
             let share = (diffuse, specular);
-            batch.push(self, origin, dir, shadow_tmax(dist), share, counts);
+            let into = if frosted { &mut through } else { &mut batch };
+            into.push(self, origin, dir, shadow_tmax(dist), share, counts);
         }
         (out.diffuse, out.specular, out.shadow_rays) = batch.finish(self, counts);
+        let (d, sp, n) = through.finish(self, counts);
+        (out.diffuse, out.specular, out.shadow_rays) =
+            (out.diffuse + d, out.specular + sp, out.shadow_rays + n);
         out.contribution = out.diffuse + out.specular;
         out
     }

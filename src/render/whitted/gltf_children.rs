@@ -9,7 +9,7 @@
 
 use glam::Vec3;
 
-use super::{Child, Integrator, Media, Observer, RayCounts, RayKind, Shading, Up};
+use super::{Child, Integrator, LobeDraw, Media, Observer, RayCounts, RayKind, Shading, Up};
 use crate::accel::{Accelerator, Ray};
 use crate::render::bsdf::{power_heuristic, thin_transmission, GltfLobes};
 use crate::render::optics::{reflect, refract};
@@ -138,6 +138,28 @@ impl<A: Accelerator> Integrator<'_, A> {
                 })
                 // A facet reflecting below the horizon: straight through instead.
                 .filter(|t| t.dot(ns) < 0.0);
+            // A direction drawn from the thin-walled lobe shares the sky and the emitters it
+            // finds with the node's directions and points, which evaluate the same lobe (and
+            // reads the map sharp, as a lobe-sampled reflection does).
+            let (draw, child_cone) = match (thin_blur, sh.frosted) {
+                (Some(t), Some(thin_alpha)) if t.dot(ng) < 0.0 => {
+                    let pdf = thin_transmission::pdf(thin_alpha, ns, v, t);
+                    let (miss_weight, cone) = match self.sky {
+                        Some(sky) if s.phong.lit && pdf > 0.0 => {
+                            let light = self.sky_samples(sky, depth, weight) as f32 * sky.pdf(t);
+                            (power_heuristic(pdf, light), RayCone::default())
+                        }
+                        _ => (1.0, self.refracted_cone(ray, sh, cone)),
+                    };
+                    let draw = LobeDraw {
+                        miss_weight,
+                        pdf,
+                        emitter_points: self.emitter_points(sh, l, depth, weight),
+                    };
+                    (draw, cone)
+                }
+                _ => (LobeDraw::WHOLE, self.refracted_cone(ray, sh, cone)),
+            };
             let refracted = thin_blur
                 .or_else(|| facet.and_then(|h| refract(u, h, ei / er)))
                 .filter(|t| t.dot(ng) < 0.0)
@@ -152,8 +174,8 @@ impl<A: Accelerator> Integrator<'_, A> {
                         weight,
                         parent: id,
                         media: inner,
-                        miss_weight: 1.0,
-                        cone: self.refracted_cone(ray, sh, cone),
+                        draw,
+                        cone: child_cone,
                     };
                     send(self, origin, dir, c, counts, obs);
                 }
@@ -167,7 +189,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                         weight,
                         parent: id,
                         media,
-                        miss_weight: 1.0,
+                        draw: LobeDraw::WHOLE,
                         cone: self.mirrored_cone(ray, sh, cone),
                     };
                     send(self, sh.outside, dir, c, counts, obs);
@@ -198,13 +220,19 @@ impl<A: Accelerator> Integrator<'_, A> {
                         // map: it alone reads the sky there, over its footprint.
                         _ => (1.0, self.mirrored_cone(ray, sh, cone)),
                     };
+                    // Likewise an emitter it hits, against the node's points on them.
+                    let draw = LobeDraw {
+                        miss_weight,
+                        pdf: if r.pdf.is_finite() { r.pdf } else { 0.0 },
+                        emitter_points: self.emitter_points(sh, l, depth, weight),
+                    };
                     let c = Child {
                         kind: RayKind::Reflection,
                         k,
                         weight,
                         parent: id,
                         media,
-                        miss_weight,
+                        draw,
                         cone,
                     };
                     send(self, sh.outside, r.dir, c, counts, obs);

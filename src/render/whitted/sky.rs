@@ -5,8 +5,11 @@
 //! (the π makes kd (N·L) Lambert's kd/π: a white diffuse surface under a uniform sky shows the
 //! sky's radiance). Where the
 //! node's reflection child samples the specular lobes, the lobes' share of each direction is
-//! weighed by the balance heuristic K·p(ω) / (K·p(ω) + p_lobe(ω)) (the child keeps the rest),
-//! so nothing is counted twice. The occlusion map (baked ambient occlusion) scales only the
+//! weighed by the power heuristic (K·p(ω))² / ((K·p(ω))² + p_lobe(ω)²) (the child keeps the
+//! rest), so nothing is counted twice; likewise a rough thin wall's transmission for
+//! directions behind it, against its refraction child ([`super::mis`]). Those directions'
+//! shadow rays stop at any surface: light through a second wall is the child's, which meets
+//! that wall as a node. The occlusion map (baked ambient occlusion) scales only the
 //! ambient term it stands in for, not the environment's light: each direction's shadow ray
 //! already finds what occludes it (counting the bake too would darken crevices twice, and
 //! Cycles, whose glTF import ignores the map, shows them as the rays find them).
@@ -16,6 +19,7 @@
 
 use glam::Vec3;
 
+use super::mis::Children;
 use super::{Integrator, RayCounts, Shading};
 use crate::accel::{lanes, Accelerator, LaneMask, Ray, Rays8};
 use crate::render::lights::environment::EnvironmentLights;
@@ -51,7 +55,7 @@ impl<A: Accelerator> Integrator<'_, A> {
         sh: &Shading<'_>,
         seed: &SampleSeed,
         (depth, weight): (u32, Vec3),
-        child_specular: bool,
+        children: Children,
         counts: &mut RayCounts,
     ) -> SkyTerm {
         if self.prepared.scene.environment.is_none() {
@@ -68,6 +72,9 @@ impl<A: Accelerator> Integrator<'_, A> {
         let highlight = p.highlight && super::any_positive(c.ks);
         // Per direction: its ray and its two shares before visibility.
         let mut batch = ShadowBatch::new();
+        // Directions behind a rough thin wall: any surface on the way blocks them (what comes
+        // through a second wall is the refraction child's, which meets that wall as a node).
+        let mut through = ShadowBatch::opaque();
         for s in sky.draws(seed.pool_pick(Purpose::Sky(depth)), k) {
             if s.pdf <= 0.0 {
                 continue;
@@ -80,31 +87,24 @@ impl<A: Accelerator> Integrator<'_, A> {
                     .lobes
                     .is_some_and(|l| l.specular_normal_or(sh.ns).dot(s.dir) > 0.0);
             let front = above && sh.ng.dot(s.dir) > 0.0;
-            // A thin diffusely transmitting surface takes the sky behind it too.
-            let back = !front
-                && n_dot_l < 0.0
-                && sh.ng.dot(s.dir) < 0.0
-                && sh.lobes.is_some_and(|l| l.lit_from_behind());
+            // A thin diffusely transmitting surface takes the sky behind it too, and so does
+            // a rough thin wall (its thin-walled BTDF).
+            let behind = !front && n_dot_l < 0.0 && sh.ng.dot(s.dir) < 0.0;
+            let frosted = behind && sh.frosted.is_some();
+            let back = frosted || (behind && sh.lobes.is_some_and(|l| l.lit_from_behind()));
             if !(front || back) {
                 continue;
             }
             let origin = if back { sh.behind } else { sh.outside };
-            let kp = k as f32 * s.pdf;
             let il = s.radiance_over_pdf / k as f32;
             let (diffuse, specular) = match &sh.lobes {
                 Some(l) => {
-                    let cos = l.cosines(sh.ns, v, s.dir);
-                    let e = l.eval(&cos);
-                    let w = if child_specular {
-                        let pb = l.reflection_pdf(&cos);
-                        crate::render::bsdf::power_heuristic(kp, pb)
-                    } else {
-                        1.0
-                    };
-                    // The sheen is not what the reflection child samples: no
-                    // heuristic weight. The occlusion map is not applied: this
-                    // direction's shadow ray already finds what occludes it.
-                    (il * (e.diffuse + e.sheen), il * e.specular * w)
+                    // The sheen is not what the reflection child samples: no heuristic
+                    // weight. The occlusion map is not applied: this direction's shadow ray
+                    // already finds what occludes it.
+                    let (diffuse, specular) =
+                        self.lobe_share(sh, l, v, s.dir, (k, s.pdf), children);
+                    (il * diffuse, il * specular)
                 }
                 None => {
                     // The seed's formula with this direction as a light of intensity
@@ -123,7 +123,8 @@ impl<A: Accelerator> Integrator<'_, A> {
             if !(diffuse + specular).is_finite() {
                 continue;
             }
-            batch.push(
+            let into = if frosted { &mut through } else { &mut batch };
+            into.push(
                 self,
                 origin,
                 s.dir,
@@ -133,15 +134,24 @@ impl<A: Accelerator> Integrator<'_, A> {
             );
         }
         (out.diffuse, out.specular, out.shadow_rays) = batch.finish(self, counts);
+        let (d, sp, n) = through.finish(self, counts);
+        (out.diffuse, out.specular, out.shadow_rays) =
+            (out.diffuse + d, out.specular + sp, out.shadow_rays + n);
         out.contribution = out.diffuse + out.specular;
         out
     }
 
-    /// What reaches along each active lane of `rays` (towards the sky or an emitter): 1 or 0 per lane, or the
-    /// transmittance walk's colour, per lane.
-    fn sky_visibility(&self, rays: &Rays8, active: LaneMask, counts: &mut RayCounts) -> [Vec3; 8] {
+    /// What reaches along each active lane of `rays` (towards the sky or an emitter): 1 or 0
+    /// per lane, or, unless `opaque`, the transmittance walk's colour, per lane.
+    fn sky_visibility(
+        &self,
+        rays: &Rays8,
+        active: LaneMask,
+        opaque: bool,
+        counts: &mut RayCounts,
+    ) -> [Vec3; 8] {
         let mut out = [Vec3::ZERO; 8];
-        if !self.plan.transmittance_walk {
+        if opaque || !self.plan.transmittance_walk {
             counts.shadow += u64::from(active.count_ones());
             let occluded = if active.count_ones() > 1 {
                 self.accel.occluded8_scattered(rays, active)
@@ -176,9 +186,12 @@ pub(super) struct ShadowBatch {
     diffuse: Vec3,
     specular: Vec3,
     shadow_rays: u32,
+    /// Whether any surface blocks its rays (no transmittance walk).
+    opaque: bool,
 }
 
 impl ShadowBatch {
+    /// Rays that pass transmitting surfaces when the plan walks them.
     pub(super) fn new() -> ShadowBatch {
         ShadowBatch {
             rays: Rays8 {
@@ -192,6 +205,15 @@ impl ShadowBatch {
             diffuse: Vec3::ZERO,
             specular: Vec3::ZERO,
             shadow_rays: 0,
+            opaque: false,
+        }
+    }
+
+    /// Rays any surface blocks.
+    pub(super) fn opaque() -> ShadowBatch {
+        ShadowBatch {
+            opaque: true,
+            ..ShadowBatch::new()
         }
     }
 
@@ -226,7 +248,7 @@ impl ShadowBatch {
             return;
         }
         let active: LaneMask = if n >= 8 { 0xFF } else { (1u8 << n) - 1 };
-        let clear = this.sky_visibility(&self.rays, active, counts);
+        let clear = this.sky_visibility(&self.rays, active, self.opaque, counts);
         for lane in lanes(active) {
             let t = clear[lane];
             self.diffuse += self.shares[lane].0 * t;
