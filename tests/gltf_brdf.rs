@@ -381,6 +381,59 @@ fn a_point_light_glows_through_rough_thin_glass() {
     assert_eq!(sheet(0.0), Vec3::ZERO);
 }
 
+/// A point light below two rough thin glass sheets reaches the camera through both, each
+/// wall scattering it once: the lower wall's node lights it (the upper wall's refraction
+/// child meets it), and the upper wall's own shadow ray to the light stops at the lower wall
+/// instead of counting the same light a second time through it. So two sheets show less than
+/// one (each transmits at most T), and still some of it.
+#[test]
+fn a_point_light_through_two_rough_thin_sheets_is_counted_once() {
+    let glass = || {
+        let mut m = gltf_material(Vec3::ONE, 0.0, 0.5, 0.0);
+        if let Some(p) = m.pbr.as_mut() {
+            p.transmission = 1.0;
+            p.double_sided = true;
+        }
+        m
+    };
+    let render_sheets = |heights: &[f32]| {
+        let planes = heights
+            .iter()
+            .map(|&y| {
+                let mut plane = common::floor(y, 1.0);
+                plane.primitives[0].material = Some(0);
+                plane.primitives[0].uvs = vec![Vec2::ZERO; 4];
+                plane
+            })
+            .collect();
+        let mut scene = scene_with(planes, glass(), map(4, 2, |_| Vec3::ZERO));
+        scene.environment = None;
+        let light = common::point_light(
+            Vec3::new(0.0, -1.0, 0.0),
+            Vec3::splat(2.0),
+            raytree::render::Attenuation::NONE,
+        );
+        let trace = TraceSettings {
+            ambient: Vec3::ZERO,
+            shadows: raytree::render::ShadowMode::Transmit,
+            ..Default::default()
+        };
+        let mut s = settings(9, 9, trace);
+        s.spp = 64;
+        let (film, _) = render(&scene, &accel(&scene), &top_down_camera(), &[light], &s).unwrap();
+        let c = film.pixel(4, 4).color;
+        Vec3::new(c[0], c[1], c[2])
+    };
+    let one = render_sheets(&[0.0]);
+    let two = render_sheets(&[0.0, -0.5]);
+    assert!(one.x > 0.0, "one sheet glows: {one}");
+    assert!(two.x < 1.02 * one.x, "two sheets {two} against one {one}");
+    assert!(
+        two.x > 0.05 * one.x,
+        "two sheets {two} let some through (one: {one})"
+    );
+}
+
 /// A smooth glass sphere (transmission 1, a volume) in front of a sky that is white on one
 /// side and black on the other: without `KHR_materials_dispersion` every pixel is grey
 /// (R = G = B); with it the refracted edge splits into colours, the blue bent more than the

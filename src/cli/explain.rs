@@ -298,6 +298,13 @@ fn write_text(out: &mut impl Write, r: &Report<'_>) -> std::io::Result<()> {
                 )?;
             }
         }
+        if n.emission_weight != 1.0 {
+            writeln!(
+                out,
+                "{indent}    (a lobe-sampled direction: keeps {:.4} of the emission, the parent's points on the emitters the rest)",
+                n.emission_weight
+            )?;
+        }
         if n.miss_weight != 1.0 && n.hit.is_none() {
             writeln!(
                 out,

@@ -70,7 +70,7 @@ impl SampleSeed {
         let (r1, r2) = (unit(r), unit(hash(r)));
         let a = (i as f32 + 0.5) / n as f32 + r1;
         let b = radical_inverse(i) + r2;
-        (a - a.floor(), b - b.floor())
+        (wrap_unit(a), wrap_unit(b))
     }
 
     /// Which block of the environment's pool of directions this camera sample takes for
@@ -96,7 +96,7 @@ impl SampleSeed {
         let n = self.count;
         let r = hash(self.pixel ^ hash(purpose.code() ^ 0x7F4A_7C15));
         let a = (self.index as f32 + 0.5) / n as f32 + unit(r);
-        a - a.floor()
+        wrap_unit(a)
     }
 }
 
@@ -117,6 +117,19 @@ pub struct PoolPick {
     pub group: u32,
     pub slot: u32,
     pub slots: u32,
+}
+
+/// x − ⌊x⌋ for x ∈ [0, 2] (the sums of two numbers in [0, 1) the points are made of, which
+/// rounding can carry to 2): compares and subtractions, bit for bit what subtracting libm's
+/// floor gives (a call on baseline x86-64, which has no rounding instruction).
+#[inline]
+fn wrap_unit(x: f32) -> f32 {
+    let x = if x >= 1.0 { x - 1.0 } else { x };
+    if x >= 1.0 {
+        x - 1.0
+    } else {
+        x
+    }
 }
 
 /// Kensler's hash-based permutation of 0…n−1 ("Correlated Multi-Jittered Sampling", 2013):
@@ -169,6 +182,19 @@ fn radical_inverse(i: u32) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `wrap_unit` is x − ⌊x⌋ on [0, 2], to the bit.
+    #[test]
+    fn wrap_unit_is_the_fraction() {
+        let mut x = 0.0f32;
+        while x <= 2.0 {
+            assert_eq!(wrap_unit(x).to_bits(), (x - x.floor()).to_bits(), "{x}");
+            x = f32::from_bits(x.to_bits() + 997);
+        }
+        for x in [1.0f32, 2.0, 1.0 - f32::EPSILON / 2.0, 2.0 - f32::EPSILON] {
+            assert_eq!(wrap_unit(x).to_bits(), (x - x.floor()).to_bits(), "{x}");
+        }
+    }
 
     /// A pixel's points over its samples are stratified in the first coordinate (one in each
     /// 1/spp strip), and its samples take distinct blocks of the pool.

@@ -285,6 +285,9 @@ pub struct NodeRecord {
     /// For a lobe-sampled reflection ray that leaves the scene: the share of the map's
     /// radiance it keeps (multiple importance sampling against the environment's samples).
     pub miss_weight: f32,
+    /// For a lobe-sampled ray that hits an emitting surface: the share of its emission it
+    /// keeps (multiple importance sampling against the parent's points on the emitters).
+    pub emission_weight: f32,
     /// The node's own intensity: local Phong, or the background / emission of a terminal.
     pub local: Vec3,
     /// The coefficient of its edge (kr or kt after Fresnel, TIR), 1 for the root.
@@ -724,7 +727,7 @@ impl<A: Accelerator> Integrator<'_, A> {
             }
         }
         let mut locals = self
-            .local(rays, &roots, shadow_packets, O::ENABLED, follow, counts)
+            .local(rays, &roots, shadow_packets, O::ENABLED, follow, 0, counts)
             .into_iter();
         for lane in 0..8 {
             let local = locals.next().unwrap_or_default();
@@ -1141,6 +1144,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                 );
                 r.total = e;
                 r.emission = e;
+                r.emission_weight = emission_weight;
                 obs.push(r);
             }
             return Up {
@@ -1223,6 +1227,7 @@ impl<A: Accelerator> Integrator<'_, A> {
             if let Some(r) = obs.get_mut(id) {
                 r.ambient = ambient;
                 r.emission = emission;
+                r.emission_weight = emission_weight;
                 r.lights = terms;
                 r.sky = sky;
                 r.emitters = glow;
@@ -1376,7 +1381,7 @@ impl<A: Accelerator> Integrator<'_, A> {
         let hit = [self
             .trace(&ray, c.kind, counts)
             .map(|(h, s)| self.shading(&ray, h, s, c.cone))];
-        let [local] = self.local(&[ray], &hit, false, O::ENABLED, 1, counts);
+        let [local] = self.local(&[ray], &hit, false, O::ENABLED, 1, depth, counts);
         self.node(
             &ray,
             hit[0].as_ref(),
@@ -1402,8 +1407,9 @@ impl<A: Accelerator> Integrator<'_, A> {
     }
 
     /// The light that reaches along a shadow ray: 1 (clear) or 0 (blocked); with the
-    /// transmittance walk, the product of the kt of the transmitting surfaces crossed.
-    fn shadow(&self, ray: Ray, counts: &mut RayCounts) -> Vec3 {
+    /// transmittance walk, the product of the kt of the transmitting surfaces crossed (unless
+    /// `transmits` is false: then they block too; alpha cut-outs' holes still let it pass).
+    fn shadow_walk(&self, ray: Ray, transmits: bool, counts: &mut RayCounts) -> Vec3 {
         if !self.plan.transmittance_walk {
             counts.shadow += 1;
             return if self.accel.occluded(&ray) {
@@ -1430,7 +1436,10 @@ impl<A: Accelerator> Integrator<'_, A> {
             };
             if !self.is_hole(&s) {
                 // An opaque caster (or opaque shadows) blocks: no texture work to find out.
-                if !(s.phong.transmits() && self.settings.shadows.passes(self.gltf_shaded(&s))) {
+                if !(transmits
+                    && s.phong.transmits()
+                    && self.settings.shadows.passes(self.gltf_shaded(&s)))
+                {
                     return Vec3::ZERO;
                 }
                 let kt =
@@ -1519,6 +1528,7 @@ impl<A: Accelerator> Integrator<'_, A> {
             emitters: None,
             lobes: None,
             miss_weight: 1.0,
+            emission_weight: 1.0,
             local,
             edge_coefficient: coefficient,
             edge_attenuation: f_edge,

@@ -11,9 +11,14 @@
 //! [`super::GltfLobes::transmitted`]).
 //!
 //! The refraction child samples this lobe (a facet drawn from the visible normals of α_t, the
-//! view reflected about it and mirrored through the surface), so whatever a ray can find —
-//! the environment, emitting surfaces — it finds; only lights a ray cannot hit, the punctual
-//! ones, need the lobe evaluated: a lamp's bulb glowing through its frosted shade.
+//! view reflected about it and mirrored through the surface: density [`pdf`]), so whatever a
+//! ray can find — the environment, emitting surfaces — it finds; the punctual lights, which
+//! no ray hits, are evaluated through the lobe (a lamp's bulb glowing through its frosted
+//! shade), and the environment's directions and the emitters' points behind the wall are too,
+//! shared with the child by multiple importance sampling (a bright lamp of the map behind the
+//! shade is no firefly). Their shadow rays stop at transmitting surfaces where the wall sends
+//! a refraction child: light through a second wall is the child's, which meets that wall as a
+//! node and is lit there, so it is counted once.
 
 use glam::Vec3;
 

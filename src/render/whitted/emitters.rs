@@ -90,7 +90,8 @@ impl<A: Accelerator> Integrator<'_, A> {
         let (a, b) = seed.point(Purpose::Emitter(depth));
         let pick = seed.pick(Purpose::Emitter(depth));
         let mut batch = ShadowBatch::new();
-        // Points behind a rough thin wall: blocked by any surface, as the sky's are.
+        // Points behind a rough thin wall: blocked by a transmitting surface, as the sky's
+        // are.
         let mut through = ShadowBatch::opaque();
         let inv_k = 1.0 / k as f32;
         // The sample's point shifted j steps along R2, kept in [0, 1) by subtraction (no
@@ -187,7 +188,11 @@ impl<A: Accelerator> Integrator<'_, A> {
                 continue;
             }
             let share = (diffuse, specular);
-            let into = if frosted { &mut through } else { &mut batch };
+            let into = if frosted && children.transmission {
+                &mut through
+            } else {
+                &mut batch
+            };
             into.push(self, origin, dir, shadow_tmax(dist), share, counts);
         }
         (out.diffuse, out.specular, out.shadow_rays) = batch.finish(self, counts);

@@ -57,6 +57,10 @@ struct Lanes<const N: usize> {
     behind: [[f32; N]; 3],
     /// Of those, the rough thin walls: α_t of their thin-walled BTDF (0 elsewhere).
     frosted: [f32; N],
+    /// The rough thin walls that send a refraction child: lights behind them are tested
+    /// opaquely (what reaches through a second wall is the child's, which meets that wall as
+    /// a node and is lit there).
+    frosted_child: LaneMask,
 }
 
 /// One light as seen from every lane: unit direction to it, distance, f(d) (with the range
@@ -73,7 +77,8 @@ impl<A: Accelerator> Integrator<'_, A> {
     /// local term is zero) reached along `rays`; at most eight nodes. `packets` sends a
     /// light's shadow rays from several nodes as one packet; `record` fills [`Local::lights`].
     /// Only the rays of the nodes in `counted` are counted (`explain` follows one lane of the
-    /// packet it traces).
+    /// packet it traces). The nodes are at tree depth `depth`.
+    #[allow(clippy::too_many_arguments)]
     pub(super) fn local<const N: usize>(
         &self,
         rays: &[Ray; N],
@@ -81,6 +86,7 @@ impl<A: Accelerator> Integrator<'_, A> {
         packets: bool,
         record: bool,
         counted: LaneMask,
+        depth: u32,
         counts: &mut RayCounts,
     ) -> [Local; N] {
         const { assert!(N <= 8) };
@@ -101,7 +107,9 @@ impl<A: Accelerator> Integrator<'_, A> {
             thin: 0,
             behind: [[0.0; N]; 3],
             frosted: [0.0; N],
+            frosted_child: 0,
         };
+        let refraction_child = depth < self.settings.max_depth && self.plan.refraction;
         let mut value = [[0.0f32; N]; 3];
         for (lane, sh) in nodes.iter().enumerate() {
             let Some(sh) = sh else { continue };
@@ -133,6 +141,7 @@ impl<A: Accelerator> Integrator<'_, A> {
             let gltf = sh.lobes.is_some();
             v.gltf |= LaneMask::from(gltf) << lane;
             v.frosted[lane] = sh.frosted.unwrap_or(0.0);
+            v.frosted_child |= LaneMask::from(sh.frosted.is_some() && refraction_child) << lane;
             let thin = sh.lobes.is_some_and(|l| l.lit_from_behind()) || sh.frosted.is_some();
             v.thin |= LaneMask::from(thin) << lane;
             for axis in 0..3 {
@@ -203,7 +212,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                 continue;
             }
             let visibility = if behind == 0 {
-                self.visibility(&v.origin, &l, traced, packets, counted, counts)
+                self.visibility(&v.origin, &l, (traced, 0), packets, counted, counts)
             } else {
                 let mut origin = v.origin;
                 for lane in lanes(behind) {
@@ -211,7 +220,8 @@ impl<A: Accelerator> Integrator<'_, A> {
                         origin[axis][lane] = v.behind[axis][lane];
                     }
                 }
-                self.visibility(&origin, &l, traced, packets, counted, counts)
+                let opaque = behind & v.frosted_child;
+                self.visibility(&origin, &l, (traced, opaque), packets, counted, counts)
             };
             // R·V for the highlight: R is the light's direction mirrored about N.
             let mut specular = [[0.0f32; N]; 3];
@@ -312,7 +322,7 @@ impl<A: Accelerator> Integrator<'_, A> {
         &self,
         origin: &[[f32; N]; 3],
         l: &LightLanes<N>,
-        traced: LaneMask,
+        (traced, opaque): (LaneMask, LaneMask),
         packets: bool,
         counted: LaneMask,
         counts: &mut RayCounts,
@@ -337,7 +347,8 @@ impl<A: Accelerator> Integrator<'_, A> {
             } else {
                 &mut ignored
             };
-            let t = self.shadow(shadow_ray(origin, l, lane), c);
+            let ray = shadow_ray(origin, l, lane);
+            let t = self.shadow_walk(ray, opaque & (1 << lane) == 0, c);
             for axis in 0..3 {
                 out[axis][lane] = t[axis];
             }

@@ -72,8 +72,9 @@ impl<A: Accelerator> Integrator<'_, A> {
         let highlight = p.highlight && super::any_positive(c.ks);
         // Per direction: its ray and its two shares before visibility.
         let mut batch = ShadowBatch::new();
-        // Directions behind a rough thin wall: any surface on the way blocks them (what comes
-        // through a second wall is the refraction child's, which meets that wall as a node).
+        // Directions behind a rough thin wall that sends a refraction child: a transmitting
+        // surface on the way blocks them (what comes through a second wall is the child's,
+        // which meets that wall as a node).
         let mut through = ShadowBatch::opaque();
         for s in sky.draws(seed.pool_pick(Purpose::Sky(depth)), k) {
             if s.pdf <= 0.0 {
@@ -123,7 +124,11 @@ impl<A: Accelerator> Integrator<'_, A> {
             if !(diffuse + specular).is_finite() {
                 continue;
             }
-            let into = if frosted { &mut through } else { &mut batch };
+            let into = if frosted && children.transmission {
+                &mut through
+            } else {
+                &mut batch
+            };
             into.push(
                 self,
                 origin,
@@ -142,7 +147,8 @@ impl<A: Accelerator> Integrator<'_, A> {
     }
 
     /// What reaches along each active lane of `rays` (towards the sky or an emitter): 1 or 0
-    /// per lane, or, unless `opaque`, the transmittance walk's colour, per lane.
+    /// per lane, or the transmittance walk's colour, per lane (with `opaque`, transmitting
+    /// surfaces block; alpha cut-outs' holes still let it pass).
     fn sky_visibility(
         &self,
         rays: &Rays8,
@@ -151,7 +157,7 @@ impl<A: Accelerator> Integrator<'_, A> {
         counts: &mut RayCounts,
     ) -> [Vec3; 8] {
         let mut out = [Vec3::ZERO; 8];
-        if opaque || !self.plan.transmittance_walk {
+        if !self.plan.transmittance_walk {
             counts.shadow += u64::from(active.count_ones());
             let occluded = if active.count_ones() > 1 {
                 self.accel.occluded8_scattered(rays, active)
@@ -170,7 +176,7 @@ impl<A: Accelerator> Integrator<'_, A> {
             return out;
         }
         for lane in lanes(active) {
-            out[lane] = self.shadow(rays.ray(lane), counts);
+            out[lane] = self.shadow_walk(rays.ray(lane), !opaque, counts);
         }
         out
     }
@@ -186,7 +192,7 @@ pub(super) struct ShadowBatch {
     diffuse: Vec3,
     specular: Vec3,
     shadow_rays: u32,
-    /// Whether any surface blocks its rays (no transmittance walk).
+    /// Whether transmitting surfaces block its rays.
     opaque: bool,
 }
 
@@ -209,7 +215,7 @@ impl ShadowBatch {
         }
     }
 
-    /// Rays any surface blocks.
+    /// Rays transmitting surfaces block (alpha cut-outs' holes do not).
     pub(super) fn opaque() -> ShadowBatch {
         ShadowBatch {
             opaque: true,
