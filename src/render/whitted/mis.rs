@@ -85,9 +85,9 @@ pub(super) struct Children {
 
 /// What the specular lobes' share of a point is worth (lobes `l`, whose specular term there,
 /// at cosines `cos`, is `specular`; the point drawn with density `pdf` per solid angle, one of
-/// `k`): 1 where no reflection child
-/// samples them, else the power heuristic (K·p)² / ((K·p)² + p_lobe²) (the child's emission
-/// weight is the rest; a mirror lobe's child takes it all).
+/// `k`): 1 where no reflection child samples them, else the power heuristic
+/// (K·p)² / ((K·p)² + p_lobe²) (the child's emission weight is the rest; a mirror lobe's
+/// child takes it all).
 #[inline]
 fn specular_weight(
     l: &GltfLobes,

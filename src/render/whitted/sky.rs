@@ -7,9 +7,9 @@
 //! node's reflection child samples the specular lobes, the lobes' share of each direction is
 //! weighed by the power heuristic (K·p(ω))² / ((K·p(ω))² + p_lobe(ω)²) (the child keeps the
 //! rest), so nothing is counted twice; likewise a rough thin wall's transmission for
-//! directions behind it, against its refraction child ([`super::mis`]). Those directions'
-//! shadow rays stop at any surface: light through a second wall is the child's, which meets
-//! that wall as a node. The occlusion map (baked ambient occlusion) scales only the
+//! directions behind it, against its refraction child ([`super::mis`]). Where the wall sends
+//! that child, those directions' shadow rays stop at transmitting surfaces: light through a
+//! second wall is the child's, which meets that wall as a node. The occlusion map (baked ambient occlusion) scales only the
 //! ambient term it stands in for, not the environment's light: each direction's shadow ray
 //! already finds what occludes it (counting the bake too would darken crevices twice, and
 //! Cycles, whose glTF import ignores the map, shows them as the rays find them).
