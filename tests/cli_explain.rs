@@ -19,6 +19,20 @@ fn exr_pixel(path: &std::path::Path, x: usize, y: usize) -> [f32; 3] {
     [value("R"), value("G"), value("B")]
 }
 
+/// `raytree explain … --json` with `args`: its report and the root's total.
+fn explain_json(args: &[&str]) -> (serde_json::Value, Vec<f32>) {
+    let o = common::raytree(args);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let report: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let root = report["pixel_value"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap() as f32)
+        .collect();
+    (report, root)
+}
+
 #[test]
 fn explain_json_root_equals_the_exr_pixel() {
     let dir = tempfile::tempdir().unwrap();
@@ -33,15 +47,7 @@ fn explain_json_root_equals_the_exr_pixel() {
         let pixel = format!("{x},{y}");
         let mut args = vec!["explain", "--pixel", pixel.as_str(), "--json"];
         args.extend_from_slice(&size);
-        let o = common::raytree(&args);
-        assert!(o.status.success(), "{}", common::stderr(&o));
-        let report: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-        let root: Vec<f32> = report["pixel_value"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|v| v.as_f64().unwrap() as f32)
-            .collect();
+        let (report, root) = explain_json(&args);
         assert_eq!(root, exr_pixel(&out, x, y), "pixel {pixel}");
         assert!(!report["nodes"].as_array().unwrap().is_empty());
     }
@@ -143,15 +149,7 @@ fn explain_sample_follows_each_of_the_pixels_samples() {
             k.as_str(),
         ];
         args.extend_from_slice(&opts);
-        let o = common::raytree(&args);
-        assert!(o.status.success(), "{}", common::stderr(&o));
-        let report: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-        let root: Vec<f32> = report["pixel_value"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|v| v.as_f64().unwrap() as f32)
-            .collect();
+        let (_, root) = explain_json(&args);
         for c in 0..3 {
             sum[c] += root[c] / 4.0;
         }

@@ -1191,6 +1191,10 @@ impl<A: Accelerator> Integrator<'_, A> {
         // Which lobes the children sample, so the light samples leave them their share.
         let children = mis::Children {
             specular: child_specular,
+            emitter_points: sh
+                .lobes
+                .as_ref()
+                .map_or(0, |l| self.emitter_points(sh, l, depth, weight)),
             transmission: sh.frosted.is_some()
                 && depth < self.settings.max_depth
                 && self.plan.refraction,
@@ -1206,7 +1210,7 @@ impl<A: Accelerator> Integrator<'_, A> {
         };
         // The emitting surfaces' light, likewise (glTF materials).
         let glow = match (self.emitters, &sh.lobes) {
-            (Some(em), Some(l)) if self.emitter_points(sh, l, depth, weight) > 0 => {
+            (Some(em), Some(l)) if children.emitter_points > 0 => {
                 let term = self.emitter_term(
                     em,
                     ray,
@@ -1246,7 +1250,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                     ray,
                     sh,
                     l,
-                    child_specular,
+                    children,
                     (id, weight, depth),
                     cone,
                     media,

@@ -29,16 +29,12 @@ use super::ggx;
 /// `l` behind the surface (N·L < 0). Zero for a light in front, or past grazing once mirrored.
 #[inline]
 pub fn eval(transmitted: Vec3, alpha_t: f32, n: Vec3, v: Vec3, l: Vec3) -> Vec3 {
-    let n_dot_l = n.dot(l);
-    if n_dot_l >= 0.0 || alpha_t < ggx::MIN_ALPHA {
+    let Some((n_dot_m, n_dot_h)) = mirrored_half(alpha_t, n, v, l) else {
         return Vec3::ZERO;
-    }
-    let mirrored = l - 2.0 * n_dot_l * n;
+    };
     let n_dot_v = n.dot(v).max(1e-4);
-    let h = (mirrored + v).normalize_or(n);
     let a2 = alpha_t * alpha_t;
-    let n_dot_m = -n_dot_l;
-    let d = ggx::distribution(n.dot(h).clamp(0.0, 1.0), a2);
+    let d = ggx::distribution(n_dot_h, a2);
     transmitted * (d * ggx::visibility(n_dot_m, n_dot_v, a2) * n_dot_m)
 }
 
@@ -49,13 +45,24 @@ pub fn eval(transmitted: Vec3, alpha_t: f32, n: Vec3, v: Vec3, l: Vec3) -> Vec3 
 /// direction in front.
 #[inline]
 pub fn pdf(alpha_t: f32, n: Vec3, v: Vec3, l: Vec3) -> f32 {
+    match mirrored_half(alpha_t, n, v, l) {
+        Some((_, n_dot_h)) => ggx::reflection_pdf(n.dot(v), n_dot_h, alpha_t * alpha_t),
+        None => 0.0,
+    }
+}
+
+/// For unit `l` behind a wall of normal `n` and roughness `alpha_t` seen from `v`: N·L′ of
+/// L′ = L − 2(N·L)N (the direction mirrored to the viewer's side) and N·H of
+/// H = (V + L′)/|V + L′|. `None` for a direction in front, or a wall too smooth for a lobe.
+#[inline]
+fn mirrored_half(alpha_t: f32, n: Vec3, v: Vec3, l: Vec3) -> Option<(f32, f32)> {
     let n_dot_l = n.dot(l);
     if n_dot_l >= 0.0 || alpha_t < ggx::MIN_ALPHA {
-        return 0.0;
+        return None;
     }
     let mirrored = l - 2.0 * n_dot_l * n;
     let h = (mirrored + v).normalize_or(n);
-    ggx::reflection_pdf(n.dot(v), n.dot(h).clamp(0.0, 1.0), alpha_t * alpha_t)
+    Some((-n_dot_l, n.dot(h).clamp(0.0, 1.0)))
 }
 
 /// α_t = α·clamp(2η − 2, 0, 1): the roughness of a thin wall of index `eta` and specular α
@@ -69,6 +76,21 @@ pub fn roughness(alpha: f32, eta: f32) -> f32 {
 mod tests {
     use super::*;
 
+    /// ∫ f(l) dω over the hemisphere below +Z, by the midpoint rule on `nt` × `np` cells in
+    /// (cos θ, φ), summed in f64.
+    fn behind(nt: u32, np: u32, f: impl Fn(Vec3) -> Vec3) -> Vec3 {
+        let mut sum = glam::DVec3::ZERO;
+        for i in 0..nt {
+            let c = (i as f32 + 0.5) / nt as f32;
+            let s = (1.0 - c * c).sqrt();
+            for j in 0..np {
+                let phi = std::f32::consts::TAU * (j as f32 + 0.5) / np as f32;
+                sum += f(Vec3::new(s * phi.cos(), s * phi.sin(), -c)).as_dvec3();
+            }
+        }
+        (sum * (std::f64::consts::TAU / f64::from(nt * np))).as_vec3()
+    }
+
     /// The child's density integrates to the share of its facets that mirror the view behind
     /// the surface; head-on that is P(tan²θ_H < 1) = 1/(1 + α²) of GGX (the rest go straight
     /// through), obliquely at most 1.
@@ -81,18 +103,7 @@ mod tests {
             (0.6, Vec3::new(0.5, 0.0, 0.866)),
         ] {
             let v = view.normalize();
-            let (nt, np) = (1600, 200);
-            let mut sum = 0.0f64;
-            for i in 0..nt {
-                let c = (i as f32 + 0.5) / nt as f32;
-                let s = (1.0 - c * c).sqrt();
-                for j in 0..np {
-                    let phi = std::f32::consts::TAU * (j as f32 + 0.5) / np as f32;
-                    let l = Vec3::new(s * phi.cos(), s * phi.sin(), -c);
-                    sum += f64::from(pdf(alpha, n, v, l));
-                }
-            }
-            let integral = sum as f32 * std::f32::consts::TAU / (nt * np) as f32;
+            let integral = behind(1600, 200, |l| Vec3::splat(pdf(alpha, n, v, l))).x;
             if view == Vec3::Z {
                 let want = 1.0 / (1.0 + alpha * alpha);
                 assert!(
@@ -118,19 +129,8 @@ mod tests {
             (0.6, Vec3::new(0.5, 0.0, 0.866), 0.5),
         ] {
             let v = view.normalize();
-            // ∫ f_t |N·L| dω over the lower hemisphere, midpoint rule in (cos θ, φ).
-            let (nt, np) = (400, 200);
-            let mut sum = Vec3::ZERO;
-            for i in 0..nt {
-                let c = (i as f32 + 0.5) / nt as f32;
-                let s = (1.0 - c * c).sqrt();
-                for j in 0..np {
-                    let phi = std::f32::consts::TAU * (j as f32 + 0.5) / np as f32;
-                    let l = Vec3::new(s * phi.cos(), s * phi.sin(), -c);
-                    sum += eval(t, alpha, n, v, l);
-                }
-            }
-            let integral = sum * (std::f32::consts::TAU / (nt * np) as f32);
+            // ∫ f_t |N·L| dω over the lower hemisphere.
+            let integral = behind(400, 200, |l| eval(t, alpha, n, v, l));
             let share = integral / t;
             assert!(
                 share.max_element() <= 1.001 && share.min_element() > least,

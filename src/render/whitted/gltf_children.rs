@@ -9,6 +9,7 @@
 
 use glam::Vec3;
 
+use super::mis::Children;
 use super::{Child, Integrator, LobeDraw, Media, Observer, RayCounts, RayKind, Shading, Up};
 use crate::accel::{Accelerator, Ray};
 use crate::render::bsdf::{power_heuristic, thin_transmission, GltfLobes};
@@ -60,7 +61,7 @@ impl<A: Accelerator> Integrator<'_, A> {
         ray: &Ray,
         sh: &Shading<'_>,
         l: &GltfLobes,
-        child_specular: bool,
+        children: Children,
         (id, weight, depth): (usize, Vec3, u32),
         cone: RayCone,
         media: Media,
@@ -154,7 +155,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                     let draw = LobeDraw {
                         miss_weight,
                         pdf,
-                        emitter_points: self.emitter_points(sh, l, depth, weight),
+                        emitter_points: children.emitter_points,
                     };
                     (draw, cone)
                 }
@@ -198,7 +199,7 @@ impl<A: Accelerator> Integrator<'_, A> {
         }
 
         // Reflection: the specular lobes.
-        if child_specular {
+        if children.specular {
             let uv = seed.point(Purpose::Reflection(depth));
             let pick = seed.pick(Purpose::Reflection(depth));
             if let Some(r) = l.sample_reflection(ns, v, uv, pick) {
@@ -224,7 +225,7 @@ impl<A: Accelerator> Integrator<'_, A> {
                     let draw = LobeDraw {
                         miss_weight,
                         pdf: if r.pdf.is_finite() { r.pdf } else { 0.0 },
-                        emitter_points: self.emitter_points(sh, l, depth, weight),
+                        emitter_points: children.emitter_points,
                     };
                     let c = Child {
                         kind: RayKind::Reflection,

@@ -76,11 +76,13 @@ impl<A: Accelerator> Integrator<'_, A> {
 }
 
 /// Which lobes a node's children sample: the specular lobes (a reflection child) and the
-/// thin-walled transmission (a refraction child through a rough thin wall).
+/// thin-walled transmission (a refraction child through a rough thin wall); and the points
+/// the node draws on the emitters (0: none), which the children's emission weights need.
 #[derive(Debug, Clone, Copy)]
 pub(super) struct Children {
     pub specular: bool,
     pub transmission: bool,
+    pub emitter_points: u32,
 }
 
 /// What the specular lobes' share of a point is worth (lobes `l`, whose specular term there,
