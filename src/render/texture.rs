@@ -19,6 +19,11 @@ use crate::scene::material::{Material, Texture, TextureRef, Wrap};
 static SRGB_TO_LINEAR: LazyLock<[f32; 256]> =
     LazyLock::new(|| std::array::from_fn(|i| srgb_eotf(i as f64 / 255.0) as f32));
 
+/// `v / 255` of every 8-bit code value (data channels and alpha): a load instead of a
+/// division per channel, the same values.
+static UNIT_OF_CODE: LazyLock<[f32; 256]> =
+    LazyLock::new(|| std::array::from_fn(|i| i as f32 / 255.0));
+
 /// The exact sRGB electro-optical transfer function on [0, 1].
 fn srgb_eotf(c: f64) -> f64 {
     if c <= 0.04045 {
@@ -42,7 +47,8 @@ pub fn sample(tex: &Texture, wrap_s: Wrap, wrap_t: Wrap, uv: Vec2) -> Vec4 {
 /// The filtered values of a data texture (glTF metallic-roughness, occlusion, transmission:
 /// stored linearly, `v / 255` in every channel) at `uv`.
 pub fn sample_data(tex: &Texture, wrap_s: Wrap, wrap_t: Wrap, uv: Vec2) -> Vec4 {
-    sample_with(tex, wrap_s, wrap_t, uv, |v| v as f32 / 255.0)
+    let unit = &*UNIT_OF_CODE;
+    sample_with(tex, wrap_s, wrap_t, uv, |v| unit[v as usize])
 }
 
 /// Bilinear filtering with the colour channels decoded by `decode` (alpha is always linear).
@@ -83,6 +89,7 @@ pub(crate) fn bilinear_rgba8(
     }
     let (x0, x1, fx) = axis(uv.x, w, wrap_s);
     let (y0, y1, fy) = axis(uv.y, h, wrap_t);
+    let unit = &*UNIT_OF_CODE;
     let texel = |x: usize, y: usize| {
         let i = (y * w + x) * 4;
         let p = &rgba8[i..i + 4];
@@ -90,7 +97,7 @@ pub(crate) fn bilinear_rgba8(
             decode(p[0]),
             decode(p[1]),
             decode(p[2]),
-            p[3] as f32 / 255.0,
+            unit[p[3] as usize],
         )
     };
     let top = texel(x0, y0).lerp(texel(x1, y0), fx);
@@ -137,9 +144,12 @@ pub fn base_alpha(material: &Material, textures: &[Texture], uv: Vec2) -> f32 {
 
 /// The two texel indices along one axis of `n` texels that bilinear filtering at coordinate `c`
 /// blends, and the weight of the second.
+#[inline]
 fn axis(c: f32, n: usize, wrap: Wrap) -> (usize, usize, f32) {
     let c = if c.is_finite() { c as f64 } else { 0.0 };
-    let nf = n as f64;
+    // Through i64: one conversion instruction where usize → f64 takes several on baseline
+    // x86-64 (the same value: sizes are far below 2⁶³).
+    let nf = n as i64 as f64;
     // Continuous texel coordinate: texel i's centre is at i. Reduce it to one period (or the
     // clamped range) first, so that the integer part is small whatever the input.
     let x = c * nf - 0.5;
@@ -148,7 +158,7 @@ fn axis(c: f32, n: usize, wrap: Wrap) -> (usize, usize, f32) {
     // is bit-identical to the general path.)
     let inner = floor(x);
     if inner >= 0.0 && inner < nf - 1.0 {
-        let i = inner as usize;
+        let i = inner as i64 as usize;
         return (i, i + 1, ((x - inner) as f32).clamp(0.0, 1.0));
     }
     // The repeating modes wrap the texel indices, not the coordinate: ⌊x⌋ and x − ⌊x⌋ are
@@ -158,8 +168,8 @@ fn axis(c: f32, n: usize, wrap: Wrap) -> (usize, usize, f32) {
     if matches!(wrap, Wrap::Repeat | Wrap::MirroredRepeat) && x.abs() < 4.0e15 {
         let i = floor(x);
         let f = ((x - i) as f32).clamp(0.0, 1.0);
-        let i = i as i64;
-        return (wrap_index(i, n, wrap), wrap_index(i + 1, n, wrap), f);
+        let (i0, i1) = wrap_pair(i as i64, n, wrap);
+        return (i0, i1, f);
     }
     let x = match wrap {
         Wrap::Repeat => x.rem_euclid(nf),
@@ -185,6 +195,35 @@ fn floor(x: f64) -> f64 {
         }
     } else {
         x.floor()
+    }
+}
+
+/// The texel indices `i` and `i + 1` (`i` any integer) of a row of `n > 0` texels under a
+/// repeating `wrap`, the same as two [`wrap_index`] calls: one reduction by the period (a mask
+/// for the power-of-two sizes of most real textures, else one integer division) instead of
+/// two divisions. UVs outside [0, 1], common in real assets, take this path at every lookup.
+#[inline]
+fn wrap_pair(i: i64, n: usize, wrap: Wrap) -> (usize, usize) {
+    let reduce = |period: usize| -> usize {
+        if period.is_power_of_two() {
+            // Two's complement: the low bits are the Euclidean remainder.
+            (i as u64 & (period as u64 - 1)) as usize
+        } else {
+            i.rem_euclid(period as i64) as usize
+        }
+    };
+    let next = |m: usize, period: usize| if m + 1 == period { 0 } else { m + 1 };
+    match wrap {
+        Wrap::Repeat => {
+            let m = reduce(n);
+            (m, next(m, n))
+        }
+        Wrap::MirroredRepeat => {
+            let mirror = |m: usize| if m < n { m } else { 2 * n - 1 - m };
+            let m = reduce(2 * n);
+            (mirror(m), mirror(next(m, 2 * n)))
+        }
+        Wrap::ClampToEdge => (wrap_index(i, n, wrap), wrap_index(i + 1, n, wrap)),
     }
 }
 
@@ -446,5 +485,32 @@ pub(crate) mod tests {
         assert!((a - 0.5 * 190.0 / 255.0).abs() < 1e-6, "{a}");
         // OBJ materials are never cut out.
         assert_eq!(base_alpha(&Material::default(), &textures, Vec2::ZERO), 1.0);
+    }
+
+    #[test]
+    fn the_wrapped_pair_is_two_wrapped_indices() {
+        for n in [1usize, 2, 3, 4, 7, 8, 640, 1024, 2048] {
+            for wrap in [Wrap::Repeat, Wrap::MirroredRepeat, Wrap::ClampToEdge] {
+                let far = [i64::MIN / 4, -(1 << 40) - 3, 1 << 40, i64::MAX / 4];
+                for i in (-5 * n as i64 - 3..5 * n as i64 + 3).chain(far) {
+                    let pair = wrap_pair(i, n, wrap);
+                    assert_eq!(
+                        pair,
+                        (wrap_index(i, n, wrap), wrap_index(i + 1, n, wrap)),
+                        "i {i}, n {n}, {wrap:?}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn data_codes_are_their_value_over_255() {
+        for v in 0..=255u8 {
+            assert_eq!(
+                UNIT_OF_CODE[v as usize].to_bits(),
+                (v as f32 / 255.0).to_bits()
+            );
+        }
     }
 }
