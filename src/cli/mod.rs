@@ -107,6 +107,9 @@ pub(crate) struct Loaded {
     /// The animations posed (`--time`, `--frame`, `--animation`; several for `all`), whose
     /// moving instances the BVH places as Embree instances; `None` at rest.
     pub animation: Option<Vec<usize>>,
+    /// What its renders share (texture pyramids, the map's levels and light directions):
+    /// built by the first render, reused by the frames and views after it.
+    pub cache: crate::render::RenderCache,
 }
 
 /// The animations `--animation` names: one by name, else by index (default the first), or
@@ -213,6 +216,7 @@ pub(crate) fn load_and_build(a: &SceneArgs, quiet: bool) -> Result<Loaded, CliEr
         build_seconds,
         framing_bounds,
         animation,
+        cache: Default::default(),
     })
 }
 

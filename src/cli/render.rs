@@ -7,7 +7,7 @@ use super::args::RenderArgs;
 use super::frame::frame_orbited;
 use super::{job, load_and_build, CliError};
 use crate::film::{self, ExrMetadata, ExrOptions, Window};
-use crate::render::{render_cancellable, CameraProjection};
+use crate::render::{render_cached, CameraProjection};
 
 pub(super) fn run(a: &RenderArgs) -> Result<(), CliError> {
     let total = Instant::now();
@@ -301,13 +301,14 @@ pub(super) fn render_image(
     // The render phase as users pay it: the film's allocation and the set-up included (the
     // tracing alone is `stats.seconds`, the base of the rays per second).
     let rendering = Instant::now();
-    let (film, stats) = with_accel!(&loaded.accel, |accel| render_cancellable(
+    let (film, stats) = with_accel!(&loaded.accel, |accel| render_cached(
         &loaded.scene,
         accel,
         &fr.camera,
         &fr.lights,
         &fr.settings,
         cancel,
+        &loaded.cache,
     ))?;
     let render_seconds = rendering.elapsed().as_secs_f64();
     let t = &fr.settings.trace;

@@ -11,6 +11,7 @@
 //! on the bands, so a render is the same for any number of threads.
 
 pub mod bsdf;
+pub mod cache;
 pub mod camera;
 pub mod environment;
 pub mod environment_mips;
@@ -38,6 +39,7 @@ use crate::accel::embree::enable_flush_to_zero;
 use crate::accel::{lanes, Accelerator, Hit, LaneMask, Ray};
 use crate::film::{Film, FilmError, FilmRows, HitSample, PixelAccumulator, PixelSample, Window};
 use crate::scene::Scene;
+pub use cache::RenderCache;
 pub use camera::{CameraError, CameraOverrides, CameraProjection, Raster, RenderCamera};
 use environment_mips::EnvironmentMips;
 use lights::emitters::EmitterLights;
@@ -152,12 +154,27 @@ impl EffectsPlan {
 }
 
 /// Room for the textures' mip pyramids where the plan reads textures over footprints (built on
-/// first use).
-fn texture_mips(scene: &Scene, plan: &EffectsPlan, trace: &TraceSettings) -> Option<TextureMips> {
+/// first use): `cache`'s where it holds this scene's.
+fn texture_mips<'c>(
+    scene: &Scene,
+    plan: &EffectsPlan,
+    trace: &TraceSettings,
+    cache: &'c RenderCache,
+) -> Option<cache::Shared<'c, TextureMips>> {
     (plan.textures
         && trace.texture_filter == TextureFilter::Footprint
         && !scene.textures.is_empty())
-    .then(|| TextureMips::new(scene.textures.len()))
+    .then(|| cache.texture_mips(scene))
+}
+
+/// The scene's environment as a light (as [`environment_lights`]), from `cache`.
+fn cached_environment_lights(
+    scene: &Scene,
+    trace: &TraceSettings,
+    cache: &RenderCache,
+) -> Option<std::sync::Arc<EnvironmentLights>> {
+    let env = scene.environment.as_ref()?;
+    (trace.environment_lights > 0).then(|| cache.environment_lights(env, trace.environment_lights))
 }
 
 /// The scene's environment as a light, when it has one and the settings draw directions from
@@ -297,26 +314,31 @@ pub fn render<A: Accelerator>(
     lights: &[RenderLight],
     settings: &RenderSettings,
 ) -> Result<(Film, RenderStats), RenderError> {
-    render_cancellable(
+    render_cached(
         scene,
         accel,
         camera,
         lights,
         settings,
         &AtomicBool::new(false),
+        &RenderCache::new(),
     )
 }
 
 /// [`render`], stopped early when `cancel` becomes true (another thread sets it: the Python
-/// package on Ctrl-C): the bands not yet begun are skipped and the render returns
-/// [`RenderError::Cancelled`].
-pub fn render_cancellable<A: Accelerator>(
+/// package on Ctrl-C: the bands not yet begun are skipped and the render returns
+/// [`RenderError::Cancelled`]), with what it derives from `scene` before tracing (texture
+/// pyramids, the environment's levels and light directions) taken from `cache`, or built into
+/// it: the renders of one scene sharing a cache build each once, and render the same bits as
+/// without.
+pub fn render_cached<A: Accelerator>(
     scene: &Scene,
     accel: &A,
     camera: &RenderCamera,
     lights: &[RenderLight],
     settings: &RenderSettings,
     cancel: &AtomicBool,
+    cache: &RenderCache,
 ) -> Result<(Film, RenderStats), RenderError> {
     let (width, height) = (settings.width, settings.height);
     // A crop is traced widened to the full frame's 4×2 packets (a pixel's bits can depend on
@@ -333,16 +355,19 @@ pub fn render_cancellable<A: Accelerator>(
         film.keep_coverage()?;
     }
     let prepared = PreparedScene::new(scene);
-    let sky = environment_lights(scene, &settings.trace);
+    let sky = cached_environment_lights(scene, &settings.trace, cache);
     let emitters = emitter_lights(&prepared, &settings.trace);
-    let mips = scene.environment.as_ref().map(EnvironmentMips::new);
+    let mips = scene
+        .environment
+        .as_ref()
+        .map(|e| cache.environment_mips(e));
     let plan = plan_prepared(
         &prepared,
         lights.len(),
         &settings.trace,
-        (sky.as_ref(), emitters.as_ref()),
+        (sky.as_deref(), emitters.as_ref()),
     );
-    let texture_mips = texture_mips(scene, &plan, &settings.trace);
+    let texture_mips = texture_mips(scene, &plan, &settings.trace, cache);
     let pool = thread_pool(settings.threads)?;
     let threads = pool.current_num_threads();
     let bands = film.rows_mut(band_rows(traced.height(), threads));
@@ -360,10 +385,10 @@ pub fn render_cancellable<A: Accelerator>(
         settings,
         &plan,
         (
-            sky.as_ref(),
+            sky.as_deref(),
             emitters.as_ref(),
-            mips.as_ref(),
-            texture_mips.as_ref(),
+            mips.as_deref(),
+            texture_mips.as_deref(),
         ),
     );
     tracer.origin = (traced.x0, traced.y0);
@@ -442,17 +467,21 @@ pub fn explain_sample<A: Accelerator>(
         });
     }
     enable_flush_to_zero();
+    let cache = &RenderCache::new();
     let prepared = PreparedScene::new(scene);
-    let sky = environment_lights(scene, &settings.trace);
+    let sky = cached_environment_lights(scene, &settings.trace, cache);
     let emitters = emitter_lights(&prepared, &settings.trace);
-    let mips = scene.environment.as_ref().map(EnvironmentMips::new);
+    let mips = scene
+        .environment
+        .as_ref()
+        .map(|e| cache.environment_mips(e));
     let plan = plan_prepared(
         &prepared,
         lights.len(),
         &settings.trace,
-        (sky.as_ref(), emitters.as_ref()),
+        (sky.as_deref(), emitters.as_ref()),
     );
-    let texture_mips = texture_mips(scene, &plan, &settings.trace);
+    let texture_mips = texture_mips(scene, &plan, &settings.trace, cache);
     let tracer = Tracer::new(
         &prepared,
         accel,
@@ -461,10 +490,10 @@ pub fn explain_sample<A: Accelerator>(
         settings,
         &plan,
         (
-            sky.as_ref(),
+            sky.as_deref(),
             emitters.as_ref(),
-            mips.as_ref(),
-            texture_mips.as_ref(),
+            mips.as_deref(),
+            texture_mips.as_deref(),
         ),
     );
     let mut counts = RayCounts::default();

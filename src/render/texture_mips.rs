@@ -29,7 +29,8 @@
 //! light: decoded from sRGB, averaged, encoded to the nearest 8-bit code (alpha, linear,
 //! averaged as it is). The pyramids are built lazily, once, by the first lookup that needs one
 //! (deterministically: every render reads the same levels), so a scene whose textures are only
-//! magnified builds none.
+//! magnified builds none; renders sharing a [`super::RenderCache`] (a loaded scene's views and
+//! frames) share them.
 
 use std::sync::{LazyLock, OnceLock};
 
@@ -70,6 +71,11 @@ impl TextureMips {
         TextureMips {
             slots: (0..count).map(|_| Default::default()).collect(),
         }
+    }
+
+    /// How many pyramids are built.
+    pub fn built(&self) -> usize {
+        self.slots.iter().filter(|s| s.get().is_some()).count()
     }
 
     /// The pyramid of texture `index` (`tex`), built if it is not yet.
