@@ -1014,26 +1014,53 @@ fn total_internal_reflection_in_tinted_glass_is_not_tinted() {
     );
 }
 
-/// The shading normals' curvature across a hit triangle: 1/r on a sphere of radius r seen
-/// from outside (the instance's scale included), −1/r from inside, 0 on a flat quad.
-#[test]
-fn curvature_is_one_over_the_radius_and_signed_by_the_side() {
-    use raytree::accel::{Accelerator, Ray};
-    use raytree::render::surface::PreparedScene;
-    // A ray down −Z from `origin`.
-    let down = |origin: Vec3| Ray {
+/// A ray down −Z from `origin`.
+fn down(origin: Vec3) -> raytree::accel::Ray {
+    raytree::accel::Ray {
         origin,
         dir: Vec3::NEG_Z,
         tmin: 0.0,
         tmax: f32::INFINITY,
-    };
+    }
+}
+
+/// `mesh` (a unit sphere) scaled to `radius` by its instance, white.
+fn sphere_of_radius(mesh: Mesh, radius: f32) -> Scene {
+    let mut scene = scene_with(
+        vec![mesh],
+        gltf_material(Vec3::ONE, 0.0, 1.0, 0.0),
+        map(8, 4, |_| Vec3::ONE),
+    );
+    scene.instances[0].transform = Mat4::from_scale(Vec3::splat(radius));
+    scene
+}
+
+/// A flat quad at z = 0 facing +Z and a hit on it from above.
+fn flat_quad_hit() -> (Scene, raytree::accel::Hit) {
+    use raytree::accel::Accelerator;
+    let flat = common::scene_of(
+        vec![common::quad(
+            Vec3::new(-1.0, -1.0, 0.0),
+            Vec3::new(1.0, -1.0, 0.0),
+            Vec3::new(1.0, 1.0, 0.0),
+            Vec3::new(-1.0, 1.0, 0.0),
+        )],
+        &[(0, Mat4::IDENTITY)],
+    );
+    let hit = accel(&flat)
+        .intersect(&down(Vec3::new(0.1, 0.2, 3.0)))
+        .expect("the ray hits the quad");
+    (flat, hit)
+}
+
+/// The shading normals' curvature across a hit triangle: 1/r on a sphere of radius r seen
+/// from outside (the instance's scale included), −1/r from inside, 0 on a flat quad.
+#[test]
+fn curvature_is_one_over_the_radius_and_signed_by_the_side() {
+    use raytree::accel::Accelerator;
+    use raytree::render::surface::PreparedScene;
     for radius in [1.0f32, 2.5] {
-        let mut scene = scene_with(
-            vec![sphere(48, 96)],
-            gltf_material(Vec3::ONE, 1.0, 0.0, 1.0),
-            map(8, 4, |_| Vec3::ONE),
-        );
-        scene.instances[0].transform = Mat4::from_scale(Vec3::splat(radius));
+        let scene = sphere_of_radius(sphere(48, 96), radius);
         let bvh = accel(&scene);
         let prepared = PreparedScene::new(&scene);
         let hit = bvh
@@ -1047,19 +1074,7 @@ fn curvature_is_one_over_the_radius_and_signed_by_the_side() {
         let inside = prepared.curvature(&hit, Vec3::NEG_Z);
         assert!((inside * radius + 1.0).abs() < 0.02, "r {radius}: {inside}");
     }
-    let flat = common::scene_of(
-        vec![common::quad(
-            Vec3::new(-1.0, -1.0, 0.0),
-            Vec3::new(1.0, -1.0, 0.0),
-            Vec3::new(1.0, 1.0, 0.0),
-            Vec3::new(-1.0, 1.0, 0.0),
-        )],
-        &[(0, Mat4::IDENTITY)],
-    );
-    let bvh = accel(&flat);
-    let hit = bvh
-        .intersect(&down(Vec3::new(0.1, 0.2, 3.0)))
-        .expect("the ray hits the quad");
+    let (flat, hit) = flat_quad_hit();
     assert_eq!(PreparedScene::new(&flat).curvature(&hit, Vec3::Z), 0.0);
 }
 
@@ -1313,5 +1328,136 @@ fn a_bright_spot_of_the_map_glows_through_rough_thin_glass_without_fireflies() {
     assert!(
         mis_noise < 0.6 * child_noise,
         "spread {mis_noise} against the child's alone {child_noise}"
+    );
+}
+
+/// A coarse sphere (8 rings × 16 segments) with smooth normals, white Lambert, lit by a sun
+/// alone (from about +X, turned off the columns of vertices so the terminator crosses
+/// facets): at every pixel the smooth-surface value E·(N·L)/π of its shading normal,
+/// also past the shadow terminator, where the sun is above the shading normal but below the
+/// flat triangle (there the shadow rays start from the hit lifted onto the smooth surface;
+/// they used to be dropped, a faceted black band along the terminator). Nothing gains: no
+/// pixel above its smooth value by more than 1 %; nothing is lost where N·L ≥ 0.05 (the
+/// last sliver before the terminator may still be shadowed by the neighbouring facets).
+#[test]
+fn a_coarse_smooth_sphere_falls_off_smoothly_across_the_shadow_terminator() {
+    let mut scene = scene_with(
+        vec![sphere(8, 16)],
+        gltf_material(Vec3::ONE, 0.0, 1.0, 0.0),
+        map(4, 2, |_| Vec3::ZERO),
+    );
+    scene.environment = None;
+    let e = 3.0;
+    let to_sun = Vec3::new(1.0, 0.3, 0.2).normalize();
+    let sun = raytree::render::RenderLight {
+        name: "sun".into(),
+        source: raytree::render::lights::LightSource::CommandLine,
+        position: None,
+        direction: -to_sun,
+        intensity: Vec3::splat(e),
+        attenuation: raytree::render::Attenuation::NONE,
+        range: None,
+        cone: None,
+    };
+    let trace = TraceSettings {
+        ambient: Vec3::ZERO,
+        ..Default::default()
+    };
+    let size = 96;
+    let (film, _) = render(
+        &scene,
+        &accel(&scene),
+        &camera(),
+        &[sun],
+        &settings(size, size, trace),
+    )
+    .unwrap();
+    let (mut past, mut worst_low, mut worst_high) = (0, f32::MAX, 0.0f32);
+    for y in 0..size {
+        for x in 0..size {
+            let p = film.pixel(x, y);
+            if p.object_id != 1 || p.alpha < 1.0 {
+                continue;
+            }
+            let n = Vec3::from_array(p.normal).normalize();
+            let n_dot_l = n.dot(to_sun);
+            let want = e * n_dot_l.max(0.0) / std::f32::consts::PI;
+            let got = p.color[0];
+            worst_high = worst_high.max(got - want * 1.01);
+            if n_dot_l >= 0.05 {
+                worst_low = worst_low.min(got / want);
+            }
+            // Near the terminator (N·L below the smallest facet's tilt).
+            past += usize::from(n_dot_l > 0.0 && n_dot_l < 0.2);
+        }
+    }
+    assert!(past > 50, "{past} pixels near the terminator");
+    assert!(
+        worst_high <= 0.0,
+        "a pixel above its smooth value by {worst_high}"
+    );
+    assert!(
+        worst_low >= 0.97,
+        "a pixel at {worst_low} of its smooth value"
+    );
+}
+
+/// The same coarse sphere in the white furnace: the sky's directions past the terminator
+/// light it too, so it renders one as the finely tessellated sphere does: within 0.3 % on
+/// average (0.9998; without the lift 0.994, the directions below its facets lost).
+#[test]
+fn a_coarse_smooth_sphere_in_a_white_furnace_renders_one() {
+    let scene = scene_with(
+        vec![sphere(8, 16)],
+        gltf_material(Vec3::ONE, 0.0, 1.0, 0.0),
+        map(64, 32, |_| Vec3::ONE),
+    );
+    let trace = TraceSettings {
+        environment_lights: 32,
+        ..Default::default()
+    };
+    let mut s = settings(40, 40, trace);
+    s.spp = 16;
+    let (film, _) = render(&scene, &accel(&scene), &camera(), &[], &s).unwrap();
+    let px = sphere_pixels(&film, 40);
+    let m = mean(&px);
+    assert!((m - Vec3::ONE).abs().max_element() < 0.003, "mean {m}");
+}
+
+/// The shadow terminator's lifted point: on a coarse sphere of radius r (the instance's
+/// scale included) it lies above the flat triangle (farther from the centre than the hit)
+/// and below its corners' tangent planes (which stand off the sphere by at most r·(1/cos β −
+/// 1), β the angle of an edge: under 8 % of r for 8 × 16 facets), on the side it is asked
+/// for; a flat quad lifts nothing.
+#[test]
+fn the_terminator_point_lies_between_the_facet_and_the_smooth_surface() {
+    use raytree::accel::Accelerator;
+    use raytree::render::surface::PreparedScene;
+    for radius in [1.0f32, 2.5] {
+        let scene = sphere_of_radius(sphere(8, 16), radius);
+        let bvh = accel(&scene);
+        let prepared = PreparedScene::new(&scene);
+        for (x, y) in [(0.1f32, 0.05f32), (0.33, 0.21), (-0.2, 0.4)] {
+            let origin = Vec3::new(x * radius, y * radius, 10.0 * radius);
+            let hit = bvh
+                .intersect(&down(origin))
+                .expect("the ray hits the sphere");
+            let p = origin + Vec3::NEG_Z * hit.t;
+            let lifted = prepared
+                .terminator_point(&hit, Vec3::Z)
+                .expect("a convex smooth patch lifts");
+            let (from, to) = (p.length(), lifted.length());
+            assert!(
+                to > from && to < radius * 1.08,
+                "r {radius} at ({x}, {y}): the hit at {from}, lifted to {to}"
+            );
+            // Asked for the inside, the patch is concave: nothing to lift.
+            assert_eq!(prepared.terminator_point(&hit, Vec3::NEG_Z), None);
+        }
+    }
+    let (flat, hit) = flat_quad_hit();
+    assert_eq!(
+        PreparedScene::new(&flat).terminator_point(&hit, Vec3::Z),
+        None
     );
 }

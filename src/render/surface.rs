@@ -482,16 +482,9 @@ impl<'s> PreparedScene<'s> {
         [density(&prim.uvs), density(&prim.uvs1)]
     }
 
-    /// The curvature of the shading normals across the hit's triangle, world space, per unit
-    /// length: positive where the surface bulges towards the side `facing` (a unit normal on
-    /// the side the ray came from), as a sphere of radius r seen from outside (1/r), negative
-    /// inside it, 0 on flat shading. The mean over the triangle's edges of Δn·Δp / |Δp|² of
-    /// the unit vertex normals: what widens a ray cone a mirror reflects (the reflected
-    /// directions turn by 2κ per unit of the cone's width).
-    pub fn curvature(&self, hit: &Hit, facing: Vec3) -> f32 {
-        let Some((inst, pi, prim, [a, b, c])) = self.hit_triangle(hit) else {
-            return 0.0;
-        };
+    /// The world-space corners of the triangle `hit` names with their unit vertex normals.
+    fn world_corner_normals(&self, hit: &Hit) -> Option<[(Vec3, Vec3); 3]> {
+        let (inst, pi, prim, [a, b, c]) = self.hit_triangle(hit)?;
         let corner = |i: u32| -> Option<(Vec3, Vec3)> {
             let (p, n) = (
                 *prim.positions.get(i as usize)?,
@@ -506,7 +499,17 @@ impl<'s> PreparedScene<'s> {
                 )
             })
         };
-        let (Some(v0), Some(v1), Some(v2)) = (corner(a), corner(b), corner(c)) else {
+        Some([corner(a)?, corner(b)?, corner(c)?])
+    }
+
+    /// The curvature of the shading normals across the hit's triangle, world space, per unit
+    /// length: positive where the surface bulges towards the side `facing` (a unit normal on
+    /// the side the ray came from), as a sphere of radius r seen from outside (1/r), negative
+    /// inside it, 0 on flat shading. The mean over the triangle's edges of Δn·Δp / |Δp|² of
+    /// the unit vertex normals: what widens a ray cone a mirror reflects (the reflected
+    /// directions turn by 2κ per unit of the cone's width).
+    pub fn curvature(&self, hit: &Hit, facing: Vec3) -> f32 {
+        let Some([v0, v1, v2]) = self.world_corner_normals(hit) else {
             return 0.0;
         };
         let mut sum = 0.0;
@@ -530,5 +533,35 @@ impl<'s> PreparedScene<'s> {
         } else {
             0.0
         }
+    }
+
+    /// Where a shadow ray of a smooth-shaded hit starts towards a light that is above its
+    /// shading normal but below its flat triangle (the shadow terminator): the point lifted
+    /// onto the smooth surface the vertex normals describe (Hanika 2021, "Hacking the Shadow
+    /// Terminator", Ray Tracing Gems II ch. 4). With P the hit point, b_i its barycentrics and
+    /// V_i, n_i the corners and their unit normals (turned to the side `facing`, a unit
+    /// normal on the side the ray came from), P is projected onto each corner's tangent plane
+    /// where it lies below it and the projections are averaged with the barycentrics:
+    /// P′ = P + Σ b_i · max(0, (V_i − P)·n_i) · n_i. On a convex patch P′ sits above the flat
+    /// triangle by about the patch's bulge, so a light just past the triangle's horizon is
+    /// seen over the neighbouring triangles as the smooth surface would see it (Cycles lifts
+    /// its shadow rays the same way). `None` where the lift is nothing (flat shading, a
+    /// concave patch) or the hit names no triangle.
+    pub fn terminator_point(&self, hit: &Hit, facing: Vec3) -> Option<Vec3> {
+        let corners = self.world_corner_normals(hit)?;
+        let flip = if (corners[0].1 + corners[1].1 + corners[2].1).dot(facing) < 0.0 {
+            -1.0
+        } else {
+            1.0
+        };
+        let weights = [1.0 - hit.u - hit.v, hit.u, hit.v];
+        let p = corners[0].0 * weights[0] + corners[1].0 * weights[1] + corners[2].0 * weights[2];
+        let mut lift = Vec3::ZERO;
+        for ((v, n), b) in corners.into_iter().zip(weights) {
+            let n = n * flip;
+            lift += n * (b * (v - p).dot(n).max(0.0));
+        }
+        let lifted = p + lift;
+        (lift.dot(facing) > 0.0 && lifted.is_finite()).then_some(lifted)
     }
 }

@@ -41,6 +41,7 @@ mod gltf_children;
 mod local;
 mod mis;
 mod sky;
+mod terminator;
 pub use emitters::EmitterTerm;
 use local::Local;
 pub use sky::SkyTerm;

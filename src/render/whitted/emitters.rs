@@ -93,6 +93,10 @@ impl<A: Accelerator> Integrator<'_, A> {
         // Points behind a rough thin wall: blocked by a transmitting surface, as the sky's
         // are.
         let mut through = ShadowBatch::opaque();
+        // Points past the shadow terminator: their lifted origin (found on first need) and
+        // what they bring (diffuse, specular, rays).
+        let mut lifted: Option<Option<Vec3>> = None;
+        let mut terminator = (Vec3::ZERO, Vec3::ZERO, 0u32);
         let inv_k = 1.0 / k as f32;
         // The sample's point shifted j steps along R2, kept in [0, 1) by subtraction (no
         // floor: a libm call on baseline x86-64).
@@ -130,7 +134,9 @@ impl<A: Accelerator> Integrator<'_, A> {
             // thin-walled BTDF (a bulb glowing through its frosted shade).
             let frosted = behind && sh.frosted.is_some();
             let back = frosted || (behind && l.lit_from_behind());
-            if cos_x <= 0.0 || !(front || back) {
+            // Above the shading normal, below the flat triangle: seen from the lifted point.
+            let past_terminator = above && !front && !back;
+            if cos_x <= 0.0 || !(front || back || past_terminator) {
                 continue;
             }
             // Russian roulette: a point that would add little to what the node already has
@@ -167,7 +173,9 @@ impl<A: Accelerator> Integrator<'_, A> {
             if le.max_element() <= 0.0 {
                 continue;
             }
-            let origin = if back { sh.behind } else { sh.outside };
+            let Some(origin) = self.shadow_origin(sh, (back, past_terminator), &mut lifted) else {
+                continue;
+            };
             let to = target.position - origin;
             let d2 = to.length_squared();
             let dist = d2.sqrt();
@@ -182,9 +190,19 @@ impl<A: Accelerator> Integrator<'_, A> {
             // L_e / (K p(ω)), p(ω) = P(T) / A(T) · d² / |cos θ_x|.
             let pdf = drawn.probability / e.area * d2 / cos_x;
             let il = le * (inv_k / (pdf * q));
+            let children = children.sampling(past_terminator);
             let (diffuse, specular) = self.lobe_share(sh, l, v, dir, (k, pdf), children);
             let (diffuse, specular) = (il * diffuse, il * specular);
             if !(diffuse + specular).is_finite() || (diffuse + specular).max_element() <= 0.0 {
+                continue;
+            }
+            if past_terminator {
+                let clear = self.terminator_visibility(sh, origin, dir, shadow_tmax(dist), counts);
+                (terminator.0, terminator.1) = (
+                    terminator.0 + clear * diffuse,
+                    terminator.1 + clear * specular,
+                );
+                terminator.2 += 1;
                 continue;
             }
             let share = (diffuse, specular);
@@ -196,9 +214,10 @@ impl<A: Accelerator> Integrator<'_, A> {
             into.push(self, origin, dir, shadow_tmax(dist), share, counts);
         }
         (out.diffuse, out.specular, out.shadow_rays) = batch.finish(self, counts);
-        let (d, sp, n) = through.finish(self, counts);
-        (out.diffuse, out.specular, out.shadow_rays) =
-            (out.diffuse + d, out.specular + sp, out.shadow_rays + n);
+        for (d, sp, n) in [through.finish(self, counts), terminator] {
+            (out.diffuse, out.specular, out.shadow_rays) =
+                (out.diffuse + d, out.specular + sp, out.shadow_rays + n);
+        }
         out.contribution = out.diffuse + out.specular;
         out
     }

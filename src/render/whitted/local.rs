@@ -192,26 +192,39 @@ impl<A: Accelerator> Integrator<'_, A> {
             }
             behind &= l.reaches;
             traced = (traced & l.reaches) | behind;
-            if record {
-                for lane in lanes(l.reaches & !traced) {
-                    out[lane].lights.push(LightTerm {
-                        light: li,
-                        distance: l.distance[lane],
-                        attenuation: l.attenuation[lane],
-                        n_dot_l: n_dot_l[lane],
-                        visibility: Vec3::ZERO,
-                        shadow_ray: false,
-                        diffuse: Vec3::ZERO,
-                        specular: Vec3::ZERO,
-                        contribution: Vec3::ZERO,
-                        brdf: None,
-                    });
-                }
+            // glTF lanes where the light is above the shading normal but below the flat
+            // triangle (past the shadow terminator): their shadow rays start from the lifted
+            // point ([`super::terminator`]). The seed's Phong lanes keep its rule.
+            let mut past: LaneMask = 0;
+            for i in 0..N {
+                let p = ng_dot_l[i] <= 0.0 && n_dot_l[i] > 0.0;
+                past |= LaneMask::from(p) << i;
             }
-            if traced == 0 {
+            past &= l.reaches & v.gltf & !traced;
+            // A lane the light reaches but no shadow ray goes to (what `explain` records).
+            let unlit = |lane: usize| LightTerm {
+                light: li,
+                distance: l.distance[lane],
+                attenuation: l.attenuation[lane],
+                n_dot_l: n_dot_l[lane],
+                visibility: Vec3::ZERO,
+                shadow_ray: false,
+                diffuse: Vec3::ZERO,
+                specular: Vec3::ZERO,
+                contribution: Vec3::ZERO,
+                brdf: None,
+            };
+            if traced | past == 0 {
+                if record {
+                    for lane in lanes(l.reaches) {
+                        out[lane].lights.push(unlit(lane));
+                    }
+                }
                 continue;
             }
-            let visibility = if behind == 0 {
+            let mut visibility = if traced == 0 {
+                [[0.0f32; N]; 3]
+            } else if behind == 0 {
                 self.visibility(&v.origin, &l, (traced, 0), packets, counted, counts)
             } else {
                 let mut origin = v.origin;
@@ -223,6 +236,35 @@ impl<A: Accelerator> Integrator<'_, A> {
                 let opaque = behind & v.frosted_child;
                 self.visibility(&origin, &l, (traced, opaque), packets, counted, counts)
             };
+            if past != 0 {
+                let mut ignored = RayCounts::default();
+                for lane in lanes(past) {
+                    let Some(sh) = nodes[lane].as_ref() else {
+                        continue;
+                    };
+                    let Some(origin) = self.terminator_origin(sh) else {
+                        continue;
+                    };
+                    let c = if counted & (1 << lane) != 0 {
+                        &mut *counts
+                    } else {
+                        &mut ignored
+                    };
+                    // The light's direction and distance from the hit itself: the lift is a
+                    // fraction of a triangle, the light is far beyond it.
+                    let ray = shadow_ray(&v.origin, &l, lane);
+                    let t = self.terminator_visibility(sh, origin, ray.dir, ray.tmax, c);
+                    for axis in 0..3 {
+                        visibility[axis][lane] = t[axis];
+                    }
+                    traced |= 1 << lane;
+                }
+            }
+            if record {
+                for lane in lanes(l.reaches & !traced) {
+                    out[lane].lights.push(unlit(lane));
+                }
+            }
             // R·V for the highlight: R is the light's direction mirrored about N.
             let mut specular = [[0.0f32; N]; 3];
             let highlight = traced & v.highlight;

@@ -85,6 +85,19 @@ pub(super) struct Children {
     pub emitter_points: u32,
 }
 
+impl Children {
+    /// The children that can sample a direction `past_terminator` (above the shading normal,
+    /// below the flat triangle: [`super::terminator`]) or not: the reflection child never goes
+    /// below the flat triangle, so such a direction is the light's alone.
+    #[inline]
+    pub fn sampling(self, past_terminator: bool) -> Children {
+        Children {
+            specular: self.specular && !past_terminator,
+            ..self
+        }
+    }
+}
+
 /// What the specular lobes' share of a point is worth (lobes `l`, whose specular term there,
 /// at cosines `cos`, is `specular`; the point drawn with density `pdf` per solid angle, one of
 /// `k`): 1 where no reflection child samples them, else the power heuristic

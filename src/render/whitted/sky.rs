@@ -76,6 +76,10 @@ impl<A: Accelerator> Integrator<'_, A> {
         // surface on the way blocks them (what comes through a second wall is the child's,
         // which meets that wall as a node).
         let mut through = ShadowBatch::opaque();
+        // Directions past the shadow terminator: their lifted origin (found on first need)
+        // and what they bring (diffuse, specular, rays).
+        let mut lifted: Option<Option<Vec3>> = None;
+        let mut terminator = (Vec3::ZERO, Vec3::ZERO, 0u32);
         for s in sky.draws(seed.pool_pick(Purpose::Sky(depth)), k) {
             if s.pdf <= 0.0 {
                 continue;
@@ -93,16 +97,21 @@ impl<A: Accelerator> Integrator<'_, A> {
             let behind = !front && n_dot_l < 0.0 && sh.ng.dot(s.dir) < 0.0;
             let frosted = behind && sh.frosted.is_some();
             let back = frosted || (behind && sh.lobes.is_some_and(|l| l.lit_from_behind()));
-            if !(front || back) {
+            // Above the shading normal, below the flat triangle: seen from the lifted point.
+            let past_terminator = above && !front && !back;
+            if !(front || back || past_terminator) {
                 continue;
             }
-            let origin = if back { sh.behind } else { sh.outside };
+            let Some(origin) = self.shadow_origin(sh, (back, past_terminator), &mut lifted) else {
+                continue;
+            };
             let il = s.radiance_over_pdf / k as f32;
             let (diffuse, specular) = match &sh.lobes {
                 Some(l) => {
                     // The sheen is not what the reflection child samples: no heuristic
                     // weight. The occlusion map is not applied: this direction's shadow ray
                     // already finds what occludes it.
+                    let children = children.sampling(past_terminator);
                     let (diffuse, specular) =
                         self.lobe_share(sh, l, v, s.dir, (k, s.pdf), children);
                     (il * diffuse, il * specular)
@@ -124,6 +133,15 @@ impl<A: Accelerator> Integrator<'_, A> {
             if !(diffuse + specular).is_finite() {
                 continue;
             }
+            if past_terminator {
+                let clear = self.terminator_visibility(sh, origin, s.dir, f32::INFINITY, counts);
+                (terminator.0, terminator.1) = (
+                    terminator.0 + clear * diffuse,
+                    terminator.1 + clear * specular,
+                );
+                terminator.2 += 1;
+                continue;
+            }
             let into = if frosted && children.transmission {
                 &mut through
             } else {
@@ -139,9 +157,10 @@ impl<A: Accelerator> Integrator<'_, A> {
             );
         }
         (out.diffuse, out.specular, out.shadow_rays) = batch.finish(self, counts);
-        let (d, sp, n) = through.finish(self, counts);
-        (out.diffuse, out.specular, out.shadow_rays) =
-            (out.diffuse + d, out.specular + sp, out.shadow_rays + n);
+        for (d, sp, n) in [through.finish(self, counts), terminator] {
+            (out.diffuse, out.specular, out.shadow_rays) =
+                (out.diffuse + d, out.specular + sp, out.shadow_rays + n);
+        }
         out.contribution = out.diffuse + out.specular;
         out
     }
