@@ -172,3 +172,24 @@ fn explain_sample_follows_each_of_the_pixels_samples() {
     assert_ne!(o.status.code(), Some(0));
     common::assert_stderr_contains(&o, "sample 4 is not one of the pixel's 4");
 }
+
+/// The tree's default depth follows the scene: 5 (the course notes') for the built-in scene
+/// and under `--shading phong`, 8 for a glTF whose glass the glTF BRDF shades (the glass
+/// bunny), and what `--max-depth` asks for wherever it is given.
+#[test]
+fn glass_under_the_gltf_brdf_gets_a_deeper_tree_by_default() {
+    let glass = common::scene_path("glass-bunny/glass-bunny.glb");
+    let glass = glass.to_str().unwrap();
+    let depth = |args: &[&str]| -> u64 {
+        let mut all = vec!["explain", "--pixel", "1,1", "--width", "4", "--height", "4"];
+        all.extend_from_slice(args);
+        all.push("--json");
+        let (report, _) = explain_json(&all);
+        report["settings"]["max_depth"].as_u64().unwrap()
+    };
+    assert_eq!(depth(&[]), 5);
+    assert_eq!(depth(&[glass]), 8);
+    assert_eq!(depth(&[glass, "--shading", "phong"]), 5);
+    assert_eq!(depth(&[glass, "--max-depth", "3"]), 3);
+    assert_eq!(depth(&["--max-depth", "7"]), 7);
+}

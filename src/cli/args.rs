@@ -455,9 +455,13 @@ pub struct FrameArgs {
 /// The ray tree and its lighting.
 #[derive(Debug, Clone, Args)]
 pub struct TreeArgs {
-    /// Deepest level of the ray tree (0 = ray casting with local shading only).
-    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(0..=64))]
-    pub max_depth: u32,
+    /// Deepest level of the ray tree (0 = ray casting with local shading only). Default: 5, the
+    /// course notes'; 8 for a scene with a glTF material that transmits light under
+    /// `--shading gltf` (glass: into a thick base, a total internal reflection or two and out
+    /// take more than five edges, which render black at 5; 8 is the bounces the comparison
+    /// with Cycles gives Cycles).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(0..=64))]
+    pub max_depth: Option<u32>,
 
     /// Prune branches whose weight (product of kr/kt·f(d) from the root) falls below this;
     /// 0 traces every branch to --max-depth.

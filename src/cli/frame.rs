@@ -94,7 +94,9 @@ pub(crate) fn frame_orbited(
         }
     }
     let trace = TraceSettings {
-        max_depth: t.max_depth,
+        max_depth: t
+            .max_depth
+            .unwrap_or_else(|| crate::render::whitted::default_max_depth(scene, t.shading)),
         cutoff: t.cutoff,
         fresnel: t.fresnel,
         shadows: t.shadows,

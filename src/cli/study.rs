@@ -103,7 +103,8 @@ struct Sweeps {
 }
 
 impl Sweeps {
-    fn new(a: &StudyArgs) -> Result<Sweeps, CliError> {
+    /// The sweeps of `a`, its depth `depth` (asked for, or the scene's default).
+    fn new(a: &StudyArgs, depth: u32) -> Result<Sweeps, CliError> {
         let (mut depths, mut spps, mut cutoffs, epsilons): (
             Vec<u32>,
             Vec<u32>,
@@ -132,13 +133,12 @@ impl Sweeps {
                 a.spp
             )));
         }
-        if a.tree.max_depth > reference_depth {
+        if depth > reference_depth {
             return Err(CliError::Usage(format!(
-                "--max-depth {} is deeper than the reference's {reference_depth} (--reference-depth)",
-                a.tree.max_depth
+                "--max-depth {depth} is deeper than the reference's {reference_depth} (--reference-depth)"
             )));
         }
-        depths.push(a.tree.max_depth);
+        depths.push(depth);
         depths.retain(|&d| d <= reference_depth);
         depths.sort_unstable();
         depths.dedup();
@@ -464,10 +464,14 @@ fn describe(key: BuildKey, s: &RenderSettings) -> String {
 
 pub(super) fn run(a: &StudyArgs) -> Result<(), CliError> {
     super::check_pixels(a.width, a.height)?;
-    let sweeps = Sweeps::new(a)?;
-    // Fail on an unwritable directory before any rendering.
-    prepare_dir(&a.out)?;
     let loaded = load_and_build(&a.scene, a.quiet)?;
+    let depth = a.tree.max_depth.unwrap_or_else(|| {
+        crate::render::whitted::default_max_depth(&loaded.scene, a.tree.shading)
+    });
+    let sweeps = Sweeps::new(a, depth)?;
+    // Fail on an unwritable directory before any rendering (and write nothing on a usage
+    // error).
+    prepare_dir(&a.out)?;
     let fa = FrameArgs {
         scene: a.scene.clone(),
         width: a.width,

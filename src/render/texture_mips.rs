@@ -124,28 +124,57 @@ impl Pyramid {
 /// Rows `first..` of the level below the `w` × `h` RGBA8 image `src` (`nw` texels wide) into
 /// `out`: each texel the mean of its 2×2 texels, colour in linear light.
 fn downsample(src: &[u8], w: usize, h: usize, out: &mut [u8], nw: usize, first: usize) {
-    let decode = &*SRGB8_TO_LINEAR16;
-    let encode = &*LINEAR_TO_SRGB8;
     let stride = w * 4;
     for (dy, row) in out.chunks_exact_mut(nw * 4).enumerate() {
         let y = first + dy;
         let (y0, y1) = ((2 * y).min(h - 1), (2 * y + 1).min(h - 1));
         let (r0, r1) = (&src[y0 * stride..][..stride], &src[y1 * stride..][..stride]);
-        for (x, texel) in row.chunks_exact_mut(4).enumerate() {
-            let (x0, x1) = ((2 * x).min(w - 1) * 4, (2 * x + 1).min(w - 1) * 4);
-            for c in 0..3 {
-                let sum = decode[r0[x0 + c] as usize]
-                    + decode[r0[x1 + c] as usize]
-                    + decode[r1[x0 + c] as usize]
-                    + decode[r1[x1 + c] as usize];
-                texel[c] = encode[((sum + 2) >> 2) as usize];
-            }
-            let alpha = u32::from(r0[x0 + 3])
-                + u32::from(r0[x1 + 3])
-                + u32::from(r1[x0 + 3])
-                + u32::from(r1[x1 + 3]);
-            texel[3] = ((alpha + 2) / 4) as u8;
+        if w == 2 * nw {
+            downsample_even_row(r0, r1, row);
+        } else {
+            downsample_row(r0, r1, w, row);
         }
+    }
+}
+
+/// One row of the level below from its two source rows `r0`, `r1` (RGBA8, `w` texels wide):
+/// texel x the mean of source texels 2x and 2x + 1 (clamped to the last column) of both rows,
+/// colour in linear light.
+fn downsample_row(r0: &[u8], r1: &[u8], w: usize, row: &mut [u8]) {
+    let (decode, encode) = (&*SRGB8_TO_LINEAR16, &*LINEAR_TO_SRGB8);
+    for (x, texel) in row.chunks_exact_mut(4).enumerate() {
+        let (x0, x1) = ((2 * x).min(w - 1) * 4, (2 * x + 1).min(w - 1) * 4);
+        for c in 0..3 {
+            let sum = decode[r0[x0 + c] as usize]
+                + decode[r0[x1 + c] as usize]
+                + decode[r1[x0 + c] as usize]
+                + decode[r1[x1 + c] as usize];
+            texel[c] = encode[((sum + 2) >> 2) as usize];
+        }
+        let alpha = u32::from(r0[x0 + 3])
+            + u32::from(r0[x1 + 3])
+            + u32::from(r1[x0 + 3])
+            + u32::from(r1[x1 + 3]);
+        texel[3] = ((alpha + 2) / 4) as u8;
+    }
+}
+
+/// [`downsample_row`] where the source width is even (every power of two): each texel's 2×2
+/// block is two adjacent texels of each row, so there is no column to clamp and the rows go
+/// by in 8-byte pairs without index arithmetic (a third fewer instructions; the same sums).
+fn downsample_even_row(r0: &[u8], r1: &[u8], row: &mut [u8]) {
+    let (decode, encode) = (&*SRGB8_TO_LINEAR16, &*LINEAR_TO_SRGB8);
+    let blocks = r0.chunks_exact(8).zip(r1.chunks_exact(8));
+    for (texel, (a, b)) in row.chunks_exact_mut(4).zip(blocks) {
+        for c in 0..3 {
+            let sum = decode[a[c] as usize]
+                + decode[a[4 + c] as usize]
+                + decode[b[c] as usize]
+                + decode[b[4 + c] as usize];
+            texel[c] = encode[((sum + 2) >> 2) as usize];
+        }
+        let alpha = u32::from(a[3]) + u32::from(a[7]) + u32::from(b[3]) + u32::from(b[7]);
+        texel[3] = ((alpha + 2) / 4) as u8;
     }
 }
 
@@ -274,6 +303,24 @@ mod tests {
 
     /// A checker of 0 and 255 averages to linear ½ (sRGB code 188); alpha averages as it is;
     /// levels halve down to 1×1.
+    #[test]
+    fn even_rows_downsample_as_the_clamped_rows_do() {
+        // Pseudo-random RGBA rows (a fixed LCG), even widths from 2 to 64.
+        let mut state = 0x9E37_79B9u32;
+        let mut byte = || {
+            state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            (state >> 24) as u8
+        };
+        for w in (2..=64).step_by(2) {
+            let r0: Vec<u8> = (0..w * 4).map(|_| byte()).collect();
+            let r1: Vec<u8> = (0..w * 4).map(|_| byte()).collect();
+            let (mut even, mut clamped) = (vec![0u8; w * 2], vec![0u8; w * 2]);
+            downsample_even_row(&r0, &r1, &mut even);
+            downsample_row(&r0, &r1, w, &mut clamped);
+            assert_eq!(even, clamped, "width {w}");
+        }
+    }
+
     #[test]
     fn levels_average_in_linear_light() {
         let t = texture(8, 4, |x, y| {

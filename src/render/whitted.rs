@@ -120,7 +120,7 @@ impl RayOffset {
 impl Default for TraceSettings {
     fn default() -> Self {
         TraceSettings {
-            max_depth: 5,
+            max_depth: DEFAULT_MAX_DEPTH,
             cutoff: DEFAULT_CUTOFF,
             fresnel: false,
             shadows: ShadowMode::Auto,
@@ -142,6 +142,33 @@ pub const DEFAULT_ENVIRONMENT_LIGHTS: u32 = 8;
 
 /// Default number of points the emitting surfaces light a hit with.
 pub const DEFAULT_EMITTER_SAMPLES: u32 = 2;
+
+/// Default depth of the ray tree: the course notes'.
+pub const DEFAULT_MAX_DEPTH: u32 = 5;
+
+/// Default depth of the ray tree of a scene whose glTF materials transmit light (under the
+/// glTF BRDF): a ray into a thick glass base, a total internal reflection or two inside it
+/// and out again takes more than [`DEFAULT_MAX_DEPTH`] edges, and such paths render black at
+/// 5 (GlassVaseFlowers against Cycles at 8 bounces: 28 of its pixels under 10 % of Cycles'
+/// luminance at depth 5, none at 8).
+pub const DEFAULT_GLASS_MAX_DEPTH: u32 = 8;
+
+/// The depth of the tree unless one is asked for: [`DEFAULT_GLASS_MAX_DEPTH`] where a glTF
+/// material of `scene` transmits (`KHR_materials_transmission`) and the glTF BRDF shades it,
+/// [`DEFAULT_MAX_DEPTH`] elsewhere (MTL, the built-in scenes, `--shading phong`).
+pub fn default_max_depth(scene: &crate::scene::Scene, shading: ShadingModel) -> u32 {
+    let glass = shading == ShadingModel::Gltf
+        && scene.materials.iter().any(|m| {
+            m.pbr
+                .as_ref()
+                .is_some_and(|p| !p.unlit && p.transmission > 0.0)
+        });
+    if glass {
+        DEFAULT_GLASS_MAX_DEPTH
+    } else {
+        DEFAULT_MAX_DEPTH
+    }
+}
 
 /// Default contribution cutoff: branches that can change the pixel by less than 1/1000 of
 /// their intensity are pruned.
