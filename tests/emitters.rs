@@ -204,3 +204,70 @@ fn a_rough_metal_reflects_an_emitter_by_both_strategies_at_once() {
         "MIS spread {mis_noise} against the child's alone {child_noise}"
     );
 }
+
+/// A coarse smooth sphere (8 × 16 facets, white Lambert) lit only by a small emitting square
+/// far off (0.4 × 0.4 at distance 200, facing it): every pixel shows what a point source of
+/// the square's power would give the smooth surface, L_e·A·cos θ_e·(N·L)/(π r²) of its
+/// shading normal (the point taken as its normal on the unit sphere), also past the shadow
+/// terminator, where the square is above the shading normal but below the flat triangle
+/// (those points' shadow rays start from the hit lifted onto the smooth surface; they were
+/// dropped: 0 there). Within 3 % (measured: 1.3 %) where N·L ≥ 0.05.
+#[test]
+fn an_emitter_lights_a_coarse_smooth_sphere_across_the_shadow_terminator() {
+    let to_lamp = Vec3::new(1.0, 0.3, 0.2).normalize();
+    let (d, side, le) = (200.0f32, 0.4f32, 5.0e4f32);
+    // The square (common::floor faces +Y) turned to face the sphere, at distance d.
+    let mut lamp = common::floor(0.0, side / 2.0);
+    lamp.primitives[0].material = Some(1);
+    let turn = Mat4::from_quat(glam::Quat::from_rotation_arc(Vec3::Y, -to_lamp));
+    let place = Mat4::from_translation(to_lamp * d) * turn;
+    let mut s = Scene {
+        meshes: vec![common::smooth_sphere(8, 16), lamp],
+        instances: vec![
+            Instance::new(0, Mat4::IDENTITY, String::new()),
+            Instance::new(1, place, String::new()),
+        ],
+        materials: vec![
+            material("sphere", Vec3::ONE, Vec3::ZERO),
+            material("lamp", Vec3::ZERO, Vec3::splat(le)),
+        ],
+        ..Default::default()
+    };
+    raytree::scene::validate::clean(&mut s, std::path::Path::new("test")).unwrap();
+    let cam = RenderCamera::look_at(
+        Vec3::new(0.0, 0.0, 4.0),
+        Vec3::ZERO,
+        Vec3::Y,
+        CameraProjection::Perspective {
+            tan_half_fov: 15f32.to_radians().tan(),
+        },
+    )
+    .unwrap();
+    let trace = TraceSettings {
+        ambient: Vec3::ZERO,
+        ..Default::default()
+    };
+    let size = 64;
+    let (film, _) = render(&s, &accel(&s), &cam, &[], &settings(size, size, trace)).unwrap();
+    let (mut near, mut worst) = (0, 1.0f32);
+    for (color, n) in common::whole_object_pixels(&film, size) {
+        // The point itself is about n (the unit sphere): the square seen from it, at r.
+        let to = to_lamp * d - n;
+        let (r, l) = (to.length(), to.normalize());
+        let n_dot_l = n.dot(l);
+        if n_dot_l < 0.05 {
+            continue;
+        }
+        let want = le * side * side * l.dot(to_lamp) / (r * r) * n_dot_l / std::f32::consts::PI;
+        let ratio = color.x / want;
+        if (ratio - 1.0).abs() > (worst - 1.0).abs() {
+            worst = ratio;
+        }
+        near += usize::from(n_dot_l < 0.2);
+    }
+    assert!(near > 30, "{near} pixels near the terminator");
+    assert!(
+        (worst - 1.0).abs() < 0.03,
+        "a pixel at {worst} of its smooth value"
+    );
+}

@@ -11,45 +11,7 @@ use raytree::render::{render, CameraProjection, RenderCamera, ShadowMode, TraceS
 use raytree::scene::environment::Environment;
 use raytree::scene::{Instance, Material, Mesh, PbrMaterial, Primitive, Scene};
 
-/// A UV sphere of radius 1 at the origin with smooth normals.
-fn sphere(rings: u32, segments: u32) -> Mesh {
-    let mut positions = Vec::new();
-    for i in 0..=rings {
-        let theta = std::f32::consts::PI * i as f32 / rings as f32;
-        for j in 0..=segments {
-            let phi = std::f32::consts::TAU * j as f32 / segments as f32;
-            positions.push(Vec3::new(
-                theta.sin() * phi.cos(),
-                theta.cos(),
-                theta.sin() * phi.sin(),
-            ));
-        }
-    }
-    let mut triangles = Vec::new();
-    let w = segments + 1;
-    for i in 0..rings {
-        for j in 0..segments {
-            let (a, b, c, d) = (
-                i * w + j,
-                i * w + j + 1,
-                (i + 1) * w + j,
-                (i + 1) * w + j + 1,
-            );
-            triangles.push([a, b, c]);
-            triangles.push([b, d, c]);
-        }
-    }
-    Mesh {
-        name: "sphere".into(),
-        primitives: vec![Primitive {
-            normals: positions.clone(),
-            positions,
-            triangles: triangles.into(),
-            material: Some(0),
-            ..Default::default()
-        }],
-    }
-}
+use common::smooth_sphere as sphere;
 
 fn gltf_material(base: Vec3, metallic: f32, roughness: f32, specular: f32) -> Material {
     Material {
@@ -1373,23 +1335,16 @@ fn a_coarse_smooth_sphere_falls_off_smoothly_across_the_shadow_terminator() {
     )
     .unwrap();
     let (mut past, mut worst_low, mut worst_high) = (0, f32::MAX, 0.0f32);
-    for y in 0..size {
-        for x in 0..size {
-            let p = film.pixel(x, y);
-            if p.object_id != 1 || p.alpha < 1.0 {
-                continue;
-            }
-            let n = Vec3::from_array(p.normal).normalize();
-            let n_dot_l = n.dot(to_sun);
-            let want = e * n_dot_l.max(0.0) / std::f32::consts::PI;
-            let got = p.color[0];
-            worst_high = worst_high.max(got - want * 1.01);
-            if n_dot_l >= 0.05 {
-                worst_low = worst_low.min(got / want);
-            }
-            // Near the terminator (N·L below the smallest facet's tilt).
-            past += usize::from(n_dot_l > 0.0 && n_dot_l < 0.2);
+    for (color, n) in common::whole_object_pixels(&film, size) {
+        let n_dot_l = n.dot(to_sun);
+        let want = e * n_dot_l.max(0.0) / std::f32::consts::PI;
+        let got = color.x;
+        worst_high = worst_high.max(got - want * 1.01);
+        if n_dot_l >= 0.05 {
+            worst_low = worst_low.min(got / want);
         }
+        // Near the terminator (N·L below the smallest facet's tilt).
+        past += usize::from(n_dot_l > 0.0 && n_dot_l < 0.2);
     }
     assert!(past > 50, "{past} pixels near the terminator");
     assert!(

@@ -336,3 +336,62 @@ pub fn world_vertices(scene: &Scene) -> Vec<Vec3> {
         })
         .collect()
 }
+
+/// A UV sphere of radius 1 at the origin with smooth normals (its vertices' directions), of
+/// material 0.
+pub fn smooth_sphere(rings: u32, segments: u32) -> Mesh {
+    let mut positions = Vec::new();
+    for i in 0..=rings {
+        let theta = std::f32::consts::PI * i as f32 / rings as f32;
+        for j in 0..=segments {
+            let phi = std::f32::consts::TAU * j as f32 / segments as f32;
+            positions.push(Vec3::new(
+                theta.sin() * phi.cos(),
+                theta.cos(),
+                theta.sin() * phi.sin(),
+            ));
+        }
+    }
+    let mut triangles = Vec::new();
+    let w = segments + 1;
+    for i in 0..rings {
+        for j in 0..segments {
+            let (a, b, c, d) = (
+                i * w + j,
+                i * w + j + 1,
+                (i + 1) * w + j,
+                (i + 1) * w + j + 1,
+            );
+            triangles.push([a, b, c]);
+            triangles.push([b, d, c]);
+        }
+    }
+    Mesh {
+        name: "sphere".into(),
+        primitives: vec![Primitive {
+            normals: positions.clone(),
+            positions,
+            triangles: triangles.into(),
+            material: Some(0),
+            ..Default::default()
+        }],
+    }
+}
+
+/// The pixels of the `size`×`size` `film` whose every sample hit object 1: their colour and
+/// unit shading normal.
+pub fn whole_object_pixels(film: &raytree::film::Film, size: u32) -> Vec<(Vec3, Vec3)> {
+    let mut out = Vec::new();
+    for y in 0..size {
+        for x in 0..size {
+            let p = film.pixel(x, y);
+            if p.object_id == 1 && p.alpha >= 1.0 {
+                out.push((
+                    Vec3::from_array(p.color),
+                    Vec3::from_array(p.normal).normalize(),
+                ));
+            }
+        }
+    }
+    out
+}
