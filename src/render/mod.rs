@@ -167,6 +167,60 @@ fn texture_mips<'c>(
     .then(|| cache.texture_mips(scene))
 }
 
+/// What a render derives from its scene and settings before tracing: the plan, the
+/// environment as a light and its coarser levels, the emitters as lights and room for the
+/// textures' pyramids (the cached ones from `cache`).
+struct Derived<'c> {
+    plan: EffectsPlan,
+    sky: Option<std::sync::Arc<EnvironmentLights>>,
+    emitters: Option<EmitterLights>,
+    mips: Option<cache::Shared<'c, EnvironmentMips>>,
+    texture_mips: Option<cache::Shared<'c, TextureMips>>,
+}
+
+impl<'c> Derived<'c> {
+    fn new(
+        prepared: &PreparedScene<'_>,
+        lights: usize,
+        trace: &TraceSettings,
+        cache: &'c RenderCache,
+    ) -> Derived<'c> {
+        let scene = prepared.scene;
+        let sky = cached_environment_lights(scene, trace, cache);
+        let emitters = emitter_lights(prepared, trace);
+        let mips = scene
+            .environment
+            .as_ref()
+            .map(|e| cache.environment_mips(e));
+        let plan = plan_prepared(prepared, lights, trace, (sky.as_deref(), emitters.as_ref()));
+        let texture_mips = texture_mips(scene, &plan, trace, cache);
+        Derived {
+            plan,
+            sky,
+            emitters,
+            mips,
+            texture_mips,
+        }
+    }
+
+    /// The parts a [`Tracer`] reads, borrowed.
+    fn parts(
+        &self,
+    ) -> (
+        Option<&EnvironmentLights>,
+        Option<&EmitterLights>,
+        Option<&EnvironmentMips>,
+        Option<&TextureMips>,
+    ) {
+        (
+            self.sky.as_deref(),
+            self.emitters.as_ref(),
+            self.mips.as_deref(),
+            self.texture_mips.as_deref(),
+        )
+    }
+}
+
 /// The scene's environment as a light (as [`environment_lights`]), from `cache`.
 fn cached_environment_lights(
     scene: &Scene,
@@ -355,19 +409,7 @@ pub fn render_cached<A: Accelerator>(
         film.keep_coverage()?;
     }
     let prepared = PreparedScene::new(scene);
-    let sky = cached_environment_lights(scene, &settings.trace, cache);
-    let emitters = emitter_lights(&prepared, &settings.trace);
-    let mips = scene
-        .environment
-        .as_ref()
-        .map(|e| cache.environment_mips(e));
-    let plan = plan_prepared(
-        &prepared,
-        lights.len(),
-        &settings.trace,
-        (sky.as_deref(), emitters.as_ref()),
-    );
-    let texture_mips = texture_mips(scene, &plan, &settings.trace, cache);
+    let derived = Derived::new(&prepared, lights.len(), &settings.trace, cache);
     let pool = thread_pool(settings.threads)?;
     let threads = pool.current_num_threads();
     let bands = film.rows_mut(band_rows(traced.height(), threads));
@@ -383,13 +425,8 @@ pub fn render_cached<A: Accelerator>(
         camera,
         lights,
         settings,
-        &plan,
-        (
-            sky.as_deref(),
-            emitters.as_ref(),
-            mips.as_deref(),
-            texture_mips.as_deref(),
-        ),
+        &derived.plan,
+        derived.parts(),
     );
     tracer.origin = (traced.x0, traced.y0);
     let rays = pool.install(|| {
@@ -422,7 +459,7 @@ pub fn render_cached<A: Accelerator>(
             seconds,
             rays,
             threads,
-            plan,
+            plan: derived.plan,
         },
     ))
 }
@@ -469,32 +506,15 @@ pub fn explain_sample<A: Accelerator>(
     enable_flush_to_zero();
     let cache = &RenderCache::new();
     let prepared = PreparedScene::new(scene);
-    let sky = cached_environment_lights(scene, &settings.trace, cache);
-    let emitters = emitter_lights(&prepared, &settings.trace);
-    let mips = scene
-        .environment
-        .as_ref()
-        .map(|e| cache.environment_mips(e));
-    let plan = plan_prepared(
-        &prepared,
-        lights.len(),
-        &settings.trace,
-        (sky.as_deref(), emitters.as_ref()),
-    );
-    let texture_mips = texture_mips(scene, &plan, &settings.trace, cache);
+    let derived = Derived::new(&prepared, lights.len(), &settings.trace, cache);
     let tracer = Tracer::new(
         &prepared,
         accel,
         camera,
         lights,
         settings,
-        &plan,
-        (
-            sky.as_deref(),
-            emitters.as_ref(),
-            mips.as_deref(),
-            texture_mips.as_deref(),
-        ),
+        &derived.plan,
+        derived.parts(),
     );
     let mut counts = RayCounts::default();
     // The packet the render traces the pixel in, with the render's active lanes (bands start
@@ -513,7 +533,7 @@ pub fn explain_sample<A: Accelerator>(
         &mut recorder,
         |_, _, _| {},
     );
-    Ok((recorder.nodes, counts, plan))
+    Ok((recorder.nodes, counts, derived.plan))
 }
 
 struct Tracer<'a, A> {
